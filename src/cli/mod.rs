@@ -1,0 +1,79 @@
+//! clap definitions, one file per subcommand: parse, call the library, print.
+
+mod identify;
+mod params;
+mod sim;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// DTRAS Studio: simulate, estimate, control and inspect the Double Twin Rotor Aerodynamic System.
+#[derive(Parser, Debug)]
+#[command(name = "dtras", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario headless and write its telemetry CSV.
+    Sim(sim::SimArgs),
+    /// Fit thrust curves and gravity/cable coefficients from static-test tables.
+    Identify(identify::IdentifyArgs),
+    /// Inspect parameter sets.
+    Params(params::ParamsArgs),
+}
+
+/// Entry point: run the chosen subcommand, print errors with their causes.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim(a) => sim::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::Params(a) => params::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Write a file atomically: to a temporary sibling first, renamed into place on success, so a
+/// failed command leaves no partial output.
+pub fn write_atomic(
+    path: &std::path::Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    use std::io::Write;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.partial-{}", std::process::id()));
+    let res = (|| -> anyhow::Result<()> {
+        let f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        write(&mut w)?;
+        w.flush()?;
+        Ok(())
+    })();
+    match res {
+        Ok(()) => {
+            std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}

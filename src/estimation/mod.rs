@@ -1,0 +1,155 @@
+//! State estimation behind the [`Estimator`] trait (SPEC §5). The runner (simulation or
+//! hardware loop) calls `step` once per control tick with what the sensors delivered.
+//!
+//! Must not: see the true state (except the `truth` oracle, which exists only in simulation),
+//! control code, or allocate inside a step.
+
+pub mod truth;
+
+use crate::model::{Model, RigState};
+use crate::propulsion::MotorDuties;
+use crate::sensors::{EncoderConfig, EncoderReading, ImuConfig, ImuSample};
+use serde::{Deserialize, Serialize};
+
+pub use truth::{TruthConfig, TruthEstimator};
+
+/// What the sensors delivered this control tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measurement {
+    /// Time of this tick [s].
+    pub t_s: f64,
+    /// A new IMU sample, if one arrived since the last tick.
+    pub imu: Option<ImuSample>,
+    /// Encoder counts (always present on the rig and in simulation).
+    pub encoders: Option<EncoderReading>,
+    /// The true state: only the simulator fills it, only the `truth` oracle reads it.
+    pub truth: Option<RigState>,
+}
+
+/// An estimate of the rig state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Estimate {
+    /// x̂ = [θ, θ̇, ψ, ψ̇] (SI).
+    pub state: RigState,
+    /// Standard deviation of each state component (SI; 0 when the estimator has none).
+    pub std_dev: [f64; 4],
+    /// Angular acceleration estimate [θ̈, ψ̈] [rad/s²].
+    pub accel_rad_s2: [f64; 2],
+    /// The fused measurement z = [θ, θ̇, ψ, ψ̇] the filter used this tick, if any (SI).
+    pub fused_measurement: Option<[f64; 4]>,
+    /// Measurements refused so far (non-finite or out of range).
+    pub rejected_count: u64,
+}
+
+/// Errors from estimator configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimationError {
+    /// A setting is invalid.
+    #[error("estimator setting `{field}`: {reason}")]
+    InvalidSetting {
+        /// Which setting.
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// The configuration is for another estimator kind.
+    #[error("configuration is for `{got}`, estimator is `{expected}`")]
+    WrongKind {
+        /// This estimator.
+        expected: &'static str,
+        /// The configuration's kind.
+        got: &'static str,
+    },
+}
+
+/// A state estimator (SPEC §5).
+pub trait Estimator: Send {
+    /// Short name (`truth`, `ekf`, …).
+    fn name(&self) -> &'static str;
+    /// Advance by `dt_s` with this tick's measurement and the duties last applied.
+    fn step(&mut self, dt_s: f64, meas: &Measurement, duties: &MotorDuties) -> Estimate;
+    /// Restart from a known state (clears covariance, integrators and counters).
+    fn reset(&mut self, x0: &RigState);
+    /// Change settings (e.g. Q and R) without resetting the filter state.
+    fn set_config(&mut self, cfg: &EstimatorSection) -> Result<(), EstimationError>;
+}
+
+/// Which estimator a scenario runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// The true state (simulation only), optionally through the encoders.
+    #[default]
+    Truth,
+    /// Complementary filter on the IMU pipeline.
+    Complementary,
+    /// Linear Kalman filter, Jacobian at the equilibrium (thesis).
+    Kf,
+    /// Extended Kalman filter, Jacobian at the current estimate.
+    Ekf,
+    /// Unscented Kalman filter.
+    Ukf,
+}
+
+impl EstimatorKind {
+    /// Scenario name of the kind.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Truth => "truth",
+            Self::Complementary => "complementary",
+            Self::Kf => "kf",
+            Self::Ekf => "ekf",
+            Self::Ukf => "ukf",
+        }
+    }
+}
+
+/// The `[estimator]` table of a scenario: the kind and the settings of every estimator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSection {
+    /// Which estimator runs.
+    pub kind: EstimatorKind,
+    /// `truth` settings.
+    pub truth: TruthConfig,
+}
+
+impl EstimatorSection {
+    /// Validate every setting (returns field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        Ok(())
+    }
+}
+
+/// What an estimator needs to know about the rig to be built.
+#[derive(Debug, Clone)]
+pub struct EstimatorContext {
+    /// The model (for model-based filters).
+    pub model: Model,
+    /// IMU settings (rate, calibration the pipeline inverts).
+    pub imu: ImuConfig,
+    /// Encoder resolution.
+    pub encoders: EncoderConfig,
+    /// Initial state.
+    pub x0: RigState,
+}
+
+/// Build the configured estimator.
+pub fn build(
+    cfg: &EstimatorSection,
+    ctx: &EstimatorContext,
+) -> Result<Box<dyn Estimator>, EstimationError> {
+    match cfg.kind {
+        EstimatorKind::Truth => Ok(Box::new(TruthEstimator::new(
+            cfg.truth.clone(),
+            ctx.encoders.clone(),
+        ))),
+        other => Err(EstimationError::InvalidSetting {
+            field: "kind".into(),
+            reason: format!(
+                "estimator `{}` is not available in this build",
+                other.as_str()
+            ),
+        }),
+    }
+}

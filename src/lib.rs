@@ -1,0 +1,26 @@
+//! DTRAS Studio core: model, propulsion, sensors, estimation, control, trajectories,
+//! metrics, scenarios and the deterministic simulation runner for the Double Twin Rotor
+//! Aerodynamic System.
+//!
+//! Tiers (left never imports right):
+//!
+//! ```text
+//! units → propulsion → model → sensors → trajectory → estimation → control
+//!       → metrics → scenario → sim            (core, no GUI / serial / rerun crates)
+//! ```
+//!
+//! Data flows one way: plant → sensors → estimator → controller → allocator → plant, and
+//! out to telemetry ([`sim::LoopRecord`]). The runner in [`sim`] is the only code that wires
+//! the stages together.
+#![warn(missing_docs)]
+
+pub mod control;
+pub mod estimation;
+pub mod metrics;
+pub mod model;
+pub mod propulsion;
+pub mod scenario;
+pub mod sensors;
+pub mod sim;
+pub mod trajectory;
+pub mod units;

@@ -1,0 +1,7 @@
+//! `dtras`: the DTRAS Studio command line.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}

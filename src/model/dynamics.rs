@@ -1,0 +1,321 @@
+//! Equations of motion, SPEC §2 (Lagrangian-consistent form of thesis eq. 3.8/3.15), the
+//! thesis's printed form behind `thesis_exact`, and a fixed-step RK4 integrator.
+
+use super::params::ParamSet;
+use crate::propulsion::{MotorCommand, PerMotor, Propulsion};
+
+/// Rigid-body state x = [θ, θ̇, ψ, ψ̇] (SPEC §2), SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RigState {
+    /// Pitch θ [rad], + = main-beam end up.
+    pub theta_rad: f64,
+    /// Pitch rate θ̇ [rad/s].
+    pub theta_rate_rad_s: f64,
+    /// Yaw ψ [rad], + = counter-clockwise seen from above.
+    pub psi_rad: f64,
+    /// Yaw rate ψ̇ [rad/s].
+    pub psi_rate_rad_s: f64,
+}
+
+impl RigState {
+    /// As the vector [θ, θ̇, ψ, ψ̇].
+    pub fn to_array(&self) -> [f64; 4] {
+        [
+            self.theta_rad,
+            self.theta_rate_rad_s,
+            self.psi_rad,
+            self.psi_rate_rad_s,
+        ]
+    }
+    /// From the vector [θ, θ̇, ψ, ψ̇].
+    pub fn from_array(a: [f64; 4]) -> Self {
+        Self {
+            theta_rad: a[0],
+            theta_rate_rad_s: a[1],
+            psi_rad: a[2],
+            psi_rate_rad_s: a[3],
+        }
+    }
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite())
+    }
+}
+
+/// Full plant state: rigid body plus the four motor speeds [rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantState {
+    /// Rigid-body state.
+    pub body: RigState,
+    /// Motor speeds ω [rad/s].
+    pub motor_rad_s: PerMotor<f64>,
+}
+
+/// External disturbance torques [N·m] (SPEC §7 push).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Torques {
+    /// About the pitch axis [N·m], + raises the main-beam end.
+    pub pitch_nm: f64,
+    /// About the yaw axis [N·m], + turns +ψ.
+    pub yaw_nm: f64,
+}
+
+/// The model with every derived constant precomputed (no allocation, no table search per
+/// evaluation: what the RK4 inner loop needs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// Main beam length l_m [m].
+    pub l_m: f64,
+    /// Tail beam length l_t [m].
+    pub l_t: f64,
+    /// J_θ [kg·m²] (eq. 3.9).
+    pub j_theta: f64,
+    /// K1 = F l_m² + E l_t² [kg·m²] (eq. 3.16).
+    pub k1: f64,
+    /// K2 = G l_c² [kg·m²] (eq. 3.16).
+    pub k2: f64,
+    /// Thesis D constant of eq. 3.13 [kg·m²] (used only with `thesis_exact`).
+    pub d_thesis: f64,
+    /// g(A l_t − B l_m) [N·m]: cos θ coefficient of M_g.
+    pub grav_cos_nm: f64,
+    /// g C l_c [N·m]: sin θ coefficient of M_g (restoring).
+    pub grav_sin_nm: f64,
+    /// k_p [N·m·s/rad].
+    pub k_p: f64,
+    /// k_y [N·m·s/rad].
+    pub k_y: f64,
+    /// Pitch cable stiffness [N·m/rad].
+    pub k_c_theta: f64,
+    /// Pitch cable rest angle [rad].
+    pub theta_c0: f64,
+    /// Yaw cable stiffness [N·m/rad].
+    pub k_c_psi: f64,
+    /// Pitch stop [rad].
+    pub theta_max: f64,
+    /// Reaction torque coefficient [N·m/N].
+    pub yaw_reaction: f64,
+    /// 1/τ_m [1/s].
+    pub inv_tau_m: f64,
+    /// Use the thesis's printed equations (D constant, + sin θ gravity sign, no Coriolis).
+    pub thesis_exact: bool,
+    /// Propulsion curves (looked up once per duty change, outside the integrator).
+    pub propulsion: Propulsion,
+}
+
+impl Model {
+    /// Build the model from a parameter set (SPEC §2 mass constants, eq. 3.9–3.16).
+    pub fn from_params(p: &ParamSet, thesis_exact: bool) -> Self {
+        let (l_m, l_t, l_c) = (p.l_m.value, p.l_t.value, p.l_c.value);
+        let e = p.m_tb.value / 3.0 + p.m_tm.value + p.m_ts.value;
+        let f = p.m_mb.value / 3.0 + p.m_mm.value + p.m_ms.value;
+        let gg = p.m_cb.value / 3.0 + p.m_cm.value;
+        let a = p.m_tb.value / 2.0 + p.m_tm.value + p.m_ts.value;
+        let b = p.m_mb.value / 2.0 + p.m_mm.value + p.m_ms.value;
+        let c = p.m_cb.value / 2.0 + p.m_cm.value;
+        let g = p.g.value;
+        let d_thesis = (p.m_tb.value * l_t * l_t + p.m_mb.value * l_m * l_m) / 8.0
+            + (p.m_tm.value * l_t * l_t
+                + p.m_mm.value * l_m * l_m
+                + p.m_ts.value * l_t * l_t
+                + p.m_ms.value * l_m * l_m)
+                / 2.0;
+        let prop = p.propulsion();
+        Self {
+            l_m,
+            l_t,
+            j_theta: e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c,
+            k1: f * l_m * l_m + e * l_t * l_t,
+            k2: gg * l_c * l_c,
+            d_thesis,
+            grav_cos_nm: g * (a * l_t - b * l_m),
+            grav_sin_nm: g * c * l_c,
+            k_p: p.k_p.value,
+            k_y: p.k_y.value,
+            k_c_theta: p.k_c_theta.value,
+            theta_c0: p.theta_c0.value,
+            k_c_psi: p.k_c_psi.value,
+            theta_max: p.theta_max.value,
+            yaw_reaction: p.yaw_reaction.value,
+            inv_tau_m: 1.0 / p.tau_m.value,
+            thesis_exact,
+            propulsion: prop,
+        }
+    }
+
+    /// J_ψ(θ) = K1 cos²θ + K2 sin²θ [kg·m²] (eq. 3.16).
+    #[inline]
+    pub fn j_psi(&self, theta: f64) -> f64 {
+        let (s, c) = theta.sin_cos();
+        self.k1 * c * c + self.k2 * s * s
+    }
+
+    /// Gravity moment M_g(θ) [N·m], SPEC §2 (counterweight restoring).
+    #[inline]
+    pub fn gravity_moment_nm(&self, theta: f64) -> f64 {
+        let (s, c) = theta.sin_cos();
+        self.grav_cos_nm * c - self.grav_sin_nm * s
+    }
+
+    /// Pitch cable moment M_cable,θ [N·m] = −k_cθ (θ − θ_c0).
+    #[inline]
+    pub fn cable_pitch_nm(&self, theta: f64) -> f64 {
+        -self.k_c_theta * (theta - self.theta_c0)
+    }
+
+    /// Angular accelerations [θ̈, ψ̈] for a rigid-body state, net thrusts U_θ = T_down − T_up,
+    /// U_ψ = T_left − T_right [N] and disturbances. SPEC §2 (or the thesis's eq. 3.21 form).
+    #[inline]
+    pub fn accelerations(
+        &self,
+        x: &RigState,
+        u_theta_n: f64,
+        u_psi_n: f64,
+        dist: &Torques,
+    ) -> [f64; 2] {
+        let (th, thd, ps, psd) = (x.theta_rad, x.theta_rate_rad_s, x.psi_rad, x.psi_rate_rad_s);
+        let (s, c) = th.sin_cos();
+        let s2 = 2.0 * s * c; // sin 2θ
+        let cable_th = -self.k_c_theta * (th - self.theta_c0);
+        let cable_ps = -self.k_c_psi * ps;
+        let reaction = self.yaw_reaction * u_theta_n;
+        let j_psi = self.k1 * c * c + self.k2 * s * s;
+        if self.thesis_exact {
+            // Thesis eq. 3.21 as printed (+C l_c g sin θ, D ψ̇² sin 2θ, no Coriolis), with the
+            // input signs of SPEC §1 so the same controllers apply.
+            let thdd = (self.grav_cos_nm * c + self.grav_sin_nm * s + self.l_m * u_theta_n
+                - self.d_thesis * psd * psd * s2
+                - self.k_p * thd
+                + cable_th
+                + dist.pitch_nm)
+                / self.j_theta;
+            let psdd =
+                (self.l_t * c * u_psi_n - self.k_y * psd + cable_ps + dist.yaw_nm + reaction)
+                    / j_psi;
+            return [thdd, psdd];
+        }
+        let dk = self.k1 - self.k2;
+        // SPEC §2: J_θ θ̈ = l_m U_θ + M_g + M_cable − k_p θ̇ − ½(K1−K2) ψ̇² sin 2θ + τ
+        let thdd = (self.l_m * u_theta_n + self.grav_cos_nm * c - self.grav_sin_nm * s + cable_th
+            - self.k_p * thd
+            - 0.5 * dk * psd * psd * s2
+            + dist.pitch_nm)
+            / self.j_theta;
+        // SPEC §2: J_ψ ψ̈ = l_t cos θ U_ψ + M_cable,ψ − k_y ψ̇ + (K1−K2) sin 2θ θ̇ ψ̇ + τ
+        let psdd = (self.l_t * c * u_psi_n + cable_ps - self.k_y * psd
+            + dk * s2 * thd * psd
+            + dist.yaw_nm
+            + reaction)
+            / j_psi;
+        [thdd, psdd]
+    }
+
+    /// Time derivative of the full plant state (rigid body + motor lag) for the steady motor
+    /// speeds `w_ss` the ESCs are driving towards.
+    #[inline]
+    fn derivative(&self, x: &[f64; 8], w_ss: &[f64; 4], k: &[f64; 4], dist: &Torques) -> [f64; 8] {
+        let u_theta = k[0] * x[4] * x[4] - k[1] * x[5] * x[5];
+        let u_psi = k[2] * x[6] * x[6] - k[3] * x[7] * x[7];
+        let body = RigState {
+            theta_rad: x[0],
+            theta_rate_rad_s: x[1],
+            psi_rad: x[2],
+            psi_rate_rad_s: x[3],
+        };
+        let [thdd, psdd] = self.accelerations(&body, u_theta, u_psi, dist);
+        [
+            x[1],
+            thdd,
+            x[3],
+            psdd,
+            (w_ss[0] - x[4]) * self.inv_tau_m,
+            (w_ss[1] - x[5]) * self.inv_tau_m,
+            (w_ss[2] - x[6]) * self.inv_tau_m,
+            (w_ss[3] - x[7]) * self.inv_tau_m,
+        ]
+    }
+
+    /// One classical RK4 step of length `dt_s`, then the pitch stop (SPEC §2: velocity into the
+    /// stop is removed; the beam rests there until its acceleration points away).
+    pub fn rk4_step(
+        &self,
+        s: &PlantState,
+        cmd: &MotorCommand,
+        dist: &Torques,
+        dt_s: f64,
+    ) -> PlantState {
+        let w = cmd.w_ss_rad_s.to_array();
+        let kt = cmd.k_thrust.to_array();
+        let m = s.motor_rad_s;
+        let x0 = [
+            s.body.theta_rad,
+            s.body.theta_rate_rad_s,
+            s.body.psi_rad,
+            s.body.psi_rate_rad_s,
+            m.down,
+            m.up,
+            m.left,
+            m.right,
+        ];
+        let h = dt_s;
+        let k1 = self.derivative(&x0, &w, &kt, dist);
+        let mut xt = [0.0; 8];
+        for i in 0..8 {
+            xt[i] = x0[i] + 0.5 * h * k1[i];
+        }
+        let k2 = self.derivative(&xt, &w, &kt, dist);
+        for i in 0..8 {
+            xt[i] = x0[i] + 0.5 * h * k2[i];
+        }
+        let k3 = self.derivative(&xt, &w, &kt, dist);
+        for i in 0..8 {
+            xt[i] = x0[i] + h * k3[i];
+        }
+        let k4 = self.derivative(&xt, &w, &kt, dist);
+        let mut x = [0.0; 8];
+        for i in 0..8 {
+            x[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        // Pitch stop.
+        if x[0] >= self.theta_max {
+            x[0] = self.theta_max;
+            x[1] = x[1].min(0.0);
+        } else if x[0] <= -self.theta_max {
+            x[0] = -self.theta_max;
+            x[1] = x[1].max(0.0);
+        }
+        PlantState {
+            body: RigState {
+                theta_rad: x[0],
+                theta_rate_rad_s: x[1],
+                psi_rad: x[2],
+                psi_rate_rad_s: x[3],
+            },
+            motor_rad_s: PerMotor {
+                down: x[4].max(0.0),
+                up: x[5].max(0.0),
+                left: x[6].max(0.0),
+                right: x[7].max(0.0),
+            },
+        }
+    }
+
+    /// Net thrusts (U_θ, U_ψ) [N] at the given motor speeds under a command (SPEC §1 signs).
+    pub fn net_thrusts_n(&self, cmd: &MotorCommand, w: &PerMotor<f64>) -> (f64, f64) {
+        let t = cmd.thrusts_n(w);
+        (t.down - t.up, t.left - t.right)
+    }
+
+    /// Total mechanical energy ½J_θθ̇² + ½J_ψψ̇² + V(θ) [J], V = −∫M_g dθ (cables excluded).
+    pub fn energy_j(&self, x: &RigState) -> f64 {
+        let (s, c) = x.theta_rad.sin_cos();
+        let v = -(self.grav_cos_nm * s + self.grav_sin_nm * c);
+        0.5 * self.j_theta * x.theta_rate_rad_s.powi(2)
+            + 0.5 * self.j_psi(x.theta_rad) * x.psi_rate_rad_s.powi(2)
+            + v
+    }
+
+    /// Net pitch thrust that holds the beam still at θ (static balance l_m U + M_g + M_cable = 0).
+    pub fn hover_thrust_n(&self, theta: f64) -> f64 {
+        -(self.gravity_moment_nm(theta) + self.cable_pitch_nm(theta)) / self.l_m
+    }
+}

@@ -1,0 +1,693 @@
+//! Identification (SPEC §2, §3): per-motor thrust curves from a static thrust table
+//! (Table 3.2 layout) and the lumped gravity/cable coefficients from a static pitch table
+//! (Table 3.4 layout), then masses consistent with the fit. `dtras identify` calls this, and the
+//! shipped `assets/params/default.toml` is its output on the thesis tables.
+//!
+//! Decisions (see docs/decisions.md):
+//! - Table 3.2 holds two sweeps: rows where one duty rises and the other stays fixed. A row
+//!   whose swept duty is below 50 % (no ESC pulse above zero throttle) measures the other, idling motor: it is not a
+//!   point of the swept motor's curve, which gets a zero-speed dead-zone point there instead.
+//! - The force column is the net force T_down − T_up. In the down sweep the up motor idles, so
+//!   its measured thrust at that duty is added back.
+//! - The yaw motors were never measured: they are assumed to share the up motor's curve.
+//! - Table 3.4 row 10 (55.5 %, −48.5°) repeats the duty of row 9 with another angle; SPEC calls
+//!   it doubtful. We exclude it from the fit (its true duty is unknown) and name it.
+
+use super::params::{IdentificationReport, MotorParams, Param, ParamSet, Provenance};
+use crate::propulsion::{MotorCurve, PerMotor};
+use crate::units::{deg_to_rad, rad_to_deg, rpm_to_rad_s};
+use nalgebra::{Matrix3, Vector3};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Air density used for C_T [kg/m³] (SPEC §3).
+pub const RHO_KG_M3: f64 = 1.225;
+/// Propeller radius: 5" props [m] (SPEC §3).
+pub const PROP_RADIUS_M: f64 = 2.5 * 0.0254;
+
+/// Errors while reading tables or fitting.
+#[derive(Debug, thiserror::Error)]
+pub enum IdentifyError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// A CSV row or field is wrong.
+    #[error("{path}:{line}: field `{field}`: {reason}")]
+    Invalid {
+        /// File.
+        path: PathBuf,
+        /// 1-based line in the file (header is line 1).
+        line: usize,
+        /// Column name.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The data cannot determine the fit.
+    #[error("{path}: {reason}")]
+    Fit {
+        /// File.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+}
+
+/// A CSV table with named numeric columns; every value checked finite.
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows of values, in column order.
+    pub rows: Vec<Vec<f64>>,
+    /// File line of each row (header = line 1).
+    pub lines: Vec<usize>,
+}
+
+impl Table {
+    /// Read a numeric CSV, requiring the named columns; errors name file, line and column.
+    pub fn read(path: &Path, required: &[&str]) -> Result<Self, IdentifyError> {
+        let text = std::fs::read_to_string(path).map_err(|source| IdentifyError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::parse(&text, path, required)
+    }
+
+    /// Parse CSV text (see [`Table::read`]).
+    pub fn parse(text: &str, path: &Path, required: &[&str]) -> Result<Self, IdentifyError> {
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let headers = rdr
+            .headers()
+            .map_err(|e| IdentifyError::Invalid {
+                path: path.into(),
+                line: 1,
+                field: "header".into(),
+                reason: e.to_string(),
+            })?
+            .clone();
+        let columns: Vec<String> = headers.iter().map(|s| s.to_string()).collect();
+        for r in required {
+            if !columns.iter().any(|c| c == r) {
+                return Err(IdentifyError::Invalid {
+                    path: path.into(),
+                    line: 1,
+                    field: (*r).into(),
+                    reason: format!("missing column (header has: {})", columns.join(",")),
+                });
+            }
+        }
+        let mut rows = Vec::new();
+        let mut lines = Vec::new();
+        for rec in rdr.records() {
+            let rec = rec.map_err(|e| {
+                let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
+                IdentifyError::Invalid {
+                    path: path.into(),
+                    line,
+                    field: "row".into(),
+                    reason: e.to_string(),
+                }
+            })?;
+            let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+            let mut row = Vec::with_capacity(columns.len());
+            for (i, f) in rec.iter().enumerate() {
+                let name = columns
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| format!("column {}", i + 1));
+                let v: f64 = f.parse().map_err(|_| IdentifyError::Invalid {
+                    path: path.into(),
+                    line,
+                    field: name.clone(),
+                    reason: format!("`{f}` is not a number"),
+                })?;
+                if !v.is_finite() {
+                    return Err(IdentifyError::Invalid {
+                        path: path.into(),
+                        line,
+                        field: name,
+                        reason: format!("non-finite value `{f}`"),
+                    });
+                }
+                row.push(v);
+            }
+            rows.push(row);
+            lines.push(line);
+        }
+        if rows.is_empty() {
+            return Err(IdentifyError::Fit {
+                path: path.into(),
+                reason: "table has no data rows".into(),
+            });
+        }
+        Ok(Self {
+            columns,
+            rows,
+            lines,
+        })
+    }
+
+    /// Index of a column (checked present by `read`).
+    pub fn col(&self, name: &str) -> usize {
+        self.columns.iter().position(|c| c == name).unwrap_or(0)
+    }
+}
+
+/// The fitted curve of one motor with its residuals.
+#[derive(Debug, Clone)]
+pub struct MotorFit {
+    /// The curve.
+    pub curve: MotorCurve,
+    /// RMS thrust residual T − k_T ω² [N].
+    pub rms_n: f64,
+    /// Worst thrust residual [N] and its file line.
+    pub worst_n: (f64, usize),
+    /// Number of rows used.
+    pub rows_used: usize,
+}
+
+/// Everything identify produces.
+#[derive(Debug, Clone)]
+pub struct Identification {
+    /// The parameter set to write.
+    pub params: ParamSet,
+    /// Up motor fit.
+    pub up: MotorFit,
+    /// Down motor fit.
+    pub down: MotorFit,
+}
+
+struct Sweep {
+    /// true = up motor swept.
+    up: bool,
+    rows: Vec<usize>,
+}
+
+fn split_sweeps(t: &Table, path: &Path) -> Result<Vec<Sweep>, IdentifyError> {
+    let (cu, cd) = (t.col("pwm_up_pct"), t.col("pwm_down_pct"));
+    let mut sweeps: Vec<Sweep> = Vec::new();
+    let mut i = 0;
+    let n = t.rows.len();
+    while i < n {
+        // A sweep starts at row i; its direction is decided by the next row.
+        if i + 1 >= n {
+            return Err(IdentifyError::Fit {
+                path: path.into(),
+                reason: format!("line {}: a sweep needs at least two rows", t.lines[i]),
+            });
+        }
+        let (u0, d0) = (t.rows[i][cu], t.rows[i][cd]);
+        let (u1, d1) = (t.rows[i + 1][cu], t.rows[i + 1][cd]);
+        let up = if d1 == d0 && u1 > u0 {
+            true
+        } else if u1 == u0 && d1 > d0 {
+            false
+        } else {
+            return Err(IdentifyError::Fit {
+                path: path.into(),
+                reason: format!(
+                    "line {}: rows must form sweeps in which one duty rises and the other stays fixed",
+                    t.lines[i + 1]
+                ),
+            });
+        };
+        let mut rows = vec![i, i + 1];
+        let mut j = i + 2;
+        while j < n {
+            let (u, d) = (t.rows[j][cu], t.rows[j][cd]);
+            let (pu, pd) = (t.rows[j - 1][cu], t.rows[j - 1][cd]);
+            let cont = if up {
+                d == pd && u > pu
+            } else {
+                u == pu && d > pd
+            };
+            if !cont {
+                break;
+            }
+            rows.push(j);
+            j += 1;
+        }
+        sweeps.push(Sweep { up, rows });
+        i = j;
+    }
+    Ok(sweeps)
+}
+
+fn fit_motor(
+    t: &Table,
+    sweep: &Sweep,
+    other_idle_thrust: impl Fn(f64) -> f64,
+    path: &Path,
+) -> Result<MotorFit, IdentifyError> {
+    let (cu, cd, cf, cr, ci) = (
+        t.col("pwm_up_pct"),
+        t.col("pwm_down_pct"),
+        t.col("force_n"),
+        t.col("rpm"),
+        t.col("current_a"),
+    );
+    let (cs, co) = if sweep.up { (cu, cd) } else { (cd, cu) };
+    let mut duty = Vec::new();
+    let mut rpm = Vec::new();
+    let mut cur = Vec::new();
+    let mut thrust = Vec::new();
+    let mut lines = Vec::new();
+    let mut last_undriven: Option<f64> = None;
+    for &r in &sweep.rows {
+        let row = &t.rows[r];
+        let d = row[cs];
+        if d < 50.0 {
+            last_undriven = Some(d);
+            continue;
+        }
+        let net = row[cf];
+        // force = T_down − T_up; the other motor idles at row[co].
+        let th = if sweep.up {
+            -net + other_idle_thrust(row[co])
+        } else {
+            net + other_idle_thrust(row[co])
+        };
+        duty.push(d);
+        rpm.push(row[cr]);
+        cur.push(row[ci]);
+        thrust.push(th);
+        lines.push(t.lines[r]);
+    }
+    if duty.len() < 2 {
+        return Err(IdentifyError::Fit {
+            path: path.into(),
+            reason: "a motor sweep needs two driven rows (duty > 50 %)".into(),
+        });
+    }
+    // Least squares through the origin: T = k ω² (eq. 3.26).
+    let (mut num, mut den) = (0.0, 0.0);
+    for (t_n, r) in thrust.iter().zip(&rpm) {
+        let w2 = rpm_to_rad_s(*r).powi(2);
+        num += t_n * w2;
+        den += w2 * w2;
+    }
+    let k = num / den;
+    let mut sq = 0.0;
+    let mut worst = (0.0f64, 0usize);
+    for ((t_n, r), line) in thrust.iter().zip(&rpm).zip(&lines) {
+        let e = t_n - k * rpm_to_rad_s(*r).powi(2);
+        sq += e * e;
+        if e.abs() > worst.0.abs() {
+            worst = (e, *line);
+        }
+    }
+    // Dead-zone edge: extrapolate the first two driven points to zero speed, but never below a
+    // duty at which the motor was seen not to be driven.
+    let slope = (rpm[1] - rpm[0]) / (duty[1] - duty[0]);
+    let mut edge = duty[0] - rpm[0] / slope;
+    if let Some(u) = last_undriven {
+        edge = edge.max(u);
+    }
+    edge = edge.min(duty[0] - 1e-3);
+    let mut dz = vec![edge];
+    dz.extend(&duty);
+    let mut sp = vec![0.0];
+    sp.extend(&rpm);
+    let mut cu_a = vec![0.0];
+    cu_a.extend(&cur);
+    let mut th_n = vec![0.0];
+    th_n.extend(thrust.iter().map(|v| v.max(0.0)));
+    let curve = MotorCurve {
+        duty_pct: dz,
+        speed_rpm: sp,
+        current_a: cu_a,
+        thrust_n: th_n,
+        k_thrust_n_s2: k,
+    };
+    curve.validate().map_err(|e| IdentifyError::Fit {
+        path: path.into(),
+        reason: e.to_string(),
+    })?;
+    Ok(MotorFit {
+        curve,
+        rms_n: (sq / thrust.len() as f64).sqrt(),
+        worst_n: worst,
+        rows_used: thrust.len(),
+    })
+}
+
+/// Measured masses and lengths of SPEC §2 (Tables 2.1, 2.3, 2.6).
+fn measured(name: &str) -> Param {
+    let m = Provenance::Measured;
+    match name {
+        "l_m" => Param::new(0.266, "m", m, "Table 2.1"),
+        "l_t" => Param::new(0.242, "m", m, "Table 2.1"),
+        "l_c" => Param::new(0.203, "m", m, "Table 2.1"),
+        "m_mb" => Param::new(0.155, "kg", m, "Table 2.1"),
+        "m_tb" => Param::new(0.145, "kg", m, "Table 2.1"),
+        "m_cb" => Param::new(0.080, "kg", m, "Table 2.1"),
+        _ => Param::new(
+            0.0731,
+            "kg",
+            m,
+            "Tables 2.3, 2.6: two motors (31.7 g) + two props (4.85 g)",
+        ),
+    }
+}
+
+/// Assumed pitch-unit holder mass [kg]: not weighed in the thesis; one of m_ms/m_ts must be
+/// assumed because the static data fix only A l_t − B l_m.
+pub const ASSUMED_M_MS_KG: f64 = 0.010;
+
+/// Run the identification on a thrust table and a static pitch table.
+pub fn identify(thrust_path: &Path, static_path: &Path) -> Result<Identification, IdentifyError> {
+    let thrust = Table::read(
+        thrust_path,
+        &["pwm_up_pct", "pwm_down_pct", "force_n", "rpm", "current_a"],
+    )?;
+    let stat = Table::read(static_path, &["pwm_up_pct", "pwm_down_pct", "pitch_deg"])?;
+    identify_tables(&thrust, thrust_path, &stat, static_path)
+}
+
+/// Identification on tables already read.
+pub fn identify_tables(
+    thrust: &Table,
+    thrust_path: &Path,
+    stat: &Table,
+    static_path: &Path,
+) -> Result<Identification, IdentifyError> {
+    let sweeps = split_sweeps(thrust, thrust_path)?;
+    let up_sweep = sweeps
+        .iter()
+        .find(|s| s.up)
+        .ok_or_else(|| IdentifyError::Fit {
+            path: thrust_path.into(),
+            reason: "no up-motor sweep (rows with pwm_up_pct rising, pwm_down_pct fixed)".into(),
+        })?;
+    let down_sweep = sweeps
+        .iter()
+        .find(|s| !s.up)
+        .ok_or_else(|| IdentifyError::Fit {
+            path: thrust_path.into(),
+            reason: "no down-motor sweep (rows with pwm_down_pct rising, pwm_up_pct fixed)".into(),
+        })?;
+    // The down motor is off during the up sweep (its duty is ≤ 50 %); fit the up motor first,
+    // then use its measured idle thrust to correct the down sweep.
+    let up = fit_motor(thrust, up_sweep, |_| 0.0, thrust_path)?;
+    let (cu, cf) = (thrust.col("pwm_up_pct"), thrust.col("force_n"));
+    let up_measured: Vec<(f64, f64)> = up_sweep
+        .rows
+        .iter()
+        .map(|&r| (thrust.rows[r][cu], -thrust.rows[r][cf]))
+        .collect();
+    let up_idle = |d: f64| -> f64 {
+        up_measured
+            .iter()
+            .find(|(u, _)| (*u - d).abs() < 1e-9)
+            .map(|(_, t)| *t)
+            .unwrap_or_else(|| up.curve.steady_thrust_n(d))
+    };
+    let down = fit_motor(thrust, down_sweep, up_idle, thrust_path)?;
+
+    // Static moment balance per row of Table 3.4: l_m U + a cos θ + b sin θ + c θ = 0.
+    let l_m = measured("l_m").value;
+    let (su, sd, sp) = (
+        stat.col("pwm_up_pct"),
+        stat.col("pwm_down_pct"),
+        stat.col("pitch_deg"),
+    );
+    let mut excluded = Vec::new();
+    let mut reasons = Vec::new();
+    for i in 1..stat.rows.len() {
+        let (r, p) = (&stat.rows[i], &stat.rows[i - 1]);
+        if r[su] == p[su] && r[sd] == p[sd] && (r[sp] - p[sp]).abs() > 1.0 {
+            excluded.push(i + 1);
+            reasons.push(format!(
+                "row {} (line {}) repeats the duties of the row before ({} %, {} %) with another angle ({}° vs {}°): its true duty is unknown",
+                i + 1,
+                stat.lines[i],
+                r[su],
+                r[sd],
+                r[sp],
+                p[sp]
+            ));
+        }
+    }
+    let net_u =
+        |row: &Vec<f64>| down.curve.steady_thrust_n(row[sd]) - up.curve.steady_thrust_n(row[su]);
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vector3::zeros();
+    for (i, row) in stat.rows.iter().enumerate() {
+        if excluded.contains(&(i + 1)) {
+            continue;
+        }
+        let th = deg_to_rad(row[sp]);
+        let phi = Vector3::new(th.cos(), th.sin(), th);
+        ata += phi * phi.transpose();
+        atb += phi * (-l_m * net_u(row));
+    }
+    let coef = ata.lu().solve(&atb).ok_or_else(|| IdentifyError::Fit {
+        path: static_path.into(),
+        reason: "static rows do not determine the gravity/cable coefficients (singular normal equations)".into(),
+    })?;
+    let (a, b, c) = (coef[0], coef[1], coef[2]);
+    // Angle residual: solve the fitted balance for θ near the measured angle.
+    let h = |th: f64, u: f64| l_m * u + a * th.cos() + b * th.sin() + c * th;
+    let mut resid = Vec::with_capacity(stat.rows.len());
+    let (mut sq, mut n_used, mut worst, mut worst_row) = (0.0, 0usize, 0.0f64, 0usize);
+    for (i, row) in stat.rows.iter().enumerate() {
+        if excluded.contains(&(i + 1)) {
+            resid.push(0.0);
+            continue;
+        }
+        let u = net_u(row);
+        let th_meas = deg_to_rad(row[sp]);
+        let th_model = solve_balance(|t| h(t, u), th_meas);
+        let e = rad_to_deg(th_model - th_meas);
+        resid.push(e);
+        sq += e * e;
+        n_used += 1;
+        if e.abs() > worst.abs() {
+            worst = e;
+            worst_row = i + 1;
+        }
+    }
+    let g = 9.81;
+    let l_t = measured("l_t").value;
+    let l_c = measured("l_c").value;
+    // a = g(A l_t − B l_m), −b = g C l_c (SPEC §2).
+    let c_lump = -b / (g * l_c);
+    let m_cm = c_lump - measured("m_cb").value / 2.0;
+    let b_lump = measured("m_mb").value / 2.0 + measured("m_mm").value + ASSUMED_M_MS_KG;
+    let a_lump = (a / g + b_lump * l_m) / l_t;
+    let m_ts = a_lump - measured("m_tb").value / 2.0 - measured("m_tm").value;
+    if m_cm < 0.0 || m_ts < 0.0 {
+        return Err(IdentifyError::Fit {
+            path: static_path.into(),
+            reason: format!("fitted coefficients imply a negative mass (m_cm = {m_cm:.4} kg, m_ts = {m_ts:.4} kg)"),
+        });
+    }
+    let fitted = Provenance::Fitted;
+    let assumed = Provenance::Assumed;
+    let mp = |fit: &MotorFit, prov: Provenance, src: String| MotorParams {
+        provenance: prov,
+        source: src,
+        duty_pct: fit.curve.duty_pct.clone(),
+        speed_rpm: fit.curve.speed_rpm.clone(),
+        current_a: fit.curve.current_a.clone(),
+        thrust_n: fit.curve.thrust_n.clone(),
+        k_thrust_n_s2: fit.curve.k_thrust_n_s2,
+        c_t: fit.curve.c_t(RHO_KG_M3, PROP_RADIUS_M),
+    };
+    let tname = file_name(thrust_path);
+    let sname = file_name(static_path);
+    let params = ParamSet {
+        name: format!("identified from {tname} and {sname}"),
+        l_m: measured("l_m"),
+        l_t: measured("l_t"),
+        l_c: measured("l_c"),
+        m_mb: measured("m_mb"),
+        m_tb: measured("m_tb"),
+        m_cb: measured("m_cb"),
+        m_mm: measured("m_mm"),
+        m_tm: measured("m_tm"),
+        m_ms: Param::new(
+            ASSUMED_M_MS_KG,
+            "kg",
+            assumed,
+            "not weighed; one holder mass must be assumed (static data fix only A l_t − B l_m)",
+        ),
+        m_ts: Param::new(
+            m_ts,
+            "kg",
+            fitted,
+            "from the fitted cos θ coefficient g(A l_t − B l_m) with m_ms assumed",
+        ),
+        m_cm: Param::new(
+            m_cm,
+            "kg",
+            fitted,
+            "from the fitted sin θ coefficient g C l_c",
+        ),
+        g: Param::new(g, "m/s^2", Provenance::Measured, "SPEC §2"),
+        k_p: Param::new(
+            0.012,
+            "N*m*s/rad",
+            assumed,
+            "chosen so step responses keep the thesis pattern (SPEC §9); docs/decisions.md",
+        ),
+        k_y: Param::new(
+            0.010,
+            "N*m*s/rad",
+            assumed,
+            "chosen so yaw is slower than pitch (SPEC §9); docs/decisions.md",
+        ),
+        k_c_theta: Param::new(-c, "N*m/rad", fitted, "linear cable term of the static fit"),
+        theta_c0: Param::new(0.0, "rad", assumed, "cable rest angle: level beam"),
+        k_c_psi: Param::new(
+            0.002,
+            "N*m/rad",
+            assumed,
+            "soft yaw cable spring (SPEC §2 default ±180° soft range)",
+        ),
+        theta_max: Param::new(
+            deg_to_rad(85.0),
+            "rad",
+            Provenance::Measured,
+            "pitch stops at ±85° (SPEC §2)",
+        ),
+        tau_m: Param::new(
+            0.05,
+            "s",
+            assumed,
+            "thesis identified it but printed no number (SPEC §2)",
+        ),
+        yaw_reaction: Param::new(
+            0.0,
+            "N*m/N",
+            assumed,
+            "rotor reaction coupling, off by default (SPEC §3)",
+        ),
+        rho: Param::new(RHO_KG_M3, "kg/m^3", assumed, "SPEC §3"),
+        prop_radius: Param::new(
+            PROP_RADIUS_M,
+            "m",
+            Provenance::Measured,
+            "5 inch propellers (SPEC §3)",
+        ),
+        motors: PerMotor {
+            down: mp(
+                &down,
+                fitted,
+                format!("{tname}: down-motor sweep, idle up-motor thrust added back"),
+            ),
+            up: mp(&up, fitted, format!("{tname}: up-motor sweep")),
+            left: mp(
+                &up,
+                assumed,
+                "never measured: assumed equal to the up motor".into(),
+            ),
+            right: mp(
+                &up,
+                assumed,
+                "never measured: assumed equal to the up motor".into(),
+            ),
+        },
+        identification: Some(IdentificationReport {
+            thrust_table: tname,
+            static_table: sname,
+            gravity_cos_nm: a,
+            gravity_sin_nm: b,
+            cable_linear_nm_per_rad: c,
+            angle_residual_rms_deg: (sq / n_used.max(1) as f64).sqrt(),
+            angle_residual_worst_deg: worst,
+            angle_residual_worst_row: worst_row,
+            angle_residual_deg: resid,
+            excluded_rows: excluded,
+            excluded_reason: reasons,
+        }),
+    };
+    Ok(Identification { params, up, down })
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+/// Root of a static balance h(θ) = 0 nearest to `guess` within the ±85° range (bracketing
+/// scan then bisection); returns the guess when no root exists.
+pub fn solve_balance(h: impl Fn(f64) -> f64, guess: f64) -> f64 {
+    let lim = deg_to_rad(89.0);
+    let step = deg_to_rad(0.25);
+    let mut best: Option<f64> = None;
+    let mut t = -lim;
+    let mut ht = h(t);
+    while t < lim {
+        let t2 = (t + step).min(lim);
+        let h2 = h(t2);
+        if ht == 0.0 || ht.signum() != h2.signum() {
+            let (mut lo, mut hi, mut hlo) = (t, t2, ht);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                let hm = h(mid);
+                if hm.signum() == hlo.signum() && hm != 0.0 {
+                    lo = mid;
+                    hlo = hm;
+                } else {
+                    hi = mid;
+                }
+            }
+            let root = 0.5 * (lo + hi);
+            if best.is_none_or(|b| (root - guess).abs() < (b - guess).abs()) {
+                best = Some(root);
+            }
+        }
+        t = t2;
+        ht = h2;
+    }
+    best.unwrap_or(guess)
+}
+
+/// Human-readable report of a fit (what `dtras identify` prints).
+pub fn report(id: &Identification) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "Thrust curves (T = k_T ω², eq. 3.26):");
+    for (name, f) in [("up", &id.up), ("down", &id.down)] {
+        let _ = writeln!(
+            s,
+            "  {name:>4}: k_T = {:.6e} N/(rad/s)^2, C_T = {:.5}, dead zone {:.2} %, rows {}, RMS {:.4} N, worst {:+.4} N (line {})",
+            f.curve.k_thrust_n_s2,
+            f.curve.c_t(RHO_KG_M3, PROP_RADIUS_M),
+            f.curve.dead_zone_pct(),
+            f.rows_used,
+            f.rms_n,
+            f.worst_n.0,
+            f.worst_n.1
+        );
+    }
+    if let Some(r) = &id.params.identification {
+        let _ = writeln!(s, "Static balance l_m U + a cos θ + b sin θ + c θ = 0:");
+        let _ = writeln!(
+            s,
+            "  a = {:+.6} N*m, b = {:+.6} N*m, c = {:+.6} N*m/rad",
+            r.gravity_cos_nm, r.gravity_sin_nm, r.cable_linear_nm_per_rad
+        );
+        let _ = writeln!(
+            s,
+            "  angle residual: RMS {:.3} deg, worst {:+.3} deg (row {})",
+            r.angle_residual_rms_deg, r.angle_residual_worst_deg, r.angle_residual_worst_row
+        );
+        for why in &r.excluded_reason {
+            let _ = writeln!(s, "  excluded: {why}");
+        }
+    }
+    let p = &id.params;
+    let _ = writeln!(s, "Masses consistent with the fit: m_cm = {:.4} kg (fitted), m_ts = {:.4} kg (fitted), m_ms = {:.4} kg (assumed)", p.m_cm.value, p.m_ts.value, p.m_ms.value);
+    s
+}

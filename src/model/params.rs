@@ -1,0 +1,346 @@
+//! Parameter files: every physical value with its unit and provenance (measured, fitted,
+//! assumed). The TOML layout is what `dtras identify` writes and `assets/params/default.toml`
+//! holds.
+
+use crate::propulsion::{MotorCurve, PerMotor, Propulsion};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Where a parameter value comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Provenance {
+    /// Measured on the rig (a thesis table).
+    Measured,
+    /// Fitted by `dtras identify` from measured data.
+    Fitted,
+    /// Chosen by us: not measured, not identifiable from the data we have.
+    Assumed,
+}
+
+/// One scalar parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Param {
+    /// Value in `unit`.
+    pub value: f64,
+    /// SI unit of `value`.
+    pub unit: String,
+    /// Measured, fitted or assumed.
+    pub provenance: Provenance,
+    /// Where it comes from (table, equation, reasoning).
+    pub source: String,
+}
+
+impl Param {
+    /// A new parameter.
+    pub fn new(value: f64, unit: &str, provenance: Provenance, source: &str) -> Self {
+        Self {
+            value,
+            unit: unit.into(),
+            provenance,
+            source: source.into(),
+        }
+    }
+}
+
+/// The static curve of one motor with its provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParams {
+    /// Measured, fitted or assumed.
+    pub provenance: Provenance,
+    /// Where it comes from.
+    pub source: String,
+    /// Duty points [%]; the first is the dead-zone edge (speed 0).
+    pub duty_pct: Vec<f64>,
+    /// Steady speed [rpm] at each duty point.
+    pub speed_rpm: Vec<f64>,
+    /// Current draw at 12 V [A] at each duty point.
+    pub current_a: Vec<f64>,
+    /// Measured steady thrust [N] at each duty point.
+    pub thrust_n: Vec<f64>,
+    /// Thrust coefficient k_T = C_T ρ A R² [N/(rad/s)²] (eq. 3.26), fitted.
+    pub k_thrust_n_s2: f64,
+    /// The dimensionless C_T of eq. 3.26 for ρ = 1.225 kg/m³ and R = 2.5" (informational).
+    pub c_t: f64,
+}
+
+impl MotorParams {
+    /// The curve used by the propulsion model.
+    pub fn curve(&self) -> MotorCurve {
+        MotorCurve {
+            duty_pct: self.duty_pct.clone(),
+            speed_rpm: self.speed_rpm.clone(),
+            current_a: self.current_a.clone(),
+            thrust_n: self.thrust_n.clone(),
+            k_thrust_n_s2: self.k_thrust_n_s2,
+        }
+    }
+}
+
+/// Summary of the identification that produced this set (informational, written by identify).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentificationReport {
+    /// Thrust table the curves were fitted from.
+    pub thrust_table: String,
+    /// Static pitch table the gravity/cable terms were fitted from.
+    pub static_table: String,
+    /// Fitted cos θ coefficient of the static moment g(A l_t − B l_m) [N·m].
+    pub gravity_cos_nm: f64,
+    /// Fitted sin θ coefficient −g C l_c [N·m].
+    pub gravity_sin_nm: f64,
+    /// Fitted linear cable term −k_cθ [N·m/rad].
+    pub cable_linear_nm_per_rad: f64,
+    /// RMS of the angle residual over the rows used [deg].
+    pub angle_residual_rms_deg: f64,
+    /// Worst absolute angle residual [deg].
+    pub angle_residual_worst_deg: f64,
+    /// Data row (1-based, header not counted) of the worst residual.
+    pub angle_residual_worst_row: usize,
+    /// Per-row angle residual, model − measured [deg], in file order; excluded rows are NaN-free: they are listed in `excluded_rows` and hold 0.
+    pub angle_residual_deg: Vec<f64>,
+    /// Rows (1-based) left out of the fit, with the reason in `excluded_reason`.
+    pub excluded_rows: Vec<usize>,
+    /// Why each excluded row was left out.
+    pub excluded_reason: Vec<String>,
+}
+
+/// A full parameter set (SPEC §2 table + propulsion §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSet {
+    /// Human-readable name.
+    pub name: String,
+    /// Main beam length l_m [m].
+    pub l_m: Param,
+    /// Tail beam length l_t [m].
+    pub l_t: Param,
+    /// Counterweight beam length l_c [m].
+    pub l_c: Param,
+    /// Main beam mass m_mb [kg].
+    pub m_mb: Param,
+    /// Tail beam mass m_tb [kg].
+    pub m_tb: Param,
+    /// Counterweight beam mass m_cb [kg].
+    pub m_cb: Param,
+    /// Pitch motor unit mass (two motors + props) m_mm [kg].
+    pub m_mm: Param,
+    /// Yaw motor unit mass m_tm [kg].
+    pub m_tm: Param,
+    /// Pitch unit holder mass m_ms [kg].
+    pub m_ms: Param,
+    /// Yaw unit holder mass m_ts [kg].
+    pub m_ts: Param,
+    /// Counterweight mass m_cm [kg].
+    pub m_cm: Param,
+    /// Gravitational acceleration g [m/s²].
+    pub g: Param,
+    /// Pitch viscous friction k_p [N·m·s/rad].
+    pub k_p: Param,
+    /// Yaw viscous friction k_y [N·m·s/rad].
+    pub k_y: Param,
+    /// Pitch cable stiffness k_cθ [N·m/rad].
+    pub k_c_theta: Param,
+    /// Pitch cable rest angle θ_c0 [rad].
+    pub theta_c0: Param,
+    /// Yaw cable stiffness k_cψ [N·m/rad].
+    pub k_c_psi: Param,
+    /// Pitch mechanical stop |θ| ≤ θ_max [rad].
+    pub theta_max: Param,
+    /// Motor speed time constant τ_m [s].
+    pub tau_m: Param,
+    /// Rotor reaction torque of the pitch motors on yaw per newton of net pitch thrust [N·m/N] (0 = off).
+    pub yaw_reaction: Param,
+    /// Air density ρ [kg/m³].
+    pub rho: Param,
+    /// Propeller radius R [m].
+    pub prop_radius: Param,
+    /// Motor curves.
+    pub motors: PerMotor<MotorParams>,
+    /// How the fitted values were obtained.
+    pub identification: Option<IdentificationReport>,
+}
+
+/// Errors loading or validating a parameter file.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamError {
+    /// The file could not be read.
+    #[error("cannot read parameter file {path}: {source}")]
+    Io {
+        /// File path.
+        path: PathBuf,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or a field is missing, unknown or of the wrong type.
+    #[error("{path}:{line}: field `{field}`: {reason}")]
+    Invalid {
+        /// File path.
+        path: PathBuf,
+        /// 1-based line (0 when unknown).
+        line: usize,
+        /// Dotted field path.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl ParamSet {
+    /// Load and validate a parameter file.
+    pub fn load(path: &Path) -> Result<Self, ParamError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ParamError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parse and validate TOML text (`path` is used in error messages).
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ParamError> {
+        let p: ParamSet = toml::from_str(text).map_err(|e| {
+            let (line, field) = crate::scenario::locate_toml_error(text, &e);
+            ParamError::Invalid {
+                path: path.into(),
+                line,
+                field,
+                reason: e.message().to_string(),
+            }
+        })?;
+        p.validate()
+            .map_err(|(field, reason)| ParamError::Invalid {
+                path: path.into(),
+                line: crate::scenario::line_of_key(text, &field),
+                field,
+                reason,
+            })?;
+        Ok(p)
+    }
+
+    /// Serialise to TOML (the format identify writes).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# serialisation failed: {e}\n"))
+    }
+
+    /// The scalar parameters by name, in file order.
+    pub fn scalars(&self) -> Vec<(&'static str, &Param)> {
+        vec![
+            ("l_m", &self.l_m),
+            ("l_t", &self.l_t),
+            ("l_c", &self.l_c),
+            ("m_mb", &self.m_mb),
+            ("m_tb", &self.m_tb),
+            ("m_cb", &self.m_cb),
+            ("m_mm", &self.m_mm),
+            ("m_tm", &self.m_tm),
+            ("m_ms", &self.m_ms),
+            ("m_ts", &self.m_ts),
+            ("m_cm", &self.m_cm),
+            ("g", &self.g),
+            ("k_p", &self.k_p),
+            ("k_y", &self.k_y),
+            ("k_c_theta", &self.k_c_theta),
+            ("theta_c0", &self.theta_c0),
+            ("k_c_psi", &self.k_c_psi),
+            ("theta_max", &self.theta_max),
+            ("tau_m", &self.tau_m),
+            ("yaw_reaction", &self.yaw_reaction),
+            ("rho", &self.rho),
+            ("prop_radius", &self.prop_radius),
+        ]
+    }
+
+    /// Mutable access to a scalar parameter by name (for sweeps and the UI).
+    pub fn scalar_mut(&mut self, name: &str) -> Option<&mut Param> {
+        Some(match name {
+            "l_m" => &mut self.l_m,
+            "l_t" => &mut self.l_t,
+            "l_c" => &mut self.l_c,
+            "m_mb" => &mut self.m_mb,
+            "m_tb" => &mut self.m_tb,
+            "m_cb" => &mut self.m_cb,
+            "m_mm" => &mut self.m_mm,
+            "m_tm" => &mut self.m_tm,
+            "m_ms" => &mut self.m_ms,
+            "m_ts" => &mut self.m_ts,
+            "m_cm" => &mut self.m_cm,
+            "g" => &mut self.g,
+            "k_p" => &mut self.k_p,
+            "k_y" => &mut self.k_y,
+            "k_c_theta" => &mut self.k_c_theta,
+            "theta_c0" => &mut self.theta_c0,
+            "k_c_psi" => &mut self.k_c_psi,
+            "theta_max" => &mut self.theta_max,
+            "tau_m" => &mut self.tau_m,
+            "yaw_reaction" => &mut self.yaw_reaction,
+            "rho" => &mut self.rho,
+            "prop_radius" => &mut self.prop_radius,
+            _ => return None,
+        })
+    }
+
+    /// Check every value: finite, positive where physics needs it. Returns (field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (name, p) in self.scalars() {
+            if !p.value.is_finite() {
+                return Err((
+                    format!("{name}.value"),
+                    format!("must be a finite number, got {}", p.value),
+                ));
+            }
+            let nonneg = !matches!(name, "theta_c0" | "yaw_reaction" | "k_c_theta" | "k_c_psi");
+            if nonneg && p.value < 0.0 {
+                return Err((
+                    format!("{name}.value"),
+                    format!("must be ≥ 0, got {}", p.value),
+                ));
+            }
+            let positive = matches!(
+                name,
+                "l_m" | "l_t" | "tau_m" | "theta_max" | "rho" | "prop_radius"
+            );
+            if positive && p.value <= 0.0 {
+                return Err((
+                    format!("{name}.value"),
+                    format!("must be > 0, got {}", p.value),
+                ));
+            }
+        }
+        if self.theta_max.value > std::f64::consts::FRAC_PI_2 {
+            return Err(("theta_max.value".into(), "must be ≤ π/2 rad".into()));
+        }
+        for (name, m) in [
+            ("down", &self.motors.down),
+            ("up", &self.motors.up),
+            ("left", &self.motors.left),
+            ("right", &self.motors.right),
+        ] {
+            m.curve()
+                .validate()
+                .map_err(|e| (format!("motors.{name}"), e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// The propulsion model of this set.
+    pub fn propulsion(&self) -> Propulsion {
+        Propulsion {
+            curves: self.motors.clone().map_ref(|m| m.curve()),
+            tau_m_s: self.tau_m.value,
+        }
+    }
+}
+
+impl<T> crate::propulsion::PerMotor<T> {
+    /// Apply `f` to a reference of every motor's value.
+    pub fn map_ref<U>(&self, mut f: impl FnMut(&T) -> U) -> PerMotor<U> {
+        PerMotor {
+            down: f(&self.down),
+            up: f(&self.up),
+            left: f(&self.left),
+            right: f(&self.right),
+        }
+    }
+}

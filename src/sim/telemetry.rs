@@ -1,0 +1,193 @@
+//! Telemetry: one [`LoopRecord`] per control tick, and its CSV form (the raw-sensor log
+//! format that `dtras sim` writes and `dtras replay` reads; see docs/telemetry-format.md).
+
+use crate::estimation::Estimate;
+use crate::model::RigState;
+use crate::propulsion::{MotorDuties, PerMotor};
+use crate::sensors::{EncoderReading, ImuSample};
+use crate::trajectory::Reference;
+use crate::units::rad_to_deg;
+use std::io::Write;
+
+/// Everything that happened in one control tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopRecord {
+    /// Time [s].
+    pub t_s: f64,
+    /// Reference.
+    pub reference: Reference,
+    /// True state (simulation; on hardware the encoder-derived state).
+    pub truth: RigState,
+    /// True angular accelerations [rad/s²].
+    pub truth_accel_rad_s2: [f64; 2],
+    /// Latest raw IMU sample.
+    pub imu: ImuSample,
+    /// Whether `imu` arrived in this tick.
+    pub imu_fresh: bool,
+    /// Encoder counts.
+    pub encoders: EncoderReading,
+    /// Estimate.
+    pub estimate: Estimate,
+    /// Duties applied from this tick on [%].
+    pub duties: MotorDuties,
+    /// Thrusts [N].
+    pub thrust_n: PerMotor<f64>,
+    /// Motor speeds [rpm].
+    pub motor_rpm: PerMotor<f64>,
+    /// Motor currents [A].
+    pub current_a: PerMotor<f64>,
+    /// Motors armed.
+    pub armed: bool,
+}
+
+/// CSV column names, each with its unit.
+pub const CSV_COLUMNS: &[&str] = &[
+    "t_s",
+    "ref_theta_deg",
+    "ref_theta_rate_dps",
+    "ref_psi_deg",
+    "ref_psi_rate_dps",
+    "theta_deg",
+    "theta_rate_dps",
+    "psi_deg",
+    "psi_rate_dps",
+    "theta_accel_dps2",
+    "psi_accel_dps2",
+    "imu_fresh",
+    "gyro_x_dps",
+    "gyro_y_dps",
+    "gyro_z_dps",
+    "accel_x_mps2",
+    "accel_y_mps2",
+    "accel_z_mps2",
+    "mag_x_ut",
+    "mag_y_ut",
+    "mag_z_ut",
+    "enc_pitch_counts",
+    "enc_yaw_counts",
+    "est_theta_deg",
+    "est_theta_rate_dps",
+    "est_psi_deg",
+    "est_psi_rate_dps",
+    "est_theta_std_deg",
+    "est_theta_rate_std_dps",
+    "est_psi_std_deg",
+    "est_psi_rate_std_dps",
+    "est_theta_accel_dps2",
+    "est_psi_accel_dps2",
+    "est_rejected_count",
+    "duty_down_pct",
+    "duty_up_pct",
+    "duty_left_pct",
+    "duty_right_pct",
+    "thrust_down_n",
+    "thrust_up_n",
+    "thrust_left_n",
+    "thrust_right_n",
+    "speed_down_rpm",
+    "speed_up_rpm",
+    "speed_left_rpm",
+    "speed_right_rpm",
+    "current_down_a",
+    "current_up_a",
+    "current_left_a",
+    "current_right_a",
+    "armed",
+];
+
+impl LoopRecord {
+    /// Write this record as one CSV line (shortest round-trip float formatting, so raw IMU
+    /// values read back bit for bit).
+    pub fn write_csv<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+        let r = &self.reference;
+        let x = &self.truth;
+        let e = &self.estimate;
+        let d = |v: f64| rad_to_deg(v);
+        write!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.t_s,
+            d(r.theta_rad),
+            d(r.theta_rate_rad_s),
+            d(r.psi_rad),
+            d(r.psi_rate_rad_s),
+            d(x.theta_rad),
+            d(x.theta_rate_rad_s),
+            d(x.psi_rad),
+            d(x.psi_rate_rad_s),
+            d(self.truth_accel_rad_s2[0]),
+            d(self.truth_accel_rad_s2[1]),
+            self.imu_fresh as u8
+        )?;
+        for v in self
+            .imu
+            .gyro_dps
+            .iter()
+            .chain(&self.imu.accel_mps2)
+            .chain(&self.imu.mag_ut)
+        {
+            write!(w, ",{v}")?;
+        }
+        write!(
+            w,
+            ",{},{}",
+            self.encoders.pitch_counts, self.encoders.yaw_counts
+        )?;
+        let s = &e.state;
+        write!(
+            w,
+            ",{},{},{},{}",
+            d(s.theta_rad),
+            d(s.theta_rate_rad_s),
+            d(s.psi_rad),
+            d(s.psi_rate_rad_s)
+        )?;
+        for v in e.std_dev {
+            write!(w, ",{}", d(v))?;
+        }
+        write!(
+            w,
+            ",{},{},{}",
+            d(e.accel_rad_s2[0]),
+            d(e.accel_rad_s2[1]),
+            e.rejected_count
+        )?;
+        for arr in [
+            self.duties.to_array(),
+            self.thrust_n.to_array(),
+            self.motor_rpm.to_array(),
+            self.current_a.to_array(),
+        ] {
+            for v in arr {
+                write!(w, ",{v}")?;
+            }
+        }
+        writeln!(w, ",{}", self.armed as u8)
+    }
+}
+
+/// Writes telemetry CSV incrementally.
+pub struct TelemetryWriter<W: Write> {
+    out: W,
+}
+
+impl<W: Write> TelemetryWriter<W> {
+    /// Start a CSV (writes the header).
+    pub fn new(mut out: W) -> std::io::Result<Self> {
+        writeln!(out, "{}", CSV_COLUMNS.join(","))?;
+        Ok(Self { out })
+    }
+    /// Append one record.
+    pub fn write(&mut self, r: &LoopRecord) -> std::io::Result<()> {
+        r.write_csv(&mut self.out)
+    }
+    /// Flush buffered rows.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+    /// Finish and return the writer.
+    pub fn into_inner(mut self) -> std::io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}

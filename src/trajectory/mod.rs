@@ -1,0 +1,449 @@
+//! References (value and rate) and disturbances as functions of time (SPEC §7).
+//!
+//! Scenario files give angles in degrees (the thesis's units); everything here returns SI.
+//! Must not: feed back on the plant state (except hold-and-release, which the runner applies).
+
+use crate::units::deg_to_rad;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Reference for both axes at one instant (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    /// θ_r [rad].
+    pub theta_rad: f64,
+    /// θ̇_r [rad/s].
+    pub theta_rate_rad_s: f64,
+    /// ψ_r [rad].
+    pub psi_rad: f64,
+    /// ψ̇_r [rad/s].
+    pub psi_rate_rad_s: f64,
+}
+
+/// One axis's trajectory (angles in degrees, times in seconds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Trajectory {
+    /// Constant value.
+    Constant {
+        /// Value [deg].
+        value_deg: f64,
+    },
+    /// A step from `initial_deg` to `final_deg` at `at_s`.
+    Step {
+        /// Value before the step [deg].
+        #[serde(default)]
+        initial_deg: f64,
+        /// Value after the step [deg].
+        final_deg: f64,
+        /// Step time [s].
+        #[serde(default)]
+        at_s: f64,
+    },
+    /// Variable step sequence: from each `times_s[i]` on, the value is `values_deg[i]`
+    /// (before the first time: `initial_deg`).
+    VariableStep {
+        /// Value before the first step [deg].
+        #[serde(default)]
+        initial_deg: f64,
+        /// Step times [s], increasing.
+        times_s: Vec<f64>,
+        /// Values [deg], one per time.
+        values_deg: Vec<f64>,
+    },
+    /// offset + amplitude · sin(ω t + phase).
+    Sine {
+        /// Amplitude [deg].
+        amplitude_deg: f64,
+        /// Angular frequency ω [rad/s] (thesis: 2π/5 and π/4).
+        omega_rad_s: f64,
+        /// Offset [deg].
+        #[serde(default)]
+        offset_deg: f64,
+        /// Phase [rad].
+        #[serde(default)]
+        phase_rad: f64,
+    },
+    /// offset + amplitude · cos(ω t + phase).
+    Cosine {
+        /// Amplitude [deg].
+        amplitude_deg: f64,
+        /// Angular frequency ω [rad/s].
+        omega_rad_s: f64,
+        /// Offset [deg].
+        #[serde(default)]
+        offset_deg: f64,
+        /// Phase [rad].
+        #[serde(default)]
+        phase_rad: f64,
+    },
+    /// Piecewise-linear trajectory from a CSV with columns `t_s,value_deg` (loaded by the
+    /// scenario loader into `times_s`/`values_deg`).
+    Csv {
+        /// CSV path, relative to the scenario file.
+        file: PathBuf,
+        /// Loaded times [s].
+        #[serde(default, skip_serializing)]
+        times_s: Vec<f64>,
+        /// Loaded values [deg].
+        #[serde(default, skip_serializing)]
+        values_deg: Vec<f64>,
+    },
+}
+
+impl Default for Trajectory {
+    fn default() -> Self {
+        Trajectory::Constant { value_deg: 0.0 }
+    }
+}
+
+impl Trajectory {
+    /// Value [rad] and rate [rad/s] at time `t_s`.
+    pub fn eval(&self, t_s: f64) -> (f64, f64) {
+        match self {
+            Trajectory::Constant { value_deg } => (deg_to_rad(*value_deg), 0.0),
+            Trajectory::Step {
+                initial_deg,
+                final_deg,
+                at_s,
+            } => (
+                deg_to_rad(if t_s >= *at_s {
+                    *final_deg
+                } else {
+                    *initial_deg
+                }),
+                0.0,
+            ),
+            Trajectory::VariableStep {
+                initial_deg,
+                times_s,
+                values_deg,
+            } => {
+                let mut v = *initial_deg;
+                for (t, val) in times_s.iter().zip(values_deg) {
+                    if t_s >= *t {
+                        v = *val;
+                    } else {
+                        break;
+                    }
+                }
+                (deg_to_rad(v), 0.0)
+            }
+            Trajectory::Sine {
+                amplitude_deg,
+                omega_rad_s,
+                offset_deg,
+                phase_rad,
+            } => {
+                let a = omega_rad_s * t_s + phase_rad;
+                (
+                    deg_to_rad(offset_deg + amplitude_deg * a.sin()),
+                    deg_to_rad(amplitude_deg * omega_rad_s * a.cos()),
+                )
+            }
+            Trajectory::Cosine {
+                amplitude_deg,
+                omega_rad_s,
+                offset_deg,
+                phase_rad,
+            } => {
+                let a = omega_rad_s * t_s + phase_rad;
+                (
+                    deg_to_rad(offset_deg + amplitude_deg * a.cos()),
+                    -deg_to_rad(amplitude_deg * omega_rad_s * a.sin()),
+                )
+            }
+            Trajectory::Csv {
+                times_s,
+                values_deg,
+                ..
+            } => {
+                if times_s.is_empty() {
+                    return (0.0, 0.0);
+                }
+                if t_s <= times_s[0] {
+                    return (deg_to_rad(values_deg[0]), 0.0);
+                }
+                for i in 1..times_s.len() {
+                    if t_s < times_s[i] {
+                        let slope =
+                            (values_deg[i] - values_deg[i - 1]) / (times_s[i] - times_s[i - 1]);
+                        let v = values_deg[i - 1] + slope * (t_s - times_s[i - 1]);
+                        return (deg_to_rad(v), deg_to_rad(slope));
+                    }
+                }
+                (deg_to_rad(values_deg[values_deg.len() - 1]), 0.0)
+            }
+        }
+    }
+
+    /// Check numbers and shapes (returns field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let fin = |n: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err((n.to_string(), format!("must be a finite number, got {v}")))
+            }
+        };
+        match self {
+            Trajectory::Constant { value_deg } => fin("value_deg", *value_deg),
+            Trajectory::Step {
+                initial_deg,
+                final_deg,
+                at_s,
+            } => {
+                fin("initial_deg", *initial_deg)?;
+                fin("final_deg", *final_deg)?;
+                fin("at_s", *at_s)?;
+                if *at_s < 0.0 {
+                    return Err(("at_s".into(), "must be ≥ 0".into()));
+                }
+                Ok(())
+            }
+            Trajectory::VariableStep {
+                initial_deg,
+                times_s,
+                values_deg,
+            } => {
+                fin("initial_deg", *initial_deg)?;
+                check_series(times_s, values_deg)
+            }
+            Trajectory::Sine {
+                amplitude_deg,
+                omega_rad_s,
+                offset_deg,
+                phase_rad,
+            }
+            | Trajectory::Cosine {
+                amplitude_deg,
+                omega_rad_s,
+                offset_deg,
+                phase_rad,
+            } => {
+                fin("amplitude_deg", *amplitude_deg)?;
+                fin("omega_rad_s", *omega_rad_s)?;
+                fin("offset_deg", *offset_deg)?;
+                fin("phase_rad", *phase_rad)
+            }
+            Trajectory::Csv {
+                times_s,
+                values_deg,
+                ..
+            } => check_series(times_s, values_deg),
+        }
+    }
+
+    /// Times at which the reference steps (for step metrics), within [0, end].
+    pub fn step_times(&self, end_s: f64) -> Vec<f64> {
+        match self {
+            Trajectory::Step {
+                initial_deg,
+                final_deg,
+                at_s,
+            } if initial_deg != final_deg && *at_s <= end_s => vec![*at_s],
+            Trajectory::VariableStep { times_s, .. } => {
+                times_s.iter().copied().filter(|t| *t <= end_s).collect()
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Read a `t_s,value_deg` CSV trajectory; errors name file, line and column.
+    pub fn load_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), (usize, String, String)> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            (
+                0,
+                "file".to_string(),
+                format!("cannot read {}: {e}", path.display()),
+            )
+        })?;
+        let t = crate::model::identification::Table::parse(&text, path, &["t_s", "value_deg"])
+            .map_err(|e| match e {
+                crate::model::identification::IdentifyError::Invalid {
+                    line,
+                    field,
+                    reason,
+                    ..
+                } => (line, field, reason),
+                other => (0, "file".into(), other.to_string()),
+            })?;
+        let (ct, cv) = (t.col("t_s"), t.col("value_deg"));
+        let times: Vec<f64> = t.rows.iter().map(|r| r[ct]).collect();
+        let vals: Vec<f64> = t.rows.iter().map(|r| r[cv]).collect();
+        if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
+            return Err((
+                t.lines[i],
+                "t_s".into(),
+                "times must be strictly increasing".into(),
+            ));
+        }
+        Ok((times, vals))
+    }
+}
+
+fn check_series(times: &[f64], values: &[f64]) -> Result<(), (String, String)> {
+    if times.len() != values.len() {
+        return Err((
+            "values_deg".into(),
+            format!(
+                "needs one value per time ({} times, {} values)",
+                times.len(),
+                values.len()
+            ),
+        ));
+    }
+    if let Some(i) = times.iter().position(|v| !v.is_finite()) {
+        return Err((format!("times_s[{i}]"), "must be finite".into()));
+    }
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err((format!("values_deg[{i}]"), "must be finite".into()));
+    }
+    if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
+        return Err((
+            format!("times_s[{i}]"),
+            "times must be strictly increasing".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// A disturbance (SPEC §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Disturbance {
+    /// Torque impulse: `torque_nm` on `axis` during [start_s, start_s + duration_s).
+    Push {
+        /// Axis.
+        axis: Axis,
+        /// Start [s].
+        start_s: f64,
+        /// Duration [s].
+        duration_s: f64,
+        /// Torque [N·m] (+ raises the main beam / turns +ψ).
+        torque_nm: f64,
+    },
+    /// The rig is held at `angle_deg` on `axis` (rate 0) until `release_s`, then let go.
+    HoldRelease {
+        /// Axis.
+        axis: Axis,
+        /// Held angle [deg].
+        angle_deg: f64,
+        /// Release time [s].
+        release_s: f64,
+    },
+}
+
+/// Rig axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    /// θ.
+    Pitch,
+    /// ψ.
+    Yaw,
+}
+
+impl Disturbance {
+    /// Check numbers (returns field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let vals: Vec<(&str, f64)> = match self {
+            Disturbance::Push {
+                start_s,
+                duration_s,
+                torque_nm,
+                ..
+            } => {
+                vec![
+                    ("start_s", *start_s),
+                    ("duration_s", *duration_s),
+                    ("torque_nm", *torque_nm),
+                ]
+            }
+            Disturbance::HoldRelease {
+                angle_deg,
+                release_s,
+                ..
+            } => vec![("angle_deg", *angle_deg), ("release_s", *release_s)],
+        };
+        for (n, v) in vals {
+            if !v.is_finite() {
+                return Err((n.into(), format!("must be a finite number, got {v}")));
+            }
+        }
+        match self {
+            Disturbance::Push {
+                start_s,
+                duration_s,
+                ..
+            } if *start_s < 0.0 || *duration_s <= 0.0 => Err((
+                "duration_s".into(),
+                "start must be ≥ 0 and duration > 0".into(),
+            )),
+            Disturbance::HoldRelease { release_s, .. } if *release_s < 0.0 => {
+                Err(("release_s".into(), "must be ≥ 0".into()))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Torque [N·m] on (pitch, yaw) at time t.
+    pub fn torque_at(&self, t_s: f64) -> (f64, f64) {
+        match self {
+            Disturbance::Push {
+                axis,
+                start_s,
+                duration_s,
+                torque_nm,
+            } if t_s >= *start_s && t_s < start_s + duration_s => match axis {
+                Axis::Pitch => (*torque_nm, 0.0),
+                Axis::Yaw => (0.0, *torque_nm),
+            },
+            _ => (0.0, 0.0),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sine_rate_is_the_derivative_of_the_value() {
+        let tr = Trajectory::Sine {
+            amplitude_deg: 20.0,
+            omega_rad_s: std::f64::consts::PI / 4.0,
+            offset_deg: 5.0,
+            phase_rad: 0.3,
+        };
+        let h = 1e-6;
+        for t in [0.0, 1.3, 7.7] {
+            let (a, r) = tr.eval(t);
+            let (b, _) = tr.eval(t + h);
+            assert!(((b - a) / h - r).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn variable_step_holds_each_value_from_its_time() {
+        let tr = Trajectory::VariableStep {
+            initial_deg: 0.0,
+            times_s: vec![1.0, 3.0],
+            values_deg: vec![10.0, -5.0],
+        };
+        assert_eq!(tr.eval(0.5).0, 0.0);
+        assert_eq!(tr.eval(1.0).0, deg_to_rad(10.0));
+        assert_eq!(tr.eval(4.0).0, deg_to_rad(-5.0));
+        assert_eq!(tr.step_times(10.0), vec![1.0, 3.0]);
+    }
+
+    #[test]
+    fn variable_step_with_unsorted_times_is_refused() {
+        let tr = Trajectory::VariableStep {
+            initial_deg: 0.0,
+            times_s: vec![2.0, 1.0],
+            values_deg: vec![1.0, 2.0],
+        };
+        assert_eq!(tr.validate().unwrap_err().0, "times_s[1]");
+    }
+}
