@@ -24,3 +24,6 @@ pub mod sensors;
 pub mod sim;
 pub mod trajectory;
 pub mod units;
+
+#[cfg(feature = "app")]
+pub mod app;

@@ -11,8 +11,9 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "dtras", version, about, long_about = None)]
 pub struct Cli {
+    /// Without a subcommand the desktop app opens (feature `app`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -23,15 +24,40 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Open DTRAS Studio, the desktop app (the default without a subcommand).
+    App(AppArgs),
+}
+
+/// Arguments of `dtras app`.
+#[derive(clap::Args, Debug, Default)]
+struct AppArgs {
+    /// Scenario TOML to open (default: the built-in default scenario).
+    #[arg(long)]
+    scenario: Option<std::path::PathBuf>,
+}
+
+#[cfg(feature = "app")]
+fn run_app(a: AppArgs) -> anyhow::Result<()> {
+    dtras::app::run(dtras::app::AppOptions {
+        scenario: a.scenario,
+        ..Default::default()
+    })
+}
+
+#[cfg(not(feature = "app"))]
+fn run_app(_a: AppArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no desktop app (built without the `app` feature)")
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Sim(a) => sim::run(a),
-        Command::Identify(a) => identify::run(a),
-        Command::Params(a) => params::run(a),
+        Some(Command::Sim(a)) => sim::run(a),
+        Some(Command::Identify(a)) => identify::run(a),
+        Some(Command::Params(a)) => params::run(a),
+        Some(Command::App(a)) => run_app(a),
+        None => run_app(AppArgs::default()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

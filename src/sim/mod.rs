@@ -24,7 +24,7 @@ use crate::model::{Model, PlantState, RigState};
 use crate::propulsion::{MotorCommand, MotorDuties, PerMotor};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderConfig, ImuModel, ImuSample};
-use crate::trajectory::{Axis, Disturbance, Reference};
+use crate::trajectory::{Axis, Disturbance, Reference, Trajectory};
 use crate::units::deg_to_rad;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -38,6 +38,14 @@ pub enum SimError {
     /// The controller could not be built.
     #[error("controller: {0}")]
     Controller(#[from] ControlError),
+    /// A live command carried an invalid value (nothing was changed).
+    #[error("{field}: {reason}")]
+    InvalidCommand {
+        /// Which setting.
+        field: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// A live change applied between control ticks (from the app or a script).
@@ -73,6 +81,13 @@ pub enum SimCommand {
     EmergencyStop,
     /// Arm again after an emergency stop.
     Arm,
+    /// Replace one axis's reference trajectory (validated; angles in degrees as in files).
+    SetTrajectory {
+        /// Axis.
+        axis: Axis,
+        /// The new trajectory.
+        trajectory: Box<Trajectory>,
+    },
 }
 
 /// The running simulation.
@@ -236,6 +251,23 @@ impl Simulation {
                 self.motor_cmd = self.model.propulsion.command(&self.duties);
             }
             SimCommand::Arm => self.armed = true,
+            SimCommand::SetTrajectory { axis, trajectory } => {
+                let name = match axis {
+                    Axis::Pitch => "pitch",
+                    Axis::Yaw => "yaw",
+                };
+                trajectory
+                    .validate()
+                    .map_err(|(f, reason)| SimError::InvalidCommand {
+                        field: format!("trajectory.{name}.{f}"),
+                        reason,
+                    })?;
+                let slot = match axis {
+                    Axis::Pitch => &mut self.scenario.file.trajectory.pitch,
+                    Axis::Yaw => &mut self.scenario.file.trajectory.yaw,
+                };
+                *slot = *trajectory;
+            }
         }
         Ok(())
     }

@@ -1,0 +1,443 @@
+//! The live loop: a [`Simulation`] stepped in (scaled) real time on its own thread, with
+//! channels to and from the GUI.
+//!
+//! ```text
+//!   GUI ──LoopCommand (unbounded, try_recv between ticks)──▶ loop thread
+//!   GUI ◀──Telemetry (bounded sync_channel, try_send; full ⇒ skipped += 1)── loop thread
+//!   GUI ◀──LoopEvent (restarts, refused commands)── loop thread
+//!   export ◀──RunStore (Mutex, loop only try_locks; every record of the run)── loop thread
+//! ```
+//!
+//! Neither side ever waits for the other: the loop never blocks on a send or a lock (a
+//! record that cannot go to the GUI is counted as skipped; one that cannot go to the run
+//! store yet is kept and stored on a later tick), and the GUI only drains.
+//!
+//! The same [`LoopCore`] runs on the thread ([`Clock::RealTime`]) or in the caller
+//! ([`Clock::Manual`], for tests and benches: nothing moves until [`LoopHandle::advance_wall`]).
+//!
+//! Must not: do physics (the [`Simulation`] does), draw, or block.
+
+use crate::scenario::Scenario;
+use crate::sim::{LoopRecord, SimCommand, Simulation};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Default capacity of the telemetry channel [records] (10 s at 200 Hz and 1×).
+pub const TELEMETRY_CAPACITY: usize = 2048;
+
+/// Slowest and fastest run speed (multiples of real time).
+pub const SPEED_RANGE: std::ops::RangeInclusive<f64> = 0.1..=10.0;
+
+/// How far the loop may fall behind its wall-clock target before it gives up catching up [s].
+const MAX_LAG_S: f64 = 0.25;
+
+/// How the loop's clock advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Own thread, paced by the wall clock.
+    RealTime,
+    /// No thread: the caller advances a virtual wall clock ([`LoopHandle::advance_wall`]).
+    Manual,
+}
+
+/// A message from the GUI, applied between control ticks.
+#[derive(Debug, Clone)]
+pub enum LoopCommand {
+    /// A live change of the running simulation.
+    Sim(SimCommand),
+    /// Start a new run from this scenario (reset, load, parameter change). A scenario that
+    /// fails to build is refused and the running session continues.
+    Restart(Box<Scenario>),
+    /// Pause or resume.
+    SetPaused(bool),
+    /// Run speed (multiple of real time, clamped to [`SPEED_RANGE`]).
+    SetSpeed(f64),
+    /// Advance exactly one control tick (meant for when paused).
+    StepOnce,
+}
+
+/// One record and the run it belongs to.
+#[derive(Debug, Clone, Copy)]
+pub struct Telemetry {
+    /// Run number (increases on every restart).
+    pub run_id: u64,
+    /// The record.
+    pub record: LoopRecord,
+}
+
+/// Something the GUI should know about.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoopEvent {
+    /// A new run started.
+    Restarted {
+        /// Its number.
+        run_id: u64,
+    },
+    /// A command was refused (nothing changed).
+    Refused {
+        /// Why (with the setting's name).
+        reason: String,
+    },
+}
+
+/// Every record of the current run (the loop appends; export reads).
+#[derive(Debug, Default)]
+pub struct RunStore {
+    /// Run number the records belong to.
+    pub run_id: u64,
+    /// All records, in order.
+    pub records: Vec<LoopRecord>,
+}
+
+/// Loop state the GUI can read at any time without locking.
+#[derive(Debug, Default)]
+pub struct LoopShared {
+    sim_time_bits: AtomicU64,
+    speed_bits: AtomicU64,
+    paused: AtomicBool,
+    armed: AtomicBool,
+    skipped: AtomicU64,
+    lag_events: AtomicU64,
+    ticks: AtomicU64,
+    run_id: AtomicU64,
+    stop: AtomicBool,
+}
+
+impl LoopShared {
+    /// Simulation time of the next tick [s].
+    pub fn sim_time_s(&self) -> f64 {
+        f64::from_bits(self.sim_time_bits.load(Ordering::Relaxed))
+    }
+    /// Run speed (× real time).
+    pub fn speed(&self) -> f64 {
+        f64::from_bits(self.speed_bits.load(Ordering::Relaxed))
+    }
+    /// Whether the loop is paused.
+    pub fn paused(&self) -> bool {
+        self.paused.load(Ordering::Relaxed)
+    }
+    /// Whether the motors are armed.
+    pub fn armed(&self) -> bool {
+        self.armed.load(Ordering::Relaxed)
+    }
+    /// Records the GUI channel could not take (GUI fell behind), over all runs.
+    pub fn skipped(&self) -> u64 {
+        self.skipped.load(Ordering::Relaxed)
+    }
+    /// How often the loop could not keep real time and dropped its backlog.
+    pub fn lag_events(&self) -> u64 {
+        self.lag_events.load(Ordering::Relaxed)
+    }
+    /// Control ticks of the current run.
+    pub fn ticks(&self) -> u64 {
+        self.ticks.load(Ordering::Relaxed)
+    }
+    /// Current run number.
+    pub fn run_id(&self) -> u64 {
+        self.run_id.load(Ordering::Relaxed)
+    }
+}
+
+/// The loop itself: owns the simulation, applies commands, steps to a target time.
+pub struct LoopCore {
+    sim: Simulation,
+    run_id: u64,
+    /// Simulation time the loop should have reached [s].
+    target_s: f64,
+    paused: bool,
+    speed: f64,
+    commands: Receiver<LoopCommand>,
+    telemetry: SyncSender<Telemetry>,
+    events: Sender<LoopEvent>,
+    shared: Arc<LoopShared>,
+    store: Arc<Mutex<RunStore>>,
+    /// Records not yet in the run store (its lock was busy).
+    pending: Vec<LoopRecord>,
+}
+
+impl LoopCore {
+    /// Apply every queued command.
+    fn drain_commands(&mut self) {
+        loop {
+            match self.commands.try_recv() {
+                Ok(cmd) => self.apply(cmd),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    self.shared.stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+            }
+        }
+    }
+
+    fn refuse(&self, reason: String) {
+        // The GUI may be gone; then nobody needs the event.
+        let _ = self.events.send(LoopEvent::Refused { reason });
+    }
+
+    fn apply(&mut self, cmd: LoopCommand) {
+        match cmd {
+            LoopCommand::Sim(c) => {
+                if let Err(e) = self.sim.apply(c) {
+                    self.refuse(e.to_string());
+                }
+            }
+            LoopCommand::Restart(sc) => match Simulation::new(&sc) {
+                Ok(sim) => {
+                    self.sim = sim;
+                    self.run_id += 1;
+                    self.target_s = self.sim.time_s();
+                    self.pending.clear();
+                    self.shared.run_id.store(self.run_id, Ordering::Relaxed);
+                    let _ = self.events.send(LoopEvent::Restarted {
+                        run_id: self.run_id,
+                    });
+                    self.flush_store();
+                }
+                Err(e) => self.refuse(format!("restart refused: {e}")),
+            },
+            LoopCommand::SetPaused(p) => {
+                if self.paused && !p {
+                    self.target_s = self.sim.time_s();
+                }
+                self.paused = p;
+            }
+            LoopCommand::SetSpeed(s) => {
+                if s.is_finite() {
+                    self.speed = s.clamp(*SPEED_RANGE.start(), *SPEED_RANGE.end());
+                }
+            }
+            LoopCommand::StepOnce => {
+                self.step_once();
+                self.target_s = self.sim.time_s();
+            }
+        }
+        self.publish_state();
+    }
+
+    fn step_once(&mut self) {
+        let record = self.sim.step();
+        match self.telemetry.try_send(Telemetry {
+            run_id: self.run_id,
+            record,
+        }) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) => {
+                self.shared.skipped.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(TrySendError::Disconnected(_)) => self.shared.stop.store(true, Ordering::Relaxed),
+        }
+        self.pending.push(record);
+        self.flush_store();
+    }
+
+    /// Move pending records into the run store if its lock is free (never waits).
+    fn flush_store(&mut self) {
+        if let Ok(mut store) = self.store.try_lock() {
+            if store.run_id != self.run_id {
+                store.run_id = self.run_id;
+                store.records.clear();
+            }
+            store.records.append(&mut self.pending);
+        }
+    }
+
+    fn publish_state(&self) {
+        let s = &self.shared;
+        s.sim_time_bits
+            .store(self.sim.time_s().to_bits(), Ordering::Relaxed);
+        s.speed_bits.store(self.speed.to_bits(), Ordering::Relaxed);
+        s.paused.store(self.paused, Ordering::Relaxed);
+        s.armed.store(self.sim.armed(), Ordering::Relaxed);
+        let rate = self.sim.scenario().file.rates.control_hz;
+        s.ticks
+            .store((self.sim.time_s() * rate).round() as u64, Ordering::Relaxed);
+    }
+
+    /// Let `dt_wall_s` of wall-clock time pass: apply commands and step every tick that falls
+    /// due (commands are applied between ticks). Returns the wall time until the next tick
+    /// is due [s] (None while paused).
+    pub fn advance_wall(&mut self, dt_wall_s: f64) -> Option<f64> {
+        self.drain_commands();
+        if !self.paused && dt_wall_s.is_finite() && dt_wall_s > 0.0 {
+            self.target_s += dt_wall_s * self.speed;
+        }
+        if self.sim.time_s() + MAX_LAG_S < self.target_s {
+            // Cannot keep up (or the thread was descheduled): drop the backlog, count it.
+            self.shared.lag_events.fetch_add(1, Ordering::Relaxed);
+            self.target_s = self.sim.time_s() + MAX_LAG_S;
+        }
+        while !self.paused && self.sim.time_s() <= self.target_s {
+            self.step_once();
+            self.drain_commands();
+        }
+        self.publish_state();
+        if self.paused {
+            None
+        } else {
+            Some((self.sim.time_s() - self.target_s).max(0.0) / self.speed)
+        }
+    }
+
+    /// The running simulation (for tests and inspection).
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+}
+
+enum Runner {
+    Thread(Option<std::thread::JoinHandle<()>>),
+    Manual(Box<LoopCore>),
+}
+
+/// The GUI's end of the loop.
+pub struct LoopHandle {
+    commands: Sender<LoopCommand>,
+    telemetry: Receiver<Telemetry>,
+    events: Receiver<LoopEvent>,
+    shared: Arc<LoopShared>,
+    store: Arc<Mutex<RunStore>>,
+    runner: Runner,
+}
+
+impl LoopHandle {
+    /// Start a loop on `scenario` (paused or running), with a telemetry channel of
+    /// `capacity` records.
+    pub fn start(
+        scenario: &Scenario,
+        clock: Clock,
+        paused: bool,
+        capacity: usize,
+    ) -> Result<Self, crate::sim::SimError> {
+        let sim = Simulation::new(scenario)?;
+        let (cmd_tx, cmd_rx) = mpsc::channel();
+        let (tel_tx, tel_rx) = mpsc::sync_channel(capacity.max(1));
+        let (ev_tx, ev_rx) = mpsc::channel();
+        let shared = Arc::new(LoopShared::default());
+        let store = Arc::new(Mutex::new(RunStore::default()));
+        let core = LoopCore {
+            target_s: sim.time_s(),
+            sim,
+            run_id: 0,
+            paused,
+            speed: 1.0,
+            commands: cmd_rx,
+            telemetry: tel_tx,
+            events: ev_tx,
+            shared: shared.clone(),
+            store: store.clone(),
+            pending: Vec::new(),
+        };
+        core.publish_state();
+        let runner = match clock {
+            Clock::Manual => Runner::Manual(Box::new(core)),
+            Clock::RealTime => {
+                let handle = std::thread::Builder::new()
+                    .name("dtras-loop".into())
+                    .spawn(move || run_thread(core));
+                match handle {
+                    Ok(h) => Runner::Thread(Some(h)),
+                    Err(e) => {
+                        return Err(crate::sim::SimError::InvalidCommand {
+                            field: "loop thread".into(),
+                            reason: e.to_string(),
+                        })
+                    }
+                }
+            }
+        };
+        Ok(Self {
+            commands: cmd_tx,
+            telemetry: tel_rx,
+            events: ev_rx,
+            shared,
+            store,
+            runner,
+        })
+    }
+
+    /// Queue a command (applied before the next tick).
+    pub fn send(&self, cmd: LoopCommand) {
+        // Fails only when the loop has ended; then there is nothing to change.
+        let _ = self.commands.send(cmd);
+    }
+
+    /// Take every record that has arrived.
+    pub fn drain_telemetry(&self, mut sink: impl FnMut(Telemetry)) {
+        while let Ok(t) = self.telemetry.try_recv() {
+            sink(t);
+        }
+    }
+
+    /// Take every event that has arrived.
+    pub fn drain_events(&self) -> Vec<LoopEvent> {
+        self.events.try_iter().collect()
+    }
+
+    /// Lock-free loop state.
+    pub fn shared(&self) -> &LoopShared {
+        &self.shared
+    }
+
+    /// The full-run store (lock it only briefly: export, tests).
+    pub fn store(&self) -> &Arc<Mutex<RunStore>> {
+        &self.store
+    }
+
+    /// Manual clock only: let `dt_wall_s` of virtual wall time pass (steps the loop here).
+    /// Does nothing on a real-time loop.
+    pub fn advance_wall(&mut self, dt_wall_s: f64) {
+        if let Runner::Manual(core) = &mut self.runner {
+            core.advance_wall(dt_wall_s);
+        }
+    }
+
+    /// Manual clock only: apply queued commands without advancing time.
+    pub fn process_commands(&mut self) {
+        self.advance_wall(0.0);
+    }
+
+    /// Manual clock only: the running simulation.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        match &self.runner {
+            Runner::Manual(core) => Some(core.simulation()),
+            Runner::Thread(_) => None,
+        }
+    }
+
+    /// Which clock drives the loop.
+    pub fn clock(&self) -> Clock {
+        match self.runner {
+            Runner::Manual(_) => Clock::Manual,
+            Runner::Thread(_) => Clock::RealTime,
+        }
+    }
+}
+
+impl Drop for LoopHandle {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Runner::Thread(h) = &mut self.runner {
+            if let Some(h) = h.take() {
+                // The loop checks `stop` at least every few milliseconds.
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+/// The loop thread: advance by the measured wall time, sleep until the next tick is due.
+fn run_thread(mut core: LoopCore) {
+    let mut last = Instant::now();
+    while !core.shared.stop.load(Ordering::Relaxed) {
+        let now = Instant::now();
+        let dt = now.duration_since(last).as_secs_f64();
+        last = now;
+        let wait_s = core.advance_wall(dt).unwrap_or(0.005);
+        // Short sleeps keep commands prompt and the stop flag checked.
+        let wait = Duration::from_secs_f64(wait_s.clamp(0.000_5, 0.005));
+        std::thread::sleep(wait);
+    }
+}

@@ -1,0 +1,463 @@
+//! DTRAS Studio, the desktop app (feature `app`): the live simulated rig with tuning panels
+//! and live plots.
+//!
+//! ```text
+//!  ┌ menu: File · run controls (pause, step, reset, speed, E-STOP) ──────────────┐
+//!  │ side bar (tabs, resizable):   │ plots (linked time axis, 2 × 3 grid)        │
+//!  │ Source Controller Estimator   │                                             │
+//!  │ Trajectory Disturbances       │                                             │
+//!  │ Parameters Metrics            │                                             │
+//!  └ status: time, speed, armed, records, skipped, messages ─────────────────────┘
+//! ```
+//!
+//! The simulation runs on its own thread ([`loop_handle`]); the GUI drains telemetry every
+//! frame and sends settings back as messages. Keys: Space pause/resume, R reset, Esc
+//! emergency stop. Layout choices (tab, window length, recent files, panel sizes) persist
+//! through eframe's storage.
+//!
+//! Must not: do physics or block on the loop.
+
+pub mod fields;
+pub mod history;
+pub mod loop_handle;
+pub mod panel;
+pub mod panels;
+pub mod session;
+
+use anyhow::Context as _;
+use egui::{Color32, Key, RichText};
+use loop_handle::{Clock, LoopCommand, SPEED_RANGE};
+use panel::Panel;
+use panels::plots::PlotsPanel;
+use session::Session;
+use std::path::PathBuf;
+
+pub use session::{default_scenario, embedded_default_scenario};
+
+/// How to start the app.
+#[derive(Debug, Clone)]
+pub struct AppOptions {
+    /// Scenario to open (None: the default scenario).
+    pub scenario: Option<PathBuf>,
+    /// Real-time thread, or a manual clock for tests and benches.
+    pub clock: Clock,
+    /// Start paused.
+    pub start_paused: bool,
+    /// Read and write remembered UI state (off for tests).
+    pub persist: bool,
+}
+
+impl Default for AppOptions {
+    fn default() -> Self {
+        Self {
+            scenario: None,
+            clock: Clock::RealTime,
+            start_paused: false,
+            persist: true,
+        }
+    }
+}
+
+/// What is remembered between runs.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+struct UiState {
+    tab: String,
+    plots: PlotsPanel,
+    recent: Vec<PathBuf>,
+    speed: f64,
+}
+
+impl Default for UiState {
+    fn default() -> Self {
+        Self {
+            tab: "Controller".into(),
+            plots: PlotsPanel::default(),
+            recent: Vec::new(),
+            speed: 1.0,
+        }
+    }
+}
+
+/// A file action waiting for its path (typed into a small window).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FileAction {
+    Open,
+    Save,
+    Export,
+}
+
+impl FileAction {
+    fn title(self) -> &'static str {
+        match self {
+            Self::Open => "Open scenario",
+            Self::Save => "Save scenario as",
+            Self::Export => "Export run CSV",
+        }
+    }
+}
+
+/// The app.
+pub struct DtrasApp {
+    session: Session,
+    panels: Vec<Box<dyn Panel>>,
+    tab: String,
+    plots: PlotsPanel,
+    paused: bool,
+    speed: f64,
+    prompt: Option<(FileAction, String)>,
+    persist: bool,
+}
+
+impl DtrasApp {
+    /// Build the app (starts the loop).
+    pub fn new(cc: &eframe::CreationContext<'_>, options: AppOptions) -> anyhow::Result<Self> {
+        let state: UiState = if options.persist {
+            cc.storage
+                .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+                .unwrap_or_default()
+        } else {
+            UiState::default()
+        };
+        let scenario = match &options.scenario {
+            Some(p) => crate::scenario::Scenario::load(p)
+                .with_context(|| format!("loading scenario {}", p.display()))?,
+            None => default_scenario()?,
+        };
+        let mut session = Session::start(scenario, options.clock, options.start_paused)?;
+        session.recent = state.recent.clone();
+        if let Some(p) = &options.scenario {
+            session.recent.retain(|q| q != p);
+            session.recent.insert(0, p.clone());
+        }
+        let speed = state.speed.clamp(*SPEED_RANGE.start(), *SPEED_RANGE.end());
+        session.send(LoopCommand::SetSpeed(speed));
+        Ok(Self {
+            session,
+            panels: panels::all(),
+            tab: state.tab,
+            plots: state.plots,
+            paused: options.start_paused,
+            speed,
+            prompt: None,
+            persist: options.persist,
+        })
+    }
+
+    /// The session (tests and benches drive the loop through it).
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The session, mutably.
+    pub fn session_mut(&mut self) -> &mut Session {
+        &mut self.session
+    }
+
+    /// The plot area (window length, follow mode).
+    pub fn plots_mut(&mut self) -> &mut PlotsPanel {
+        &mut self.plots
+    }
+
+    /// Whether the GUI has the loop paused.
+    pub fn paused(&self) -> bool {
+        self.paused
+    }
+
+    /// Pause or resume.
+    pub fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
+        self.session.send(LoopCommand::SetPaused(paused));
+        self.session
+            .info(if paused { "paused" } else { "running" });
+    }
+
+    /// Emergency stop: zero duties and disarm.
+    pub fn emergency_stop(&mut self) {
+        self.session
+            .send(LoopCommand::Sim(crate::sim::SimCommand::EmergencyStop));
+        self.session
+            .error("EMERGENCY STOP: duties zeroed, motors disarmed (Arm to continue)");
+    }
+
+    fn keys(&mut self, ctx: &egui::Context) {
+        // Esc stops the motors even while a field has focus.
+        if ctx.input(|i| i.key_pressed(Key::Escape)) {
+            self.emergency_stop();
+        }
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::Space)) {
+            self.set_paused(!self.paused);
+        }
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::R)) {
+            self.session.restart();
+        }
+    }
+
+    fn menu_ui(&mut self, ui: &mut egui::Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                if ui.button("Open scenario…").clicked() {
+                    self.prompt = Some((FileAction::Open, String::new()));
+                }
+                if ui.button("Save scenario as…").clicked() {
+                    let suggestion = self
+                        .session
+                        .scenario
+                        .path
+                        .as_ref()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or_default();
+                    self.prompt = Some((FileAction::Save, suggestion));
+                }
+                if ui.button("Export run CSV…").clicked() {
+                    self.prompt = Some((FileAction::Export, "run.csv".into()));
+                }
+                ui.menu_button("Recent", |ui| {
+                    if self.session.recent.is_empty() {
+                        ui.weak("none yet");
+                    }
+                    let mut open = None;
+                    for p in &self.session.recent {
+                        if ui.button(p.display().to_string()).clicked() {
+                            open = Some(p.clone());
+                        }
+                    }
+                    if let Some(p) = open {
+                        self.session.open_scenario(&p);
+                    }
+                });
+            });
+            ui.separator();
+            let label = if self.paused { "⏵ Run" } else { "⏸ Pause" };
+            if ui.button(label).on_hover_text("Space").clicked() {
+                self.set_paused(!self.paused);
+            }
+            if ui
+                .add_enabled(self.paused, egui::Button::new("Step"))
+                .on_hover_text("One control tick")
+                .clicked()
+            {
+                self.session.send(LoopCommand::StepOnce);
+            }
+            if ui
+                .button("⟲ Reset")
+                .on_hover_text("Restart from t = 0 with the current settings (R)")
+                .clicked()
+            {
+                self.session.restart();
+            }
+            ui.label("speed");
+            let r = ui.name_inputs("speed", |ui| {
+                ui.add(
+                    egui::Slider::new(&mut self.speed, SPEED_RANGE)
+                        .logarithmic(true)
+                        .suffix("×")
+                        .max_decimals(2),
+                )
+            });
+            if r.changed() {
+                self.session.send(LoopCommand::SetSpeed(self.speed));
+            }
+            ui.separator();
+            let estop = egui::Button::new(RichText::new("E-STOP").strong().color(Color32::WHITE))
+                .fill(Color32::from_rgb(0xb0, 0x1c, 0x1c));
+            if ui.add(estop).on_hover_text("Esc: zero duties, disarm").clicked() {
+                self.emergency_stop();
+            }
+            if !self.session.handle.shared().armed() && ui.button("Arm").clicked() {
+                self.session
+                    .send(LoopCommand::Sim(crate::sim::SimCommand::Arm));
+                self.session.info("armed");
+            }
+        });
+    }
+
+    fn status_ui(&mut self, ui: &mut egui::Ui) {
+        let sh = self.session.handle.shared();
+        ui.horizontal(|ui| {
+            ui.monospace(format!("t = {:8.2} s", sh.sim_time_s()));
+            ui.separator();
+            ui.label(if self.paused {
+                "paused".to_string()
+            } else {
+                format!("running {:.2}×", sh.speed())
+            });
+            ui.separator();
+            if sh.armed() {
+                ui.colored_label(Color32::LIGHT_GREEN, "armed");
+            } else {
+                ui.colored_label(Color32::from_rgb(0xff, 0x5c, 0x5c), "DISARMED");
+            }
+            ui.separator();
+            ui.label(format!("records {}", self.session.history.records().len()))
+                .on_hover_text("Records the GUI holds of this run (the export holds every record)");
+            let skipped = sh.skipped();
+            let text = format!("skipped {skipped}");
+            if skipped > 0 {
+                ui.colored_label(Color32::YELLOW, text)
+            } else {
+                ui.label(text)
+            }
+            .on_hover_text("Records the GUI fell behind on (the recorded run still has them)");
+            if sh.lag_events() > 0 {
+                ui.colored_label(Color32::YELLOW, format!("lagged {}", sh.lag_events()))
+                    .on_hover_text("Times the loop could not keep real time");
+            }
+            ui.separator();
+            if let Some(s) = &self.session.status {
+                if s.is_error {
+                    ui.colored_label(fields::ERROR_COLOR, &s.text);
+                } else {
+                    ui.label(&s.text);
+                }
+            }
+        });
+    }
+
+    fn side_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            for p in &self.panels {
+                let name = p.name();
+                if ui.selectable_label(self.tab == name, name).clicked() {
+                    self.tab = name.to_string();
+                }
+            }
+        });
+        ui.separator();
+        egui::ScrollArea::vertical()
+            .auto_shrink([false, false])
+            .show(ui, |ui| {
+                let session = &mut self.session;
+                if let Some(p) = self.panels.iter_mut().find(|p| p.name() == self.tab) {
+                    p.ui(ui, session);
+                } else if let Some(p) = self.panels.first_mut() {
+                    p.ui(ui, session);
+                }
+            });
+    }
+
+    fn windows_ui(&mut self, ctx: &egui::Context) {
+        if let Some(err) = self.session.scenario_error.clone() {
+            let mut open = true;
+            egui::Window::new("Scenario not loaded")
+                .collapsible(false)
+                .resizable(true)
+                .default_width(520.0)
+                .open(&mut open)
+                .show(ctx, |ui| {
+                    ui.colored_label(fields::ERROR_COLOR, &err);
+                    ui.label("The running session is unchanged.");
+                    if ui.button("Dismiss").clicked() {
+                        self.session.scenario_error = None;
+                    }
+                });
+            if !open {
+                self.session.scenario_error = None;
+            }
+        }
+        let Some((action, mut text)) = self.prompt.take() else {
+            return;
+        };
+        let mut keep = true;
+        let mut go = false;
+        egui::Window::new(action.title())
+            .collapsible(false)
+            .default_width(480.0)
+            .show(ctx, |ui| {
+                ui.label("Path:");
+                let r = ui.add(
+                    egui::TextEdit::singleline(&mut text)
+                        .hint_text("path to the file")
+                        .desired_width(440.0),
+                );
+                if r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter)) {
+                    go = true;
+                }
+                ui.horizontal(|ui| {
+                    if ui.button("OK").clicked() {
+                        go = true;
+                    }
+                    if ui.button("Cancel").clicked() {
+                        keep = false;
+                    }
+                });
+            });
+        if go {
+            let path = PathBuf::from(text.trim());
+            match action {
+                FileAction::Open => {
+                    self.session.open_scenario(&path);
+                }
+                FileAction::Save => {
+                    if let Err(e) = self.session.save_scenario(&path) {
+                        self.session.error(format!("{e:#}"));
+                    }
+                }
+                FileAction::Export => {
+                    if let Err(e) = self.session.export_csv(&path) {
+                        self.session.error(format!("{e:#}"));
+                    }
+                }
+            }
+        } else if keep {
+            self.prompt = Some((action, text));
+        }
+    }
+}
+
+impl eframe::App for DtrasApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.session.poll();
+        let ctx = ui.ctx().clone();
+        self.keys(&ctx);
+        egui::Panel::top("dtras_menu").show(ui, |ui| self.menu_ui(ui));
+        egui::Panel::bottom("dtras_status").show(ui, |ui| self.status_ui(ui));
+        egui::Panel::left("dtras_tools")
+            .resizable(true)
+            .default_size(400.0)
+            .size_range(280.0..=800.0)
+            .show(ui, |ui| self.side_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.plots.ui(ui, &self.session));
+        self.windows_ui(&ctx);
+        if !self.paused {
+            ctx.request_repaint();
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if !self.persist {
+            return;
+        }
+        let state = UiState {
+            tab: self.tab.clone(),
+            plots: self.plots.clone(),
+            recent: self.session.recent.clone(),
+            speed: self.speed,
+        };
+        eframe::set_value(storage, eframe::APP_KEY, &state);
+    }
+}
+
+/// Open the DTRAS Studio window (blocks until it is closed).
+pub fn run(options: AppOptions) -> anyhow::Result<()> {
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("DTRAS Studio")
+            .with_inner_size([1600.0, 1000.0])
+            .with_min_inner_size([900.0, 600.0]),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "DTRAS Studio",
+        native,
+        Box::new(move |cc| {
+            DtrasApp::new(cc, options)
+                .map(|a| Box::new(a) as Box<dyn eframe::App>)
+                .map_err(|e| format!("{e:#}").into())
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("running the window: {e}"))
+}

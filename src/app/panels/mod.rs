@@ -1,0 +1,26 @@
+//! One file per panel. The side-bar tools implement [`Panel`](super::panel::Panel); the plot
+//! area is [`plots::PlotsPanel`] in the centre.
+
+pub mod controller;
+pub mod disturbances;
+pub mod estimator;
+pub mod metrics;
+pub mod parameters;
+pub mod plots;
+pub mod source;
+pub mod trajectory;
+
+use super::panel::Panel;
+
+/// Every side-bar panel, in tab order.
+pub fn all() -> Vec<Box<dyn Panel>> {
+    vec![
+        Box::new(source::SourcePanel),
+        Box::new(controller::ControllerPanel::default()),
+        Box::new(estimator::EstimatorPanel::default()),
+        Box::new(trajectory::TrajectoryPanel::default()),
+        Box::new(disturbances::DisturbancesPanel::default()),
+        Box::new(parameters::ParametersPanel::default()),
+        Box::new(metrics::MetricsPanel::default()),
+    ]
+}

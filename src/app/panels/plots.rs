@@ -1,0 +1,305 @@
+//! Live plots (central area): pitch and yaw (reference, true, estimate, measurement), rates,
+//! accelerations, the four duties and the tracking errors, on one linked time axis.
+//!
+//! The view follows the newest data ("live") with a window of 5–60 s, or is free: drag or
+//! zoom a plot, or use the scroll bar, to look back over the whole run. Each line is drawn
+//! min/max-decimated to about two points per pixel column; the history keeps every record.
+//! Click a legend entry to hide or show its line; hover for a readout.
+
+use crate::app::history::decimate_min_max;
+use crate::app::session::Session;
+use crate::sim::LoopRecord;
+use egui::Color32;
+use egui_plot::{Corner, Legend, Line, LineStyle, Plot};
+
+/// Shortest and longest time window [s].
+pub const WINDOW_RANGE_S: std::ops::RangeInclusive<f64> = 5.0..=60.0;
+
+/// What a series needs besides the record (conversion constants of the scenario).
+#[derive(Debug, Clone, Copy)]
+pub struct SeriesContext {
+    /// Pitch encoder resolution [rad/count].
+    pub pitch_rad_per_count: f64,
+    /// Yaw encoder resolution [rad/count].
+    pub yaw_rad_per_count: f64,
+}
+
+/// One line of a plot.
+pub struct Series {
+    /// Legend name.
+    pub name: &'static str,
+    /// Colour.
+    pub color: Color32,
+    /// Dashed (references).
+    pub dashed: bool,
+    /// The value drawn (display units).
+    pub value: fn(&LoopRecord, &SeriesContext) -> f64,
+}
+
+/// One plot.
+pub struct PlotDef {
+    /// Stable id (plot memory: hidden lines, bounds).
+    pub id: &'static str,
+    /// Title and y-axis label with unit.
+    pub title: &'static str,
+    /// Unit for the hover readout.
+    pub unit: &'static str,
+    /// Lines.
+    pub series: &'static [Series],
+}
+
+const REF: Color32 = Color32::from_rgb(0xd0, 0xd0, 0xd0);
+const TRUE: Color32 = Color32::from_rgb(0x4f, 0x9d, 0xff);
+const EST: Color32 = Color32::from_rgb(0xff, 0x9f, 0x1c);
+const MEAS: Color32 = Color32::from_rgb(0x5c, 0xd6, 0x5c);
+const PITCH2: Color32 = Color32::from_rgb(0x9b, 0x6b, 0xff);
+const YAW2: Color32 = Color32::from_rgb(0xff, 0x5c, 0x8a);
+
+fn deg(v: f64) -> f64 {
+    v.to_degrees()
+}
+
+/// Measured pitch: the filter's fused measurement when it reports one, else the encoder.
+fn meas_theta(r: &LoopRecord, c: &SeriesContext) -> f64 {
+    match r.estimate.fused_measurement {
+        Some(z) => deg(z[0]),
+        None => deg(r.encoders.pitch_counts as f64 * c.pitch_rad_per_count),
+    }
+}
+
+fn meas_psi(r: &LoopRecord, c: &SeriesContext) -> f64 {
+    match r.estimate.fused_measurement {
+        Some(z) => deg(z[2]),
+        None => deg(r.encoders.yaw_counts as f64 * c.yaw_rad_per_count),
+    }
+}
+
+/// The six plots, in grid order (two per row).
+pub const PLOTS: &[PlotDef] = &[
+    PlotDef {
+        id: "plot_pitch",
+        title: "pitch θ [°]",
+        unit: "°",
+        series: &[
+            Series { name: "θ_r reference", color: REF, dashed: true, value: |r, _| deg(r.reference.theta_rad) },
+            Series { name: "θ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.theta_rad) },
+            Series { name: "θ̂ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rad) },
+            Series { name: "θ measured", color: MEAS, dashed: false, value: meas_theta },
+        ],
+    },
+    PlotDef {
+        id: "plot_yaw",
+        title: "yaw ψ [°]",
+        unit: "°",
+        series: &[
+            Series { name: "ψ_r reference", color: REF, dashed: true, value: |r, _| deg(r.reference.psi_rad) },
+            Series { name: "ψ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.psi_rad) },
+            Series { name: "ψ̂ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.psi_rad) },
+            Series { name: "ψ measured", color: MEAS, dashed: false, value: meas_psi },
+        ],
+    },
+    PlotDef {
+        id: "plot_rates",
+        title: "rates [°/s]",
+        unit: "°/s",
+        series: &[
+            Series { name: "θ̇ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.theta_rate_rad_s) },
+            Series { name: "θ̇ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rate_rad_s) },
+            Series { name: "ψ̇ true", color: PITCH2, dashed: false, value: |r, _| deg(r.truth.psi_rate_rad_s) },
+            Series { name: "ψ̇ estimate", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.state.psi_rate_rad_s) },
+        ],
+    },
+    PlotDef {
+        id: "plot_accel",
+        title: "acceleration [°/s²]",
+        unit: "°/s²",
+        series: &[
+            Series { name: "θ̈ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth_accel_rad_s2[0]) },
+            Series { name: "θ̈ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.accel_rad_s2[0]) },
+            Series { name: "ψ̈ true", color: PITCH2, dashed: false, value: |r, _| deg(r.truth_accel_rad_s2[1]) },
+            Series { name: "ψ̈ estimate", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.accel_rad_s2[1]) },
+        ],
+    },
+    PlotDef {
+        id: "plot_duties",
+        title: "duties [%]",
+        unit: "%",
+        series: &[
+            Series { name: "down", color: TRUE, dashed: false, value: |r, _| r.duties.down },
+            Series { name: "up", color: EST, dashed: false, value: |r, _| r.duties.up },
+            Series { name: "left", color: MEAS, dashed: false, value: |r, _| r.duties.left },
+            Series { name: "right", color: YAW2, dashed: false, value: |r, _| r.duties.right },
+        ],
+    },
+    PlotDef {
+        id: "plot_errors",
+        title: "errors [°]",
+        unit: "°",
+        series: &[
+            Series { name: "e_θ = θ_r − θ", color: TRUE, dashed: false, value: |r, _| deg(r.reference.theta_rad - r.truth.theta_rad) },
+            Series { name: "e_ψ = ψ_r − ψ", color: PITCH2, dashed: false, value: |r, _| deg(r.reference.psi_rad - r.truth.psi_rad) },
+            Series { name: "θ̂ − θ", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rad - r.truth.theta_rad) },
+            Series { name: "ψ̂ − ψ", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.state.psi_rad - r.truth.psi_rad) },
+        ],
+    },
+];
+
+/// The plot area's state.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct PlotsPanel {
+    /// Window length [s].
+    pub window_s: f64,
+    /// Follow the newest data.
+    pub follow: bool,
+    /// End of the view when not following [s].
+    #[serde(skip)]
+    pub view_end_s: f64,
+    /// Set the bounds from `view_end_s` on the next frame (after a scroll-bar or window change).
+    #[serde(skip)]
+    pub force_bounds: bool,
+}
+
+impl Default for PlotsPanel {
+    fn default() -> Self {
+        Self {
+            window_s: 20.0,
+            follow: true,
+            view_end_s: 0.0,
+            force_bounds: false,
+        }
+    }
+}
+
+impl PlotsPanel {
+    /// The controls row (window, live/scroll) and the plot grid.
+    pub fn ui(&mut self, ui: &mut egui::Ui, session: &Session) {
+        let end = session.history.end_s();
+        self.controls_ui(ui, end);
+        let ctx = SeriesContext {
+            pitch_rad_per_count: session.scenario.file.sensors.encoders.pitch_rad_per_count(),
+            yaw_rad_per_count: session.scenario.file.sensors.encoders.yaw_rad_per_count(),
+        };
+        let (t0, t1) = if self.follow {
+            let t1 = end.max(self.window_s);
+            (t1 - self.window_s, t1)
+        } else {
+            (self.view_end_s - self.window_s, self.view_end_s)
+        };
+        let set_bounds = self.follow || self.force_bounds;
+        self.force_bounds = false;
+
+        let gap = ui.spacing().item_spacing;
+        let avail = ui.available_size();
+        let rows = PLOTS.len().div_ceil(2);
+        let w = ((avail.x - gap.x) / 2.0).max(120.0);
+        let h = ((avail.y - gap.y * (rows as f32 - 1.0)) / rows as f32).max(80.0);
+        let link = egui::Id::unique("dtras_time_axis");
+        let mut user_moved = false;
+        let mut seen_range: Option<(f64, f64)> = None;
+        let mut points: Vec<[f64; 2]> = Vec::new();
+        for row in PLOTS.chunks(2) {
+            ui.horizontal(|ui| {
+                for def in row {
+                    // Decimate the records a little wider than the view so panning is smooth.
+                    let recs = session.history.window(t0 - self.window_s * 0.1, t1);
+                    let columns = (w as usize).max(1);
+                    let unit = def.unit;
+                    let resp = Plot::new(def.id)
+                        .width(w)
+                        .height(h)
+                        .legend(Legend::default().position(Corner::LeftTop).background_alpha(0.6))
+                        .link_axis(link, [true, false])
+                        .link_cursor(link, [true, false])
+                        .y_axis_label(def.title)
+                        .y_axis_min_width(36.0)
+                        .x_axis_formatter(|m, _| format!("{:.0} s", m.value))
+                        .label_formatter(move |hover| match hover {
+                            egui_plot::HoverPosition::NearDataPoint {
+                                plot_name, position, ..
+                            } => Some(format!(
+                                "{plot_name}\nt = {:.3} s\n{:.3} {unit}",
+                                position.x, position.y
+                            )),
+                            egui_plot::HoverPosition::Elsewhere { position } => {
+                                Some(format!("t = {:.3} s\n{:.3} {unit}", position.x, position.y))
+                            }
+                        })
+                        .show(ui, |p| {
+                            if set_bounds {
+                                p.set_plot_bounds_x(t0..=t1);
+                                p.set_auto_bounds([false, true]);
+                            }
+                            for s in def.series {
+                                decimate_min_max(recs, columns, |r| (s.value)(r, &ctx), &mut points);
+                                let mut line = Line::new(s.name, std::mem::take(&mut points)).color(s.color).width(1.5);
+                                if s.dashed {
+                                    line = line.style(LineStyle::dashed_loose());
+                                }
+                                p.line(line);
+                            }
+                        });
+                    let r = &resp.response;
+                    if r.dragged() || (r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO)) {
+                        user_moved = true;
+                    }
+                    let b = resp.transform.bounds();
+                    seen_range.get_or_insert((b.min()[0], b.max()[0]));
+                }
+            });
+        }
+        if user_moved && self.follow {
+            self.follow = false;
+        }
+        if !self.follow && !set_bounds {
+            if let Some((lo, hi)) = seen_range {
+                self.view_end_s = hi;
+                self.window_s = (hi - lo).clamp(*WINDOW_RANGE_S.start(), *WINDOW_RANGE_S.end());
+            }
+        }
+    }
+
+    fn controls_ui(&mut self, ui: &mut egui::Ui, end: f64) {
+        ui.horizontal(|ui| {
+            ui.label("window");
+            let r = ui.name_inputs("plot window", |ui| {
+                ui.add(
+                    egui::Slider::new(&mut self.window_s, WINDOW_RANGE_S)
+                        .suffix(" s")
+                        .step_by(1.0),
+                )
+            });
+            if r.changed() {
+                self.force_bounds = true;
+            }
+            if ui
+                .selectable_label(self.follow, "⏵ Live")
+                .on_hover_text("Follow the newest data (drag or zoom a plot to look back)")
+                .clicked()
+            {
+                self.follow = !self.follow;
+                if !self.follow {
+                    self.view_end_s = end.max(self.window_s);
+                    self.force_bounds = true;
+                }
+            }
+            if !self.follow {
+                let lo = self.window_s.min(end);
+                let hi = end.max(self.window_s);
+                let mut v = self.view_end_s.clamp(lo, hi);
+                let r = ui.name_inputs("scroll back", |ui| {
+                    ui.add(
+                        egui::Slider::new(&mut v, lo..=hi)
+                            .suffix(" s")
+                            .text("view end"),
+                    )
+                });
+                if r.changed() {
+                    self.view_end_s = v;
+                    self.force_bounds = true;
+                }
+            }
+            ui.weak(format!("{:.1} s recorded", end));
+        });
+    }
+}

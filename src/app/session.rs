@@ -1,0 +1,336 @@
+//! The running session as the GUI sees it: the scenario with every live edit, the loop
+//! handle, the received history, status messages, and the file actions (open, save,
+//! export). Panels change the session only through these methods, so every change is
+//! validated here before a command goes to the loop.
+//!
+//! Must not: step the simulation (the loop does) or draw.
+
+use super::history::History;
+use super::loop_handle::{Clock, LoopCommand, LoopEvent, LoopHandle, TELEMETRY_CAPACITY};
+use crate::control::{self, ControllerSection};
+use crate::estimation::{self, EstimatorContext, EstimatorSection};
+use crate::model::{Model, ParamSet, RigState};
+use crate::scenario::{Scenario, ScenarioFile};
+use crate::sim::{SimCommand, Simulation, TelemetryWriter};
+use crate::trajectory::{Axis, Trajectory};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// Most recent files remembered.
+pub const RECENT_MAX: usize = 8;
+
+/// A status-bar message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    /// Text.
+    pub text: String,
+    /// Whether it reports a failure.
+    pub is_error: bool,
+}
+
+/// The session.
+pub struct Session {
+    /// The scenario with every live edit (what Reset restarts and Save writes).
+    pub scenario: Scenario,
+    /// The scenario as loaded (what "reset to defaults" goes back to).
+    pub loaded: Scenario,
+    /// Whether the parameter set differs from the loaded file's.
+    pub params_edited: bool,
+    /// The loop.
+    pub handle: LoopHandle,
+    /// What the GUI received of the current run.
+    pub history: History,
+    /// Last message for the status bar.
+    pub status: Option<Status>,
+    /// A scenario that failed to load: the error (file, line, field), shown until dismissed.
+    pub scenario_error: Option<String>,
+    /// Recently opened or saved scenario files, newest first.
+    pub recent: Vec<PathBuf>,
+}
+
+impl Session {
+    /// Start a session on `scenario` (running unless `paused`).
+    pub fn start(scenario: Scenario, clock: Clock, paused: bool) -> anyhow::Result<Self> {
+        let handle = LoopHandle::start(&scenario, clock, paused, TELEMETRY_CAPACITY)
+            .context("starting the simulation")?;
+        Ok(Self {
+            loaded: scenario.clone(),
+            scenario,
+            params_edited: false,
+            handle,
+            history: History::default(),
+            status: None,
+            scenario_error: None,
+            recent: Vec::new(),
+        })
+    }
+
+    /// Take what the loop sent: records into the history, events into the status bar.
+    pub fn poll(&mut self) {
+        for ev in self.handle.drain_events() {
+            match ev {
+                LoopEvent::Restarted { run_id } => {
+                    if self.history.run_id() != run_id {
+                        self.history.clear(run_id);
+                    }
+                }
+                LoopEvent::Refused { reason } => self.error(reason),
+            }
+        }
+        let history = &mut self.history;
+        self.handle.drain_telemetry(|t| history.push(t));
+    }
+
+    /// Manual clock only: let `wall_s` of virtual wall time pass in 50 ms steps, taking the
+    /// telemetry after each step as a GUI frame would (tests, benches). `0` applies queued
+    /// commands without stepping.
+    pub fn run_for(&mut self, wall_s: f64) {
+        let mut left = wall_s.max(0.0);
+        loop {
+            let dt = left.min(0.05);
+            self.handle.advance_wall(dt);
+            self.poll();
+            left -= dt;
+            if left <= 1e-12 {
+                break;
+            }
+        }
+    }
+
+    /// Show an informational message.
+    pub fn info(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            is_error: false,
+        });
+    }
+
+    /// Show an error message.
+    pub fn error(&mut self, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            is_error: true,
+        });
+    }
+
+    /// Queue a command for the loop.
+    pub fn send(&self, cmd: LoopCommand) {
+        self.handle.send(cmd);
+    }
+
+    /// Validate and apply new controller settings live. Err: why (nothing changed).
+    pub fn apply_controller(&mut self, c: ControllerSection) -> Result<(), String> {
+        c.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        control::build(&c, &self.scenario.params).map_err(|e| e.to_string())?;
+        self.scenario.file.controller = c.clone();
+        self.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
+        Ok(())
+    }
+
+    /// Validate and apply new estimator settings live. Err: why (nothing changed).
+    pub fn apply_estimator(&mut self, e: EstimatorSection) -> Result<(), String> {
+        e.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        let f = &self.scenario.file;
+        let mut imu = f.sensors.imu.clone();
+        imu.rate_hz = f.rates.imu_hz;
+        let ctx = EstimatorContext {
+            model: Model::from_params(&self.scenario.params, f.thesis_exact),
+            imu,
+            encoders: f.sensors.encoders.clone(),
+            x0: RigState::default(),
+        };
+        estimation::build(&e, &ctx).map_err(|e| e.to_string())?;
+        self.scenario.file.estimator = e.clone();
+        self.send(LoopCommand::Sim(SimCommand::SetEstimator(Box::new(e))));
+        Ok(())
+    }
+
+    /// Validate and apply a new reference trajectory for one axis live.
+    pub fn apply_trajectory(&mut self, axis: Axis, tr: Trajectory) -> Result<(), String> {
+        tr.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        match axis {
+            Axis::Pitch => self.scenario.file.trajectory.pitch = tr.clone(),
+            Axis::Yaw => self.scenario.file.trajectory.yaw = tr.clone(),
+        }
+        self.send(LoopCommand::Sim(SimCommand::SetTrajectory {
+            axis,
+            trajectory: Box::new(tr),
+        }));
+        Ok(())
+    }
+
+    /// Set the sensor noise scale live (≥ 0).
+    pub fn apply_noise_scale(&mut self, k: f64) -> Result<(), String> {
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(format!("noise scale must be a finite number ≥ 0, got {k}"));
+        }
+        self.scenario.file.sensors.imu.noise_scale = k;
+        self.send(LoopCommand::Sim(SimCommand::SetNoiseScale(k)));
+        Ok(())
+    }
+
+    /// Replace the parameter set and restart the run with it (a model change cannot be
+    /// applied between ticks). Err: why (nothing changed).
+    pub fn apply_params(&mut self, p: ParamSet) -> Result<(), String> {
+        p.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        let mut next = self.scenario.clone();
+        next.params = p;
+        Simulation::new(&next).map_err(|e| e.to_string())?;
+        self.scenario = next;
+        self.params_edited = self.scenario.params != self.loaded.params;
+        self.restart();
+        Ok(())
+    }
+
+    /// Restart the run from t = 0 with the session's current settings.
+    pub fn restart(&mut self) {
+        self.send(LoopCommand::Restart(Box::new(self.scenario.clone())));
+        self.info("run restarted");
+    }
+
+    /// Load a scenario file. On failure the error (file, line, field) is kept in
+    /// `scenario_error` and the running session is left exactly as it was.
+    pub fn open_scenario(&mut self, path: &Path) -> bool {
+        let loaded = Scenario::load(path)
+            .with_context(|| format!("loading scenario {}", path.display()))
+            .and_then(|sc| {
+                Simulation::new(&sc)
+                    .with_context(|| format!("building scenario {}", path.display()))?;
+                Ok(sc)
+            });
+        match loaded {
+            Ok(sc) => {
+                self.scenario = sc.clone();
+                self.loaded = sc;
+                self.params_edited = false;
+                self.scenario_error = None;
+                self.push_recent(path);
+                self.restart();
+                self.info(format!("opened {}", path.display()));
+                true
+            }
+            Err(e) => {
+                let text = format!("{e:#}");
+                self.error(text.clone());
+                self.scenario_error = Some(text);
+                false
+            }
+        }
+    }
+
+    /// Save the session's scenario (with its live edits) as TOML. Relative file references
+    /// are rewritten so they still resolve from the new folder; an edited parameter set is
+    /// written beside it as `<name>.params.toml`.
+    pub fn save_scenario(&mut self, path: &Path) -> anyhow::Result<()> {
+        let new_base = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        let mut file = self.scenario.file.clone();
+        rebase_paths(&mut file, &self.scenario.base_dir(), &new_base);
+        if self.params_edited {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario".into());
+            let pname = format!("{stem}.params.toml");
+            let ppath = new_base.join(&pname);
+            std::fs::write(&ppath, self.scenario.params.to_toml_string())
+                .with_context(|| format!("writing parameter set {}", ppath.display()))?;
+            file.params = PathBuf::from(pname);
+        }
+        let sc = Scenario {
+            file,
+            params: self.scenario.params.clone(),
+            path: Some(path.to_path_buf()),
+        };
+        std::fs::write(path, sc.to_toml_string())
+            .with_context(|| format!("writing scenario {}", path.display()))?;
+        self.scenario.path = Some(path.to_path_buf());
+        self.scenario.file = sc.file;
+        self.push_recent(path);
+        self.info(format!("saved {}", path.display()));
+        Ok(())
+    }
+
+    /// Write every record of the current run (the loop's full-run store, not the GUI's
+    /// copy) as telemetry CSV. Returns the number of records written.
+    pub fn export_csv(&mut self, path: &Path) -> anyhow::Result<usize> {
+        let store = self
+            .handle
+            .store()
+            .lock()
+            .map_err(|_| anyhow::anyhow!("the run store is unavailable (loop thread failed)"))?;
+        let f = std::fs::File::create(path)
+            .with_context(|| format!("creating {}", path.display()))?;
+        let mut w = TelemetryWriter::new(std::io::BufWriter::new(f))
+            .with_context(|| format!("writing {}", path.display()))?;
+        for r in &store.records {
+            w.write(r)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        w.flush()
+            .with_context(|| format!("writing {}", path.display()))?;
+        let n = store.records.len();
+        drop(store);
+        self.info(format!("exported {n} records to {}", path.display()));
+        Ok(n)
+    }
+
+    fn push_recent(&mut self, path: &Path) {
+        let p = path.to_path_buf();
+        self.recent.retain(|q| q != &p);
+        self.recent.insert(0, p);
+        self.recent.truncate(RECENT_MAX);
+    }
+}
+
+/// Make relative file references of `file` resolve from `new_base` instead of `old_base`.
+fn rebase_paths(file: &mut ScenarioFile, old_base: &Path, new_base: &Path) {
+    if old_base == new_base {
+        return;
+    }
+    let fix = |p: &mut PathBuf| {
+        if p.is_relative() {
+            let abs = old_base.join(&*p);
+            *p = std::fs::canonicalize(&abs).unwrap_or(abs);
+        }
+    };
+    fix(&mut file.params);
+    for tr in [&mut file.trajectory.pitch, &mut file.trajectory.yaw] {
+        if let Trajectory::Csv { file: f, .. } = tr {
+            fix(f);
+        }
+    }
+    if let Some(c) = &mut file.controller.open_loop.csv {
+        fix(c);
+    }
+}
+
+/// The default scenario: `assets/scenarios/default.toml` of the source tree when present,
+/// else the copy compiled into the program (with the default parameter set).
+pub fn default_scenario() -> anyhow::Result<Scenario> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/default.toml");
+    if path.is_file() {
+        return Scenario::load(&path)
+            .with_context(|| format!("loading the default scenario {}", path.display()));
+    }
+    embedded_default_scenario()
+}
+
+/// The default scenario compiled into the program.
+pub fn embedded_default_scenario() -> anyhow::Result<Scenario> {
+    let text = include_str!("../../assets/scenarios/default.toml");
+    let ptext = include_str!("../../assets/params/default.toml");
+    let params = ParamSet::from_toml_str(ptext, Path::new("(built-in) params/default.toml"))
+        .context("built-in parameter set")?;
+    let file: ScenarioFile = toml::from_str(text).context("built-in default scenario")?;
+    file.validate()
+        .map_err(|(f, r)| anyhow::anyhow!("built-in default scenario: field `{f}`: {r}"))?;
+    Ok(Scenario {
+        file,
+        params,
+        path: None,
+    })
+}

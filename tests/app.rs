@@ -1,0 +1,217 @@
+//! The desktop app, driven headless with egui_kittest (accessibility labels find the
+//! widgets). The loop runs on a manual clock: nothing moves until a test lets virtual wall
+//! time pass with `Session::run_for`, so every test is deterministic.
+
+use dtras::app::loop_handle::Clock;
+use dtras::app::{AppOptions, DtrasApp};
+use dtras::trajectory::Trajectory;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use std::path::{Path, PathBuf};
+
+fn harness(scenario: Option<PathBuf>) -> Harness<'static, DtrasApp> {
+    Harness::builder()
+        .with_size([1600.0, 1000.0])
+        .build_eframe(move |cc| {
+            DtrasApp::new(
+                cc,
+                AppOptions {
+                    scenario,
+                    clock: Clock::Manual,
+                    start_paused: false,
+                    persist: false,
+                },
+            )
+            .expect("the app starts on the scenario")
+        })
+}
+
+/// Let `wall_s` of wall time pass for the loop, then draw two frames.
+fn advance(h: &mut Harness<'static, DtrasApp>, wall_s: f64) {
+    h.state_mut().session_mut().run_for(wall_s);
+    h.run_steps(2);
+}
+
+/// Click a number field, type `text`, press Enter.
+fn type_into(h: &mut Harness<'static, DtrasApp>, label: &str, text: &str) {
+    h.get_by_label(label).click();
+    h.run_steps(2);
+    h.get_by_label(label).type_text(text);
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+}
+
+fn sim_time(h: &Harness<'static, DtrasApp>) -> f64 {
+    h.state().session().handle.shared().sim_time_s()
+}
+
+fn default_params_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/params/default.toml")
+}
+
+#[test]
+fn changing_a_gain_in_the_panel_changes_the_running_controller() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    type_into(&mut h, "open_loop.duties_pct.down", "60");
+    advance(&mut h, 0.2);
+    let sim = h.state().session().handle.simulation().expect("manual clock");
+    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.down, 60.0);
+    let store = h.state().session().handle.store().lock().expect("store");
+    let last = store.records.last().expect("records");
+    assert_eq!(last.duties.down, 60.0, "the running controller applies the new duty");
+}
+
+#[test]
+fn a_non_finite_gain_is_refused_with_an_inline_message() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    type_into(&mut h, "open_loop.duties_pct.down", "inf");
+    assert!(h.query_by_label("must be a finite number").is_some());
+    type_into(&mut h, "open_loop.duties_pct.up", "150");
+    assert!(h.query_by_label("must be in [0, 100] %").is_some());
+    advance(&mut h, 0.1);
+    let sim = h.state().session().handle.simulation().expect("manual clock");
+    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.down, 50.0);
+    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.up, 51.5);
+}
+
+#[test]
+fn pause_stops_simulation_time() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.5);
+    let t_running = sim_time(&h);
+    assert!(t_running > 0.45, "runs in real time: t = {t_running}");
+    h.key_press(egui::Key::Space);
+    h.run_steps(2);
+    assert!(h.state().paused());
+    advance(&mut h, 2.0);
+    let t_paused = sim_time(&h);
+    assert!(
+        (t_paused - t_running).abs() < 0.011,
+        "paused: {t_running} → {t_paused}"
+    );
+    h.key_press(egui::Key::Space);
+    h.run_steps(2);
+    advance(&mut h, 1.0);
+    let t_resumed = sim_time(&h);
+    assert!(
+        (t_resumed - t_paused - 1.0).abs() < 0.02,
+        "resumed: {t_paused} → {t_resumed}"
+    );
+}
+
+#[test]
+fn loading_a_broken_scenario_shows_the_error_and_keeps_the_session() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("broken.toml");
+    let text = format!(
+        "name = \"broken\"\nparams = \"{}\"\nduration_s = 5.0\n\n[rates]\nplant_hz = -1000.0\n",
+        default_params_path().display()
+    );
+    std::fs::write(&bad, text).expect("write scenario");
+
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    let name_before = h.state().session().scenario.file.name.clone();
+    let run_before = h.state().session().handle.shared().run_id();
+
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open scenario…").click();
+    h.run_steps(2);
+    h.get_by_label("path to the file").click();
+    h.run_steps(1);
+    h.get_by_label("path to the file")
+        .type_text(&bad.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("OK").click();
+    h.run_steps(3);
+
+    assert!(h.query_by_label("Scenario not loaded").is_some());
+    let shown = h.query_all_by_label_contains("broken.toml:6: field `rates.plant_hz`");
+    assert!(shown.count() >= 1, "the error names file, line and field");
+
+    advance(&mut h, 0.3);
+    let s = h.state().session();
+    assert_eq!(s.scenario.file.name, name_before);
+    assert_eq!(s.handle.shared().run_id(), run_before, "no restart");
+    assert!(sim_time(&h) > 0.55, "the session keeps running");
+}
+
+#[test]
+fn the_variable_step_rows_become_the_reference_the_simulation_follows() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("steps.toml");
+    let text = format!(
+        "name = \"steps\"\nparams = \"{}\"\nduration_s = 10.0\n\n\
+         [trajectory.pitch]\ntype = \"variable_step\"\ninitial_deg = 0.0\n\
+         times_s = [0.5]\nvalues_deg = [10.0]\n",
+        default_params_path().display()
+    );
+    std::fs::write(&path, text).expect("write scenario");
+
+    let mut h = harness(Some(path));
+    h.run_steps(2);
+    h.get_by_label("Trajectory").click();
+    h.run_steps(2);
+    type_into(&mut h, "pitch.values_deg[0]", "15");
+    h.get_by_label("Add row").click();
+    h.run_steps(2);
+    type_into(&mut h, "pitch.times_s[1]", "1");
+    type_into(&mut h, "pitch.values_deg[1]", "-5");
+
+    let s = h.state().session();
+    assert_eq!(
+        s.scenario.file.trajectory.pitch,
+        Trajectory::VariableStep {
+            initial_deg: 0.0,
+            times_s: vec![0.5, 1.0],
+            values_deg: vec![15.0, -5.0],
+        }
+    );
+    advance(&mut h, 1.5);
+    let store = h.state().session().handle.store().lock().expect("store");
+    assert!(store.records.len() > 250);
+    for r in &store.records {
+        let want = if r.t_s < 0.5 {
+            0.0
+        } else if r.t_s < 1.0 {
+            15.0
+        } else {
+            -5.0
+        };
+        assert!(
+            (r.reference.theta_rad.to_degrees() - want).abs() < 1e-9,
+            "t = {}: θ_r = {}°, want {want}°",
+            r.t_s,
+            r.reference.theta_rad.to_degrees()
+        );
+    }
+}
+
+#[test]
+fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 1.0);
+    for tab in [
+        "Source",
+        "Estimator",
+        "Trajectory",
+        "Disturbances",
+        "Parameters",
+        "Metrics",
+        "Controller",
+    ] {
+        h.get_by_label(tab).click();
+        h.run_steps(2);
+    }
+    let s = h.state().session();
+    assert!(s.history.records().len() >= 190);
+    assert_eq!(s.handle.shared().skipped(), 0);
+}
