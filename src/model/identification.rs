@@ -439,6 +439,7 @@ pub fn identify_tables(
     }
     let net_u =
         |row: &Vec<f64>| down.curve.steady_thrust_n(row[sd]) - up.curve.steady_thrust_n(row[su]);
+    // Step 1: linear least squares on the moment balance (SPEC §2).
     let mut ata = Matrix3::zeros();
     let mut atb = Vector3::zeros();
     for (i, row) in stat.rows.iter().enumerate() {
@@ -450,11 +451,51 @@ pub fn identify_tables(
         ata += phi * phi.transpose();
         atb += phi * (-l_m * net_u(row));
     }
-    let coef = ata.lu().solve(&atb).ok_or_else(|| IdentifyError::Fit {
+    let coef0 = ata.lu().solve(&atb).ok_or_else(|| IdentifyError::Fit {
         path: static_path.into(),
         reason: "static rows do not determine the gravity/cable coefficients (singular normal equations)".into(),
     })?;
+    // Step 2: refine in angle space (what a user compares: the simulated angle of each row)
+    // by Nelder–Mead from the linear solution. Each row's model angle is the stable
+    // equilibrium nearest the measurement, or the stop when none exists.
+    let stop = deg_to_rad(85.0);
+    let rows_used: Vec<usize> = (0..stat.rows.len())
+        .filter(|i| !excluded.contains(&(i + 1)))
+        .collect();
+    let us: Vec<f64> = stat.rows.iter().map(&net_u).collect();
+    // Physical bound: the counterweight mass m_cm ≥ 0, so the restoring sin θ term is at least
+    // the counterweight beam's own, g (m_cb/2) l_c.
+    let b_max = -9.81 * measured("m_cb").value / 2.0 * measured("l_c").value;
+    let cost = |c: &[f64; 3]| -> f64 {
+        let penalty = if c[1] > b_max {
+            1e3 * (c[1] - b_max)
+        } else {
+            0.0
+        };
+        penalty
+            + rows_used
+                .iter()
+                .map(|&i| {
+                    let th_meas = deg_to_rad(stat.rows[i][sp]);
+                    let u = us[i];
+                    let th = solve_balance(
+                        |t| l_m * u + c[0] * t.cos() + c[1] * t.sin() + c[2] * t,
+                        th_meas,
+                        stop,
+                    );
+                    (th - th_meas).powi(2)
+                })
+                .sum::<f64>()
+    };
+    let best = nelder_mead(
+        cost,
+        [coef0[0], coef0[1], coef0[2]],
+        [0.01, 0.02, 0.02],
+        400,
+    );
+    let coef = Vector3::new(best[0], best[1], best[2]);
     let (a, b, c) = (coef[0], coef[1], coef[2]);
+    let _ = &coef;
     // Angle residual: solve the fitted balance for θ near the measured angle.
     let h = |th: f64, u: f64| l_m * u + a * th.cos() + b * th.sin() + c * th;
     let mut resid = Vec::with_capacity(stat.rows.len());
@@ -466,7 +507,7 @@ pub fn identify_tables(
         }
         let u = net_u(row);
         let th_meas = deg_to_rad(row[sp]);
-        let th_model = solve_balance(|t| h(t, u), th_meas);
+        let th_model = solve_balance(|t| h(t, u), th_meas, deg_to_rad(85.0));
         let e = rad_to_deg(th_model - th_meas);
         resid.push(e);
         sq += e * e;
@@ -620,25 +661,79 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_else(|| p.display().to_string())
 }
 
-/// Root of a static balance h(θ) = 0 nearest to `guess` within the ±85° range (bracketing
-/// scan then bisection); returns the guess when no root exists.
-pub fn solve_balance(h: impl Fn(f64) -> f64, guess: f64) -> f64 {
-    let lim = deg_to_rad(89.0);
+/// Minimise `f` over three parameters by Nelder–Mead (deterministic, fixed iteration count).
+fn nelder_mead(
+    f: impl Fn(&[f64; 3]) -> f64,
+    x0: [f64; 3],
+    step: [f64; 3],
+    iters: usize,
+) -> [f64; 3] {
+    let mut simplex: Vec<([f64; 3], f64)> = Vec::with_capacity(4);
+    simplex.push((x0, f(&x0)));
+    for i in 0..3 {
+        let mut x = x0;
+        x[i] += step[i];
+        simplex.push((x, f(&x)));
+    }
+    let lerp = |a: &[f64; 3], b: &[f64; 3], t: f64| {
+        [
+            a[0] + t * (b[0] - a[0]),
+            a[1] + t * (b[1] - a[1]),
+            a[2] + t * (b[2] - a[2]),
+        ]
+    };
+    for _ in 0..iters {
+        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut c = [0.0; 3];
+        for (x, _) in &simplex[..3] {
+            for k in 0..3 {
+                c[k] += x[k] / 3.0;
+            }
+        }
+        let worst = simplex[3];
+        let xr = lerp(&c, &worst.0, -1.0);
+        let fr = f(&xr);
+        if fr < simplex[0].1 {
+            let xe = lerp(&c, &worst.0, -2.0);
+            let fe = f(&xe);
+            simplex[3] = if fe < fr { (xe, fe) } else { (xr, fr) };
+        } else if fr < simplex[2].1 {
+            simplex[3] = (xr, fr);
+        } else {
+            let xc = lerp(&c, &worst.0, 0.5);
+            let fc = f(&xc);
+            if fc < worst.1 {
+                simplex[3] = (xc, fc);
+            } else {
+                let b = simplex[0].0;
+                for s in simplex.iter_mut().skip(1) {
+                    s.0 = lerp(&b, &s.0, 0.5);
+                    s.1 = f(&s.0);
+                }
+            }
+        }
+    }
+    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+    simplex[0].0
+}
+
+/// Stable root of a static balance h(θ) = 0 (h is the net moment; an equilibrium is stable
+/// where h falls through zero) nearest to `guess` within ±`stop` (bracketing scan, then
+/// bisection). With no stable root the beam rests on the stop the moment pushes it to.
+pub fn solve_balance(h: impl Fn(f64) -> f64, guess: f64, stop: f64) -> f64 {
     let step = deg_to_rad(0.25);
     let mut best: Option<f64> = None;
-    let mut t = -lim;
+    let mut t = -stop;
     let mut ht = h(t);
-    while t < lim {
-        let t2 = (t + step).min(lim);
+    while t < stop {
+        let t2 = (t + step).min(stop);
         let h2 = h(t2);
-        if ht == 0.0 || ht.signum() != h2.signum() {
-            let (mut lo, mut hi, mut hlo) = (t, t2, ht);
+        if ht >= 0.0 && h2 < 0.0 {
+            let (mut lo, mut hi) = (t, t2);
             for _ in 0..80 {
                 let mid = 0.5 * (lo + hi);
-                let hm = h(mid);
-                if hm.signum() == hlo.signum() && hm != 0.0 {
+                if h(mid) >= 0.0 {
                     lo = mid;
-                    hlo = hm;
                 } else {
                     hi = mid;
                 }
@@ -651,7 +746,11 @@ pub fn solve_balance(h: impl Fn(f64) -> f64, guess: f64) -> f64 {
         t = t2;
         ht = h2;
     }
-    best.unwrap_or(guess)
+    match best {
+        Some(b) => b,
+        None if h(guess) > 0.0 => stop,
+        None => -stop,
+    }
 }
 
 /// Human-readable report of a fit (what `dtras identify` prints).
