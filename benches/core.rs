@@ -17,9 +17,19 @@ fn assets() -> PathBuf {
 fn bench_rk4(c: &mut Criterion) {
     let p = ParamSet::load(&assets().join("params/default.toml")).expect("params");
     let m = Model::from_params(&p, false);
-    let cmd = m.propulsion.command(&MotorDuties { down: 56.0, up: 52.0, left: 55.0, right: 53.0 });
+    let cmd = m.propulsion.command(&MotorDuties {
+        down: 56.0,
+        up: 52.0,
+        left: 55.0,
+        right: 53.0,
+    });
     let mut s = PlantState {
-        body: RigState { theta_rad: 0.2, theta_rate_rad_s: 0.1, psi_rad: 0.3, psi_rate_rad_s: 0.5 },
+        body: RigState {
+            theta_rad: 0.2,
+            theta_rate_rad_s: 0.1,
+            psi_rad: 0.3,
+            psi_rate_rad_s: 0.5,
+        },
         motor_rad_s: PerMotor::splat(500.0),
     };
     let tq = Torques::default();

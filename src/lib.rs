@@ -23,4 +23,5 @@ pub mod scenario;
 pub mod sensors;
 pub mod sim;
 pub mod trajectory;
+pub mod um7;
 pub mod units;

@@ -3,6 +3,7 @@
 mod identify;
 mod params;
 mod sim;
+mod um7;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,8 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// UM7 IMU tools: decode a captured packet stream.
+    Um7(um7::Um7Args),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -32,6 +35,7 @@ pub fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
+        Command::Um7(a) => um7::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
