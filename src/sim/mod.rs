@@ -11,23 +11,22 @@
 //! Same scenario and seed ⇒ bit-identical records. Must not: read wall-clock time, spawn
 //! threads inside a step, iterate unsorted maps.
 
+pub mod plant;
 pub mod telemetry;
+
+pub use plant::PlantSim;
 
 pub use telemetry::{LoopRecord, TelemetryWriter, CSV_COLUMNS};
 
 use crate::control::{self, ControlError, Controller, ControllerSection};
 use crate::estimation::{
-    self, Estimate, EstimationError, Estimator, EstimatorContext, EstimatorSection, Measurement,
+    self, EstimationError, Estimator, EstimatorContext, EstimatorSection, Measurement,
 };
-use crate::model::dynamics::Torques;
-use crate::model::{Model, PlantState, RigState};
-use crate::propulsion::{MotorCommand, MotorDuties, PerMotor};
+use crate::model::{Model, RigState};
+use crate::propulsion::MotorDuties;
 use crate::scenario::Scenario;
-use crate::sensors::{EncoderConfig, ImuModel, ImuSample};
-use crate::trajectory::{Axis, Disturbance, Reference};
-use crate::units::deg_to_rad;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use crate::sensors::ImuSample;
+use crate::trajectory::{Axis, Reference};
 
 /// Errors building a simulation.
 #[derive(Debug, thiserror::Error)]
@@ -78,47 +77,24 @@ pub enum SimCommand {
 /// The running simulation.
 pub struct Simulation {
     scenario: Scenario,
-    model: Model,
-    plant: PlantState,
-    imu: ImuModel,
-    rng_imu: ChaCha8Rng,
-    enc: EncoderConfig,
+    plant: PlantSim,
     estimator: Box<dyn Estimator>,
     controller: Box<dyn Controller>,
-    duties: MotorDuties,
-    motor_cmd: MotorCommand,
-    plant_steps: u64,
     control_ticks: u64,
     steps_per_tick: u64,
-    pending_imu: Option<ImuSample>,
     last_imu: ImuSample,
-    last_estimate: Estimate,
-    live_push: Option<(Axis, f64, f64)>,
-    live_hold: Option<(Axis, f64)>,
     armed: bool,
-    g: f64,
 }
-
-/// Seed of the IMU noise stream (separate streams keep one source's draws from shifting
-/// another's when a feature is added).
-const IMU_STREAM: u64 = 0x494d_5530;
 
 impl Simulation {
     /// Build from a loaded scenario.
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         let f = &scenario.file;
-        let model = Model::from_params(&scenario.params, f.thesis_exact);
-        let mut imu_cfg = f.sensors.imu.clone();
-        imu_cfg.rate_hz = f.rates.imu_hz;
-        let x0 = RigState {
-            theta_rad: deg_to_rad(f.initial.theta_deg),
-            theta_rate_rad_s: deg_to_rad(f.initial.theta_rate_dps),
-            psi_rad: deg_to_rad(f.initial.psi_deg),
-            psi_rate_rad_s: deg_to_rad(f.initial.psi_rate_dps),
-        };
+        let plant = PlantSim::new(scenario);
+        let x0 = plant.state();
         let ctx = EstimatorContext {
-            model: model.clone(),
-            imu: imu_cfg.clone(),
+            model: plant.model().clone(),
+            imu: plant.imu_config().clone(),
             encoders: f.sensors.encoders.clone(),
             x0,
         };
@@ -128,41 +104,27 @@ impl Simulation {
         let steps_per_tick = (f.rates.plant_hz / f.rates.control_hz).round() as u64;
         Ok(Self {
             scenario: scenario.clone(),
-            model,
-            plant: PlantState {
-                body: x0,
-                motor_rad_s: PerMotor::splat(0.0),
-            },
-            imu: ImuModel::new(imu_cfg),
-            rng_imu: ChaCha8Rng::seed_from_u64(f.seed ^ IMU_STREAM),
-            enc: f.sensors.encoders.clone(),
+            plant,
             estimator,
             controller,
-            duties: MotorDuties::zero(),
-            motor_cmd: MotorCommand::default(),
-            plant_steps: 0,
             control_ticks: 0,
             steps_per_tick: steps_per_tick.max(1),
-            pending_imu: None,
             last_imu: ImuSample::default(),
-            last_estimate: Estimate {
-                state: x0,
-                ..Default::default()
-            },
-            live_push: None,
-            live_hold: None,
             armed: true,
-            g: scenario.params.g.value,
         })
     }
 
-    /// The scenario being run.
+    /// The scenario being run (with live changes applied).
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
     /// The model being integrated.
     pub fn model(&self) -> &Model {
-        &self.model
+        self.plant.model()
+    }
+    /// The plant (read-only).
+    pub fn plant(&self) -> &PlantSim {
+        &self.plant
     }
     /// Current simulation time [s] (time of the next control tick).
     pub fn time_s(&self) -> f64 {
@@ -170,7 +132,7 @@ impl Simulation {
     }
     /// True state now.
     pub fn true_state(&self) -> RigState {
-        self.plant.body
+        self.plant.state()
     }
     /// Whether the motors are armed (false after an emergency stop).
     pub fn armed(&self) -> bool {
@@ -205,35 +167,28 @@ impl Simulation {
                     self.estimator.set_config(&e)?;
                 } else {
                     let ctx = EstimatorContext {
-                        model: self.model.clone(),
-                        imu: self.imu.cfg.clone(),
-                        encoders: self.enc.clone(),
-                        x0: self.plant.body,
+                        model: self.plant.model().clone(),
+                        imu: self.plant.imu_config().clone(),
+                        encoders: self.plant.encoder_config().clone(),
+                        x0: self.plant.state(),
                     };
                     self.estimator = estimation::build(&e, &ctx)?;
-                    self.estimator.reset(&self.plant.body);
+                    self.estimator.reset(&self.plant.state());
                 }
                 self.scenario.file.estimator = *e;
             }
-            SimCommand::ResetEstimator => self.estimator.reset(&self.plant.body),
+            SimCommand::ResetEstimator => self.estimator.reset(&self.plant.state()),
             SimCommand::Push {
                 axis,
                 torque_nm,
                 duration_s,
-            } => {
-                self.live_push = Some((axis, torque_nm, self.time_s() + duration_s));
-            }
-            SimCommand::Hold { axis, angle_rad } => self.live_hold = Some((axis, angle_rad)),
-            SimCommand::Release => self.live_hold = None,
-            SimCommand::SetNoiseScale(k) => {
-                if k.is_finite() && k >= 0.0 {
-                    self.imu.cfg.noise_scale = k;
-                }
-            }
+            } => self.plant.push(axis, torque_nm, duration_s),
+            SimCommand::Hold { axis, angle_rad } => self.plant.hold(axis, angle_rad),
+            SimCommand::Release => self.plant.release(),
+            SimCommand::SetNoiseScale(k) => self.plant.set_noise_scale(k),
             SimCommand::EmergencyStop => {
                 self.armed = false;
-                self.duties = MotorDuties::zero();
-                self.motor_cmd = self.model.propulsion.command(&self.duties);
+                self.plant.set_duties(&MotorDuties::zero());
             }
             SimCommand::Arm => self.armed = true,
         }
@@ -251,132 +206,53 @@ impl Simulation {
         }
     }
 
-    fn torques_at(&self, t: f64) -> Torques {
-        let mut tq = Torques::default();
-        for d in &self.scenario.file.disturbance {
-            let (p, y) = d.torque_at(t);
-            tq.pitch_nm += p;
-            tq.yaw_nm += y;
-        }
-        if let Some((axis, torque, until)) = self.live_push {
-            if t < until {
-                match axis {
-                    Axis::Pitch => tq.pitch_nm += torque,
-                    Axis::Yaw => tq.yaw_nm += torque,
-                }
-            }
-        }
-        tq
-    }
-
-    fn hold_at(&self, t: f64) -> Option<(Axis, f64)> {
-        if let Some(h) = self.live_hold {
-            return Some(h);
-        }
-        self.scenario.file.disturbance.iter().find_map(|d| match d {
-            Disturbance::HoldRelease {
-                axis,
-                angle_deg,
-                release_s,
-            } if t < *release_s => Some((*axis, deg_to_rad(*angle_deg))),
-            _ => None,
-        })
-    }
-
-    fn apply_hold(&mut self, t: f64) {
-        if let Some((axis, angle)) = self.hold_at(t) {
-            match axis {
-                Axis::Pitch => {
-                    self.plant.body.theta_rad = angle;
-                    self.plant.body.theta_rate_rad_s = 0.0;
-                }
-                Axis::Yaw => {
-                    self.plant.body.psi_rad = angle;
-                    self.plant.body.psi_rate_rad_s = 0.0;
-                }
-            }
-        }
-    }
-
-    /// True angular accelerations [θ̈, ψ̈] at the current plant state and time.
-    fn true_accel(&self, t: f64) -> [f64; 2] {
-        let (ut, up) = self
-            .model
-            .net_thrusts_n(&self.motor_cmd, &self.plant.motor_rad_s);
-        self.model
-            .accelerations(&self.plant.body, ut, up, &self.torques_at(t))
-    }
-
     /// Run one control tick: sense, estimate, control, record, then integrate to the next tick.
     pub fn step(&mut self) -> LoopRecord {
-        let rates = &self.scenario.file.rates;
-        let (fc, fp, fi) = (rates.control_hz, rates.plant_hz, rates.imu_hz);
+        let fc = self.scenario.file.rates.control_hz;
         let t = self.control_ticks as f64 / fc;
         let dt_c = 1.0 / fc;
-        self.apply_hold(t);
-        let enc = self.enc.read(&self.plant.body);
-        let imu = self.pending_imu.take();
-        let truth = self.plant.body;
+        self.plant.apply_hold();
+        let enc = self.plant.encoders();
+        let imu = self.plant.take_imu();
+        let truth = self.plant.state();
         let meas = Measurement {
             t_s: t,
             imu,
             encoders: Some(enc),
             truth: Some(truth),
         };
-        let estimate = self.estimator.step(dt_c, &meas, &self.duties);
+        let estimate = self.estimator.step(dt_c, &meas, &self.plant.duties());
         let reference = self.reference_at(t);
         let ceiling = self.scenario.file.controller.duty_ceiling_pct;
         let cmd = self.controller.update(t, &reference, &estimate, dt_c);
         // Supervisor: clamp again before a motor sees the command; disarmed ⇒ zero.
-        self.duties = if self.armed {
+        let duties = if self.armed {
             cmd.clamped(ceiling)
         } else {
             MotorDuties::zero()
         };
-        self.motor_cmd = self.model.propulsion.command(&self.duties);
-        let w = self.plant.motor_rad_s;
+        self.plant.set_duties(&duties);
+        let w = self.plant.motor_rad_s();
         let rec = LoopRecord {
             t_s: t,
             reference,
             truth,
-            truth_accel_rad_s2: self.true_accel(t),
+            truth_accel_rad_s2: self.plant.accel_rad_s2(),
             imu: imu.unwrap_or(self.last_imu),
             imu_fresh: imu.is_some(),
             encoders: enc,
             estimate,
-            duties: self.duties,
-            thrust_n: self.motor_cmd.thrusts_n(&w),
+            duties,
+            thrust_n: self.plant.thrusts_n(),
             motor_rpm: w.map(crate::units::rad_s_to_rpm),
-            current_a: self.model.propulsion.currents_a(&w),
+            current_a: self.plant.currents_a(),
             armed: self.armed,
         };
         if let Some(s) = imu {
             self.last_imu = s;
         }
-        self.last_estimate = estimate;
-        // Integrate to the next control tick.
-        let dt_p = 1.0 / fp;
         for _ in 0..self.steps_per_tick {
-            let tp = self.plant_steps as f64 / fp;
-            let tq = self.torques_at(tp);
-            self.plant = self.model.rk4_step(&self.plant, &self.motor_cmd, &tq, dt_p);
-            self.plant_steps += 1;
-            let tn = self.plant_steps as f64 / fp;
-            self.apply_hold(tn);
-            // IMU sample when the IMU clock crosses an integer between the two plant steps.
-            let before = ((self.plant_steps - 1) as f64 * fi / fp).floor();
-            let after = (self.plant_steps as f64 * fi / fp).floor();
-            if after > before {
-                let acc = self.true_accel(tn);
-                let s = self.imu.sample(
-                    &self.plant.body,
-                    acc,
-                    &self.plant.motor_rad_s,
-                    self.g,
-                    &mut self.rng_imu,
-                );
-                self.pending_imu = Some(s);
-            }
+            self.plant.step();
         }
         self.control_ticks += 1;
         rec
