@@ -16,6 +16,7 @@
 
 pub mod control;
 pub mod estimation;
+pub mod link;
 pub mod metrics;
 pub mod model;
 pub mod propulsion;
@@ -23,6 +24,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod sim;
 pub mod trajectory;
+pub mod um7;
 pub mod units;
 
 #[cfg(feature = "app")]

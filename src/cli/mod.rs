@@ -3,6 +3,7 @@
 mod identify;
 mod params;
 mod sim;
+mod um7;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +25,8 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// UM7 IMU tools: decode a captured packet stream.
+    Um7(um7::Um7Args),
     /// Open DTRAS Studio, the desktop app (the default without a subcommand).
     App(AppArgs),
 }
@@ -58,6 +61,7 @@ pub fn main() -> ExitCode {
         Some(Command::Params(a)) => params::run(a),
         Some(Command::App(a)) => run_app(a),
         None => run_app(AppArgs::default()),
+        Some(Command::Um7(a)) => um7::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
