@@ -36,7 +36,8 @@ fn advance(h: &mut Harness<'static, DtrasApp>, wall_s: f64) {
 fn type_into(h: &mut Harness<'static, DtrasApp>, label: &str, text: &str) {
     h.get_by_label(label).click();
     h.run_steps(2);
-    h.get_by_label(label).type_text(text);
+    // The field is now a focused text edit: typed text goes to it.
+    h.event(egui::Event::Text(text.to_owned()));
     h.run_steps(1);
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
@@ -57,11 +58,22 @@ fn changing_a_gain_in_the_panel_changes_the_running_controller() {
     advance(&mut h, 0.2);
     type_into(&mut h, "open_loop.duties_pct.down", "60");
     advance(&mut h, 0.2);
-    let sim = h.state().session().handle.simulation().expect("manual clock");
-    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.down, 60.0);
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(
+        sim.scenario().file.controller.open_loop.duties_pct.down,
+        60.0
+    );
     let store = h.state().session().handle.store().lock().expect("store");
     let last = store.records.last().expect("records");
-    assert_eq!(last.duties.down, 60.0, "the running controller applies the new duty");
+    assert_eq!(
+        last.duties.down, 60.0,
+        "the running controller applies the new duty"
+    );
 }
 
 #[test]
@@ -73,8 +85,16 @@ fn a_non_finite_gain_is_refused_with_an_inline_message() {
     type_into(&mut h, "open_loop.duties_pct.up", "150");
     assert!(h.query_by_label("must be in [0, 100] %").is_some());
     advance(&mut h, 0.1);
-    let sim = h.state().session().handle.simulation().expect("manual clock");
-    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.down, 50.0);
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(
+        sim.scenario().file.controller.open_loop.duties_pct.down,
+        50.0
+    );
     assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.up, 51.5);
 }
 
@@ -214,4 +234,40 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
     let s = h.state().session();
     assert!(s.history.records().len() >= 190);
     assert_eq!(s.handle.shared().skipped(), 0);
+}
+
+/// Renders the whole window on the software renderer (wgpu over GL/EGL or Vulkan) after 12 s
+/// of the default scenario. Writes `target/app_main_window.png`; with
+/// `DTRAS_WRITE_SCREENSHOTS=1` also `screenshots/app/main_window.png`.
+#[test]
+fn the_main_window_renders_headless() {
+    let mut h = Harness::builder()
+        .with_size([1600.0, 1000.0])
+        .wgpu()
+        .build_eframe(|cc| {
+            DtrasApp::new(
+                cc,
+                AppOptions {
+                    scenario: None,
+                    clock: Clock::Manual,
+                    start_paused: false,
+                    persist: false,
+                },
+            )
+            .expect("app starts")
+        });
+    h.run_steps(2);
+    h.state_mut().session_mut().run_for(12.0);
+    h.run_steps(4);
+    let image = h.render().expect("headless render");
+    assert_eq!((image.width(), image.height()), (1600, 1000));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    image
+        .save(root.join("target/app_main_window.png"))
+        .expect("write png");
+    if std::env::var_os("DTRAS_WRITE_SCREENSHOTS").is_some() {
+        let dir = root.join("screenshots/app");
+        std::fs::create_dir_all(&dir).expect("screenshot dir");
+        image.save(dir.join("main_window.png")).expect("write png");
+    }
 }

@@ -91,16 +91,15 @@ pub fn number_ui(
     } else {
         format!(" {unit}")
     };
-    let response = ui.name_inputs(name, |ui| {
-        ui.add(
-            DragValue::new(value)
-                .range(range.clone())
-                .speed(speed)
-                .max_decimals(6)
-                .suffix(suffix)
-                .custom_parser(parser),
-        )
-    });
+    let response = ui.add(
+        DragValue::new(value)
+            .range(range.clone())
+            .speed(speed)
+            .max_decimals(6)
+            .suffix(suffix)
+            .custom_parser(parser),
+    );
+    name_widget(ui, &response, name);
     let changed = response.changed();
     let new_refusal = refused.into_inner();
     let message = ui.data_mut(|d| {
@@ -139,15 +138,14 @@ pub fn log_number_ui(
         *refused.borrow_mut() = Some(reason);
         None
     };
-    let response = ui.name_inputs(name, |ui| {
-        ui.add(
-            DragValue::new(&mut exponent)
-                .range(lo.log10()..=hi.log10())
-                .speed(0.01)
-                .custom_formatter(|e, _| format!("{:.3e}", 10f64.powf(e)))
-                .custom_parser(parser),
-        )
-    });
+    let response = ui.add(
+        DragValue::new(&mut exponent)
+            .range(lo.log10()..=hi.log10())
+            .speed(0.01)
+            .custom_formatter(|e, _| format!("{:.3e}", 10f64.powf(e)))
+            .custom_parser(parser),
+    );
+    name_widget(ui, &response, name);
     let changed = response.changed();
     if changed {
         *value = 10f64.powf(exponent);
@@ -167,6 +165,13 @@ pub fn log_number_ui(
     changed
 }
 
+/// Give a widget its accessible name (a drag value's own label is its changing value text,
+/// and in edit mode it is a text field with the same id).
+pub fn name_widget(ui: &egui::Ui, response: &egui::Response, name: &str) {
+    ui.ctx()
+        .accesskit_node_builder(response.id, |node| node.set_label(name));
+}
+
 /// Whether a setting is a covariance entry edited on a log scale (Q and R diagonals).
 pub fn is_covariance_key(key: &str) -> bool {
     let k = key.to_ascii_lowercase();
@@ -182,9 +187,21 @@ pub fn value_fields_ui(
     value: &mut serde_json::Value,
     log_scale: &dyn Fn(&str) -> bool,
 ) -> bool {
+    fields_ui(ui, path, "", value, log_scale)
+}
+
+/// Fields of an object; a key without a unit suffix takes its unit from `parent_key`
+/// (`duties_pct.down` is in %).
+fn fields_ui(
+    ui: &mut egui::Ui,
+    path: &str,
+    parent_key: &str,
+    value: &mut serde_json::Value,
+    log_scale: &dyn Fn(&str) -> bool,
+) -> bool {
     let mut changed = false;
     let serde_json::Value::Object(map) = value else {
-        return leaf_ui(ui, path, path, value, log_scale(path));
+        return leaf_ui(ui, path, parent_key, value, log_scale(parent_key));
     };
     let nested: Vec<String> = map
         .iter()
@@ -200,7 +217,8 @@ pub fn value_fields_ui(
                     continue;
                 }
                 let full = join(path, key);
-                let (unit, _) = unit_and_range(key);
+                let unit_key = unit_key(key, parent_key);
+                let (unit, _) = unit_and_range(unit_key);
                 let label = if unit.is_empty() {
                     key.clone()
                 } else {
@@ -208,7 +226,7 @@ pub fn value_fields_ui(
                 };
                 ui.label(label);
                 ui.horizontal_wrapped(|ui| {
-                    changed |= leaf_ui(ui, &full, key, v, log_scale(key));
+                    changed |= leaf_ui(ui, &full, unit_key, v, log_scale(key));
                 });
                 ui.end_row();
             }
@@ -220,11 +238,19 @@ pub fn value_fields_ui(
                 .id_salt(("nested", &full))
                 .default_open(true)
                 .show(ui, |ui| {
-                    changed |= value_fields_ui(ui, &full, v, log_scale);
+                    changed |= fields_ui(ui, &full, unit_key(&key, parent_key), v, log_scale);
                 });
         }
     }
     changed
+}
+
+fn unit_key<'k>(key: &'k str, parent_key: &'k str) -> &'k str {
+    if unit_and_range(key).0.is_empty() {
+        parent_key
+    } else {
+        key
+    }
 }
 
 fn join(path: &str, key: &str) -> String {
@@ -236,18 +262,13 @@ fn join(path: &str, key: &str) -> String {
 }
 
 /// One non-object value: number, bool, array, or something shown read-only.
-fn leaf_ui(
-    ui: &mut egui::Ui,
-    full: &str,
-    key: &str,
-    v: &mut serde_json::Value,
-    log: bool,
-) -> bool {
+fn leaf_ui(ui: &mut egui::Ui, full: &str, key: &str, v: &mut serde_json::Value, log: bool) -> bool {
     match v {
         serde_json::Value::Number(n) => {
             if let (Some(i), false) = (n.as_i64(), n.is_f64()) {
                 let mut x = i;
-                let r = ui.name_inputs(full, |ui| ui.add(DragValue::new(&mut x)));
+                let r = ui.add(DragValue::new(&mut x));
+                name_widget(ui, &r, full);
                 if r.changed() {
                     *v = serde_json::Value::from(x);
                     return true;
@@ -296,6 +317,6 @@ fn leaf_ui(
             ui.label(s.as_str());
             false
         }
-        serde_json::Value::Object(_) => value_fields_ui(ui, full, v, &|_| log),
+        serde_json::Value::Object(_) => fields_ui(ui, full, key, v, &|_| log),
     }
 }

@@ -60,7 +60,10 @@ impl History {
 
     /// The records with `t0 ≤ t ≤ t1`, plus one on each side so lines reach the edges.
     pub fn window(&self, t0: f64, t1: f64) -> &[LoopRecord] {
-        let a = self.records.partition_point(|r| r.t_s < t0).saturating_sub(1);
+        let a = self
+            .records
+            .partition_point(|r| r.t_s < t0)
+            .saturating_sub(1);
         let b = (self.records.partition_point(|r| r.t_s <= t1) + 1).min(self.records.len());
         if a >= b {
             return &[];

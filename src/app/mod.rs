@@ -168,8 +168,7 @@ impl DtrasApp {
     pub fn set_paused(&mut self, paused: bool) {
         self.paused = paused;
         self.session.send(LoopCommand::SetPaused(paused));
-        self.session
-            .info(if paused { "paused" } else { "running" });
+        self.session.info(if paused { "paused" } else { "running" });
     }
 
     /// Emergency stop: zero duties and disarm.
@@ -231,7 +230,7 @@ impl DtrasApp {
                 });
             });
             ui.separator();
-            let label = if self.paused { "⏵ Run" } else { "⏸ Pause" };
+            let label = if self.paused { "Run" } else { "Pause" };
             if ui.button(label).on_hover_text("Space").clicked() {
                 self.set_paused(!self.paused);
             }
@@ -243,7 +242,7 @@ impl DtrasApp {
                 self.session.send(LoopCommand::StepOnce);
             }
             if ui
-                .button("⟲ Reset")
+                .button("Reset")
                 .on_hover_text("Restart from t = 0 with the current settings (R)")
                 .clicked()
             {
@@ -264,7 +263,11 @@ impl DtrasApp {
             ui.separator();
             let estop = egui::Button::new(RichText::new("E-STOP").strong().color(Color32::WHITE))
                 .fill(Color32::from_rgb(0xb0, 0x1c, 0x1c));
-            if ui.add(estop).on_hover_text("Esc: zero duties, disarm").clicked() {
+            if ui
+                .add(estop)
+                .on_hover_text("Esc: zero duties, disarm")
+                .clicked()
+            {
                 self.emergency_stop();
             }
             if !self.session.handle.shared().armed() && ui.button("Arm").clicked() {
@@ -368,11 +371,9 @@ impl DtrasApp {
             .default_width(480.0)
             .show(ctx, |ui| {
                 ui.label("Path:");
-                let r = ui.add(
-                    egui::TextEdit::singleline(&mut text)
-                        .hint_text("path to the file")
-                        .desired_width(440.0),
-                );
+                let r = ui.name_inputs("path to the file", |ui| {
+                    ui.add(egui::TextEdit::singleline(&mut text).desired_width(440.0))
+                });
                 if r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter)) {
                     go = true;
                 }

@@ -257,13 +257,12 @@ impl Session {
     /// Write every record of the current run (the loop's full-run store, not the GUI's
     /// copy) as telemetry CSV. Returns the number of records written.
     pub fn export_csv(&mut self, path: &Path) -> anyhow::Result<usize> {
-        let store = self
-            .handle
-            .store()
-            .lock()
-            .map_err(|_| anyhow::anyhow!("the run store is unavailable (loop thread failed)"))?;
-        let f = std::fs::File::create(path)
-            .with_context(|| format!("creating {}", path.display()))?;
+        let store =
+            self.handle.store().lock().map_err(|_| {
+                anyhow::anyhow!("the run store is unavailable (loop thread failed)")
+            })?;
+        let f =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
         let mut w = TelemetryWriter::new(std::io::BufWriter::new(f))
             .with_context(|| format!("writing {}", path.display()))?;
         for r in &store.records {

@@ -119,7 +119,7 @@ impl Panel for ControllerPanel {
                             if ui.small_button("Restore").clicked() {
                                 restore = Some(i);
                             }
-                            if ui.small_button("✖").on_hover_text("Forget").clicked() {
+                            if ui.small_button("Remove").on_hover_text("Forget").clicked() {
                                 remove = Some(i);
                             }
                         });

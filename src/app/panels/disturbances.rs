@@ -43,12 +43,24 @@ impl Panel for DisturbancesPanel {
         egui::Grid::new("push_grid").num_columns(2).show(ui, |ui| {
             ui.label("torque");
             ui.horizontal(|ui| {
-                number_ui(ui, "push torque_nm", &mut self.push_torque_nm, -2.0..=2.0, "N·m")
+                number_ui(
+                    ui,
+                    "push torque_nm",
+                    &mut self.push_torque_nm,
+                    -2.0..=2.0,
+                    "N·m",
+                )
             });
             ui.end_row();
             ui.label("duration");
             ui.horizontal(|ui| {
-                number_ui(ui, "push duration_s", &mut self.push_duration_s, 0.001..=10.0, "s")
+                number_ui(
+                    ui,
+                    "push duration_s",
+                    &mut self.push_duration_s,
+                    0.001..=10.0,
+                    "s",
+                )
             });
             ui.end_row();
         });
@@ -73,10 +85,19 @@ impl Panel for DisturbancesPanel {
             ui.radio_value(&mut self.hold_axis, Axis::Pitch, "pitch");
             ui.radio_value(&mut self.hold_axis, Axis::Yaw, "yaw");
             ui.label("angle");
-            number_ui(ui, "hold angle_deg", &mut self.hold_angle_deg, -85.0..=85.0, "°");
+            number_ui(
+                ui,
+                "hold angle_deg",
+                &mut self.hold_angle_deg,
+                -85.0..=85.0,
+                "°",
+            );
         });
         ui.horizontal(|ui| {
-            if ui.button(if self.holding { "Hold again" } else { "Hold" }).clicked() {
+            if ui
+                .button(if self.holding { "Hold again" } else { "Hold" })
+                .clicked()
+            {
                 session.send(LoopCommand::Sim(SimCommand::Hold {
                     axis: self.hold_axis,
                     angle_rad: deg_to_rad(self.hold_angle_deg),

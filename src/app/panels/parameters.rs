@@ -35,7 +35,10 @@ impl Default for ParametersPanel {
                 .join("table_3_2_static_thrust.csv")
                 .display()
                 .to_string(),
-            static_csv: data.join("table_3_4_pitch_vs_pwm.csv").display().to_string(),
+            static_csv: data
+                .join("table_3_4_pitch_vs_pwm.csv")
+                .display()
+                .to_string(),
             report: None,
             error: None,
         }
@@ -86,7 +89,13 @@ impl Panel for ParametersPanel {
                     };
                     ui.label(name).on_hover_text(&p.source);
                     ui.horizontal(|ui| {
-                        number_ui(ui, &format!("param {name}"), &mut p.value, -1.0e6..=1.0e6, "");
+                        number_ui(
+                            ui,
+                            &format!("param {name}"),
+                            &mut p.value,
+                            -1.0e6..=1.0e6,
+                            "",
+                        );
                     });
                     ui.label(&p.unit);
                     let edited = original.is_some_and(|v| v != p.value);
@@ -101,9 +110,11 @@ impl Panel for ParametersPanel {
                 }
             });
         ui.label(
-            egui::RichText::new("Hover a name for where its value comes from. Motor curves are kept as loaded.")
-                .small()
-                .weak(),
+            egui::RichText::new(
+                "Hover a name for where its value comes from. Motor curves are kept as loaded.",
+            )
+            .small()
+            .weak(),
         );
         let dirty = *draft != session.scenario.params;
         ui.horizontal(|ui| {
@@ -126,20 +137,25 @@ impl Panel for ParametersPanel {
         });
         ui.separator();
         ui.label(egui::RichText::new("Re-identify from static tests").strong());
-        egui::Grid::new("identify_grid").num_columns(2).show(ui, |ui| {
-            ui.label("thrust CSV");
-            ui.add(egui::TextEdit::singleline(&mut self.thrust_csv).desired_width(220.0));
-            ui.end_row();
-            ui.label("static pitch CSV");
-            ui.add(egui::TextEdit::singleline(&mut self.static_csv).desired_width(220.0));
-            ui.end_row();
-        });
+        egui::Grid::new("identify_grid")
+            .num_columns(2)
+            .show(ui, |ui| {
+                ui.label("thrust CSV");
+                ui.add(egui::TextEdit::singleline(&mut self.thrust_csv).desired_width(220.0));
+                ui.end_row();
+                ui.label("static pitch CSV");
+                ui.add(egui::TextEdit::singleline(&mut self.static_csv).desired_width(220.0));
+                ui.end_row();
+            });
         if ui
             .button("Re-identify")
             .on_hover_text("Fit thrust curves and gravity/cable terms; review, then Apply")
             .clicked()
         {
-            let (a, b) = (PathBuf::from(self.thrust_csv.trim()), PathBuf::from(self.static_csv.trim()));
+            let (a, b) = (
+                PathBuf::from(self.thrust_csv.trim()),
+                PathBuf::from(self.static_csv.trim()),
+            );
             match identification::identify(&a, &b) {
                 Ok(id) => {
                     self.report = Some(identification::report(&id));

@@ -81,10 +81,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "pitch θ [°]",
         unit: "°",
         series: &[
-            Series { name: "θ_r reference", color: REF, dashed: true, value: |r, _| deg(r.reference.theta_rad) },
-            Series { name: "θ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.theta_rad) },
-            Series { name: "θ̂ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rad) },
-            Series { name: "θ measured", color: MEAS, dashed: false, value: meas_theta },
+            Series {
+                name: "θ_r reference",
+                color: REF,
+                dashed: true,
+                value: |r, _| deg(r.reference.theta_rad),
+            },
+            Series {
+                name: "θ true",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| deg(r.truth.theta_rad),
+            },
+            Series {
+                name: "θ̂ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.theta_rad),
+            },
+            Series {
+                name: "θ measured",
+                color: MEAS,
+                dashed: false,
+                value: meas_theta,
+            },
         ],
     },
     PlotDef {
@@ -92,10 +112,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "yaw ψ [°]",
         unit: "°",
         series: &[
-            Series { name: "ψ_r reference", color: REF, dashed: true, value: |r, _| deg(r.reference.psi_rad) },
-            Series { name: "ψ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.psi_rad) },
-            Series { name: "ψ̂ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.psi_rad) },
-            Series { name: "ψ measured", color: MEAS, dashed: false, value: meas_psi },
+            Series {
+                name: "ψ_r reference",
+                color: REF,
+                dashed: true,
+                value: |r, _| deg(r.reference.psi_rad),
+            },
+            Series {
+                name: "ψ true",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| deg(r.truth.psi_rad),
+            },
+            Series {
+                name: "ψ̂ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.psi_rad),
+            },
+            Series {
+                name: "ψ measured",
+                color: MEAS,
+                dashed: false,
+                value: meas_psi,
+            },
         ],
     },
     PlotDef {
@@ -103,10 +143,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "rates [°/s]",
         unit: "°/s",
         series: &[
-            Series { name: "θ̇ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth.theta_rate_rad_s) },
-            Series { name: "θ̇ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rate_rad_s) },
-            Series { name: "ψ̇ true", color: PITCH2, dashed: false, value: |r, _| deg(r.truth.psi_rate_rad_s) },
-            Series { name: "ψ̇ estimate", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.state.psi_rate_rad_s) },
+            Series {
+                name: "θ̇ true",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| deg(r.truth.theta_rate_rad_s),
+            },
+            Series {
+                name: "θ̇ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.theta_rate_rad_s),
+            },
+            Series {
+                name: "ψ̇ true",
+                color: PITCH2,
+                dashed: false,
+                value: |r, _| deg(r.truth.psi_rate_rad_s),
+            },
+            Series {
+                name: "ψ̇ estimate",
+                color: YAW2,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.psi_rate_rad_s),
+            },
         ],
     },
     PlotDef {
@@ -114,10 +174,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "acceleration [°/s²]",
         unit: "°/s²",
         series: &[
-            Series { name: "θ̈ true", color: TRUE, dashed: false, value: |r, _| deg(r.truth_accel_rad_s2[0]) },
-            Series { name: "θ̈ estimate", color: EST, dashed: false, value: |r, _| deg(r.estimate.accel_rad_s2[0]) },
-            Series { name: "ψ̈ true", color: PITCH2, dashed: false, value: |r, _| deg(r.truth_accel_rad_s2[1]) },
-            Series { name: "ψ̈ estimate", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.accel_rad_s2[1]) },
+            Series {
+                name: "θ̈ true",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| deg(r.truth_accel_rad_s2[0]),
+            },
+            Series {
+                name: "θ̈ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.accel_rad_s2[0]),
+            },
+            Series {
+                name: "ψ̈ true",
+                color: PITCH2,
+                dashed: false,
+                value: |r, _| deg(r.truth_accel_rad_s2[1]),
+            },
+            Series {
+                name: "ψ̈ estimate",
+                color: YAW2,
+                dashed: false,
+                value: |r, _| deg(r.estimate.accel_rad_s2[1]),
+            },
         ],
     },
     PlotDef {
@@ -125,10 +205,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "duties [%]",
         unit: "%",
         series: &[
-            Series { name: "down", color: TRUE, dashed: false, value: |r, _| r.duties.down },
-            Series { name: "up", color: EST, dashed: false, value: |r, _| r.duties.up },
-            Series { name: "left", color: MEAS, dashed: false, value: |r, _| r.duties.left },
-            Series { name: "right", color: YAW2, dashed: false, value: |r, _| r.duties.right },
+            Series {
+                name: "down",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| r.duties.down,
+            },
+            Series {
+                name: "up",
+                color: EST,
+                dashed: false,
+                value: |r, _| r.duties.up,
+            },
+            Series {
+                name: "left",
+                color: MEAS,
+                dashed: false,
+                value: |r, _| r.duties.left,
+            },
+            Series {
+                name: "right",
+                color: YAW2,
+                dashed: false,
+                value: |r, _| r.duties.right,
+            },
         ],
     },
     PlotDef {
@@ -136,10 +236,30 @@ pub const PLOTS: &[PlotDef] = &[
         title: "errors [°]",
         unit: "°",
         series: &[
-            Series { name: "e_θ = θ_r − θ", color: TRUE, dashed: false, value: |r, _| deg(r.reference.theta_rad - r.truth.theta_rad) },
-            Series { name: "e_ψ = ψ_r − ψ", color: PITCH2, dashed: false, value: |r, _| deg(r.reference.psi_rad - r.truth.psi_rad) },
-            Series { name: "θ̂ − θ", color: EST, dashed: false, value: |r, _| deg(r.estimate.state.theta_rad - r.truth.theta_rad) },
-            Series { name: "ψ̂ − ψ", color: YAW2, dashed: false, value: |r, _| deg(r.estimate.state.psi_rad - r.truth.psi_rad) },
+            Series {
+                name: "e_θ = θ_r − θ",
+                color: TRUE,
+                dashed: false,
+                value: |r, _| deg(r.reference.theta_rad - r.truth.theta_rad),
+            },
+            Series {
+                name: "e_ψ = ψ_r − ψ",
+                color: PITCH2,
+                dashed: false,
+                value: |r, _| deg(r.reference.psi_rad - r.truth.psi_rad),
+            },
+            Series {
+                name: "θ̂ − θ",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.theta_rad - r.truth.theta_rad),
+            },
+            Series {
+                name: "ψ̂ − ψ",
+                color: YAW2,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.psi_rad - r.truth.psi_rad),
+            },
         ],
     },
 ];
@@ -208,15 +328,24 @@ impl PlotsPanel {
                     let resp = Plot::new(def.id)
                         .width(w)
                         .height(h)
-                        .legend(Legend::default().position(Corner::LeftTop).background_alpha(0.6))
+                        .legend(
+                            Legend::default()
+                                .position(Corner::LeftTop)
+                                .background_alpha(0.6),
+                        )
                         .link_axis(link, [true, false])
                         .link_cursor(link, [true, false])
                         .y_axis_label(def.title)
                         .y_axis_min_width(36.0)
-                        .x_axis_formatter(|m, _| format!("{:.0} s", m.value))
+                        .x_axis_formatter(|m, _| {
+                            let decimals = usize::from(m.step_size < 1.0);
+                            format!("{:.*} s", decimals, m.value)
+                        })
                         .label_formatter(move |hover| match hover {
                             egui_plot::HoverPosition::NearDataPoint {
-                                plot_name, position, ..
+                                plot_name,
+                                position,
+                                ..
                             } => Some(format!(
                                 "{plot_name}\nt = {:.3} s\n{:.3} {unit}",
                                 position.x, position.y
@@ -231,8 +360,15 @@ impl PlotsPanel {
                                 p.set_auto_bounds([false, true]);
                             }
                             for s in def.series {
-                                decimate_min_max(recs, columns, |r| (s.value)(r, &ctx), &mut points);
-                                let mut line = Line::new(s.name, std::mem::take(&mut points)).color(s.color).width(1.5);
+                                decimate_min_max(
+                                    recs,
+                                    columns,
+                                    |r| (s.value)(r, &ctx),
+                                    &mut points,
+                                );
+                                let mut line = Line::new(s.name, std::mem::take(&mut points))
+                                    .color(s.color)
+                                    .width(1.5);
                                 if s.dashed {
                                     line = line.style(LineStyle::dashed_loose());
                                 }
@@ -240,7 +376,9 @@ impl PlotsPanel {
                             }
                         });
                     let r = &resp.response;
-                    if r.dragged() || (r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO)) {
+                    if r.dragged()
+                        || (r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO))
+                    {
                         user_moved = true;
                     }
                     let b = resp.transform.bounds();
@@ -273,7 +411,7 @@ impl PlotsPanel {
                 self.force_bounds = true;
             }
             if ui
-                .selectable_label(self.follow, "⏵ Live")
+                .selectable_label(self.follow, "Live")
                 .on_hover_text("Follow the newest data (drag or zoom a plot to look back)")
                 .clicked()
             {

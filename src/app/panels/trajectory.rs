@@ -105,12 +105,26 @@ fn params_ui(ui: &mut egui::Ui, prefix: &str, t: &mut Trajectory) -> bool {
                 final_deg,
                 at_s,
             } => {
-                row(ui, "initial", "initial_deg", initial_deg, angle.clone(), "°");
+                row(
+                    ui,
+                    "initial",
+                    "initial_deg",
+                    initial_deg,
+                    angle.clone(),
+                    "°",
+                );
                 row(ui, "final", "final_deg", final_deg, angle.clone(), "°");
                 row(ui, "at", "at_s", at_s, 0.0..=1.0e5, "s");
             }
             Trajectory::VariableStep { initial_deg, .. } => {
-                row(ui, "initial", "initial_deg", initial_deg, angle.clone(), "°");
+                row(
+                    ui,
+                    "initial",
+                    "initial_deg",
+                    initial_deg,
+                    angle.clone(),
+                    "°",
+                );
             }
             Trajectory::Sine {
                 amplitude_deg,
@@ -124,14 +138,19 @@ fn params_ui(ui: &mut egui::Ui, prefix: &str, t: &mut Trajectory) -> bool {
                 offset_deg,
                 phase_rad,
             } => {
-                row(ui, "amplitude", "amplitude_deg", amplitude_deg, angle.clone(), "°");
+                row(
+                    ui,
+                    "amplitude",
+                    "amplitude_deg",
+                    amplitude_deg,
+                    angle.clone(),
+                    "°",
+                );
                 row(ui, "ω", "omega_rad_s", omega_rad_s, 0.0..=100.0, "rad/s");
                 row(ui, "offset", "offset_deg", offset_deg, angle.clone(), "°");
                 row(ui, "phase", "phase_rad", phase_rad, -10.0..=10.0, "rad");
             }
-            Trajectory::Csv {
-                file, times_s, ..
-            } => {
+            Trajectory::Csv { file, times_s, .. } => {
                 ui.label("file");
                 ui.label(file.display().to_string());
                 ui.end_row();
@@ -144,7 +163,12 @@ fn params_ui(ui: &mut egui::Ui, prefix: &str, t: &mut Trajectory) -> bool {
 }
 
 /// The variable-step table: one row per step (time, value), add and remove.
-fn step_table_ui(ui: &mut egui::Ui, prefix: &str, times: &mut Vec<f64>, values: &mut Vec<f64>) -> bool {
+fn step_table_ui(
+    ui: &mut egui::Ui,
+    prefix: &str,
+    times: &mut Vec<f64>,
+    values: &mut Vec<f64>,
+) -> bool {
     let mut changed = false;
     let mut remove = None;
     egui::Grid::new(("step_table", prefix))
@@ -177,7 +201,7 @@ fn step_table_ui(ui: &mut egui::Ui, prefix: &str, times: &mut Vec<f64>, values: 
                     );
                 });
                 if ui
-                    .small_button("✖")
+                    .small_button("Remove")
                     .on_hover_text("Remove this row")
                     .clicked()
                 {
@@ -287,7 +311,11 @@ impl TrajectoryPanel {
 
 fn preview_ui(ui: &mut egui::Ui, session: &Session) {
     let tr = &session.scenario.file.trajectory;
-    let mut end = session.scenario.file.duration_s.max(session.history.end_s());
+    let mut end = session
+        .scenario
+        .file
+        .duration_s
+        .max(session.history.end_s());
     for t in [&tr.pitch, &tr.yaw] {
         if let Some(last) = t.step_times(1.0e5).last() {
             end = end.max(last + 2.0);
