@@ -270,4 +270,19 @@ fn the_main_window_renders_headless() {
         std::fs::create_dir_all(&dir).expect("screenshot dir");
         image.save(dir.join("main_window.png")).expect("write png");
     }
+    // Every tab renders too (written beside it for a look, not compared).
+    for tab in [
+        "Source",
+        "Estimator",
+        "Trajectory",
+        "Disturbances",
+        "Parameters",
+        "Metrics",
+    ] {
+        h.get_by_label(tab).click();
+        h.run_steps(3);
+        let image = h.render().expect("headless render");
+        let name = format!("target/app_tab_{}.png", tab.to_lowercase());
+        image.save(root.join(name)).expect("write png");
+    }
 }

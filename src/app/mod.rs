@@ -281,7 +281,7 @@ impl DtrasApp {
     fn status_ui(&mut self, ui: &mut egui::Ui) {
         let sh = self.session.handle.shared();
         ui.horizontal(|ui| {
-            ui.monospace(format!("t = {:8.2} s", sh.sim_time_s()));
+            ui.monospace(format!("t = {:.2} s", sh.sim_time_s()));
             ui.separator();
             ui.label(if self.paused {
                 "paused".to_string()

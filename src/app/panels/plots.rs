@@ -82,10 +82,16 @@ pub const PLOTS: &[PlotDef] = &[
         unit: "°",
         series: &[
             Series {
-                name: "θ_r reference",
-                color: REF,
-                dashed: true,
-                value: |r, _| deg(r.reference.theta_rad),
+                name: "θ measured",
+                color: MEAS,
+                dashed: false,
+                value: meas_theta,
+            },
+            Series {
+                name: "θ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.theta_rad),
             },
             Series {
                 name: "θ true",
@@ -94,16 +100,10 @@ pub const PLOTS: &[PlotDef] = &[
                 value: |r, _| deg(r.truth.theta_rad),
             },
             Series {
-                name: "θ̂ estimate",
-                color: EST,
-                dashed: false,
-                value: |r, _| deg(r.estimate.state.theta_rad),
-            },
-            Series {
-                name: "θ measured",
-                color: MEAS,
-                dashed: false,
-                value: meas_theta,
+                name: "θ_r reference",
+                color: REF,
+                dashed: true,
+                value: |r, _| deg(r.reference.theta_rad),
             },
         ],
     },
@@ -113,10 +113,16 @@ pub const PLOTS: &[PlotDef] = &[
         unit: "°",
         series: &[
             Series {
-                name: "ψ_r reference",
-                color: REF,
-                dashed: true,
-                value: |r, _| deg(r.reference.psi_rad),
+                name: "ψ measured",
+                color: MEAS,
+                dashed: false,
+                value: meas_psi,
+            },
+            Series {
+                name: "ψ estimate",
+                color: EST,
+                dashed: false,
+                value: |r, _| deg(r.estimate.state.psi_rad),
             },
             Series {
                 name: "ψ true",
@@ -125,16 +131,10 @@ pub const PLOTS: &[PlotDef] = &[
                 value: |r, _| deg(r.truth.psi_rad),
             },
             Series {
-                name: "ψ̂ estimate",
-                color: EST,
-                dashed: false,
-                value: |r, _| deg(r.estimate.state.psi_rad),
-            },
-            Series {
-                name: "ψ measured",
-                color: MEAS,
-                dashed: false,
-                value: meas_psi,
+                name: "ψ_r reference",
+                color: REF,
+                dashed: true,
+                value: |r, _| deg(r.reference.psi_rad),
             },
         ],
     },
@@ -144,25 +144,25 @@ pub const PLOTS: &[PlotDef] = &[
         unit: "°/s",
         series: &[
             Series {
-                name: "θ̇ true",
+                name: "dθ/dt true",
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth.theta_rate_rad_s),
             },
             Series {
-                name: "θ̇ estimate",
+                name: "dθ/dt estimate",
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.theta_rate_rad_s),
             },
             Series {
-                name: "ψ̇ true",
+                name: "dψ/dt true",
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.truth.psi_rate_rad_s),
             },
             Series {
-                name: "ψ̇ estimate",
+                name: "dψ/dt estimate",
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.psi_rate_rad_s),
@@ -175,25 +175,25 @@ pub const PLOTS: &[PlotDef] = &[
         unit: "°/s²",
         series: &[
             Series {
-                name: "θ̈ true",
+                name: "d²θ/dt² true",
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth_accel_rad_s2[0]),
             },
             Series {
-                name: "θ̈ estimate",
+                name: "d²θ/dt² estimate",
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.accel_rad_s2[0]),
             },
             Series {
-                name: "ψ̈ true",
+                name: "d²ψ/dt² true",
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.truth_accel_rad_s2[1]),
             },
             Series {
-                name: "ψ̈ estimate",
+                name: "d²ψ/dt² estimate",
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.accel_rad_s2[1]),
@@ -237,25 +237,25 @@ pub const PLOTS: &[PlotDef] = &[
         unit: "°",
         series: &[
             Series {
-                name: "e_θ = θ_r − θ",
+                name: "θ_r − θ (tracking)",
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.reference.theta_rad - r.truth.theta_rad),
             },
             Series {
-                name: "e_ψ = ψ_r − ψ",
+                name: "ψ_r − ψ (tracking)",
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.reference.psi_rad - r.truth.psi_rad),
             },
             Series {
-                name: "θ̂ − θ",
+                name: "θ estimate − θ",
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.theta_rad - r.truth.theta_rad),
             },
             Series {
-                name: "ψ̂ − ψ",
+                name: "ψ estimate − ψ",
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.psi_rad - r.truth.psi_rad),
@@ -331,7 +331,8 @@ impl PlotsPanel {
                         .legend(
                             Legend::default()
                                 .position(Corner::LeftTop)
-                                .background_alpha(0.6),
+                                .background_alpha(0.6)
+                                .follow_insertion_order(true),
                         )
                         .link_axis(link, [true, false])
                         .link_cursor(link, [true, false])

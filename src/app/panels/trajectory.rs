@@ -334,7 +334,7 @@ fn preview_ui(ui: &mut egui::Ui, session: &Session) {
         .height(150.0)
         .legend(egui_plot::Legend::default())
         .x_axis_label("t [s]")
-        .y_axis_label("[°]")
+        .y_axis_label("angle [°]")
         .allow_scroll(false)
         .show(ui, |p| {
             p.line(egui_plot::Line::new("θ_r pitch", sample(&tr.pitch)));
