@@ -286,3 +286,72 @@ fn the_main_window_renders_headless() {
         image.save(root.join(name)).expect("write png");
     }
 }
+
+#[test]
+fn the_real_time_loop_counts_what_a_slow_gui_skips_and_records_everything() {
+    use dtras::app::loop_handle::{LoopCommand, LoopHandle};
+    let scenario = dtras::app::default_scenario().expect("default scenario");
+    // A GUI that never drains, behind a channel of 16 records.
+    let handle = LoopHandle::start(&scenario, Clock::RealTime, false, 16).expect("loop starts");
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    handle.send(LoopCommand::SetPaused(true));
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let sh = handle.shared();
+    let t = sh.sim_time_s();
+    assert!(
+        t > 0.2 && t < 1.5,
+        "paced by the wall clock: t = {t} s after ~0.6 s"
+    );
+    let mut received = 0;
+    handle.drain_telemetry(|_| received += 1);
+    assert_eq!(received, 16, "the bounded channel holds 16");
+    let stored = handle.store().lock().expect("store").records.len() as u64;
+    assert_eq!(stored, sh.ticks(), "the run store has every record");
+    assert_eq!(
+        sh.skipped(),
+        stored - 16,
+        "every record the GUI missed is counted"
+    );
+    assert!(sh.paused());
+}
+
+#[test]
+fn escape_is_an_emergency_stop_and_r_resets_the_run() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    {
+        let s = h.state().session();
+        assert!(!s.handle.shared().armed());
+        let store = s.handle.store().lock().expect("store");
+        let last = store.records.last().expect("records");
+        assert_eq!(last.duties, dtras::propulsion::MotorDuties::zero());
+        assert!(!last.armed);
+    }
+    let run = h.state().session().handle.shared().run_id();
+    h.key_press(egui::Key::R);
+    h.run_steps(2);
+    advance(&mut h, 0.1);
+    let s = h.state().session();
+    assert_eq!(s.handle.shared().run_id(), run + 1);
+    assert!(s.handle.shared().sim_time_s() < 0.2, "restarted from t = 0");
+}
+
+#[test]
+fn a_saved_scenario_loads_back_with_the_live_edits() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(None);
+    h.run_steps(2);
+    type_into(&mut h, "open_loop.duties_pct.down", "55");
+    let out = dir.path().join("saved.toml");
+    h.state_mut()
+        .session_mut()
+        .save_scenario(&out)
+        .expect("save");
+    let back = dtras::scenario::Scenario::load(&out).expect("the saved file loads");
+    assert_eq!(back.file.controller.open_loop.duties_pct.down, 55.0);
+    assert_eq!(back.params, h.state().session().scenario.params);
+}

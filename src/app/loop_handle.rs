@@ -273,6 +273,9 @@ impl LoopCore {
             self.step_once();
             self.drain_commands();
         }
+        if !self.pending.is_empty() {
+            self.flush_store();
+        }
         self.publish_state();
         if self.paused {
             None
