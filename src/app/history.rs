@@ -73,54 +73,48 @@ impl History {
 }
 
 /// Min/max decimation: at most two points (the column's minimum and maximum, in time order)
-/// per column of `columns` equal index ranges. Non-finite values are left out. Short series
-/// come back unchanged.
-pub fn decimate_min_max(
-    records: &[LoopRecord],
-    columns: usize,
-    value: impl Fn(&LoopRecord) -> f64,
-    out: &mut Vec<[f64; 2]>,
-) {
+/// per column of `columns` equal index ranges of the samples (`t`, `v`). Non-finite values
+/// are left out. Short series come back unchanged.
+pub fn decimate_min_max(t: &[f64], v: &[f32], columns: usize, out: &mut Vec<[f64; 2]>) {
     out.clear();
-    let n = records.len();
+    let n = t.len().min(v.len());
+    let (t, v) = (&t[..n], &v[..n]);
     let columns = columns.max(1);
     if n <= 2 * columns {
         out.extend(
-            records
-                .iter()
-                .map(|r| [r.t_s, value(r)])
-                .filter(|p| p[1].is_finite()),
+            t.iter()
+                .zip(v)
+                .filter(|(_, y)| y.is_finite())
+                .map(|(x, y)| [*x, f64::from(*y)]),
         );
         return;
     }
+    out.reserve(2 * columns + 2);
     let per = n.div_ceil(columns);
-    for chunk in records.chunks(per) {
-        let mut lo: Option<(usize, f64)> = None;
-        let mut hi: Option<(usize, f64)> = None;
-        for (i, r) in chunk.iter().enumerate() {
-            let v = value(r);
-            if !v.is_finite() {
+    for (tc, vc) in t.chunks(per).zip(v.chunks(per)) {
+        let mut lo: Option<(usize, f32)> = None;
+        let mut hi: Option<(usize, f32)> = None;
+        for (i, &y) in vc.iter().enumerate() {
+            if !y.is_finite() {
                 continue;
             }
-            if lo.is_none_or(|(_, l)| v < l) {
-                lo = Some((i, v));
+            if lo.is_none_or(|(_, l)| y < l) {
+                lo = Some((i, y));
             }
-            if hi.is_none_or(|(_, h)| v > h) {
-                hi = Some((i, v));
+            if hi.is_none_or(|(_, h)| y > h) {
+                hi = Some((i, y));
             }
         }
-        match (lo, hi) {
-            (Some((il, vl)), Some((ih, _))) if il == ih => out.push([chunk[il].t_s, vl]),
-            (Some((il, vl)), Some((ih, vh))) => {
-                let (a, b) = if il < ih {
-                    ((il, vl), (ih, vh))
-                } else {
-                    ((ih, vh), (il, vl))
-                };
-                out.push([chunk[a.0].t_s, a.1]);
-                out.push([chunk[b.0].t_s, b.1]);
+        if let (Some((il, yl)), Some((ih, yh))) = (lo, hi) {
+            if il == ih {
+                out.push([tc[il], f64::from(yl)]);
+            } else if il < ih {
+                out.push([tc[il], f64::from(yl)]);
+                out.push([tc[ih], f64::from(yh)]);
+            } else {
+                out.push([tc[ih], f64::from(yh)]);
+                out.push([tc[il], f64::from(yl)]);
             }
-            _ => {}
         }
     }
 }
@@ -145,8 +139,10 @@ mod tests {
     #[test]
     fn decimation_keeps_every_column_extreme() {
         let r = recs(12_000);
+        let t: Vec<f64> = r.iter().map(|r| r.t_s).collect();
+        let v: Vec<f32> = r.iter().map(|r| r.truth.theta_rad as f32).collect();
         let mut out = Vec::new();
-        decimate_min_max(&r, 600, |r| r.truth.theta_rad, &mut out);
+        decimate_min_max(&t, &v, 600, &mut out);
         assert!(out.len() <= 1200);
         let max = out.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
         let min = out.iter().map(|p| p[1]).fold(f64::MAX, f64::min);

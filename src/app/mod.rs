@@ -28,7 +28,7 @@ use anyhow::Context as _;
 use egui::{Color32, Key, RichText};
 use loop_handle::{Clock, LoopCommand, SPEED_RANGE};
 use panel::Panel;
-use panels::plots::PlotsPanel;
+use panels::plots::{PlotSettings, PlotsPanel};
 use session::Session;
 use std::path::PathBuf;
 
@@ -63,7 +63,7 @@ impl Default for AppOptions {
 #[serde(default)]
 struct UiState {
     tab: String,
-    plots: PlotsPanel,
+    plots: PlotSettings,
     recent: Vec<PathBuf>,
     speed: f64,
 }
@@ -72,7 +72,7 @@ impl Default for UiState {
     fn default() -> Self {
         Self {
             tab: "Controller".into(),
-            plots: PlotsPanel::default(),
+            plots: PlotSettings::default(),
             recent: Vec::new(),
             speed: 1.0,
         }
@@ -136,7 +136,7 @@ impl DtrasApp {
             session,
             panels: panels::all(),
             tab: state.tab,
-            plots: state.plots,
+            plots: PlotsPanel::new(state.plots),
             paused: options.start_paused,
             speed,
             prompt: None,
@@ -434,7 +434,7 @@ impl eframe::App for DtrasApp {
         }
         let state = UiState {
             tab: self.tab.clone(),
-            plots: self.plots.clone(),
+            plots: self.plots.settings.clone(),
             recent: self.session.recent.clone(),
             speed: self.speed,
         };

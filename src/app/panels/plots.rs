@@ -264,34 +264,102 @@ pub const PLOTS: &[PlotDef] = &[
     },
 ];
 
-/// The plot area's state.
+/// What is remembered of the plot area between runs.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
-pub struct PlotsPanel {
+pub struct PlotSettings {
     /// Window length [s].
     pub window_s: f64,
     /// Follow the newest data.
     pub follow: bool,
-    /// End of the view when not following [s].
-    #[serde(skip)]
-    pub view_end_s: f64,
-    /// Set the bounds from `view_end_s` on the next frame (after a scroll-bar or window change).
-    #[serde(skip)]
-    pub force_bounds: bool,
 }
 
-impl Default for PlotsPanel {
+impl Default for PlotSettings {
     fn default() -> Self {
         Self {
             window_s: 20.0,
             follow: true,
-            view_end_s: 0.0,
-            force_bounds: false,
         }
     }
 }
 
+/// Every plotted value of every record received, one column per series (f32 is plenty for
+/// drawing), appended as records arrive so a frame reads compact arrays instead of records.
+#[derive(Debug, Default)]
+struct SeriesColumns {
+    run_id: u64,
+    consumed: usize,
+    ctx_bits: (u64, u64),
+    t: Vec<f64>,
+    cols: Vec<Vec<f32>>,
+}
+
+impl SeriesColumns {
+    fn update(&mut self, session: &Session, ctx: &SeriesContext) {
+        let h = &session.history;
+        let recs = h.records();
+        let bits = (
+            ctx.pitch_rad_per_count.to_bits(),
+            ctx.yaw_rad_per_count.to_bits(),
+        );
+        let n_series: usize = PLOTS.iter().map(|p| p.series.len()).sum();
+        if h.run_id() != self.run_id
+            || recs.len() < self.consumed
+            || bits != self.ctx_bits
+            || self.cols.len() != n_series
+        {
+            self.run_id = h.run_id();
+            self.consumed = 0;
+            self.ctx_bits = bits;
+            self.t.clear();
+            self.cols = vec![Vec::new(); n_series];
+        }
+        let new = recs.get(self.consumed..).unwrap_or(&[]);
+        if new.is_empty() {
+            return;
+        }
+        self.t.extend(new.iter().map(|r| r.t_s));
+        let mut k = 0;
+        for def in PLOTS {
+            for s in def.series {
+                if let Some(col) = self.cols.get_mut(k) {
+                    col.extend(new.iter().map(|r| (s.value)(r, ctx) as f32));
+                }
+                k += 1;
+            }
+        }
+        self.consumed = recs.len();
+    }
+
+    /// Index range of the samples with t in [t0, t1], one more on each side.
+    fn window(&self, t0: f64, t1: f64) -> std::ops::Range<usize> {
+        let a = self.t.partition_point(|t| *t < t0).saturating_sub(1);
+        let b = (self.t.partition_point(|t| *t <= t1) + 1).min(self.t.len());
+        a..b.max(a)
+    }
+}
+
+/// The plot area's state.
+#[derive(Debug, Default)]
+pub struct PlotsPanel {
+    /// Remembered settings.
+    pub settings: PlotSettings,
+    /// End of the view when not following [s].
+    pub view_end_s: f64,
+    /// Set the bounds from `view_end_s` on the next frame (after a scroll-bar or window change).
+    pub force_bounds: bool,
+    columns: SeriesColumns,
+}
+
 impl PlotsPanel {
+    /// A plot area with remembered settings.
+    pub fn new(settings: PlotSettings) -> Self {
+        Self {
+            settings,
+            ..Default::default()
+        }
+    }
+
     /// The controls row (window, live/scroll) and the plot grid.
     pub fn ui(&mut self, ui: &mut egui::Ui, session: &Session) {
         let end = session.history.end_s();
@@ -300,13 +368,15 @@ impl PlotsPanel {
             pitch_rad_per_count: session.scenario.file.sensors.encoders.pitch_rad_per_count(),
             yaw_rad_per_count: session.scenario.file.sensors.encoders.yaw_rad_per_count(),
         };
-        let (t0, t1) = if self.follow {
-            let t1 = end.max(self.window_s);
-            (t1 - self.window_s, t1)
+        self.columns.update(session, &ctx);
+        let window_s = self.settings.window_s;
+        let (t0, t1) = if self.settings.follow {
+            let t1 = end.max(window_s);
+            (t1 - window_s, t1)
         } else {
-            (self.view_end_s - self.window_s, self.view_end_s)
+            (self.view_end_s - window_s, self.view_end_s)
         };
-        let set_bounds = self.follow || self.force_bounds;
+        let set_bounds = self.settings.follow || self.force_bounds;
         self.force_bounds = false;
 
         let gap = ui.spacing().item_spacing;
@@ -317,13 +387,17 @@ impl PlotsPanel {
         let link = egui::Id::unique("dtras_time_axis");
         let mut user_moved = false;
         let mut seen_range: Option<(f64, f64)> = None;
-        let mut points: Vec<[f64; 2]> = Vec::new();
+        // Decimate a little wider than the view so panning is smooth.
+        let range = self.columns.window(t0 - window_s * 0.1, t1);
+        let cols = &self.columns;
+        let times = cols.t.get(range.clone()).unwrap_or(&[]);
+        let columns = (w as usize).max(1);
+        let mut series_index = 0;
         for row in PLOTS.chunks(2) {
             ui.horizontal(|ui| {
                 for def in row {
-                    // Decimate the records a little wider than the view so panning is smooth.
-                    let recs = session.history.window(t0 - self.window_s * 0.1, t1);
-                    let columns = (w as usize).max(1);
+                    let first = series_index;
+                    series_index += def.series.len();
                     let unit = def.unit;
                     let resp = Plot::new(def.id)
                         .width(w)
@@ -360,16 +434,15 @@ impl PlotsPanel {
                                 p.set_plot_bounds_x(t0..=t1);
                                 p.set_auto_bounds([false, true]);
                             }
-                            for s in def.series {
-                                decimate_min_max(
-                                    recs,
-                                    columns,
-                                    |r| (s.value)(r, &ctx),
-                                    &mut points,
-                                );
-                                let mut line = Line::new(s.name, std::mem::take(&mut points))
-                                    .color(s.color)
-                                    .width(1.5);
+                            for (k, s) in def.series.iter().enumerate() {
+                                let values = cols
+                                    .cols
+                                    .get(first + k)
+                                    .and_then(|c| c.get(range.clone()))
+                                    .unwrap_or(&[]);
+                                let mut points = Vec::new();
+                                decimate_min_max(times, values, columns, &mut points);
+                                let mut line = Line::new(s.name, points).color(s.color).width(1.5);
                                 if s.dashed {
                                     line = line.style(LineStyle::dashed_loose());
                                 }
@@ -387,13 +460,14 @@ impl PlotsPanel {
                 }
             });
         }
-        if user_moved && self.follow {
-            self.follow = false;
+        if user_moved && self.settings.follow {
+            self.settings.follow = false;
         }
-        if !self.follow && !set_bounds {
+        if !self.settings.follow && !set_bounds {
             if let Some((lo, hi)) = seen_range {
                 self.view_end_s = hi;
-                self.window_s = (hi - lo).clamp(*WINDOW_RANGE_S.start(), *WINDOW_RANGE_S.end());
+                self.settings.window_s =
+                    (hi - lo).clamp(*WINDOW_RANGE_S.start(), *WINDOW_RANGE_S.end());
             }
         }
     }
@@ -403,7 +477,7 @@ impl PlotsPanel {
             ui.label("window");
             let r = ui.name_inputs("plot window", |ui| {
                 ui.add(
-                    egui::Slider::new(&mut self.window_s, WINDOW_RANGE_S)
+                    egui::Slider::new(&mut self.settings.window_s, WINDOW_RANGE_S)
                         .suffix(" s")
                         .step_by(1.0),
                 )
@@ -412,19 +486,19 @@ impl PlotsPanel {
                 self.force_bounds = true;
             }
             if ui
-                .selectable_label(self.follow, "Live")
+                .selectable_label(self.settings.follow, "Live")
                 .on_hover_text("Follow the newest data (drag or zoom a plot to look back)")
                 .clicked()
             {
-                self.follow = !self.follow;
-                if !self.follow {
-                    self.view_end_s = end.max(self.window_s);
+                self.settings.follow = !self.settings.follow;
+                if !self.settings.follow {
+                    self.view_end_s = end.max(self.settings.window_s);
                     self.force_bounds = true;
                 }
             }
-            if !self.follow {
-                let lo = self.window_s.min(end);
-                let hi = end.max(self.window_s);
+            if !self.settings.follow {
+                let lo = self.settings.window_s.min(end);
+                let hi = end.max(self.settings.window_s);
                 let mut v = self.view_end_s.clamp(lo, hi);
                 let r = ui.name_inputs("scroll back", |ui| {
                     ui.add(
