@@ -1,8 +1,11 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+mod compare;
+mod fuzzy;
 mod identify;
 mod params;
 mod sim;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +26,12 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
+    Fuzzy(fuzzy::FuzzyArgs),
+    /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
+    Compare(compare::CompareArgs),
+    /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -32,6 +41,9 @@ pub fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
+        Command::Fuzzy(a) => fuzzy::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,16 +4,26 @@
 //! Must not: see the true state or raw sensors.
 
 pub mod allocator;
+pub mod cfsf;
+pub mod fuzzy;
+pub mod gravity_comp;
+pub mod lqr;
 pub mod open_loop;
+pub mod pid;
 
 use crate::estimation::Estimate;
-use crate::model::ParamSet;
+use crate::model::{Model, ParamSet};
 use crate::propulsion::MotorDuties;
 use crate::trajectory::Reference;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use cfsf::{CfsfController, CfsfGains};
+pub use fuzzy::{FuzzyConfig, FuzzyController};
+pub use gravity_comp::{GravityComp, GravityCompSource};
+pub use lqr::{LqrConfig, LqrController};
 pub use open_loop::{OpenLoopConfig, OpenLoopController};
+pub use pid::{PidController, PidGains};
 
 /// Default duty ceiling [%] (SPEC §6: the thrust saturation point).
 pub const DEFAULT_DUTY_CEILING_PCT: f64 = 74.0;
@@ -89,6 +99,14 @@ pub struct ControllerSection {
     pub duty_ceiling_pct: f64,
     /// Open-loop settings.
     pub open_loop: OpenLoopConfig,
+    /// CFSF gains (thesis §4.1).
+    pub cfsf: CfsfGains,
+    /// PID gains (thesis §4.2).
+    pub pid: PidGains,
+    /// Fuzzy settings (thesis §4.3).
+    pub fuzzy: FuzzyConfig,
+    /// LQR settings.
+    pub lqr: LqrConfig,
 }
 
 impl Default for ControllerSection {
@@ -97,6 +115,10 @@ impl Default for ControllerSection {
             kind: ControllerKind::OpenLoop,
             duty_ceiling_pct: DEFAULT_DUTY_CEILING_PCT,
             open_loop: OpenLoopConfig::default(),
+            cfsf: CfsfGains::default(),
+            pid: PidGains::default(),
+            fuzzy: FuzzyConfig::default(),
+            lqr: LqrConfig::default(),
         }
     }
 }
@@ -113,31 +135,63 @@ impl ControllerSection {
         self.open_loop
             .validate()
             .map_err(|(f, r)| (format!("open_loop.{f}"), r))?;
+        self.cfsf
+            .validate()
+            .map_err(|(f, r)| (format!("cfsf.{f}"), r))?;
+        self.pid
+            .validate()
+            .map_err(|(f, r)| (format!("pid.{f}"), r))?;
+        self.fuzzy
+            .validate()
+            .map_err(|(f, r)| (format!("fuzzy.{f}"), r))?;
+        self.lqr
+            .validate()
+            .map_err(|(f, r)| (format!("lqr.{f}"), r))?;
         Ok(())
     }
 
-    /// Resolve relative file paths (duty CSVs) against the scenario's folder and load them.
+    /// Resolve relative file paths (duty CSVs, fuzzy rule CSVs) against the scenario's
+    /// folder and load them.
     pub fn load_files(&mut self, base: &Path) -> Result<(), (usize, String, String)> {
-        self.open_loop.load_files(base)
+        self.open_loop.load_files(base)?;
+        self.fuzzy
+            .load_files(base)
+            .map_err(|(l, f, r)| (l, format!("fuzzy.{f}"), r))
     }
 }
 
 /// Build the configured controller for a parameter set.
 pub fn build(
     cfg: &ControllerSection,
-    _params: &ParamSet,
+    params: &ParamSet,
 ) -> Result<Box<dyn Controller>, ControlError> {
-    match cfg.kind {
-        ControllerKind::OpenLoop => Ok(Box::new(OpenLoopController::new(
-            cfg.open_loop.clone(),
-            cfg.duty_ceiling_pct,
-        ))),
-        other => Err(ControlError::InvalidSetting {
-            field: "kind".into(),
-            reason: format!(
-                "controller `{}` is not available in this build",
-                other.as_str()
-            ),
-        }),
-    }
+    cfg.validate()
+        .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+    let ceiling = cfg.duty_ceiling_pct;
+    // The controllers' internal model is always the SPEC §2 form.
+    let model = Model::from_params(params, false);
+    Ok(match cfg.kind {
+        ControllerKind::OpenLoop => {
+            Box::new(OpenLoopController::new(cfg.open_loop.clone(), ceiling))
+        }
+        ControllerKind::Cfsf => Box::new(CfsfController::new(cfg.cfsf.clone(), &model, ceiling)),
+        ControllerKind::Pid => Box::new(PidController::new(cfg.pid.clone(), &model, ceiling)),
+        ControllerKind::Fuzzy => Box::new(FuzzyController::new(cfg.fuzzy.clone(), &model, ceiling)),
+        ControllerKind::Lqr => Box::new(LqrController::new(cfg.lqr.clone(), &model, ceiling)),
+    })
+}
+
+/// Every closed-loop controller kind, in the order of the thesis tables (then LQR).
+pub const FEEDBACK_KINDS: [ControllerKind; 4] = [
+    ControllerKind::Cfsf,
+    ControllerKind::Pid,
+    ControllerKind::Fuzzy,
+    ControllerKind::Lqr,
+];
+
+/// The default parameter set, for unit tests.
+#[cfg(test)]
+pub(crate) fn test_params() -> ParamSet {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/params/default.toml");
+    ParamSet::load(&p).expect("assets/params/default.toml loads")
 }

@@ -1,0 +1,212 @@
+//! Cascade full-state feedback with control allocator (thesis §4.1, eq. 4.1–4.14; SPEC §6).
+//!
+//! Per axis, u_c = [((r − y) K_P − ẏ) K_V − ÿ] K_A (eq. 4.1) drives the motor whose torque
+//! matches the error's sign (active); the mirror motor gets the reactive term
+//! ((r − y) K_P − ẏ) K_V (eq. 4.2) only while the beam moves towards the reference, as a
+//! brake. The split is [`allocator::cfsf_pair`]. Pitch adds Γ(θ) (eq. 4.3, 4.8); yaw starts
+//! from the motors' dead-zone edges (eq. 4.9, 4.10: no gravity on yaw). Gains are in the
+//! thesis's degree units; separate gain sets for the pitch down motor, the pitch up motor
+//! and yaw (both yaw motors share one set, as in the thesis).
+//!
+//! Must not: see the true state; allocate in `update`.
+
+use super::allocator::{self, AxisSignals, CfsfMotorGains};
+use super::gravity_comp::{GravityComp, GravityCompSource};
+use super::{ControlError, Controller, ControllerKind, ControllerSection};
+use crate::estimation::Estimate;
+use crate::model::Model;
+use crate::propulsion::{MotorDuties, PerMotor};
+use crate::trajectory::Reference;
+use serde::{Deserialize, Serialize};
+
+/// CFSF settings: three gain sets, the gravity compensation source and the reactive form.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CfsfGains {
+    /// Pitch down motor (active for θ_r > θ).
+    pub pitch_down: CfsfMotorGains,
+    /// Pitch up motor (active for θ_r < θ).
+    pub pitch_up: CfsfMotorGains,
+    /// Both yaw motors.
+    pub yaw: CfsfMotorGains,
+    /// Γ(θ) source (model refit or thesis eq. 3.34/3.35).
+    pub gravity: GravityCompSource,
+    /// Use eq. 4.7/4.12 as printed ((+e K_P + ẏ) on the up/right reactive term) instead of
+    /// the mirror image of eq. 4.5.
+    pub printed_reactive: bool,
+}
+
+impl Default for CfsfGains {
+    fn default() -> Self {
+        // Tuned on the default model (docs/control.md).
+        Self {
+            pitch_down: CfsfMotorGains {
+                k_p_per_s: 4.0,
+                k_v_per_s: 8.0,
+                k_a_pct_per_dps2: 0.02,
+                k_r_pct_per_dps2: 0.03,
+            },
+            pitch_up: CfsfMotorGains {
+                k_p_per_s: 2.5,
+                k_v_per_s: 16.0,
+                k_a_pct_per_dps2: 0.015,
+                k_r_pct_per_dps2: 0.001,
+            },
+            yaw: CfsfMotorGains {
+                k_p_per_s: 1.8,
+                k_v_per_s: 18.0,
+                k_a_pct_per_dps2: 0.04,
+                k_r_pct_per_dps2: 0.02,
+            },
+            gravity: GravityCompSource::Model,
+            printed_reactive: false,
+        }
+    }
+}
+
+impl CfsfMotorGains {
+    /// Check that every gain is finite and ≥ 0 (returns field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (n, v) in [
+            ("k_p_per_s", self.k_p_per_s),
+            ("k_v_per_s", self.k_v_per_s),
+            ("k_a_pct_per_dps2", self.k_a_pct_per_dps2),
+            ("k_r_pct_per_dps2", self.k_r_pct_per_dps2),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((n.into(), format!("must be a finite gain ≥ 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl CfsfGains {
+    /// Validate all three gain sets (returns dotted field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (n, g) in [
+            ("pitch_down", &self.pitch_down),
+            ("pitch_up", &self.pitch_up),
+            ("yaw", &self.yaw),
+        ] {
+            g.validate().map_err(|(f, r)| (format!("{n}.{f}"), r))?;
+        }
+        Ok(())
+    }
+}
+
+/// Degrees of an SI estimate and reference, the thesis controllers' view of one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DegreeSignals {
+    pub pitch: AxisSignals,
+    pub yaw: AxisSignals,
+}
+
+/// Convert the estimate and the reference to degree signals; `None` when anything is
+/// non-finite (the caller then outputs zero throttle).
+pub(crate) fn degree_signals(r: &Reference, e: &Estimate) -> Option<DegreeSignals> {
+    let x = &e.state;
+    let vals = [
+        r.theta_rad,
+        r.theta_rate_rad_s,
+        r.psi_rad,
+        r.psi_rate_rad_s,
+        x.theta_rad,
+        x.theta_rate_rad_s,
+        x.psi_rad,
+        x.psi_rate_rad_s,
+        e.accel_rad_s2[0],
+        e.accel_rad_s2[1],
+    ];
+    if !vals.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    Some(DegreeSignals {
+        pitch: AxisSignals {
+            e_deg: (r.theta_rad - x.theta_rad).to_degrees(),
+            v_dps: (x.theta_rate_rad_s - r.theta_rate_rad_s).to_degrees(),
+            accel_dps2: e.accel_rad_s2[0].to_degrees(),
+        },
+        yaw: AxisSignals {
+            e_deg: (r.psi_rad - x.psi_rad).to_degrees(),
+            v_dps: (x.psi_rate_rad_s - r.psi_rate_rad_s).to_degrees(),
+            accel_dps2: e.accel_rad_s2[1].to_degrees(),
+        },
+    })
+}
+
+/// The CFSF controller.
+#[derive(Debug, Clone)]
+pub struct CfsfController {
+    gains: CfsfGains,
+    gravity: GravityComp,
+    idle: MotorDuties,
+    ceiling_pct: f64,
+}
+
+impl CfsfController {
+    /// New controller for a model.
+    pub fn new(gains: CfsfGains, model: &Model, ceiling_pct: f64) -> Self {
+        let gravity = GravityComp::new(gains.gravity, model);
+        let idle = gravity.allocator().idle_pct();
+        Self {
+            gains,
+            gravity,
+            idle,
+            ceiling_pct,
+        }
+    }
+
+    /// Duties before the final clamp, and the pitch/yaw active-reactive split (for tests and
+    /// the UI).
+    pub fn raw_duties(
+        &self,
+        r: &Reference,
+        e: &Estimate,
+    ) -> Option<(MotorDuties, allocator::PairDuty, allocator::PairDuty)> {
+        let s = degree_signals(r, e)?;
+        let g = &self.gains;
+        let p = allocator::cfsf_pair(&s.pitch, &g.pitch_down, &g.pitch_up, g.printed_reactive);
+        let y = allocator::cfsf_pair(&s.yaw, &g.yaw, &g.yaw, g.printed_reactive);
+        let gc = self.gravity.pitch_duties(e.state.theta_rad);
+        let d = PerMotor {
+            down: gc.down_pct + p.positive(),      // eq. 4.3
+            up: gc.up_pct + p.negative(),          // eq. 4.8
+            left: self.idle.left + y.positive(),   // eq. 4.9
+            right: self.idle.right + y.negative(), // eq. 4.10
+        };
+        Some((d, p, y))
+    }
+}
+
+impl Controller for CfsfController {
+    fn name(&self) -> &'static str {
+        "cfsf"
+    }
+
+    fn update(&mut self, _t_s: f64, r: &Reference, e: &Estimate, _dt_s: f64) -> MotorDuties {
+        match self.raw_duties(r, e) {
+            Some((d, _, _)) => allocator::finish(d, self.ceiling_pct),
+            None => MotorDuties::zero(),
+        }
+    }
+
+    fn reset(&mut self) {}
+
+    fn set_config(&mut self, cfg: &ControllerSection) -> Result<(), ControlError> {
+        if cfg.kind != ControllerKind::Cfsf {
+            return Err(ControlError::InvalidSetting {
+                field: "kind".into(),
+                reason: "not a cfsf configuration".into(),
+            });
+        }
+        cfg.validate()
+            .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+        if cfg.cfsf.gravity != self.gravity.source() {
+            self.gravity = GravityComp::new(cfg.cfsf.gravity, self.gravity.model());
+        }
+        self.gains = cfg.cfsf.clone();
+        self.ceiling_pct = cfg.duty_ceiling_pct;
+        Ok(())
+    }
+}
