@@ -1,6 +1,8 @@
 //! Controllers in the closed loop (issue 4): step requirements, anti-windup, the thesis
 //! pattern (SPEC §9), LQR stability, allocator invariants.
 
+use dtras::control::cfsf::CfsfController;
+use dtras::control::lqr::LqrDesign;
 use dtras::control::{self, ControllerKind, ControllerSection, FEEDBACK_KINDS};
 use dtras::estimation::{Estimate, EstimatorKind, EstimatorSection};
 use dtras::metrics::{self, Signal, StepMetrics};
@@ -121,4 +123,249 @@ fn print_step_metrics() {
             );
         }
     }
+}
+
+#[test]
+fn pid_anti_windup_limits_overshoot_after_5_s_held_against_saturation() {
+    // Held at −30° for 5 s with the reference at +30°: the down motor saturates at the
+    // ceiling and a plain integrator would wind up. Then released.
+    let run = |anti_windup: bool| {
+        let mut sc = step_scenario(ControllerKind::Pid, Axis::Pitch, 30.0);
+        sc.file.trajectory.pitch = Trajectory::Constant { value_deg: 30.0 };
+        sc.file.initial.theta_deg = -30.0;
+        sc.file.disturbance = vec![Disturbance::HoldRelease {
+            axis: Axis::Pitch,
+            angle_deg: -30.0,
+            release_s: 5.0,
+        }];
+        sc.file.duration_s = 15.0;
+        sc.file.controller.pid.anti_windup = anti_windup;
+        let recs = sim::run_scenario(&sc).expect("runs");
+        let saturated = recs
+            .iter()
+            .filter(|r| r.t_s > 2.0 && r.t_s < 5.0)
+            .all(|r| r.duties.down >= sc.file.controller.duty_ceiling_pct - 1e-9);
+        // Without anti-windup the hold drives the down motor into the ceiling (the windup
+        // condition); with it, integral separation keeps the output below.
+        assert!(
+            saturated || anti_windup,
+            "the hold must drive the down motor into the ceiling"
+        );
+        let peak = recs
+            .iter()
+            .filter(|r| r.t_s >= 5.0)
+            .map(|r| angle_deg(r, Axis::Pitch))
+            .fold(f64::NEG_INFINITY, f64::max);
+        (peak - 30.0).max(0.0) / 60.0 * 100.0
+    };
+    let with = run(true);
+    eprintln!("overshoot after release: {with:.1} % with anti-windup");
+    assert!(with <= 20.0, "overshoot after release {with:.1} % > 20 %");
+    let without = run(false);
+    assert!(
+        without > with + 10.0,
+        "anti-windup off should overshoot clearly more ({without:.1} % vs {with:.1} %)"
+    );
+}
+
+#[test]
+fn default_gains_keep_the_thesis_pattern() {
+    // SPEC §9: CFSF settles fastest on pitch, PID slower, fuzzy overshoots most, yaw slower
+    // than pitch.
+    let m = |k, axis, target| {
+        let sc = step_scenario(k, axis, target);
+        let recs = sim::run_scenario(&sc).expect("runs");
+        step_of(&sc, &recs, axis)
+    };
+    let (cp, pp, fp) = (
+        m(ControllerKind::Cfsf, Axis::Pitch, 20.0),
+        m(ControllerKind::Pid, Axis::Pitch, 20.0),
+        m(ControllerKind::Fuzzy, Axis::Pitch, 20.0),
+    );
+    let (cy, py, fy) = (
+        m(ControllerKind::Cfsf, Axis::Yaw, 30.0),
+        m(ControllerKind::Pid, Axis::Yaw, 30.0),
+        m(ControllerKind::Fuzzy, Axis::Yaw, 30.0),
+    );
+    let ts = |s: &StepMetrics| s.settling_time_s.unwrap_or(f64::INFINITY);
+    assert!(ts(&cp) < ts(&pp), "pitch: CFSF {cp:?} vs PID {pp:?}");
+    assert!(fp.overshoot_pct > cp.overshoot_pct.max(pp.overshoot_pct));
+    assert!(fy.overshoot_pct > cy.overshoot_pct.max(py.overshoot_pct));
+    assert!(ts(&cy) > ts(&cp), "yaw CFSF settles slower than pitch CFSF");
+    assert!(ts(&py) > ts(&pp), "yaw PID settles slower than pitch PID");
+    assert!(cy.peak_time_s > cp.peak_time_s && py.peak_time_s > pp.peak_time_s);
+    // Magnitudes of Table 5.1: CFSF pitch ~1 s, PID ~2-3 s, fuzzy ~50 %.
+    assert!(ts(&cp) < 2.0 && (1.5..4.0).contains(&ts(&pp)));
+    assert!((30.0..80.0).contains(&fp.overshoot_pct));
+}
+
+#[test]
+fn lqr_closed_loop_eigenvalues_lie_inside_the_unit_circle() {
+    let sc = step_scenario(ControllerKind::Lqr, Axis::Pitch, 20.0);
+    let model = Model::from_params(&sc.params, false);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    for theta_op in [-40.0, 0.0, 20.0, 60.0] {
+        let mut cfg = sc.file.controller.lqr.clone();
+        cfg.operating_theta_deg = theta_op;
+        let d = LqrDesign::new(&model, &cfg, dt).expect("design");
+        for (name, ax) in [("pitch", d.pitch), ("yaw", d.yaw)] {
+            for z in ax.closed_loop_eigenvalues() {
+                assert!(z.norm() < 1.0, "{name} at {theta_op}°: |{z}| ≥ 1");
+            }
+            // The open loop with integral action has an eigenvalue at 1: the test could fail.
+            let open = (ax.A).complex_eigenvalues();
+            assert!(open.iter().any(|z| (z.norm() - 1.0).abs() < 1e-9));
+        }
+    }
+}
+
+/// A small deterministic generator for the property loops.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+fn random_inputs(g: &mut Lcg) -> (Reference, Estimate) {
+    let r = Reference {
+        theta_rad: g.range(-1.2, 1.2),
+        theta_rate_rad_s: g.range(-1.0, 1.0),
+        psi_rad: g.range(-3.0, 3.0),
+        psi_rate_rad_s: g.range(-1.0, 1.0),
+    };
+    let e = Estimate {
+        state: RigState {
+            theta_rad: g.range(-1.45, 1.45),
+            theta_rate_rad_s: g.range(-5.0, 5.0),
+            psi_rad: g.range(-3.0, 3.0),
+            psi_rate_rad_s: g.range(-5.0, 5.0),
+        },
+        accel_rad_s2: [g.range(-50.0, 50.0), g.range(-50.0, 50.0)],
+        ..Default::default()
+    };
+    (r, e)
+}
+
+fn section(kind: ControllerKind) -> (ControllerSection, Scenario) {
+    let sc = step_scenario(kind, Axis::Pitch, 20.0);
+    (sc.file.controller.clone(), sc)
+}
+
+#[test]
+fn duties_never_leave_zero_to_ceiling_and_nan_gives_zero_throttle() {
+    let mut g = Lcg(7);
+    for kind in FEEDBACK_KINDS {
+        let (mut cfg, sc) = section(kind);
+        for ceiling in [74.0, 60.0] {
+            cfg.duty_ceiling_pct = ceiling;
+            let mut c = control::build(&cfg, &sc.params).expect("builds");
+            for _ in 0..3000 {
+                let (r, e) = random_inputs(&mut g);
+                let d = c.update(0.0, &r, &e, 0.005);
+                for v in d.to_array() {
+                    assert!((0.0..=ceiling).contains(&v), "{}: duty {v}", kind.as_str());
+                }
+            }
+            let (r, mut e) = random_inputs(&mut g);
+            e.state.theta_rate_rad_s = f64::NAN;
+            assert_eq!(
+                c.update(0.0, &r, &e, 0.005),
+                dtras::propulsion::MotorDuties::zero()
+            );
+            let (mut r, e) = random_inputs(&mut g);
+            r.psi_rad = f64::INFINITY;
+            assert_eq!(
+                c.update(0.0, &r, &e, 0.005),
+                dtras::propulsion::MotorDuties::zero()
+            );
+        }
+    }
+}
+
+#[test]
+fn cfsf_reactive_acts_only_opposite_the_active_motor_and_rest_leaves_gravity_compensation() {
+    let (cfg, sc) = section(ControllerKind::Cfsf);
+    let model = Model::from_params(&sc.params, false);
+    let c = CfsfController::new(cfg.cfsf.clone(), &model, cfg.duty_ceiling_pct);
+    let mut g = Lcg(11);
+    for _ in 0..5000 {
+        let (r, e) = random_inputs(&mut g);
+        let (_, p, y) = c.raw_duties(&r, &e).expect("finite");
+        let ep = r.theta_rad - e.state.theta_rad;
+        let ey = r.psi_rad - e.state.psi_rad;
+        for (err, pair) in [(ep, p), (ey, y)] {
+            if err > 0.0 {
+                assert_eq!(pair.positive_reactive, 0.0);
+                assert_eq!(pair.negative_active, 0.0);
+            } else if err < 0.0 {
+                assert_eq!(pair.negative_reactive, 0.0);
+                assert_eq!(pair.positive_active, 0.0);
+            }
+        }
+    }
+    // Zero error, zero rates, zero acceleration: only Γ(θ) on pitch, idle on yaw.
+    let gc = control::GravityComp::new(cfg.cfsf.gravity, &model);
+    let idle = control::allocator::Allocator::new(&model.propulsion).idle_pct();
+    for deg in [-30.0f64, 0.0, 15.0, 40.0] {
+        let th = deg.to_radians();
+        let r = Reference {
+            theta_rad: th,
+            psi_rad: 0.3,
+            ..Default::default()
+        };
+        let e = Estimate {
+            state: RigState {
+                theta_rad: th,
+                psi_rad: 0.3,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (d, _, _) = c.raw_duties(&r, &e).expect("finite");
+        let gd = gc.pitch_duties(th);
+        assert_eq!((d.down, d.up), (gd.down_pct, gd.up_pct));
+        assert_eq!((d.left, d.right), (idle.left, idle.right));
+    }
+}
+
+#[test]
+fn every_shipped_scenario_loads_and_runs_deterministically() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .expect("scenario folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 13);
+    for p in names {
+        let sc = Scenario::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let a = sim::run_scenario(&sc).expect("runs");
+        let b = sim::run_scenario(&sc).expect("runs");
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().zip(&b).all(|(x, y)| x == y), "{}", p.display());
+        assert!(a.iter().all(|r| r.truth.is_finite()), "{}", p.display());
+    }
+}
+
+#[test]
+fn controller_settings_round_trip_through_toml_and_refuse_bad_gains() {
+    let (cfg, _) = section(ControllerKind::Fuzzy);
+    let text = toml::to_string(&cfg).expect("serialises");
+    let back: ControllerSection = toml::from_str(&text).expect("parses");
+    assert_eq!(back, cfg);
+    let mut bad = cfg.clone();
+    bad.cfsf.pitch_up.k_v_per_s = f64::NAN;
+    assert_eq!(bad.validate().unwrap_err().0, "cfsf.pitch_up.k_v_per_s");
+    let mut bad = cfg;
+    bad.pid.yaw.k_i_pct_per_deg_s = -1.0;
+    assert_eq!(bad.validate().unwrap_err().0, "pid.yaw.k_i_pct_per_deg_s");
 }

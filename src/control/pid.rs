@@ -7,8 +7,9 @@
 //! Eq. 4.16 prints the derivative term as "+θ̇ dt"; we read it as K_D ė.
 //!
 //! Anti-windup (conditional integration + bound): a motor's integrator stops while its output
-//! is saturated (above the ceiling or below idle) and the error would drive it further; it
-//! is also bounded to ±`integral_limit_pct`.
+//! is saturated (above the ceiling or below idle) and the error would drive it further, and
+//! while |e| is outside `integral_band_deg` (integral separation); it is also bounded to
+//! ±`integral_limit_pct`.
 //!
 //! Must not: see the true state; allocate in `update`.
 
@@ -33,6 +34,9 @@ pub struct PidMotorGains {
     pub k_d_pct_per_dps: f64,
     /// Bound on the integral term [% duty].
     pub integral_limit_pct: f64,
+    /// Integrate only while |e| ≤ this band [deg] (integral separation, part of the
+    /// anti-windup: a large error is the P term's job).
+    pub integral_band_deg: f64,
 }
 
 impl PidMotorGains {
@@ -43,6 +47,7 @@ impl PidMotorGains {
             ("k_i_pct_per_deg_s", self.k_i_pct_per_deg_s),
             ("k_d_pct_per_dps", self.k_d_pct_per_dps),
             ("integral_limit_pct", self.integral_limit_pct),
+            ("integral_band_deg", self.integral_band_deg),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err((n.into(), format!("must be a finite gain ≥ 0, got {v}")));
@@ -71,22 +76,25 @@ impl Default for PidGains {
         // Tuned on the default model (docs/control.md).
         Self {
             pitch_down: PidMotorGains {
-                k_p_pct_per_deg: 0.2,
-                k_i_pct_per_deg_s: 0.35,
-                k_d_pct_per_dps: 0.07,
+                k_p_pct_per_deg: 0.19,
+                k_i_pct_per_deg_s: 0.55,
+                k_d_pct_per_dps: 0.075,
                 integral_limit_pct: 15.0,
+                integral_band_deg: 12.0,
             },
             pitch_up: PidMotorGains {
-                k_p_pct_per_deg: 0.025,
-                k_i_pct_per_deg_s: 0.4,
-                k_d_pct_per_dps: 0.06,
+                k_p_pct_per_deg: 0.085,
+                k_i_pct_per_deg_s: 0.45,
+                k_d_pct_per_dps: 0.105,
                 integral_limit_pct: 15.0,
+                integral_band_deg: 8.0,
             },
             yaw: PidMotorGains {
-                k_p_pct_per_deg: 0.2,
-                k_i_pct_per_deg_s: 0.033,
-                k_d_pct_per_dps: 0.15,
+                k_p_pct_per_deg: 0.35,
+                k_i_pct_per_deg_s: 0.19,
+                k_d_pct_per_dps: 0.23,
                 integral_limit_pct: 10.0,
+                integral_band_deg: 13.0,
             },
             anti_windup: true,
         }
@@ -122,7 +130,8 @@ fn pid_step(
     let out = pd + *integral_pct;
     let di = g.k_i_pct_per_deg_s * e_deg * dt_s;
     let saturated_same_way = (out >= span_pct && di > 0.0) || (out <= 0.0 && di < 0.0);
-    if !(anti_windup && saturated_same_way) {
+    let outside_band = e_deg.abs() > g.integral_band_deg;
+    if !(anti_windup && (saturated_same_way || outside_band)) {
         *integral_pct += di;
     }
     if anti_windup {
@@ -219,6 +228,7 @@ mod tests {
             k_i_pct_per_deg_s: 1.0,
             k_d_pct_per_dps: 0.0,
             integral_limit_pct: 100.0,
+            integral_band_deg: 1000.0,
         };
         let mut i = 0.0;
         for _ in 0..1000 {
