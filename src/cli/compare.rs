@@ -221,19 +221,17 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             }
         }
         Format::Table => {
-            println!("| axis | controller | estimator | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
+            println!("| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
             println!("|---|---|---|---|---|---|---|");
             for (x, o) in xs.iter().zip(&outs) {
                 let s = o.step;
-                // The thesis has no UKF/truth/complementary or LQR rows.
-                let th = thesis_row(
-                    &thesis,
-                    &[
-                        axis_name(x.axis),
-                        x.controller.as_str(),
-                        x.estimator.as_str(),
-                    ],
-                );
+                // The thesis has KF and EKF rows only (no LQR): other estimators are shown
+                // beside its EKF numbers.
+                let th_est = match x.estimator {
+                    EstimatorKind::Kf => "kf",
+                    _ => "ekf",
+                };
+                let th = thesis_row(&thesis, &[axis_name(x.axis), x.controller.as_str(), th_est]);
                 let t = |i: usize| {
                     th.and_then(|r| r.get(i))
                         .cloned()

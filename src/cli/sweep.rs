@@ -245,8 +245,11 @@ fn metrics_row(sc: &Scenario) -> anyhow::Result<Vec<String>> {
     Ok(row)
 }
 
-/// The runs: for each, the (path, value) pairs to apply.
-fn plan(a: &SweepArgs) -> anyhow::Result<(Vec<String>, Vec<Vec<(String, Value)>>)> {
+/// One run's settings: (path, value) pairs.
+type RunSet = Vec<(String, Value)>;
+
+/// The varied paths and the runs: for each, the (path, value) pairs to apply.
+fn plan(a: &SweepArgs) -> anyhow::Result<(Vec<String>, Vec<RunSet>)> {
     match (a.random, a.grid.is_empty()) {
         (Some(_), false) => bail!("use either --grid or --random/--vary, not both"),
         (None, true) => {
@@ -260,7 +263,7 @@ fn plan(a: &SweepArgs) -> anyhow::Result<(Vec<String>, Vec<Vec<(String, Value)>>
                 axes.push((p, vals));
             }
             let names: Vec<String> = axes.iter().map(|(p, _)| p.clone()).collect();
-            let mut runs: Vec<Vec<(String, Value)>> = vec![Vec::new()];
+            let mut runs: Vec<RunSet> = vec![Vec::new()];
             for (p, vals) in &axes {
                 let mut next = Vec::with_capacity(runs.len() * vals.len());
                 for r in &runs {
