@@ -369,3 +369,108 @@ fn controller_settings_round_trip_through_toml_and_refuse_bad_gains() {
     bad.pid.yaw.k_i_pct_per_deg_s = -1.0;
     assert_eq!(bad.validate().unwrap_err().0, "pid.yaw.k_i_pct_per_deg_s");
 }
+
+/// Run the `dtras` binary; returns (success, stdout, stderr).
+fn dtras(args: &[&str]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(args)
+        .output()
+        .expect("dtras runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_fuzzy_eval_and_surface_print_the_spec_check_and_the_exact_columns() {
+    let (ok, out, err) = dtras(&["fuzzy", "eval", "--axis", "pitch", "-67.5", "67.5"]);
+    assert!(ok, "{err}");
+    assert_eq!(out, "down_dc = 40.0000\nup_dc = 80.0000\n");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let f = dir.path().join("s.csv");
+    let fs = f.to_string_lossy().into_owned();
+    let (ok, _, err) = dtras(&[
+        "fuzzy", "surface", "--axis", "yaw", "--grid", "5", "--out", &fs,
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&f).expect("surface written");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "e_deg,edot_deg_s,positive_motor_dc,negative_motor_dc"
+    );
+    assert_eq!(lines.len(), 26);
+    assert!(lines[1].starts_with("-90,-90,"));
+    assert!(lines[25].starts_with("90,90,"));
+    let (ok, _, err) = dtras(&[
+        "fuzzy", "surface", "--axis", "yaw", "--grid", "1", "--out", &fs,
+    ]);
+    assert!(!ok && err.contains("--grid"));
+}
+
+#[test]
+fn cli_compare_prints_table_5_1_in_the_thesis_columns() {
+    let (ok, out, err) = dtras(&["compare", "--estimator", "truth", "--format", "csv"]);
+    assert!(ok, "{err}");
+    let mut lines = out.lines();
+    let thesis = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/data/table_5_1_step_metrics.csv"),
+    )
+    .expect("thesis table");
+    assert_eq!(lines.next(), thesis.lines().next());
+    assert_eq!(lines.count(), 8, "2 axes × 4 controllers");
+    // An estimator that is not built yet is a clear error, not a panic.
+    let (ok, _, err) = dtras(&["compare", "--estimator", "ukf"]);
+    if !ok {
+        assert!(err.contains("ukf"), "{err}");
+    }
+    let (ok, out, err) = dtras(&[
+        "compare",
+        "--estimator",
+        "truth",
+        "--noise-sweep",
+        "--format",
+        "csv",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("axis,controller,r,ise\n"));
+    assert_eq!(out.lines().count(), 1 + 2 * 4 * 3);
+}
+
+#[test]
+fn cli_sweep_runs_a_grid_and_reports_bad_runs_per_row() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let f = dir.path().join("sweep.csv");
+    let fs = f.to_string_lossy().into_owned();
+    let sc = scenario_path("step_cfsf.toml");
+    let (ok, _, err) = dtras(&[
+        "sweep",
+        &sc.to_string_lossy(),
+        "--grid",
+        "controller.cfsf.pitch_down.k_p_per_s=2,-1",
+        "--grid",
+        "params.k_p=1,2",
+        "--out",
+        &fs,
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&f).expect("written");
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows.len(), 5);
+    assert!(rows[0]
+        .starts_with("run,controller.cfsf.pitch_down.k_p_per_s,params.k_p,pitch_overshoot_pct"));
+    assert!(
+        rows[1].starts_with("0,2,1,") && rows[1].ends_with(','),
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[3].contains("k_p_per_s") && rows[3].contains("≥ 0"),
+        "{}",
+        rows[3]
+    );
+    let (ok, _, err) = dtras(&["sweep", &sc.to_string_lossy(), "--out", &fs]);
+    assert!(!ok && err.contains("nothing to vary"));
+}

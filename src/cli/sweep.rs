@@ -149,6 +149,57 @@ fn set_path(root: &mut toml::Table, path: &str, v: &Value) -> anyhow::Result<()>
     Ok(())
 }
 
+/// Change one section of the already loaded scenario (no re-reading of the scenario and
+/// parameter files: the fast path for gains, estimator and sensor settings).
+fn section_variant(base: &Scenario, keys: &[&(String, Value)]) -> anyhow::Result<Scenario> {
+    fn edit<T: serde::Serialize + serde::de::DeserializeOwned>(
+        sec: &T,
+        name: &str,
+        keys: &[&(String, Value)],
+    ) -> anyhow::Result<Option<T>> {
+        let mine: Vec<_> = keys
+            .iter()
+            .filter(|(p, _)| p.split('.').next() == Some(name))
+            .collect();
+        if mine.is_empty() {
+            return Ok(None);
+        }
+        let mut root = toml::Table::new();
+        root.insert(
+            name.to_string(),
+            toml::Value::try_from(sec).with_context(|| format!("writing `{name}`"))?,
+        );
+        for (p, v) in mine {
+            set_path(&mut root, p, v)?;
+        }
+        let val = root.remove(name).context("section vanished")?;
+        Ok(Some(val.try_into().map_err(|e: toml::de::Error| {
+            anyhow::anyhow!("`{name}`: {}", e.message())
+        })?))
+    }
+    let mut sc = base.clone();
+    if let Some(c) = edit(&base.file.controller, "controller", keys)? {
+        sc.file.controller = c;
+        sc.file
+            .controller
+            .load_files(&base.base_dir())
+            .map_err(|(line, f, r)| anyhow::anyhow!("controller.{f} (line {line}): {r}"))?;
+    }
+    if let Some(e) = edit(&base.file.estimator, "estimator", keys)? {
+        sc.file.estimator = e;
+    }
+    if let Some(s) = edit(&base.file.sensors, "sensors", keys)? {
+        sc.file.sensors = s;
+    }
+    if let Some(m) = edit(&base.file.metrics, "metrics", keys)? {
+        sc.file.metrics = m;
+    }
+    sc.file
+        .validate()
+        .map_err(|(f, r)| anyhow::anyhow!("field `{f}`: {r}"))?;
+    Ok(sc)
+}
+
 /// Build the scenario of one run.
 fn variant(
     base_text: &str,
@@ -157,15 +208,30 @@ fn variant(
     set: &[(String, Value)],
 ) -> anyhow::Result<Scenario> {
     let (params, keys): (Vec<_>, Vec<_>) = set.iter().partition(|(p, _)| p.starts_with("params."));
+    let fast = keys.iter().all(|(p, _)| {
+        matches!(
+            p.split('.').next(),
+            Some("controller" | "estimator" | "sensors" | "metrics")
+        ) && p.contains('.')
+    });
     let mut sc = if keys.is_empty() {
         base.clone()
+    } else if fast {
+        section_variant(base, &keys)?
     } else {
         let mut t: toml::Table = toml::from_str(base_text).context("parsing scenario")?;
         for (p, v) in &keys {
             set_path(&mut t, p, v)?;
         }
         let text = toml::to_string(&t).context("writing scenario")?;
-        Scenario::from_toml_str(&text, path).map_err(|e| anyhow::anyhow!("{e}"))?
+        // The text is our re-serialisation, so its line numbers mean nothing to the user:
+        // report the field and the reason only.
+        Scenario::from_toml_str(&text, path).map_err(|e| match e {
+            dtras::scenario::ScenarioError::Invalid { field, reason, .. } => {
+                anyhow::anyhow!("field `{field}`: {reason}")
+            }
+            other => anyhow::anyhow!("{other}"),
+        })?
     };
     for (p, v) in params {
         let name = &p["params.".len()..];
