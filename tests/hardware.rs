@@ -66,3 +66,270 @@ fn um7_decode_prints_one_json_line_per_register_and_the_counts() {
         serde_json::json!({"valid_packets": 3, "rejected_packets": 2})
     );
 }
+
+mod common;
+
+use dtras::hardware::supervisor::{FaultReason, ARM_RISK_STATEMENT};
+use dtras::hardware::{
+    EmulatorConfig, FaultInjection, HardwareLoop, HwCommand, HwLoopConfig, MemoryTransport,
+    RigEmulator, SupervisorState, Transport,
+};
+use dtras::scenario::Scenario;
+use std::time::Duration;
+
+fn open_loop(down: f64, up: f64) -> Scenario {
+    common::scenario_from(&format!(
+        r#"
+name = "hw"
+params = "../params/default.toml"
+duration_s = 60.0
+[controller]
+kind = "open_loop"
+[controller.open_loop.duties_pct]
+down = {down}
+up = {up}
+left = 0.0
+right = 0.0
+"#
+    ))
+}
+
+/// Emulator and loop on an in-memory link, both driven by one simulated clock.
+struct Bench {
+    emu: RigEmulator,
+    emu_port: MemoryTransport,
+    lp: HardwareLoop<MemoryTransport>,
+    t: f64,
+}
+
+impl Bench {
+    fn new(sc: &Scenario, faults: FaultInjection) -> Self {
+        let (a, b) = MemoryTransport::pair();
+        let emu = RigEmulator::new(
+            sc,
+            EmulatorConfig {
+                faults,
+                ..Default::default()
+            },
+        );
+        let lp = HardwareLoop::new(a, sc, HwLoopConfig::default()).expect("loop");
+        Self {
+            emu,
+            emu_port: b,
+            lp,
+            t: 0.0,
+        }
+    }
+    /// Move bytes both ways and advance the emulator to `self.t`.
+    fn pump(&mut self) {
+        let mut buf = [0u8; 4096];
+        loop {
+            let n = self.emu_port.read(&mut buf, Duration::ZERO).expect("read");
+            if n == 0 {
+                break;
+            }
+            self.emu.receive(self.t, &buf[..n]);
+        }
+        self.emu.advance(self.t);
+        let out = self.emu.take_output(self.t);
+        if !out.is_empty() {
+            self.emu_port.write_all(&out).expect("write");
+        }
+    }
+    /// One 500 Hz loop tick.
+    fn tick(&mut self) -> dtras::sim::LoopRecord {
+        self.t += 0.002;
+        self.pump();
+        self.lp.tick(self.t)
+    }
+    fn connect_and_arm(&mut self) {
+        self.lp.hello();
+        for _ in 0..20 {
+            self.tick();
+        }
+        assert!(self.lp.hello_ack.is_some(), "no HelloAck");
+        assert_eq!(*self.lp.state(), SupervisorState::Disarmed);
+        self.lp
+            .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), self.t)
+            .expect("arm");
+        for _ in 0..5 {
+            self.tick();
+        }
+        assert!(self.emu.armed(), "emulator did not arm");
+    }
+}
+
+#[test]
+fn emulator_watchdog_cuts_the_motors_within_100_ms_of_the_last_command() {
+    let mut b = Bench::new(&open_loop(56.0, 51.5), FaultInjection::default());
+    b.connect_and_arm();
+    for _ in 0..200 {
+        b.tick();
+    }
+    assert!(
+        b.emu.plant().duties().down > 50.0,
+        "motors should run while commanded"
+    );
+    // The client stops sending; only the emulator's clock moves on.
+    for _ in 0..100 {
+        b.t += 0.002;
+        b.pump();
+    }
+    let last_cmd = b.emu.last_command_s();
+    let cut = b.emu.last_watchdog_cut_s.expect("watchdog tripped");
+    assert!(
+        cut - last_cmd <= 0.100 + 1e-9,
+        "cut {:.4} s after the last command",
+        cut - last_cmd
+    );
+    assert!(
+        cut - last_cmd >= 0.098,
+        "cut too early: {:.4} s",
+        cut - last_cmd
+    );
+    assert_eq!(
+        b.emu.plant().duties(),
+        dtras::propulsion::MotorDuties::zero()
+    );
+    assert!(!b.emu.armed());
+}
+
+#[test]
+fn emergency_stop_reaches_the_motors_within_one_tick() {
+    let mut b = Bench::new(&open_loop(56.0, 51.5), FaultInjection::default());
+    b.connect_and_arm();
+    for _ in 0..100 {
+        b.tick();
+    }
+    assert!(b.emu.plant().duties().down > 50.0);
+    b.lp.handle(HwCommand::EmergencyStop, b.t).expect("estop");
+    // The stop frames are already on the wire: the next pump (one tick) applies them.
+    b.t += 0.002;
+    b.pump();
+    assert_eq!(
+        b.emu.plant().duties(),
+        dtras::propulsion::MotorDuties::zero()
+    );
+    assert!(!b.emu.armed());
+    let r = b.tick();
+    assert!(!r.armed);
+    assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+    assert_eq!(
+        *b.lp.state(),
+        SupervisorState::Fault(FaultReason::EmergencyStop)
+    );
+}
+
+#[test]
+fn injected_drops_and_corruption_are_counted_exactly_and_tracking_continues() {
+    let faults: FaultInjection = "drop=0.05,corrupt=0.01".parse().expect("faults");
+    let mut b = Bench::new(&open_loop(53.0, 51.5), faults);
+    b.connect_and_arm();
+    let mut last = None;
+    for _ in 0..2500 {
+        last = Some(b.tick());
+    }
+    let es = b.emu.stats();
+    let ls = b.lp.link_stats();
+    assert!(
+        es.dropped_injected > 50 && es.corrupted_injected > 5,
+        "{es:?}"
+    );
+    assert_eq!(
+        ls.crc_errors + ls.malformed,
+        es.corrupted_injected,
+        "{ls:?} vs {es:?}"
+    );
+    assert_eq!(
+        ls.dropped,
+        es.dropped_injected + es.corrupted_injected,
+        "{ls:?} vs {es:?}"
+    );
+    // Still connected and armed: 5 % loss never leaves 200 ms without telemetry.
+    assert_eq!(*b.lp.state(), SupervisorState::Armed);
+    let r = last.expect("ticks");
+    let truth = b.emu.plant().state().theta_rad;
+    assert!(
+        (r.truth.theta_rad - truth).abs() < 0.02,
+        "encoder state follows the rig"
+    );
+}
+
+#[test]
+fn disconnect_faults_the_loop_after_200_ms_and_it_keeps_running() {
+    let faults: FaultInjection = "disconnect_after_s=1".parse().expect("faults");
+    let mut b = Bench::new(&open_loop(53.0, 51.5), faults);
+    b.connect_and_arm();
+    let mut fault_at = None;
+    for _ in 0..1000 {
+        let r = b.tick();
+        if fault_at.is_none() && *b.lp.state() == SupervisorState::Fault(FaultReason::TelemetryLost)
+        {
+            fault_at = Some(b.t);
+            assert!(!r.armed);
+            assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+        }
+    }
+    let t = fault_at.expect("fault raised");
+    // The emulator goes silent at 1.0 s; the fault follows the 200 ms timeout (one 2 ms tick of slack).
+    assert!(t - 1.0 > 0.19 && t - 1.0 <= 0.203, "fault at {t}");
+}
+
+#[test]
+fn fault_string_errors_name_the_bad_part() {
+    assert!("drop=2"
+        .parse::<FaultInjection>()
+        .unwrap_err()
+        .contains("drop"));
+    assert!("lag=1"
+        .parse::<FaultInjection>()
+        .unwrap_err()
+        .contains("lag"));
+    assert!("drop=nan"
+        .parse::<FaultInjection>()
+        .unwrap_err()
+        .contains("drop"));
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn end_to_end_through_a_real_pseudo_terminal() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let sc = open_loop(54.0, 51.5);
+    let (master, slave, path) = dtras::hardware::transport::pty_pair().expect("pty");
+    assert!(path.starts_with("/dev/"), "{path}");
+    let stop = Arc::new(AtomicBool::new(false));
+    let emu = RigEmulator::new(&sc, EmulatorConfig::default());
+    let s2 = stop.clone();
+    let emu_thread = std::thread::spawn(move || emu.run(master, &s2));
+    let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
+    let (rec_tx, rec_rx) = std::sync::mpsc::sync_channel(100_000);
+    let lp = HardwareLoop::new(slave, &sc, HwLoopConfig::default()).expect("loop");
+    let loop_thread = std::thread::spawn(move || lp.run(cmd_rx, rec_tx, |_, _| {}));
+    std::thread::sleep(Duration::from_millis(300));
+    cmd_tx
+        .send(HwCommand::Arm(ARM_RISK_STATEMENT.into()))
+        .expect("send");
+    std::thread::sleep(Duration::from_millis(2500));
+    cmd_tx.send(HwCommand::Stop).expect("send");
+    let skipped = loop_thread.join().expect("join").expect("loop ok");
+    stop.store(true, Ordering::Relaxed);
+    let _ = emu_thread.join();
+    let recs: Vec<_> = rec_rx.try_iter().collect();
+    assert_eq!(skipped, 0);
+    assert!(recs.len() > 1000, "{} records", recs.len());
+    let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
+    assert!(armed.len() > 800, "armed for {} ticks", armed.len());
+    // Down motor at 54 % lifts the beam from rest.
+    let last = recs.last().expect("records");
+    assert!(
+        last.truth.theta_rad.to_degrees() > 10.0,
+        "θ = {}°",
+        last.truth.theta_rad.to_degrees()
+    );
+    assert!(
+        armed.iter().any(|r| r.imu_fresh),
+        "IMU samples arrive through the link"
+    );
+}

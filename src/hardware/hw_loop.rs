@@ -1,0 +1,415 @@
+//! The hardware control loop: telemetry in → the same estimator and controller as the
+//! simulation → supervisor gate → duties out, at a fixed rate on its own thread. Emits the
+//! same [`LoopRecord`] as the simulation (the "true" state is the encoder state).
+
+use super::supervisor::{ArmError, FaultReason, Supervisor, SupervisorState};
+use super::transport::{Transport, TransportError};
+use crate::control::{self, Controller, ControllerSection};
+use crate::estimation::{
+    self, Estimate, Estimator, EstimatorContext, EstimatorSection, Measurement,
+};
+use crate::link::{
+    self, encode_frame, status, FrameDecoder, LinkStats, Message, Telemetry, MAX_FRAME,
+};
+use crate::model::{Model, RigState};
+use crate::propulsion::MotorDuties;
+use crate::scenario::Scenario;
+use crate::sensors::{EncoderReading, ImuSample};
+use crate::sim::{LoopRecord, SimError};
+use crate::trajectory::Reference;
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::time::{Duration, Instant};
+
+/// Hardware-loop settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HwLoopConfig {
+    /// Loop rate [Hz] (default: the telemetry rate, 500).
+    pub rate_hz: f64,
+    /// PC-side duty ceiling [%].
+    pub duty_ceiling_pct: f64,
+}
+
+impl Default for HwLoopConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 500.0,
+            duty_ceiling_pct: 74.0,
+        }
+    }
+}
+
+/// Commands from the app to the loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HwCommand {
+    /// Arm, with the acknowledged risk statement.
+    Arm(String),
+    /// Disarm.
+    Disarm,
+    /// Emergency stop.
+    EmergencyStop,
+    /// Clear a fault.
+    ClearFault,
+    /// New controller settings (applied only while disarmed unless live apply is on).
+    SetController(Box<ControllerSection>),
+    /// New estimator settings.
+    SetEstimator(Box<EstimatorSection>),
+    /// Allow gain changes while armed.
+    SetLiveApply(bool),
+    /// End the loop.
+    Stop,
+}
+
+/// The loop (see module doc).
+pub struct HardwareLoop<T: Transport> {
+    port: T,
+    decoder: FrameDecoder,
+    seq: u8,
+    sup: Supervisor,
+    scenario: Scenario,
+    model: Model,
+    estimator: Box<dyn Estimator>,
+    controller: Box<dyn Controller>,
+    cfg: HwLoopConfig,
+    latest: Option<Telemetry>,
+    fresh_imu: Option<ImuSample>,
+    prev_enc: Option<(f64, RigState)>,
+    enc_state: RigState,
+    last_duties: MotorDuties,
+    pending_gains: Option<Box<ControllerSection>>,
+    tick: u64,
+    /// Last error reported by the port, if it failed.
+    pub port_error: Option<String>,
+    /// Handshake answer (MCU version, ceiling, telemetry rate).
+    pub hello_ack: Option<(u8, u16, u16)>,
+}
+
+impl<T: Transport> HardwareLoop<T> {
+    /// A loop for a scenario's estimator and controller on a port.
+    pub fn new(port: T, scenario: &Scenario, cfg: HwLoopConfig) -> Result<Self, SimError> {
+        let model = Model::from_params(&scenario.params, scenario.file.thesis_exact);
+        let mut imu = scenario.file.sensors.imu.clone();
+        imu.rate_hz = scenario.file.rates.imu_hz;
+        let ctx = EstimatorContext {
+            model: model.clone(),
+            imu,
+            encoders: scenario.file.sensors.encoders.clone(),
+            x0: RigState::default(),
+        };
+        let estimator = estimation::build(&scenario.file.estimator, &ctx)?;
+        let controller = control::build(&scenario.file.controller, &scenario.params)?;
+        Ok(Self {
+            port,
+            decoder: FrameDecoder::new(),
+            seq: 0,
+            sup: Supervisor::new(cfg.duty_ceiling_pct),
+            scenario: scenario.clone(),
+            model,
+            estimator,
+            controller,
+            cfg,
+            latest: None,
+            fresh_imu: None,
+            prev_enc: None,
+            enc_state: RigState::default(),
+            last_duties: MotorDuties::zero(),
+            pending_gains: None,
+            tick: 0,
+            port_error: None,
+            hello_ack: None,
+        })
+    }
+
+    /// Supervisor state.
+    pub fn state(&self) -> &SupervisorState {
+        self.sup.state()
+    }
+    /// Telemetry-direction link counters.
+    pub fn link_stats(&self) -> LinkStats {
+        self.decoder.stats()
+    }
+    /// The model (for the app's displays).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    fn send(&mut self, m: &Message) {
+        let mut f = [0u8; MAX_FRAME];
+        let n = encode_frame(m, self.seq, &mut f);
+        self.seq = self.seq.wrapping_add(1);
+        if let Err(e) = self.port.write_all(&f[..n]) {
+            self.port_error = Some(e.to_string());
+            self.sup.fault(FaultReason::Disconnected(e.to_string()));
+        }
+    }
+
+    /// Send `Hello` (the MCU answers with `HelloAck` and starts telemetry).
+    pub fn hello(&mut self) {
+        self.send(&Message::Hello {
+            version: link::PROTOCOL_VERSION,
+        });
+    }
+
+    /// Apply an app command (between ticks).
+    pub fn handle(&mut self, cmd: HwCommand, now_s: f64) -> Result<(), ArmError> {
+        match cmd {
+            HwCommand::Arm(ack) => {
+                let still = self.enc_state.theta_rate_rad_s.abs() < 0.05
+                    && self.enc_state.psi_rate_rad_s.abs() < 0.05;
+                let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
+                self.sup.request_arm(&ack, idle)?;
+                self.controller.reset();
+                self.send(&Message::Arm {
+                    magic: link::ARM_MAGIC,
+                });
+            }
+            HwCommand::Disarm => {
+                self.sup.disarm();
+                self.stop_motors();
+            }
+            HwCommand::EmergencyStop => self.emergency_stop(),
+            HwCommand::ClearFault => self.sup.clear_fault(now_s),
+            HwCommand::SetController(c) => {
+                if self.sup.may_apply_gains() {
+                    self.apply_gains(&c);
+                } else {
+                    self.pending_gains = Some(c);
+                }
+            }
+            HwCommand::SetEstimator(e) => {
+                if self.estimator.set_config(&e).is_err() {
+                    let ctx = EstimatorContext {
+                        model: self.model.clone(),
+                        imu: self.scenario.file.sensors.imu.clone(),
+                        encoders: self.scenario.file.sensors.encoders.clone(),
+                        x0: self.enc_state,
+                    };
+                    if let Ok(mut est) = estimation::build(&e, &ctx) {
+                        est.reset(&self.enc_state);
+                        self.estimator = est;
+                    }
+                }
+            }
+            HwCommand::SetLiveApply(on) => self.sup.live_apply = on,
+            HwCommand::Stop => {
+                self.sup.disarm();
+                self.stop_motors();
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_gains(&mut self, c: &ControllerSection) {
+        let ok = c.kind.as_str() == self.controller.name() && self.controller.set_config(c).is_ok();
+        if !ok {
+            if let Ok(new) = control::build(c, &self.scenario.params) {
+                self.controller = new;
+            }
+        }
+        self.scenario.file.controller = c.clone();
+    }
+
+    /// Emergency stop: zero duties and disarm, sent at once (within this tick).
+    pub fn emergency_stop(&mut self) {
+        self.sup.emergency_stop();
+        self.stop_motors();
+    }
+
+    fn stop_motors(&mut self) {
+        self.last_duties = MotorDuties::zero();
+        self.send(&Message::SetDuties { duties: [0; 4] });
+        self.send(&Message::Disarm);
+    }
+
+    fn poll_port(&mut self, now_s: f64) {
+        let mut buf = [0u8; 2048];
+        loop {
+            match self.port.read(&mut buf, Duration::ZERO) {
+                Ok(0) => break,
+                Ok(n) => {
+                    let mut got = Vec::new();
+                    self.decoder.feed(&buf[..n], |_, m| got.push(m));
+                    for m in got {
+                        match m {
+                            Message::Telemetry(t) => {
+                                self.on_telemetry(&t);
+                                self.sup.on_telemetry(now_s);
+                            }
+                            Message::HelloAck {
+                                version,
+                                duty_ceiling,
+                                telemetry_hz,
+                            } => self.hello_ack = Some((version, duty_ceiling, telemetry_hz)),
+                            _ => {}
+                        }
+                    }
+                }
+                Err(e) => {
+                    if self.port_error.is_none() {
+                        self.port_error = Some(e.to_string());
+                        self.sup.fault(FaultReason::Disconnected(e.to_string()));
+                    }
+                    break;
+                }
+            }
+        }
+    }
+
+    fn on_telemetry(&mut self, t: &Telemetry) {
+        let enc = EncoderReading {
+            pitch_counts: t.enc_pitch as i64,
+            yaw_counts: t.enc_yaw as i64,
+        };
+        let (th, ps) = self.scenario.file.sensors.encoders.angles_rad(&enc);
+        let ts = t.mcu_time_us as f64 * 1e-6;
+        let mut x = RigState {
+            theta_rad: th,
+            psi_rad: ps,
+            ..self.enc_state
+        };
+        if let Some((t0, prev)) = self.prev_enc {
+            let dt = ts - t0;
+            if dt > 0.0 {
+                x.theta_rate_rad_s = (th - prev.theta_rad) / dt;
+                x.psi_rate_rad_s = (ps - prev.psi_rad) / dt;
+            }
+        }
+        self.prev_enc = Some((ts, x));
+        self.enc_state = x;
+        if t.status & status::IMU_FRESH != 0 {
+            self.fresh_imu = Some(ImuSample {
+                gyro_dps: t.gyro.map(|v| v as f64 / 16.0),
+                accel_mps2: t.accel.map(|v| v as f64 / 100.0),
+                mag_ut: t.mag.map(|v| v as f64 / 10.0),
+            });
+        }
+        if t.faults & link::faults::WATCHDOG != 0 && self.sup.armed() {
+            self.sup.fault(FaultReason::RigWatchdog);
+        }
+        self.latest = Some(*t);
+    }
+
+    fn reference_at(&self, t: f64) -> Reference {
+        let (th, thd) = self.scenario.file.trajectory.pitch.eval(t);
+        let (ps, psd) = self.scenario.file.trajectory.yaw.eval(t);
+        Reference {
+            theta_rad: th,
+            theta_rate_rad_s: thd,
+            psi_rad: ps,
+            psi_rate_rad_s: psd,
+        }
+    }
+
+    /// One loop tick at time `now_s` since start: read telemetry, estimate, control, gate,
+    /// send. The reference time is the time since arming.
+    pub fn tick(&mut self, now_s: f64) -> LoopRecord {
+        let dt = 1.0 / self.cfg.rate_hz;
+        self.poll_port(now_s);
+        if self.sup.check_timeout(now_s) {
+            self.stop_motors();
+        }
+        if self.sup.may_apply_gains() {
+            if let Some(g) = self.pending_gains.take() {
+                self.apply_gains(&g);
+            }
+        }
+        let imu = self.fresh_imu.take();
+        let enc = self.latest.map(|t| EncoderReading {
+            pitch_counts: t.enc_pitch as i64,
+            yaw_counts: t.enc_yaw as i64,
+        });
+        let meas = Measurement {
+            t_s: now_s,
+            imu,
+            encoders: enc,
+            truth: None,
+        };
+        let estimate: Estimate = self.estimator.step(dt, &meas, &self.last_duties);
+        let reference = self.reference_at(now_s);
+        let cmd = self.controller.update(now_s, &reference, &estimate, dt);
+        let duties = self.sup.gate(&cmd);
+        if self.sup.armed() {
+            self.send(&Message::SetDuties {
+                duties: duties.to_array().map(link::duty_to_wire),
+            });
+        } else {
+            self.send(&Message::Heartbeat {
+                pc_time_ms: (now_s * 1000.0) as u64 as u16,
+            });
+        }
+        self.last_duties = duties;
+        self.tick += 1;
+        LoopRecord {
+            t_s: now_s,
+            reference,
+            truth: self.enc_state,
+            truth_accel_rad_s2: [0.0; 2],
+            imu: imu.unwrap_or_default(),
+            imu_fresh: imu.is_some(),
+            encoders: enc.unwrap_or_default(),
+            estimate,
+            duties,
+            thrust_n: self
+                .model
+                .propulsion
+                .command(&duties)
+                .thrusts_n(&self.model.propulsion.steady_speeds_rad_s(&duties)),
+            motor_rpm: self
+                .model
+                .propulsion
+                .steady_speeds_rad_s(&duties)
+                .map(crate::units::rad_s_to_rpm),
+            current_a: self
+                .model
+                .propulsion
+                .currents_a(&self.model.propulsion.steady_speeds_rad_s(&duties)),
+            armed: self.sup.armed(),
+        }
+    }
+
+    /// Run at the fixed rate until `Stop` or the command channel closes. Records go to
+    /// `records` without blocking (a full channel counts a skip); `on_tick` sees every record.
+    pub fn run(
+        mut self,
+        commands: Receiver<HwCommand>,
+        records: SyncSender<LoopRecord>,
+        mut on_tick: impl FnMut(&LoopRecord, &Self),
+    ) -> Result<u64, TransportError> {
+        let start = Instant::now();
+        let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
+        let mut next = start + period;
+        let mut skipped = 0u64;
+        self.hello();
+        loop {
+            let now_s = start.elapsed().as_secs_f64();
+            while let Ok(c) = commands.try_recv() {
+                if c == HwCommand::Stop {
+                    let _ = self.handle(HwCommand::Stop, now_s);
+                    return Ok(skipped);
+                }
+                let _ = self.handle(c, now_s);
+            }
+            let rec = self.tick(now_s);
+            on_tick(&rec, &self);
+            if let Err(TrySendError::Full(_)) = records.try_send(rec) {
+                skipped += 1;
+            }
+            // Sleep most of the period, spin the last 200 µs for a low-jitter period.
+            loop {
+                let now = Instant::now();
+                if now >= next {
+                    break;
+                }
+                let left = next - now;
+                if left > Duration::from_micros(300) {
+                    std::thread::sleep(left - Duration::from_micros(200));
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+            next += period;
+            if Instant::now() > next + period * 10 {
+                next = Instant::now() + period; // fell far behind: do not burst
+            }
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! The real rig over serial (SPEC §10): byte transports, the rig emulator behind a
+//! pseudo-terminal, the safety supervisor and the hardware control loop. The link codec is in
+//! [`crate::link`]; estimators and controllers are the same ones the simulation runs.
+//!
+//! Must not: contain control maths or protocol parsing (those live in the core).
+
+pub mod emulator;
+pub mod hw_loop;
+pub mod supervisor;
+pub mod transport;
+
+pub use emulator::{EmulatorConfig, FaultInjection, RigEmulator};
+pub use hw_loop::{HardwareLoop, HwCommand, HwLoopConfig};
+pub use supervisor::{ArmError, Supervisor, SupervisorState};
+pub use transport::{MemoryTransport, Transport, TransportError};
