@@ -1,5 +1,7 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+#[cfg(feature = "hardware")]
+mod emulate;
 mod identify;
 mod params;
 mod sim;
@@ -24,6 +26,9 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Run the simulated rig behind a pseudo-terminal (prints its device path).
+    #[cfg(feature = "hardware")]
+    Emulate(emulate::EmulateArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
 }
@@ -36,6 +41,8 @@ pub fn main() -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
         Command::Um7(a) => um7::run(a),
+        #[cfg(feature = "hardware")]
+        Command::Emulate(a) => emulate::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -104,6 +104,8 @@ pub struct EmulatorStats {
     pub commands_ok: u64,
     /// Times the watchdog cut the motors.
     pub watchdog_trips: u64,
+    /// Bytes lost because nobody read the port.
+    pub tx_overflow_bytes: u64,
 }
 
 /// The emulated rig.
@@ -392,7 +394,16 @@ impl RigEmulator {
             self.advance(now);
             let out = self.take_output(now);
             if !out.is_empty() {
-                port.write_all(&out)?;
+                match port.write_all(&out) {
+                    Ok(()) => {}
+                    // Nobody is reading the other end: a UART just sends; the bytes are lost.
+                    Err(TransportError::Io { source, .. })
+                        if source.kind() == std::io::ErrorKind::TimedOut =>
+                    {
+                        self.stats.tx_overflow_bytes += out.len() as u64;
+                    }
+                    Err(e) => return Err(e),
+                }
             }
             if self.silent {
                 break;
