@@ -21,6 +21,7 @@ pub mod link;
 pub mod metrics;
 pub mod model;
 pub mod propulsion;
+pub mod record;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

@@ -21,6 +21,12 @@ pub struct SimArgs {
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Record the run into this session folder (scenario, events, telemetry written as it runs).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Pace the simulation to the wall clock (1 s simulated per second).
+    #[arg(long)]
+    pub realtime: bool,
 }
 
 /// Run the command.
@@ -32,7 +38,30 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     }
     let mut sim = Simulation::new(&sc)
         .with_context(|| format!("building simulation of {}", a.scenario.display()))?;
-    let recs = sim.run_collect();
+    let mut recorder = match &a.record {
+        Some(dir) => Some(dtras::record::Recorder::create(dir, &sc)?),
+        None => None,
+    };
+    let start = std::time::Instant::now();
+    let mut recs = Vec::new();
+    while !sim.finished() {
+        let r = sim.step();
+        if let Some(rec) = recorder.as_mut() {
+            rec.record(&r)?;
+        }
+        if a.realtime {
+            let ahead = r.t_s - start.elapsed().as_secs_f64();
+            if ahead > 0.0 {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+            }
+        }
+        recs.push(r);
+    }
+    if let Some(rec) = recorder {
+        let dir = rec.dir().to_path_buf();
+        let n = rec.finish()?;
+        eprintln!("recorded {n} rows to {}", dir.display());
+    }
     if let Some(out) = &a.out {
         super::write_atomic(out, |w| {
             let mut tw = TelemetryWriter::new(w)?;
