@@ -2,6 +2,7 @@
 
 mod identify;
 mod params;
+mod replay;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,8 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Re-run an estimator over a recorded telemetry log.
+    Replay(replay::ReplayArgs),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -32,6 +35,7 @@ pub fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
+        Command::Replay(a) => replay::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,13 +4,30 @@
 //! Must not: see the true state (except the `truth` oracle, which exists only in simulation),
 //! control code, or allocate inside a step.
 
+pub mod accel_iir;
+pub mod attitude;
+pub mod calibration;
+pub mod complementary;
+pub mod covariance;
+pub mod ekf;
+pub mod fusion;
+pub mod kalman;
+pub mod kf;
+pub mod process;
+pub mod state;
 pub mod truth;
+pub mod ukf;
 
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
 use crate::sensors::{EncoderConfig, EncoderReading, ImuConfig, ImuSample};
 use serde::{Deserialize, Serialize};
 
+pub use accel_iir::{snr_db, AccelFilter, AccelFilterConfig};
+pub use complementary::ComplementaryEstimator;
+pub use covariance::KalmanConfig;
+pub use fusion::{FusedMeasurement, FusionConfig, FusionMethod, ImuFusion};
+pub use kalman::KalmanEstimator;
 pub use truth::{TruthConfig, TruthEstimator};
 
 /// What the sensors delivered this control tick.
@@ -112,12 +129,57 @@ pub struct EstimatorSection {
     pub kind: EstimatorKind,
     /// `truth` settings.
     pub truth: TruthConfig,
+    /// IMU pipeline settings (every IMU-based estimator).
+    pub fusion: FusionConfig,
+    /// Angular-acceleration filter settings (every IMU-based estimator).
+    pub accel: AccelFilterConfig,
+    /// `kf` settings (Q, R in degree units; linearisation point).
+    pub kf: KalmanConfig,
+    /// `ekf` settings (Q, R in degree units).
+    pub ekf: KalmanConfig,
+    /// `ukf` settings (Q, R in degree units).
+    pub ukf: KalmanConfig,
 }
 
 impl EstimatorSection {
     /// Validate every setting (returns field, reason).
     pub fn validate(&self) -> Result<(), (String, String)> {
+        let pre = |p: &str, r: Result<(), (String, String)>| {
+            r.map_err(|(f, why)| (format!("{p}.{f}"), why))
+        };
+        pre("fusion", self.fusion.validate())?;
+        pre("accel", self.accel.validate())?;
+        pre("kf", self.kf.validate())?;
+        pre("ekf", self.ekf.validate())?;
+        pre("ukf", self.ukf.validate())?;
         Ok(())
+    }
+
+    /// The Q/R settings of the selected kind (`None` for `truth` and `complementary`).
+    pub fn kalman_mut(&mut self) -> Option<&mut KalmanConfig> {
+        match self.kind {
+            EstimatorKind::Kf => Some(&mut self.kf),
+            EstimatorKind::Ekf => Some(&mut self.ekf),
+            EstimatorKind::Ukf => Some(&mut self.ukf),
+            EstimatorKind::Truth | EstimatorKind::Complementary => None,
+        }
+    }
+}
+
+impl std::str::FromStr for EstimatorKind {
+    type Err = String;
+    /// Parse a scenario name (`truth`, `complementary`, `kf`, `ekf`, `ukf`).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [
+            Self::Truth,
+            Self::Complementary,
+            Self::Kf,
+            Self::Ekf,
+            Self::Ukf,
+        ]
+        .into_iter()
+        .find(|k| k.as_str() == s)
+        .ok_or_else(|| format!("unknown estimator `{s}` (truth, complementary, kf, ekf, ukf)"))
     }
 }
 
@@ -144,12 +206,9 @@ pub fn build(
             cfg.truth.clone(),
             ctx.encoders.clone(),
         ))),
-        other => Err(EstimationError::InvalidSetting {
-            field: "kind".into(),
-            reason: format!(
-                "estimator `{}` is not available in this build",
-                other.as_str()
-            ),
-        }),
+        EstimatorKind::Complementary => Ok(Box::new(ComplementaryEstimator::new(cfg, ctx)?)),
+        EstimatorKind::Kf | EstimatorKind::Ekf | EstimatorKind::Ukf => {
+            Ok(Box::new(KalmanEstimator::new(cfg, ctx)?))
+        }
     }
 }

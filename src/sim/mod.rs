@@ -11,6 +11,7 @@
 //! Same scenario and seed ⇒ bit-identical records. Must not: read wall-clock time, spawn
 //! threads inside a step, iterate unsorted maps.
 
+pub mod replay;
 pub mod telemetry;
 
 pub use telemetry::{LoopRecord, TelemetryWriter, CSV_COLUMNS};

@@ -1,0 +1,290 @@
+//! Covariance maths shared by the Kalman filters: the noise settings Q and R (SPEC §5.6,
+//! thesis eq. 3.83), the covariance prediction (eq. 3.72), the measurement update with the
+//! Joseph form (eq. 3.73–3.75, written so P stays symmetric positive definite), and checks.
+//!
+//! Must not: allocate, or change a covariance it has found not positive definite.
+
+use super::state::{diag_deg2_to_si, StateAndCovariance, StateMatrix, StateVector, N_STATES};
+use nalgebra::Cholesky;
+use serde::{Deserialize, Serialize};
+
+/// Process and measurement noise of a model-based filter, in the thesis's degree units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KalmanConfig {
+    /// Diagonal of Q [deg², (deg/s)², deg², (deg/s)²] per IMU period (eq. 3.83: 1e-4 each).
+    /// Prediction steps of another length get Q scaled by dt · imu_rate.
+    pub q_diag_deg2: [f64; N_STATES],
+    /// Diagonal of R [deg², (deg/s)², deg², (deg/s)²] (eq. 3.83: 0.02, 0.5, 0.03, 0.6).
+    pub r_diag_deg2: [f64; N_STATES],
+    /// Initial standard deviation of every state after a reset [deg or deg/s].
+    pub initial_std_deg: f64,
+    /// Innovation gate: refuse an update whose normalised innovation z_i/√S_ii exceeds this in
+    /// any component (0 = no gate).
+    pub gate_sigma: f64,
+    /// Linearisation point θ⁰ of the `kf` variant [deg] (ψ⁰ = θ̇⁰ = ψ̇⁰ = 0, hover thrust).
+    pub equilibrium_theta_deg: f64,
+    /// Thrust input through the motor lag τ_m (true) or at steady motor speed (false).
+    pub motor_lag: bool,
+}
+
+impl Default for KalmanConfig {
+    fn default() -> Self {
+        Self {
+            q_diag_deg2: [1e-4; N_STATES],
+            r_diag_deg2: [0.02, 0.5, 0.03, 0.6],
+            initial_std_deg: 1.0,
+            gate_sigma: 0.0,
+            equilibrium_theta_deg: 0.0,
+            motor_lag: true,
+        }
+    }
+}
+
+impl KalmanConfig {
+    /// Check the settings (returns field, reason).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (i, v) in self.q_diag_deg2.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err((
+                    format!("q_diag_deg2[{i}]"),
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        for (i, v) in self.r_diag_deg2.iter().enumerate() {
+            if !(v.is_finite() && *v > 0.0) {
+                return Err((
+                    format!("r_diag_deg2[{i}]"),
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        if !(self.initial_std_deg.is_finite() && self.initial_std_deg > 0.0) {
+            return Err((
+                "initial_std_deg".into(),
+                format!("must be finite and > 0, got {}", self.initial_std_deg),
+            ));
+        }
+        if !(self.gate_sigma.is_finite() && self.gate_sigma >= 0.0) {
+            return Err((
+                "gate_sigma".into(),
+                format!("must be finite and ≥ 0, got {}", self.gate_sigma),
+            ));
+        }
+        if !(self.equilibrium_theta_deg.is_finite() && self.equilibrium_theta_deg.abs() < 85.0) {
+            return Err((
+                "equilibrium_theta_deg".into(),
+                format!(
+                    "must be inside the pitch stops (|θ⁰| < 85°), got {}",
+                    self.equilibrium_theta_deg
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Q per IMU period in SI units.
+    pub fn q_si(&self) -> StateMatrix {
+        StateMatrix::from_diagonal(&StateVector::from(diag_deg2_to_si(self.q_diag_deg2)))
+    }
+
+    /// R in SI units.
+    pub fn r_si(&self) -> StateMatrix {
+        StateMatrix::from_diagonal(&StateVector::from(diag_deg2_to_si(self.r_diag_deg2)))
+    }
+
+    /// Initial covariance diagonal (SI).
+    pub fn p0_diag_si(&self) -> [f64; N_STATES] {
+        diag_deg2_to_si([self.initial_std_deg.powi(2); N_STATES])
+    }
+}
+
+/// Why a covariance step was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CovarianceFault {
+    /// The innovation covariance S = H P Hᵀ + R is not positive definite.
+    InnovationNotPositiveDefinite,
+    /// The result was not finite or not positive definite.
+    ResultNotPositiveDefinite,
+    /// The innovation exceeded the gate.
+    Gated,
+}
+
+/// What one measurement update did (for logging and tuning).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UpdateReport {
+    /// Innovation y = z − H x̂⁻ (SI).
+    pub innovation: [f64; N_STATES],
+    /// Diagonal of the innovation covariance S (SI).
+    pub innovation_var: [f64; N_STATES],
+    /// Largest normalised innovation |y_i|/√S_ii.
+    pub gate_ratio: f64,
+    /// Whether the update was applied.
+    pub accepted: bool,
+}
+
+/// Make P exactly symmetric: ½(P + Pᵀ).
+#[inline]
+pub fn symmetrize(p: &StateMatrix) -> StateMatrix {
+    (p + p.transpose()) * 0.5
+}
+
+/// True when P is symmetric to `tol` relative to its largest element.
+pub fn is_symmetric(p: &StateMatrix, tol: f64) -> bool {
+    let scale = p.amax().max(f64::MIN_POSITIVE);
+    (p - p.transpose()).amax() <= tol * scale
+}
+
+/// True when P is finite, symmetric and positive definite (its Cholesky factor exists).
+pub fn is_positive_definite(p: &StateMatrix) -> bool {
+    p.iter().all(|v| v.is_finite()) && is_symmetric(p, 1e-9) && Cholesky::new(*p).is_some()
+}
+
+/// Covariance prediction P⁻ = F P Fᵀ + Q (thesis eq. 3.72), symmetrised.
+#[inline]
+pub fn predict_covariance(f: &StateMatrix, p: &StateMatrix, q: &StateMatrix) -> StateMatrix {
+    symmetrize(&(f * p * f.transpose() + q))
+}
+
+/// Measurement update with a linear measurement z = H x + v (thesis eq. 3.73–3.75), the
+/// covariance in Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ, which keeps P symmetric
+/// positive definite for any gain. Refused (prior returned unchanged, with the reason) when S
+/// is not positive definite, the gate trips, or the result is not finite.
+#[allow(non_snake_case)]
+pub fn joseph_update(
+    prior: &StateAndCovariance,
+    z: &StateVector,
+    H: &StateMatrix,
+    R: &StateMatrix,
+    gate_sigma: f64,
+) -> (StateAndCovariance, UpdateReport, Option<CovarianceFault>) {
+    let P = &prior.p;
+    let y = z - H * prior.x;
+    let S = symmetrize(&(H * P * H.transpose() + R));
+    let mut report = UpdateReport::default();
+    for i in 0..N_STATES {
+        report.innovation[i] = y[i];
+        report.innovation_var[i] = S[(i, i)];
+        if S[(i, i)] > 0.0 {
+            report.gate_ratio = report.gate_ratio.max(y[i].abs() / S[(i, i)].sqrt());
+        }
+    }
+    let Some(chol) = Cholesky::new(S) else {
+        return (
+            *prior,
+            report,
+            Some(CovarianceFault::InnovationNotPositiveDefinite),
+        );
+    };
+    if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
+        return (*prior, report, Some(CovarianceFault::Gated));
+    }
+    // K = P Hᵀ S⁻¹, via the Cholesky solve of S Kᵀ = H P (S and P symmetric).
+    let K = chol.solve(&(H * P)).transpose();
+    let x = prior.x + K * y;
+    let ikh = StateMatrix::identity() - K * H;
+    let p = symmetrize(&(ikh * P * ikh.transpose() + K * R * K.transpose()));
+    let post = StateAndCovariance { x, p };
+    if !post.is_finite() || Cholesky::new(p).is_none() {
+        return (
+            *prior,
+            report,
+            Some(CovarianceFault::ResultNotPositiveDefinite),
+        );
+    }
+    report.accepted = true;
+    (post, report, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd() -> StateMatrix {
+        let a = StateMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + 0.05);
+        a * a.transpose() + StateMatrix::identity() * 0.01
+    }
+
+    #[test]
+    fn joseph_update_equals_the_textbook_update_for_the_optimal_gain() {
+        let prior = StateAndCovariance {
+            x: StateVector::new(0.1, 0.2, -0.3, 0.4),
+            p: spd(),
+        };
+        let h = StateMatrix::identity();
+        let r = StateMatrix::from_diagonal(&StateVector::new(0.01, 0.02, 0.03, 0.04));
+        let z = StateVector::new(0.0, 0.1, 0.0, 0.5);
+        let (post, rep, fault) = joseph_update(&prior, &z, &h, &r, 0.0);
+        assert!(fault.is_none() && rep.accepted);
+        let s = prior.p + r;
+        let k = prior.p * s.try_inverse().expect("invertible");
+        let x = prior.x + k * (z - prior.x);
+        let p = (StateMatrix::identity() - k) * prior.p;
+        assert!((post.x - x).amax() < 1e-12);
+        assert!((post.p - p).amax() < 1e-12);
+        assert!(is_positive_definite(&post.p));
+    }
+
+    #[test]
+    fn update_with_non_positive_definite_innovation_covariance_changes_nothing() {
+        let prior = StateAndCovariance {
+            x: StateVector::new(0.1, 0.2, -0.3, 0.4),
+            p: StateMatrix::zeros(),
+        };
+        let r = StateMatrix::zeros();
+        let (post, rep, fault) = joseph_update(
+            &prior,
+            &StateVector::zeros(),
+            &StateMatrix::identity(),
+            &r,
+            0.0,
+        );
+        assert_eq!(fault, Some(CovarianceFault::InnovationNotPositiveDefinite));
+        assert!(!rep.accepted);
+        assert_eq!(post, prior);
+    }
+
+    #[test]
+    fn gate_refuses_an_outlier_and_keeps_the_prior() {
+        let prior = StateAndCovariance {
+            x: StateVector::zeros(),
+            p: StateMatrix::identity() * 1e-4,
+        };
+        let r = StateMatrix::identity() * 1e-4;
+        let z = StateVector::new(1.0, 0.0, 0.0, 0.0);
+        let (post, rep, fault) = joseph_update(&prior, &z, &StateMatrix::identity(), &r, 5.0);
+        assert_eq!(fault, Some(CovarianceFault::Gated));
+        assert!(rep.gate_ratio > 50.0);
+        assert_eq!(post, prior);
+    }
+
+    #[test]
+    fn predicted_covariance_is_symmetric_and_positive_definite() {
+        let f = StateMatrix::from_fn(|i, j| {
+            if i == j {
+                1.0
+            } else {
+                0.01 * (i + 2 * j) as f64
+            }
+        });
+        let p = predict_covariance(&f, &spd(), &(StateMatrix::identity() * 1e-8));
+        assert!(is_symmetric(&p, 0.0));
+        assert!(is_positive_definite(&p));
+        assert!(!is_positive_definite(&(-p)));
+    }
+
+    #[test]
+    fn default_noise_is_eq_3_83_in_degree_units() {
+        let c = KalmanConfig::default();
+        assert_eq!(c.r_diag_deg2, [0.02, 0.5, 0.03, 0.6]);
+        let r = c.r_si();
+        assert!((r[(0, 0)].sqrt().to_degrees() - 0.02f64.sqrt()).abs() < 1e-12);
+        assert!(c.validate().is_ok());
+        let bad = KalmanConfig {
+            r_diag_deg2: [0.02, 0.0, 0.03, 0.6],
+            ..Default::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().0, "r_diag_deg2[1]");
+    }
+}

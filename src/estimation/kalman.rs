@@ -1,0 +1,299 @@
+//! The model-based estimators `kf`, `ekf` and `ukf`: one loop, three predict steps. Every
+//! control tick: predict with the duties last applied (Q scaled to the tick length); when a
+//! fresh IMU sample is present, run the IMU pipeline (`fusion.rs`) and update with
+//! z = [θ, θ̇, ψ, ψ̇], H = I (SPEC §5.6); then differentiate and low-pass the rate estimate
+//! (`accel_iir.rs`). A refused measurement (non-finite, out of range, gated, or one that would
+//! make P indefinite) leaves x̂ and P untouched and is counted.
+//!
+//! Must not: use the encoders or the true state, or allocate inside `step`.
+
+use super::accel_iir::AccelFilter;
+use super::covariance::{joseph_update, CovarianceFault, KalmanConfig, UpdateReport};
+use super::ekf::ekf_predict;
+use super::fusion::{FusedMeasurement, ImuFusion};
+use super::kf::{kf_predict, Linearization};
+use super::process::{ProcessModel, ThrustInput};
+use super::state::{state_from_vector, StateAndCovariance, StateMatrix, StateVector};
+use super::ukf::{ukf_predict, UkfWeights};
+use super::{
+    Estimate, EstimationError, Estimator, EstimatorContext, EstimatorKind, EstimatorSection,
+    Measurement,
+};
+use crate::model::RigState;
+use crate::propulsion::MotorDuties;
+
+/// Largest |angle| a fused measurement may report [rad] (beyond the ±85° stop by a margin).
+const MAX_ANGLE_RAD: f64 = 1.6;
+/// Largest |yaw| [rad] (the cable allows ±180°; ten turns is certainly a fault).
+const MAX_YAW_RAD: f64 = 20.0 * std::f64::consts::PI;
+/// Largest |rate| [rad/s] (the gyro range, ±2000 °/s).
+const MAX_RATE_RAD_S: f64 = 2000.0 * std::f64::consts::PI / 180.0;
+/// Longest prediction step accepted [s] (a longer gap is a fault, not a step).
+const MAX_DT_S: f64 = 1.0;
+
+/// Which predict step the filter uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KalmanVariant {
+    /// Linear KF, Jacobian at the equilibrium.
+    Linear(Linearization),
+    /// EKF, Jacobian at the current estimate.
+    Extended,
+    /// UKF with these weights.
+    Unscented(UkfWeights),
+}
+
+/// What the last step did (the fusion report of STYLE's estimator rule).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// The fused measurement, when a fresh IMU sample was fused.
+    pub fused: Option<FusedMeasurement>,
+    /// The update report, when an update was attempted.
+    pub update: Option<UpdateReport>,
+    /// Whether a measurement was refused this step.
+    pub refused: bool,
+    /// Whether the prediction was skipped (bad dt, or a non-finite or indefinite result).
+    pub predict_skipped: bool,
+}
+
+/// A model-based estimator (see module doc).
+#[derive(Debug, Clone)]
+pub struct KalmanEstimator {
+    kind: EstimatorKind,
+    variant: KalmanVariant,
+    process: ProcessModel,
+    fusion: ImuFusion,
+    accel: AccelFilter,
+    cfg: KalmanConfig,
+    q_per_imu: StateMatrix,
+    r: StateMatrix,
+    imu_rate_hz: f64,
+    sc: StateAndCovariance,
+    rejected: u64,
+    report: StepReport,
+}
+
+fn invalid(field: String, reason: String) -> EstimationError {
+    EstimationError::InvalidSetting { field, reason }
+}
+
+impl KalmanEstimator {
+    /// Build the `kf`, `ekf` or `ukf` estimator from the scenario section and the rig context.
+    pub fn new(cfg: &EstimatorSection, ctx: &EstimatorContext) -> Result<Self, EstimationError> {
+        cfg.validate().map_err(|(f, r)| invalid(f, r))?;
+        let kc = Self::config_of(cfg)
+            .ok_or_else(|| invalid("kind".into(), "not a Kalman filter".into()))?
+            .clone();
+        let process = ProcessModel::with_thrust_input(
+            ctx.model.clone(),
+            if kc.motor_lag {
+                ThrustInput::MotorLag
+            } else {
+                ThrustInput::SteadyState
+            },
+        );
+        let variant = match cfg.kind {
+            EstimatorKind::Kf => KalmanVariant::Linear(Linearization::at_theta(
+                &process,
+                kc.equilibrium_theta_deg.to_radians(),
+            )),
+            EstimatorKind::Ukf => KalmanVariant::Unscented(UkfWeights::default()),
+            _ => KalmanVariant::Extended,
+        };
+        let fusion = ImuFusion::new(
+            cfg.fusion.clone(),
+            cfg.fusion.method,
+            &ctx.imu.calibration,
+            ctx.imu.rate_hz,
+            &ctx.x0,
+        )
+        .ok_or_else(|| {
+            invalid(
+                "sensors.imu.calibration".into(),
+                "singular calibration or invalid IMU rate".into(),
+            )
+        })?;
+        let mut e = Self {
+            kind: cfg.kind,
+            variant,
+            process,
+            fusion,
+            accel: AccelFilter::new(&cfg.accel, [0.0; 2]),
+            q_per_imu: kc.q_si(),
+            r: kc.r_si(),
+            imu_rate_hz: ctx.imu.rate_hz,
+            cfg: kc,
+            sc: StateAndCovariance::new(&ctx.x0, [0.0; 4]),
+            rejected: 0,
+            report: StepReport::default(),
+        };
+        e.reset(&ctx.x0);
+        Ok(e)
+    }
+
+    fn config_of(cfg: &EstimatorSection) -> Option<&KalmanConfig> {
+        match cfg.kind {
+            EstimatorKind::Kf => Some(&cfg.kf),
+            EstimatorKind::Ekf => Some(&cfg.ekf),
+            EstimatorKind::Ukf => Some(&cfg.ukf),
+            _ => None,
+        }
+    }
+
+    /// x̂ and P now.
+    pub fn state_and_covariance(&self) -> StateAndCovariance {
+        self.sc
+    }
+
+    /// Continue from a given x̂ and P (replay, tests). Refused unless P is positive definite.
+    pub fn set_state_and_covariance(
+        &mut self,
+        sc: StateAndCovariance,
+    ) -> Result<(), EstimationError> {
+        if !sc.is_finite() || !super::covariance::is_positive_definite(&sc.p) {
+            return Err(invalid(
+                "state_and_covariance".into(),
+                "x̂ must be finite and P symmetric positive definite".into(),
+            ));
+        }
+        self.sc = sc;
+        Ok(())
+    }
+
+    /// What the last step did.
+    pub fn last_report(&self) -> &StepReport {
+        &self.report
+    }
+
+    /// The predict step in use.
+    pub fn variant(&self) -> &KalmanVariant {
+        &self.variant
+    }
+
+    fn predict(&mut self, dt_s: f64, duties: &MotorDuties) -> bool {
+        if !(dt_s.is_finite() && dt_s > 0.0 && dt_s <= MAX_DT_S) {
+            return false;
+        }
+        let u = self.process.input_over_step(duties, dt_s);
+        // Q is given per IMU period (the thesis's EKF step); scale to this step's length.
+        let q = self.q_per_imu * (dt_s * self.imu_rate_hz);
+        let next = match &self.variant {
+            KalmanVariant::Linear(lin) => {
+                Some(kf_predict(&self.process, lin, &self.sc, &u, dt_s, &q))
+            }
+            KalmanVariant::Extended => Some(ekf_predict(&self.process, &self.sc, &u, dt_s, &q)),
+            KalmanVariant::Unscented(w) => ukf_predict(&self.process, w, &self.sc, &u, dt_s, &q),
+        };
+        match next {
+            Some(n) if n.is_finite() => {
+                self.sc = n;
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+/// True when a fused measurement is finite and physically possible.
+fn measurement_in_range(z: &[f64; 4]) -> bool {
+    z.iter().all(|v| v.is_finite())
+        && z[0].abs() <= MAX_ANGLE_RAD
+        && z[2].abs() <= MAX_YAW_RAD
+        && z[1].abs() <= MAX_RATE_RAD_S
+        && z[3].abs() <= MAX_RATE_RAD_S
+}
+
+impl Estimator for KalmanEstimator {
+    fn name(&self) -> &'static str {
+        self.kind.as_str()
+    }
+
+    fn step(&mut self, dt_s: f64, meas: &Measurement, duties: &MotorDuties) -> Estimate {
+        let mut report = StepReport {
+            predict_skipped: !self.predict(dt_s, duties),
+            ..Default::default()
+        };
+        let mut fused_z = None;
+        if let Some(raw) = &meas.imu {
+            match self.fusion.process(raw) {
+                Ok(fm) if measurement_in_range(&fm.z) => {
+                    report.fused = Some(fm);
+                    fused_z = Some(fm.z);
+                    let z = StateVector::from(fm.z);
+                    let (post, up, fault) = joseph_update(
+                        &self.sc,
+                        &z,
+                        &StateMatrix::identity(),
+                        &self.r,
+                        self.cfg.gate_sigma,
+                    );
+                    report.update = Some(up);
+                    match fault {
+                        None => self.sc = post,
+                        Some(
+                            CovarianceFault::Gated
+                            | CovarianceFault::InnovationNotPositiveDefinite
+                            | CovarianceFault::ResultNotPositiveDefinite,
+                        ) => {
+                            report.refused = true;
+                            self.rejected += 1;
+                        }
+                    }
+                }
+                Ok(fm) => {
+                    report.fused = Some(fm);
+                    report.refused = true;
+                    self.rejected += 1;
+                }
+                Err(_) => {
+                    report.refused = true;
+                    self.rejected += 1;
+                }
+            }
+        }
+        let x = self.sc.x;
+        let accel = self.accel.update([x[1], x[3]], dt_s);
+        self.report = report;
+        Estimate {
+            state: state_from_vector(&x),
+            std_dev: self.sc.std_dev(),
+            accel_rad_s2: accel,
+            fused_measurement: fused_z,
+            rejected_count: self.rejected,
+        }
+    }
+
+    fn reset(&mut self, x0: &RigState) {
+        self.sc = StateAndCovariance::new(x0, self.cfg.p0_diag_si());
+        self.fusion.reset(x0);
+        self.process
+            .reset_motors(crate::propulsion::PerMotor::splat(0.0));
+        self.accel.reset([x0.theta_rate_rad_s, x0.psi_rate_rad_s]);
+        self.rejected = 0;
+        self.report = StepReport::default();
+    }
+
+    fn set_config(&mut self, cfg: &EstimatorSection) -> Result<(), EstimationError> {
+        if cfg.kind != self.kind {
+            return Err(EstimationError::WrongKind {
+                expected: self.kind.as_str(),
+                got: cfg.kind.as_str(),
+            });
+        }
+        cfg.validate().map_err(|(f, r)| invalid(f, r))?;
+        let kc = Self::config_of(cfg)
+            .ok_or_else(|| invalid("kind".into(), "not a Kalman filter".into()))?
+            .clone();
+        if let KalmanVariant::Linear(lin) = &mut self.variant {
+            if kc.equilibrium_theta_deg != self.cfg.equilibrium_theta_deg {
+                *lin =
+                    Linearization::at_theta(&self.process, kc.equilibrium_theta_deg.to_radians());
+            }
+        }
+        self.q_per_imu = kc.q_si();
+        self.r = kc.r_si();
+        self.cfg = kc;
+        self.fusion.set_config(cfg.fusion.clone());
+        self.accel.set_config(&cfg.accel);
+        Ok(())
+    }
+}

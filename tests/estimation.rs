@@ -1,0 +1,467 @@
+//! Estimation capability tests (issue 3): the estimators on simulated runs of the scenarios in
+//! `assets/scenarios/`, KF = EKF on a linear plant, covariance hygiene with a NaN mid-run, and
+//! replay of a `dtras sim` log.
+
+use dtras::estimation::covariance::is_positive_definite;
+use dtras::estimation::process::{ProcessInput, ProcessModel};
+use dtras::estimation::state::StateVector;
+use dtras::estimation::{
+    self, snr_db, AccelFilter, AccelFilterConfig, Estimator, EstimatorContext, EstimatorKind,
+    KalmanEstimator, Measurement,
+};
+use dtras::propulsion::MotorDuties;
+use dtras::scenario::Scenario;
+use dtras::sim::replay::{context_from_scenario, parse_log, replay};
+use dtras::sim::{LoopRecord, Simulation, TelemetryWriter};
+use std::path::{Path, PathBuf};
+
+fn scenario_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios")
+        .join(name)
+}
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(&scenario_path(name)).expect("scenario loads")
+}
+
+fn run(sc: &Scenario) -> Vec<LoopRecord> {
+    Simulation::new(sc).expect("builds").run_collect()
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// Feed recorded ticks to an estimator as the loop does (duties of the previous tick).
+fn feed(
+    recs: &[LoopRecord],
+    est: &mut dyn Estimator,
+    dt: f64,
+    mut each: impl FnMut(
+        usize,
+        &mut dyn Estimator,
+        Option<dtras::sensors::ImuSample>,
+    ) -> Option<dtras::sensors::ImuSample>,
+) -> Vec<estimation::Estimate> {
+    let mut duties = MotorDuties::zero();
+    let mut out = Vec::with_capacity(recs.len());
+    for (k, r) in recs.iter().enumerate() {
+        let imu = r.imu_fresh.then_some(r.imu);
+        let imu = each(k, est, imu);
+        let m = Measurement {
+            t_s: r.t_s,
+            imu,
+            encoders: Some(r.encoders),
+            truth: None,
+        };
+        out.push(est.step(dt, &m, &duties));
+        duties = r.duties;
+    }
+    out
+}
+
+#[test]
+fn every_estimator_kind_builds_from_a_scenario_and_runs() {
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 2.0;
+    for kind in ["truth", "complementary", "kf", "ekf", "ukf"] {
+        sc.file.estimator.kind = kind.parse::<EstimatorKind>().expect("kind");
+        let recs = run(&sc);
+        let last = recs.last().expect("records");
+        assert!(last.estimate.state.is_finite(), "{kind}");
+        let e = dtras::metrics::estimator_rms_error(&recs);
+        assert!(e[0] < 2.0, "{kind}: θ RMS {}°", e[0]);
+    }
+}
+
+#[test]
+fn ekf_jacobian_equals_central_differences_through_the_public_api() {
+    let sc = load("estimators_sine.toml");
+    let ctx = context_from_scenario(&sc);
+    let pm = ProcessModel::new(ctx.model.clone());
+    for k in 0..50 {
+        let f = k as f64;
+        let x = StateVector::new(
+            (0.37 * f).sin() * 1.3,
+            (0.91 * f).cos() * 2.0,
+            (0.13 * f).sin() * 3.0,
+            (0.53 * f).cos() * 2.5,
+        );
+        let u = ProcessInput {
+            u_theta_n: (0.7 * f).sin() * 0.5,
+            u_psi_n: (0.3 * f).cos() * 0.5,
+        };
+        let a = pm.jacobian(&x, &u, 0.005);
+        let n = pm.jacobian_fd(&x, &u, 0.005, 1e-5);
+        for i in 0..4 {
+            for j in 0..4 {
+                let scale = a[(i, j)].abs().max(n[(i, j)].abs()).max(1e-3);
+                assert!((a[(i, j)] - n[(i, j)]).abs() <= 1e-6 * scale, "({i},{j})");
+            }
+        }
+    }
+}
+
+#[test]
+fn rig_still_with_motors_idle_gives_ekf_angle_rms_error_at_most_half_a_degree() {
+    let sc = load("rig_still.toml");
+    assert_eq!(sc.file.estimator.kind, EstimatorKind::Ekf);
+    let recs = run(&sc);
+    let e = dtras::metrics::estimator_rms_error(&recs);
+    assert!(e[0] <= 0.5 && e[2] <= 0.5, "RMS θ {}°, ψ {}°", e[0], e[2]);
+    // The rig really is still: the truth hardly moves.
+    let span = recs
+        .iter()
+        .map(|r| r.truth.theta_rad.to_degrees())
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    assert!(span.1 - span.0 < 0.5, "{span:?}");
+}
+
+#[test]
+fn on_the_sine_scenario_the_ekf_angle_error_is_below_the_raw_fused_measurement_error() {
+    let sc = load("estimators_sine.toml");
+    let recs = run(&sc);
+    // Compare on the ticks with a fused measurement, after the start-up second.
+    let fresh: Vec<&LoopRecord> = recs
+        .iter()
+        .filter(|r| r.t_s > 1.0 && r.estimate.fused_measurement.is_some())
+        .collect();
+    assert!(fresh.len() > 2500);
+    let z_err = |i: usize| {
+        rms(fresh
+            .iter()
+            .map(|r| r.estimate.fused_measurement.expect("fresh")[i] - r.truth.to_array()[i]))
+        .to_degrees()
+    };
+    let ekf_err = |i: usize| {
+        rms(fresh
+            .iter()
+            .map(|r| r.estimate.state.to_array()[i] - r.truth.to_array()[i]))
+        .to_degrees()
+    };
+    let (z_th, e_th, z_ps, e_ps) = (z_err(0), ekf_err(0), z_err(2), ekf_err(2));
+    eprintln!("θ RMS: fused {z_th:.4}° EKF {e_th:.4}°; ψ RMS: fused {z_ps:.4}° EKF {e_ps:.4}°");
+    assert!(e_th < z_th, "θ: EKF {e_th}° vs fused {z_th}°");
+    // Yaw has only the magnetometer as absolute reference; its slow heading error passes
+    // through any filter, so the EKF may only remove the fast part: no worse than fused.
+    assert!(e_ps <= 1.02 * z_ps, "ψ: EKF {e_ps}° vs fused {z_ps}°");
+    // The motion is real: several tens of degrees of pitch.
+    let amp = recs
+        .iter()
+        .map(|r| r.truth.theta_rad.to_degrees())
+        .fold(f64::MIN, f64::max)
+        - recs
+            .iter()
+            .map(|r| r.truth.theta_rad.to_degrees())
+            .fold(f64::MAX, f64::min);
+    assert!(amp > 10.0, "pitch span {amp}°");
+}
+
+#[test]
+fn iir_acceleration_has_a_higher_snr_than_raw_differentiation_on_the_sine_scenario() {
+    let mut sc = load("estimators_sine.toml");
+    let recs = run(&sc);
+    let skip = 400; // 2 s start-up
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let truth: Vec<f64> = recs[skip..]
+        .iter()
+        .map(|r| r.truth_accel_rad_s2[0])
+        .collect();
+    let ekf_iir: Vec<f64> = recs[skip..]
+        .iter()
+        .map(|r| r.estimate.accel_rad_s2[0])
+        .collect();
+    // Thesis Fig. 3.23: the measured (gyro, fused) rate differentiated sample to sample
+    // (eq. 3.84), and the same signal through the IIR low-pass.
+    let mut f = AccelFilter::new(&AccelFilterConfig::default(), [0.0; 2]);
+    let imu_dt = 1.0 / sc.file.rates.imu_hz;
+    let (mut t_gyro, mut raw_gyro, mut iir_gyro) = (Vec::new(), Vec::new(), Vec::new());
+    for r in &recs {
+        if let Some(z) = r.estimate.fused_measurement {
+            let y = f.update([z[1], z[3]], imu_dt);
+            if r.t_s > 2.0 {
+                t_gyro.push(r.truth_accel_rad_s2[0]);
+                raw_gyro.push(f.raw()[0]);
+                iir_gyro.push(y[0]);
+            }
+        }
+    }
+    let snr_raw_gyro = snr_db(&t_gyro, &raw_gyro).expect("finite");
+    let snr_iir_gyro = snr_db(&t_gyro, &iir_gyro).expect("finite");
+    let snr_ekf_iir = snr_db(&truth, &ekf_iir).expect("finite");
+    // The complementary estimator: its (gyro) rate differentiated tick to tick vs its output.
+    sc.file.estimator.kind = EstimatorKind::Complementary;
+    let comp = run(&sc);
+    let t_c: Vec<f64> = comp[skip..]
+        .iter()
+        .map(|r| r.truth_accel_rad_s2[0])
+        .collect();
+    let raw_c: Vec<f64> = comp[skip..]
+        .iter()
+        .zip(&comp[skip - 1..])
+        .map(|(r, p)| (r.estimate.state.theta_rate_rad_s - p.estimate.state.theta_rate_rad_s) / dt)
+        .collect();
+    let iir_c: Vec<f64> = comp[skip..]
+        .iter()
+        .map(|r| r.estimate.accel_rad_s2[0])
+        .collect();
+    let snr_raw_c = snr_db(&t_c, &raw_c).expect("finite");
+    let snr_iir_c = snr_db(&t_c, &iir_c).expect("finite");
+    eprintln!(
+        "pitch SNR (eq. 3.85): gyro rate raw diff {snr_raw_gyro:.2} dB, IIR {snr_iir_gyro:.2} dB; \
+         complementary raw diff {snr_raw_c:.2} dB, IIR {snr_iir_c:.2} dB; EKF + IIR {snr_ekf_iir:.2} dB"
+    );
+    assert!(
+        snr_iir_gyro > snr_raw_gyro + 6.0,
+        "{snr_iir_gyro} vs {snr_raw_gyro}"
+    );
+    assert!(snr_iir_c > snr_raw_c + 6.0, "{snr_iir_c} vs {snr_raw_c}");
+    assert!(
+        snr_ekf_iir > snr_raw_gyro,
+        "{snr_ekf_iir} vs {snr_raw_gyro}"
+    );
+}
+
+#[test]
+fn covariance_stays_positive_definite_for_60_s_with_vibration_and_a_nan_mid_run() {
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 60.0;
+    let recs = run(&sc);
+    let ctx = context_from_scenario(&sc);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let nan_tick = recs
+        .iter()
+        .position(|r| r.t_s >= 30.0 && r.imu_fresh)
+        .expect("a fresh tick mid-run");
+    for kind in [EstimatorKind::Kf, EstimatorKind::Ekf, EstimatorKind::Ukf] {
+        let mut section = sc.file.estimator.clone();
+        section.kind = kind;
+        let mut est = KalmanEstimator::new(&section, &ctx).expect("builds");
+        let mut accepted_after = 0;
+        let mut tail_err = Vec::new();
+        let mut before_nan = None;
+        let mut duties = MotorDuties::zero();
+        for (k, r) in recs.iter().enumerate() {
+            let mut imu = r.imu_fresh.then_some(r.imu);
+            if k == nan_tick {
+                let mut s = r.imu;
+                s.accel_mps2[1] = f64::NAN;
+                imu = Some(s);
+                before_nan = Some(est.state_and_covariance());
+            }
+            let m = Measurement {
+                t_s: r.t_s,
+                imu,
+                encoders: Some(r.encoders),
+                truth: None,
+            };
+            let e = est.step(dt, &m, &duties);
+            duties = r.duties;
+            let sc_now = est.state_and_covariance();
+            assert!(
+                e.state.is_finite() && sc_now.is_finite(),
+                "{kind:?} tick {k}"
+            );
+            if r.t_s > 50.0 {
+                tail_err.push(e.state.theta_rad - r.truth.theta_rad);
+            }
+            assert!(
+                is_positive_definite(&sc_now.p),
+                "{kind:?} tick {k}: P not SPD"
+            );
+            if k == nan_tick {
+                assert_eq!(e.rejected_count, 1, "{kind:?}");
+                let rep = est.last_report();
+                assert!(rep.refused && rep.update.is_none());
+                // Only the prediction moved the state: no update used the NaN.
+                let prior = before_nan.expect("saved");
+                assert!((sc_now.x - prior.x).amax() < 0.05);
+            }
+            if k > nan_tick && imu.is_some() && est.last_report().update.is_some_and(|u| u.accepted)
+            {
+                accepted_after += 1;
+            }
+        }
+        assert!(
+            accepted_after > 3000,
+            "{kind:?}: {accepted_after} updates after the NaN"
+        );
+        // Later updates still track: the last 10 s are as good as ever.
+        let tail = rms(tail_err.iter().copied()).to_degrees();
+        assert!(tail < 0.5, "{kind:?}: θ RMS {tail}° over the last 10 s");
+    }
+}
+
+#[test]
+fn a_nan_measurement_leaves_the_ekf_state_exactly_where_prediction_puts_it() {
+    let sc = load("rig_still.toml");
+    let ctx = context_from_scenario(&sc);
+    let mut a = KalmanEstimator::new(&sc.file.estimator, &ctx).expect("builds");
+    let mut b = a.clone();
+    let d = MotorDuties::zero();
+    let bad = dtras::sensors::ImuSample {
+        gyro_dps: [f64::NAN, 0.0, 0.0],
+        ..Default::default()
+    };
+    let ea = a.step(
+        0.005,
+        &Measurement {
+            imu: Some(bad),
+            ..Default::default()
+        },
+        &d,
+    );
+    let eb = b.step(0.005, &Measurement::default(), &d);
+    assert_eq!(ea.state, eb.state);
+    assert_eq!(ea.std_dev, eb.std_dev);
+    assert_eq!((ea.rejected_count, eb.rejected_count), (1, 0));
+    // An out-of-range (but finite) sample is refused too.
+    let big = dtras::sensors::ImuSample {
+        gyro_dps: [5000.0, 0.0, 0.0],
+        accel_mps2: [0.0, 0.0, 9.81],
+        mag_ut: [20.0, 0.0, -30.0],
+    };
+    let e = a.step(
+        0.005,
+        &Measurement {
+            imu: Some(big),
+            ..Default::default()
+        },
+        &d,
+    );
+    assert_eq!(e.rejected_count, 2);
+}
+
+#[test]
+fn linear_kf_and_ekf_give_the_same_estimates_on_a_linear_system() {
+    let mut sc = load("ekf_vs_encoder.toml");
+    sc.file.duration_s = 10.0;
+    let recs = run(&sc);
+    let mut ctx: EstimatorContext = context_from_scenario(&sc);
+    // Make the model linear: no gravity moment (cos θ, sin θ terms), K1 = K2 (J_ψ constant, no
+    // Coriolis or centrifugal terms); the yaw input is zero (yaw motors off in this scenario),
+    // so l_t cos θ U_ψ vanishes.
+    ctx.model.grav_cos_nm = 0.0;
+    ctx.model.grav_sin_nm = 0.0;
+    ctx.model.k2 = ctx.model.k1;
+    ctx.model.yaw_reaction = 0.0;
+    ctx.model.theta_max = 10.0; // no stop inside the run
+    assert!(recs
+        .iter()
+        .all(|r| r.duties.left == 0.0 && r.duties.right == 0.0));
+    let mut section = sc.file.estimator.clone();
+    section.kf.equilibrium_theta_deg = 10.0; // any point: the model is linear
+    section.kind = EstimatorKind::Kf;
+    let mut kf = estimation::build(&section, &ctx).expect("kf");
+    section.kind = EstimatorKind::Ekf;
+    let mut ekf = estimation::build(&section, &ctx).expect("ekf");
+    kf.reset(&ctx.x0);
+    ekf.reset(&ctx.x0);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let a = feed(&recs, kf.as_mut(), dt, |_, _, i| i);
+    let b = feed(&recs, ekf.as_mut(), dt, |_, _, i| i);
+    let mut worst: f64 = 0.0;
+    for (x, y) in a.iter().zip(&b) {
+        for i in 0..4 {
+            worst = worst.max((x.state.to_array()[i] - y.state.to_array()[i]).abs());
+            worst = worst.max((x.std_dev[i] - y.std_dev[i]).abs());
+        }
+    }
+    assert!(worst < 1e-9, "largest KF − EKF difference {worst}");
+    // And on the real (nonlinear) model they differ.
+    let ctx = context_from_scenario(&sc);
+    section.kind = EstimatorKind::Kf;
+    let mut kf = estimation::build(&section, &ctx).expect("kf");
+    section.kind = EstimatorKind::Ekf;
+    let mut ekf = estimation::build(&section, &ctx).expect("ekf");
+    kf.reset(&ctx.x0);
+    ekf.reset(&ctx.x0);
+    let a = feed(&recs, kf.as_mut(), dt, |_, _, i| i);
+    let b = feed(&recs, ekf.as_mut(), dt, |_, _, i| i);
+    let diff = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x.state.theta_rad - y.state.theta_rad).abs())
+        .fold(0.0, f64::max);
+    assert!(diff > 1e-4, "{diff}");
+}
+
+#[test]
+fn set_config_changes_r_without_resetting_and_reset_is_separate() {
+    let sc = load("estimators_sine.toml");
+    let recs = run(&{
+        let mut s = sc.clone();
+        s.file.duration_s = 4.0;
+        s
+    });
+    let ctx = context_from_scenario(&sc);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let mut est = estimation::build(&sc.file.estimator, &ctx).expect("ekf");
+    est.reset(&ctx.x0);
+    let half = recs.len() / 2;
+    let first = feed(&recs[..half], est.as_mut(), dt, |_, _, i| i);
+    let mut cfg = sc.file.estimator.clone();
+    cfg.ekf.r_diag_deg2 = [1e6; 4];
+    est.set_config(&cfg).expect("valid");
+    // The next step starts from the same state: predicting only, as the huge R makes it.
+    let e = est.step(dt, &Measurement::default(), &recs[half - 1].duties);
+    let last = first.last().expect("estimates");
+    assert!((e.state.theta_rad - last.state.theta_rad).abs() < 0.01);
+    assert!(e.rejected_count == last.rejected_count);
+    // Invalid settings are refused and change nothing; another kind is refused.
+    cfg.ekf.q_diag_deg2[0] = f64::NAN;
+    assert!(est.set_config(&cfg).is_err());
+    cfg.kind = EstimatorKind::Ukf;
+    assert!(est.set_config(&sc.file.estimator.clone()).is_ok());
+    assert!(est.set_config(&cfg).is_err());
+    // Reset goes back to x0.
+    est.reset(&ctx.x0);
+    let e = est.step(0.0, &Measurement::default(), &MotorDuties::zero());
+    assert_eq!(e.state, ctx.x0);
+}
+
+#[test]
+fn replay_of_a_sim_log_reproduces_the_in_loop_estimates() {
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 10.0;
+    for kind in [
+        EstimatorKind::Ekf,
+        EstimatorKind::Ukf,
+        EstimatorKind::Complementary,
+    ] {
+        sc.file.estimator.kind = kind;
+        let recs = run(&sc);
+        let mut buf = Vec::new();
+        let mut w = TelemetryWriter::new(&mut buf).expect("header");
+        for r in &recs {
+            w.write(r).expect("row");
+        }
+        w.into_inner().expect("flush");
+        let text = String::from_utf8(buf).expect("utf8");
+        let log = parse_log(&text, Path::new("memory.csv")).expect("parses");
+        assert_eq!(log.rows.len(), recs.len());
+        let ctx = context_from_scenario(&sc);
+        let mut est = estimation::build(&sc.file.estimator, &ctx).expect("builds");
+        est.reset(&ctx.x0);
+        let out = replay(
+            &log,
+            est.as_mut(),
+            Some(1.0 / sc.file.rates.control_hz),
+            &ctx.encoders,
+        );
+        let mut worst: f64 = 0.0;
+        for (r, e) in recs.iter().zip(&out.estimates) {
+            for (a, b) in r.estimate.state.to_array().iter().zip(e.state.to_array()) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(worst < 1e-9, "{kind:?}: replay differs by {worst}");
+        let rms = out.rms_vs_truth.expect("sim logs have the truth");
+        let inloop = dtras::metrics::estimator_rms_error(&recs);
+        for i in 0..4 {
+            assert!((rms[i] - inloop[i]).abs() < 1e-6);
+        }
+    }
+}
