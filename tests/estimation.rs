@@ -15,6 +15,38 @@ use dtras::sim::replay::{context_from_scenario, parse_log, replay};
 use dtras::sim::{LoopRecord, Simulation, TelemetryWriter};
 use std::path::{Path, PathBuf};
 
+/// Counts heap allocations per thread, so a test can prove `step` allocates nothing.
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+// SAFETY: forwards every call to the system allocator unchanged; only counts.
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.realloc(ptr, layout, new) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
 fn scenario_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("assets/scenarios")
@@ -464,4 +496,71 @@ fn replay_of_a_sim_log_reproduces_the_in_loop_estimates() {
             assert!((rms[i] - inloop[i]).abs() < 1e-6);
         }
     }
+}
+
+#[test]
+fn no_estimator_allocates_inside_step() {
+    // The counter sees allocations at all.
+    let a = allocations();
+    std::hint::black_box(vec![1u8; 8]);
+    assert!(allocations() > a);
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 3.0;
+    let recs = run(&sc);
+    let ctx = context_from_scenario(&sc);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    for kind in [
+        EstimatorKind::Truth,
+        EstimatorKind::Complementary,
+        EstimatorKind::Kf,
+        EstimatorKind::Ekf,
+        EstimatorKind::Ukf,
+    ] {
+        let mut section = sc.file.estimator.clone();
+        section.kind = kind;
+        let mut est = estimation::build(&section, &ctx).expect("builds");
+        est.reset(&ctx.x0);
+        let meas: Vec<Measurement> = recs
+            .iter()
+            .map(|r| Measurement {
+                t_s: r.t_s,
+                imu: r.imu_fresh.then_some(r.imu),
+                encoders: Some(r.encoders),
+                truth: Some(r.truth),
+            })
+            .collect();
+        let before = allocations();
+        let mut duties = MotorDuties::zero();
+        for (m, r) in meas.iter().zip(&recs) {
+            let e = est.step(dt, m, &duties);
+            std::hint::black_box(e);
+            duties = r.duties;
+        }
+        assert_eq!(allocations() - before, 0, "{kind:?} allocated inside step");
+    }
+}
+
+#[test]
+fn an_invalid_estimator_setting_in_a_scenario_names_file_line_and_field() {
+    let text = std::fs::read_to_string(scenario_path("estimators_sine.toml")).expect("read");
+    let bad = text.replace(
+        "r_diag_deg2 = [0.02, 0.5, 0.03, 0.6]",
+        "r_diag_deg2 = [0.02, -0.5, 0.03, 0.6]",
+    );
+    assert_ne!(bad, text);
+    let line = bad
+        .lines()
+        .position(|l| l.contains("-0.5"))
+        .expect("edited line")
+        + 1;
+    let err = Scenario::from_toml_str(&bad, &scenario_path("estimators_sine.toml"))
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        err.contains(&format!("estimators_sine.toml:{line}:"))
+            && err.contains("estimator.ekf.r_diag_deg2[1]"),
+        "{err}"
+    );
+    let unknown = text.replace("[estimator.ekf]", "[estimator.ekf]\nq_diag = 1");
+    assert!(Scenario::from_toml_str(&unknown, &scenario_path("x.toml")).is_err());
 }
