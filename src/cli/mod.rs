@@ -4,6 +4,7 @@
 mod emulate;
 mod identify;
 mod params;
+mod replay;
 mod sim;
 mod um7;
 
@@ -31,6 +32,8 @@ enum Command {
     Emulate(emulate::EmulateArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
+    /// Re-run an estimator over a recorded telemetry log.
+    Replay(replay::ReplayArgs),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -43,6 +46,7 @@ pub fn main() -> ExitCode {
         Command::Um7(a) => um7::run(a),
         #[cfg(feature = "hardware")]
         Command::Emulate(a) => emulate::run(a),
+        Command::Replay(a) => replay::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,6 +12,7 @@
 //! threads inside a step, iterate unsorted maps.
 
 pub mod plant;
+pub mod replay;
 pub mod telemetry;
 
 pub use plant::PlantSim;
