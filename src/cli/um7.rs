@@ -16,10 +16,20 @@ pub struct Um7Args {
 
 #[derive(Subcommand, Debug)]
 enum Um7Cmd {
-    /// Decode a captured UM7 byte stream.
+    /// Decode a captured UM7 byte stream (FILE), or a live sensor (--port).
     Decode {
         /// Captured binary stream.
-        file: PathBuf,
+        #[arg(required_unless_present = "port")]
+        file: Option<PathBuf>,
+        /// Serial port of a live UM7 (e.g. /dev/ttyUSB0).
+        #[arg(long, conflicts_with = "file")]
+        port: Option<String>,
+        /// Baud rate of the live port (UM7 default 115200).
+        #[arg(long, default_value_t = 115_200)]
+        baud: u32,
+        /// Stop after this many seconds of live data (default: until Ctrl-C).
+        #[arg(long)]
+        seconds: Option<f64>,
     },
 }
 
@@ -38,7 +48,20 @@ pub fn register_line(addr: u8, word: u32) -> String {
 /// Run the command.
 pub fn run(a: Um7Args) -> anyhow::Result<()> {
     match a.cmd {
-        Um7Cmd::Decode { file } => {
+        Um7Cmd::Decode {
+            file: None,
+            port: Some(port),
+            baud,
+            seconds,
+        } => live(&port, baud, seconds),
+        Um7Cmd::Decode {
+            file: None,
+            port: None,
+            ..
+        } => anyhow::bail!("give a FILE or --port"),
+        Um7Cmd::Decode {
+            file: Some(file), ..
+        } => {
             let bytes =
                 std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
             let mut dec = um7::Decoder::new();
@@ -63,4 +86,40 @@ pub fn run(a: Um7Args) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+#[cfg(feature = "hardware")]
+fn live(port: &str, baud: u32, seconds: Option<f64>) -> anyhow::Result<()> {
+    use dtras::hardware::Transport;
+    let mut t = dtras::hardware::transport::open_port(port, baud)?;
+    let mut dec = um7::Decoder::new();
+    let start = std::time::Instant::now();
+    let mut buf = [0u8; 512];
+    let stdout = std::io::stdout();
+    let mut out = std::io::LineWriter::new(stdout.lock());
+    while seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s) {
+        let n = t.read(&mut buf, std::time::Duration::from_millis(50))?;
+        let mut res = Ok(());
+        dec.feed(&buf[..n], |p| {
+            for (addr, word) in p.registers() {
+                if res.is_ok() {
+                    res = writeln!(out, "{}", register_line(addr, word));
+                }
+            }
+        });
+        res?;
+    }
+    dec.finish();
+    let st = dec.stats();
+    writeln!(
+        out,
+        "{}",
+        serde_json::json!({"valid_packets": st.valid_packets, "rejected_packets": st.rejected_packets})
+    )?;
+    Ok(())
+}
+
+#[cfg(not(feature = "hardware"))]
+fn live(_port: &str, _baud: u32, _seconds: Option<f64>) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no serial support (feature `hardware`)")
 }

@@ -11,9 +11,11 @@
 
 pub mod command;
 pub mod decoder;
+pub mod imu_source;
 pub mod registers;
 
 pub use decoder::{Decoder, DecoderStats, Packet};
+pub use imu_source::Um7ImuSource;
 pub use registers::{register_name, register_value, RegisterValue};
 
 /// Packet-type bit: the packet carries data.
