@@ -51,6 +51,22 @@ pub struct PlantState {
     pub motor_rad_s: PerMotor<f64>,
 }
 
+/// sin and cos of θ₀ + δ from those of θ₀: angle addition with Taylor series of δ for small
+/// δ (|δ| < 0.02 rad: truncation below 1e-17), a full `sin_cos` otherwise.
+#[inline]
+fn shifted_sin_cos(s0: f64, c0: f64, d: f64) -> (f64, f64) {
+    let (sd, cd) = if d.abs() < 0.02 {
+        let d2 = d * d;
+        (
+            d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0))),
+            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+        )
+    } else {
+        d.sin_cos()
+    };
+    (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
+}
+
 /// External disturbance torques [N·m] (SPEC §7 push).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Torques {
@@ -172,8 +188,22 @@ impl Model {
         u_psi_n: f64,
         dist: &Torques,
     ) -> [f64; 2] {
+        let (s, c) = x.theta_rad.sin_cos();
+        self.accelerations_sc(x, s, c, u_theta_n, u_psi_n, dist)
+    }
+
+    /// [`Model::accelerations`] with sin θ and cos θ supplied (the integrator shares them).
+    #[inline]
+    fn accelerations_sc(
+        &self,
+        x: &RigState,
+        s: f64,
+        c: f64,
+        u_theta_n: f64,
+        u_psi_n: f64,
+        dist: &Torques,
+    ) -> [f64; 2] {
         let (th, thd, ps, psd) = (x.theta_rad, x.theta_rate_rad_s, x.psi_rad, x.psi_rate_rad_s);
-        let (s, c) = th.sin_cos();
         let s2 = 2.0 * s * c; // sin 2θ
         let cable_th = -self.k_c_theta * (th - self.theta_c0);
         let cable_ps = -self.k_c_psi * ps;
@@ -212,7 +242,14 @@ impl Model {
     /// Time derivative of the full plant state (rigid body + motor lag) for the steady motor
     /// speeds `w_ss` the ESCs are driving towards.
     #[inline]
-    fn derivative(&self, x: &[f64; 8], w_ss: &[f64; 4], k: &[f64; 4], dist: &Torques) -> [f64; 8] {
+    fn derivative(
+        &self,
+        x: &[f64; 8],
+        sc: (f64, f64),
+        w_ss: &[f64; 4],
+        k: &[f64; 4],
+        dist: &Torques,
+    ) -> [f64; 8] {
         let u_theta = k[0] * x[4] * x[4] - k[1] * x[5] * x[5];
         let u_psi = k[2] * x[6] * x[6] - k[3] * x[7] * x[7];
         let body = RigState {
@@ -221,7 +258,7 @@ impl Model {
             psi_rad: x[2],
             psi_rate_rad_s: x[3],
         };
-        let [thdd, psdd] = self.accelerations(&body, u_theta, u_psi, dist);
+        let [thdd, psdd] = self.accelerations_sc(&body, sc.0, sc.1, u_theta, u_psi, dist);
         [
             x[1],
             thdd,
@@ -257,20 +294,22 @@ impl Model {
             m.right,
         ];
         let h = dt_s;
-        let k1 = self.derivative(&x0, &w, &kt, dist);
+        // One sin_cos per step: the stages' θ differ from θ₀ by a small δ (angle addition).
+        let (s0, c0) = x0[0].sin_cos();
+        let k1 = self.derivative(&x0, (s0, c0), &w, &kt, dist);
         let mut xt = [0.0; 8];
         for i in 0..8 {
             xt[i] = x0[i] + 0.5 * h * k1[i];
         }
-        let k2 = self.derivative(&xt, &w, &kt, dist);
+        let k2 = self.derivative(&xt, shifted_sin_cos(s0, c0, xt[0] - x0[0]), &w, &kt, dist);
         for i in 0..8 {
             xt[i] = x0[i] + 0.5 * h * k2[i];
         }
-        let k3 = self.derivative(&xt, &w, &kt, dist);
+        let k3 = self.derivative(&xt, shifted_sin_cos(s0, c0, xt[0] - x0[0]), &w, &kt, dist);
         for i in 0..8 {
             xt[i] = x0[i] + h * k3[i];
         }
-        let k4 = self.derivative(&xt, &w, &kt, dist);
+        let k4 = self.derivative(&xt, shifted_sin_cos(s0, c0, xt[0] - x0[0]), &w, &kt, dist);
         let mut x = [0.0; 8];
         for i in 0..8 {
             x[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -317,5 +356,26 @@ impl Model {
     /// Net pitch thrust that holds the beam still at θ (static balance l_m U + M_g + M_cable = 0).
     pub fn hover_thrust_n(&self, theta: f64) -> f64 {
         -(self.gravity_moment_nm(theta) + self.cable_pitch_nm(theta)) / self.l_m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shifted_sin_cos;
+
+    #[test]
+    fn shifted_sin_cos_matches_the_library_to_rounding() {
+        for i in 0..2000 {
+            let th = -1.6 + i as f64 * 0.0016;
+            let (s0, c0) = th.sin_cos();
+            for d in [-0.03, -0.019, -1e-3, 0.0, 2e-4, 0.0195, 0.5] {
+                let (s, c) = shifted_sin_cos(s0, c0, d);
+                let (se, ce) = (th + d).sin_cos();
+                assert!(
+                    (s - se).abs() < 4e-16 && (c - ce).abs() < 4e-16,
+                    "θ {th}, δ {d}"
+                );
+            }
+        }
     }
 }
