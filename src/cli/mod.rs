@@ -1,11 +1,14 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+mod compare;
 #[cfg(feature = "hardware")]
 mod emulate;
+mod fuzzy;
 mod identify;
 mod params;
 mod replay;
 mod sim;
+mod sweep;
 mod um7;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +37,12 @@ enum Command {
     Um7(um7::Um7Args),
     /// Re-run an estimator over a recorded telemetry log.
     Replay(replay::ReplayArgs),
+    /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
+    Fuzzy(fuzzy::FuzzyArgs),
+    /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
+    Compare(compare::CompareArgs),
+    /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -47,6 +56,9 @@ pub fn main() -> ExitCode {
         #[cfg(feature = "hardware")]
         Command::Emulate(a) => emulate::run(a),
         Command::Replay(a) => replay::run(a),
+        Command::Fuzzy(a) => fuzzy::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
