@@ -1,11 +1,15 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
 mod compare;
+#[cfg(feature = "hardware")]
+mod emulate;
 mod fuzzy;
 mod identify;
 mod params;
+mod replay;
 mod sim;
 mod sweep;
+mod um7;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -26,6 +30,13 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Run the simulated rig behind a pseudo-terminal (prints its device path).
+    #[cfg(feature = "hardware")]
+    Emulate(emulate::EmulateArgs),
+    /// UM7 IMU tools: decode a captured packet stream.
+    Um7(um7::Um7Args),
+    /// Re-run an estimator over a recorded telemetry log.
+    Replay(replay::ReplayArgs),
     /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
     Fuzzy(fuzzy::FuzzyArgs),
     /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
@@ -41,6 +52,10 @@ pub fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
+        Command::Um7(a) => um7::run(a),
+        #[cfg(feature = "hardware")]
+        Command::Emulate(a) => emulate::run(a),
+        Command::Replay(a) => replay::run(a),
         Command::Fuzzy(a) => fuzzy::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Sweep(a) => sweep::run(a),
