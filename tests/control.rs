@@ -13,11 +13,18 @@ use dtras::sim::LoopRecord;
 use dtras::trajectory::{Axis, Disturbance, Reference, Trajectory};
 use std::path::{Path, PathBuf};
 
-/// The estimator in the loop for these tests. Until the EKF lands (branch `est`) this is the
-/// encoder-quantised truth; the lead switches it to `EstimatorKind::Ekf` after merging.
+/// The estimator in the loop for these tests (issue 4: "with the EKF in the loop").
+const LOOP_ESTIMATOR: EstimatorKind = EstimatorKind::Ekf;
+
+/// The estimator section of [`LOOP_ESTIMATOR`] with default settings (the truth oracle, if
+/// chosen, reads the angles through the encoders).
 fn loop_estimator() -> EstimatorSection {
+    estimator(LOOP_ESTIMATOR)
+}
+
+fn estimator(kind: EstimatorKind) -> EstimatorSection {
     let mut e = EstimatorSection {
-        kind: EstimatorKind::Truth,
+        kind,
         ..Default::default()
     };
     e.truth.quantize_encoders = true;
@@ -140,6 +147,10 @@ fn pid_anti_windup_limits_overshoot_after_5_s_held_against_saturation() {
         }];
         sc.file.duration_s = 15.0;
         sc.file.controller.pid.anti_windup = anti_windup;
+        // Encoder-quantised truth here, not the EKF: while the beam is held, the EKF's model
+        // (which knows nothing of the holding hand) drags its estimate 10–55° away from the
+        // held angle, and the test would measure that instead of the integrator.
+        sc.file.estimator = estimator(EstimatorKind::Truth);
         let recs = sim::run_scenario(&sc).expect("runs");
         let saturated = recs
             .iter()

@@ -97,12 +97,17 @@ struct Experiment {
     r: f64,
 }
 
-/// Result: step metrics of the stepping axis and its whole-run ISE [rad²·s].
+/// Result: step metrics of the stepping axis, its whole-run ISE and the ISE after the
+/// transient (from 5 s after the step to the end) [rad²·s].
 #[derive(Debug, Clone, Copy)]
 struct Outcome {
     step: Option<StepMetrics>,
     ise: f64,
+    ise_late: f64,
 }
+
+/// Seconds after the step from which the "late" ISE is counted (the issue-4 settling bound).
+const LATE_AFTER_STEP_S: f64 = 5.0;
 
 fn axis_name(a: Axis) -> &'static str {
     match a {
@@ -146,9 +151,22 @@ fn run_one(dir: &Path, x: &Experiment) -> anyhow::Result<Outcome> {
         .iter()
         .find(|a| a.axis == x.axis && a.signal == Signal::True)
         .context("metrics lack the stepping axis")?;
+    let step = am.steps.first().copied();
+    let from = step.map(|s| s.step_time_s).unwrap_or(0.0) + LATE_AFTER_STEP_S;
+    let mut ise_late = 0.0;
+    for w in recs.windows(2) {
+        if w[0].t_s >= from {
+            let e = match x.axis {
+                Axis::Pitch => w[0].reference.theta_rad - w[0].truth.theta_rad,
+                Axis::Yaw => w[0].reference.psi_rad - w[0].truth.psi_rad,
+            };
+            ise_late += e * e * (w[1].t_s - w[0].t_s);
+        }
+    }
     Ok(Outcome {
-        step: am.steps.first().copied(),
+        step,
         ise: am.ise,
+        ise_late,
     })
 }
 
@@ -301,22 +319,23 @@ fn noise_sweep(
         }
         Format::Table => {
             println!(
-                "| axis | controller | R | ISE rad²·s (ours, estimator {}) | ISE (thesis) |",
+                "| axis | controller | R | ISE rad²·s, whole run (ours, estimator {}) | ISE (thesis) | ISE from 5 s after the step (ours) |",
                 est.as_str()
             );
-            println!("|---|---|---|---|---|");
+            println!("|---|---|---|---|---|---|");
             for (x, o) in xs.iter().zip(&outs) {
                 let r = format!("{}", x.r);
                 let th = thesis_row(&thesis, &[axis_name(x.axis), x.controller.as_str(), &r])
                     .and_then(|v| v.first().cloned())
                     .unwrap_or_else(|| "—".into());
                 println!(
-                    "| {} | {} | {} | {:.5} | {} |",
+                    "| {} | {} | {} | {:.5} | {} | {:.3e} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
                     x.r,
                     o.ise,
-                    th
+                    th,
+                    o.ise_late
                 );
             }
         }
