@@ -16,6 +16,7 @@
 
 pub mod control;
 pub mod estimation;
+pub mod figures;
 pub mod hardware;
 pub mod link;
 pub mod metrics;
