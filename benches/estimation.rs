@@ -3,7 +3,7 @@
 //! `cargo bench --bench estimation -- --warm-up-time 1 --measurement-time 2`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use dtras::estimation::covariance::{joseph_update, KalmanConfig};
+use dtras::estimation::covariance::{joseph_update_identity, KalmanConfig};
 use dtras::estimation::ekf::ekf_predict;
 use dtras::estimation::fusion::{FusionConfig, FusionMethod, ImuFusion};
 use dtras::estimation::process::{ProcessInput, ProcessModel};
@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
         .collect();
     let pm = ProcessModel::new(ctx.model.clone());
     let kc = KalmanConfig::default();
-    let (q, r) = (kc.q_si(), kc.r_si());
+    let (q, r) = (kc.q_si(), kc.r_si().diagonal());
     let u = ProcessInput {
         u_theta_n: 0.05,
         u_psi_n: 0.01,
@@ -47,19 +47,18 @@ fn bench(c: &mut Criterion) {
     };
     let z = StateVector::new(0.301, 0.19, 0.502, -0.11);
     let dt = 1.0 / 110.0;
-    let h = StateMatrix::identity();
 
     c.bench_function("ekf_predict_update_maths", |b| {
         b.iter(|| {
             let p = ekf_predict(&pm, black_box(&prior), &u, dt, &q);
-            black_box(joseph_update(&p, black_box(&z), &h, &r, 0.0))
+            black_box(joseph_update_identity(&p, black_box(&z), &r, 0.0))
         })
     });
     let w = UkfWeights::default();
     c.bench_function("ukf_predict_update_maths", |b| {
         b.iter(|| {
             let p = ukf_predict(&pm, &w, black_box(&prior), &u, dt, &q).expect("chol");
-            black_box(joseph_update(&p, black_box(&z), &h, &r, 0.0))
+            black_box(joseph_update_identity(&p, black_box(&z), &r, 0.0))
         })
     });
     c.bench_function("fusion_pipeline_per_imu_sample", |b| {

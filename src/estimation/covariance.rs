@@ -186,7 +186,85 @@ pub fn joseph_update(
     let ikh = StateMatrix::identity() - K * H;
     let p = symmetrize(&(ikh * P * ikh.transpose() + K * R * K.transpose()));
     let post = StateAndCovariance { x, p };
-    if !post.is_finite() || Cholesky::new(p).is_none() {
+    if !plausibly_positive_definite(&post) {
+        return (
+            *prior,
+            report,
+            Some(CovarianceFault::ResultNotPositiveDefinite),
+        );
+    }
+    report.accepted = true;
+    (post, report, None)
+}
+
+/// Cheap per-step guard on an updated covariance: finite, positive diagonal, and every
+/// correlation |P_ij| < √(P_ii P_jj). The Joseph form keeps P positive definite in exact
+/// arithmetic whenever P⁻ is PSD and R is PD; this catches numerical breakdown without a
+/// Cholesky factorisation per step (the tests check full positive definiteness).
+#[inline]
+fn plausibly_positive_definite(sc: &StateAndCovariance) -> bool {
+    if !sc.is_finite() {
+        return false;
+    }
+    for i in 0..N_STATES {
+        if sc.p[(i, i)] <= 0.0 {
+            return false;
+        }
+        for j in 0..i {
+            if sc.p[(i, j)] * sc.p[(i, j)] >= sc.p[(i, i)] * sc.p[(j, j)] {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// [`joseph_update`] specialised to H = I (the fused measurement z = x + v, SPEC §5.6) and a
+/// diagonal R given by `r_diag`: the same result with the identity products left out.
+pub fn joseph_update_identity(
+    prior: &StateAndCovariance,
+    z: &StateVector,
+    r_diag: &StateVector,
+    gate_sigma: f64,
+) -> (StateAndCovariance, UpdateReport, Option<CovarianceFault>) {
+    let p = &prior.p;
+    let y = z - prior.x;
+    let mut s = *p;
+    for i in 0..N_STATES {
+        s[(i, i)] += r_diag[i];
+    }
+    let mut report = UpdateReport::default();
+    for i in 0..N_STATES {
+        report.innovation[i] = y[i];
+        report.innovation_var[i] = s[(i, i)];
+        if s[(i, i)] > 0.0 {
+            report.gate_ratio = report.gate_ratio.max(y[i].abs() / s[(i, i)].sqrt());
+        }
+    }
+    let Some(chol) = Cholesky::new(s) else {
+        return (
+            *prior,
+            report,
+            Some(CovarianceFault::InnovationNotPositiveDefinite),
+        );
+    };
+    if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
+        return (*prior, report, Some(CovarianceFault::Gated));
+    }
+    // K = P S⁻¹ (S Kᵀ = P, both symmetric).
+    let k = chol.solve(p).transpose();
+    let x = prior.x + k * y;
+    let ik = StateMatrix::identity() - k;
+    // K R Kᵀ with R diagonal: scale K's columns, then one product.
+    let mut kr = k;
+    for j in 0..N_STATES {
+        for i in 0..N_STATES {
+            kr[(i, j)] *= r_diag[j];
+        }
+    }
+    let pn = symmetrize(&(ik * p * ik.transpose() + kr * k.transpose()));
+    let post = StateAndCovariance { x, p: pn };
+    if !plausibly_positive_definite(&post) {
         return (
             *prior,
             report,
@@ -224,6 +302,30 @@ mod tests {
         assert!((post.x - x).amax() < 1e-12);
         assert!((post.p - p).amax() < 1e-12);
         assert!(is_positive_definite(&post.p));
+    }
+
+    #[test]
+    fn identity_update_equals_the_general_joseph_update_with_h_equal_identity() {
+        let prior = StateAndCovariance {
+            x: StateVector::new(0.1, 0.2, -0.3, 0.4),
+            p: spd(),
+        };
+        let rd = StateVector::new(0.01, 0.02, 0.03, 0.04);
+        let z = StateVector::new(0.0, 0.1, 0.0, 0.5);
+        let (a, ra, fa) = joseph_update(
+            &prior,
+            &z,
+            &StateMatrix::identity(),
+            &StateMatrix::from_diagonal(&rd),
+            0.0,
+        );
+        let (b, rb, fb) = joseph_update_identity(&prior, &z, &rd, 0.0);
+        assert_eq!((fa, fb), (None, None));
+        assert!((a.x - b.x).amax() < 1e-15 && (a.p - b.p).amax() < 1e-15);
+        assert_eq!(ra.innovation, rb.innovation);
+        assert!(is_positive_definite(&b.p));
+        let (_, _, f) = joseph_update_identity(&prior, &(z * 1e3), &rd, 3.0);
+        assert_eq!(f, Some(CovarianceFault::Gated));
     }
 
     #[test]

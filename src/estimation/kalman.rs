@@ -8,7 +8,7 @@
 //! Must not: use the encoders or the true state, or allocate inside `step`.
 
 use super::accel_iir::AccelFilter;
-use super::covariance::{joseph_update, CovarianceFault, KalmanConfig, UpdateReport};
+use super::covariance::{joseph_update_identity, CovarianceFault, KalmanConfig, UpdateReport};
 use super::ekf::ekf_predict;
 use super::fusion::{FusedMeasurement, ImuFusion};
 use super::kf::{kf_predict, Linearization};
@@ -65,7 +65,7 @@ pub struct KalmanEstimator {
     accel: AccelFilter,
     cfg: KalmanConfig,
     q_per_imu: StateMatrix,
-    r: StateMatrix,
+    r: StateVector,
     imu_rate_hz: f64,
     sc: StateAndCovariance,
     rejected: u64,
@@ -119,7 +119,7 @@ impl KalmanEstimator {
             fusion,
             accel: AccelFilter::new(&cfg.accel, [0.0; 2]),
             q_per_imu: kc.q_si(),
-            r: kc.r_si(),
+            r: kc.r_si().diagonal(),
             imu_rate_hz: ctx.imu.rate_hz,
             cfg: kc,
             sc: StateAndCovariance::new(&ctx.x0, [0.0; 4]),
@@ -219,13 +219,8 @@ impl Estimator for KalmanEstimator {
                     report.fused = Some(fm);
                     fused_z = Some(fm.z);
                     let z = StateVector::from(fm.z);
-                    let (post, up, fault) = joseph_update(
-                        &self.sc,
-                        &z,
-                        &StateMatrix::identity(),
-                        &self.r,
-                        self.cfg.gate_sigma,
-                    );
+                    let (post, up, fault) =
+                        joseph_update_identity(&self.sc, &z, &self.r, self.cfg.gate_sigma);
                     report.update = Some(up);
                     match fault {
                         None => self.sc = post,
@@ -290,7 +285,7 @@ impl Estimator for KalmanEstimator {
             }
         }
         self.q_per_imu = kc.q_si();
-        self.r = kc.r_si();
+        self.r = kc.r_si().diagonal();
         self.cfg = kc;
         self.fusion.set_config(cfg.fusion.clone());
         self.accel.set_config(&cfg.accel);
