@@ -16,11 +16,15 @@
 
 pub mod control;
 pub mod estimation;
+pub mod hardware;
+pub mod link;
 pub mod metrics;
 pub mod model;
 pub mod propulsion;
+pub mod record;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
 pub mod trajectory;
+pub mod um7;
 pub mod units;

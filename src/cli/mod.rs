@@ -1,9 +1,12 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+#[cfg(feature = "hardware")]
+mod emulate;
 mod identify;
 mod params;
 mod replay;
 mod sim;
+mod um7;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +27,11 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Run the simulated rig behind a pseudo-terminal (prints its device path).
+    #[cfg(feature = "hardware")]
+    Emulate(emulate::EmulateArgs),
+    /// UM7 IMU tools: decode a captured packet stream.
+    Um7(um7::Um7Args),
     /// Re-run an estimator over a recorded telemetry log.
     Replay(replay::ReplayArgs),
 }
@@ -35,6 +43,9 @@ pub fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Identify(a) => identify::run(a),
         Command::Params(a) => params::run(a),
+        Command::Um7(a) => um7::run(a),
+        #[cfg(feature = "hardware")]
+        Command::Emulate(a) => emulate::run(a),
         Command::Replay(a) => replay::run(a),
     };
     match result {
