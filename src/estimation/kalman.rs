@@ -284,6 +284,11 @@ impl Estimator for KalmanEstimator {
                     Linearization::at_theta(&self.process, kc.equilibrium_theta_deg.to_radians());
             }
         }
+        self.process.set_thrust_input(if kc.motor_lag {
+            ThrustInput::MotorLag
+        } else {
+            ThrustInput::SteadyState
+        });
         self.q_per_imu = kc.q_si();
         self.r = kc.r_si().diagonal();
         self.cfg = kc;

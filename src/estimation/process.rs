@@ -69,6 +69,11 @@ impl ProcessModel {
         self.thrust_input
     }
 
+    /// Change how duties become thrust (the motor-lag model keeps its speeds).
+    pub fn set_thrust_input(&mut self, thrust_input: ThrustInput) {
+        self.thrust_input = thrust_input;
+    }
+
     /// Restart the motor-lag model with the motors at `motor_rad_s` (stopped at a start).
     pub fn reset_motors(&mut self, motor_rad_s: PerMotor<f64>) {
         self.motor_rad_s = motor_rad_s;
@@ -326,6 +331,38 @@ mod tests {
         // The equilibrium input holds the model still.
         let n = pm.predict(&StateVector::zeros(), &u, dt);
         assert!(n.amax() < 1e-12, "{n:?}");
+    }
+
+    #[test]
+    fn motor_lag_input_approaches_the_steady_thrust_with_time_constant_tau_m() {
+        let m = model(false);
+        let tau = 1.0 / m.inv_tau_m;
+        let mut lag = ProcessModel::with_thrust_input(m.clone(), ThrustInput::MotorLag);
+        let mut steady = ProcessModel::new(m);
+        let d = MotorDuties {
+            down: 60.0,
+            up: 0.0,
+            left: 56.0,
+            right: 0.0,
+        };
+        let u_ss = steady.input_over_step(&d, 0.005);
+        assert!(u_ss.u_theta_n > 0.0 && u_ss.u_psi_n > 0.0);
+        let first = lag.input_over_step(&d, 0.005);
+        assert!(first.u_theta_n < 0.1 * u_ss.u_theta_n, "motors start stopped");
+        // After one τ the speed is at 1 − 1/e of its final value, thrust ∝ ω².
+        let n = (tau / 0.005).round() as usize;
+        let mut u = first;
+        for _ in 1..n {
+            u = lag.input_over_step(&d, 0.005);
+        }
+        let frac = (u.u_theta_n / u_ss.u_theta_n).sqrt();
+        assert!((frac - (1.0 - (-1.0f64).exp())).abs() < 0.03, "{frac}");
+        for _ in 0..(20 * n) {
+            u = lag.input_over_step(&d, 0.005);
+        }
+        assert!((u.u_theta_n / u_ss.u_theta_n - 1.0).abs() < 1e-6);
+        lag.set_thrust_input(ThrustInput::SteadyState);
+        assert_eq!(lag.input_over_step(&d, 0.005), u_ss);
     }
 
     #[test]
