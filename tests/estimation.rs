@@ -564,3 +564,106 @@ fn an_invalid_estimator_setting_in_a_scenario_names_file_line_and_field() {
     let unknown = text.replace("[estimator.ekf]", "[estimator.ekf]\nq_diag = 1");
     assert!(Scenario::from_toml_str(&unknown, &scenario_path("x.toml")).is_err());
 }
+
+#[test]
+fn dtras_replay_cli_reruns_an_estimator_on_a_sim_log_and_writes_estimates() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("run.csv");
+    let est = dir.path().join("est.csv");
+    let text = std::fs::read_to_string(scenario_path("estimators_sine.toml")).expect("read");
+    let short = dir.path().join("short.toml");
+    // A 3 s copy of the scenario with absolute paths to its parameter and duty files.
+    let body = text
+        .replace("duration_s = 30.0", "duration_s = 3.0")
+        .replace(
+            "../params/",
+            &format!("{}/", scenario_path("../params").display()),
+        )
+        .replace(
+            "csv = \"estimators_sine_duties.csv\"",
+            &format!(
+                "csv = \"{}\"",
+                scenario_path("estimators_sine_duties.csv").display()
+            ),
+        );
+    std::fs::write(&short, body).expect("write scenario");
+    let bin = env!("CARGO_BIN_EXE_dtras");
+    let ok = std::process::Command::new(bin)
+        .args([
+            "sim",
+            short.to_str().expect("utf8"),
+            "--out",
+            log.to_str().expect("utf8"),
+        ])
+        .status()
+        .expect("runs");
+    assert!(ok.success());
+    let out = std::process::Command::new(bin)
+        .args([
+            "replay",
+            log.to_str().expect("utf8"),
+            "--estimator",
+            "ukf",
+            "--scenario",
+            short.to_str().expect("utf8"),
+            "--r",
+            "0.02,0.1,0.03,0.1",
+            "--out",
+            est.to_str().expect("utf8"),
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(json["estimator"], "ukf");
+    assert!(json["rms_vs_truth"]["theta_deg"].as_f64().expect("number") < 1.0);
+    let csv = std::fs::read_to_string(&est).expect("estimates");
+    assert!(csv.starts_with("t_s,est_theta_deg"));
+    assert_eq!(csv.lines().count(), 602);
+    // Bad input: unknown estimator, malformed --q, a NaN in the log.
+    let bad = std::process::Command::new(bin)
+        .args([
+            "replay",
+            log.to_str().expect("utf8"),
+            "--estimator",
+            "magic",
+        ])
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    let bad = std::process::Command::new(bin)
+        .args([
+            "replay",
+            log.to_str().expect("utf8"),
+            "--estimator",
+            "ekf",
+            "--q",
+            "1,2,3",
+        ])
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    let text = std::fs::read_to_string(&log).expect("log");
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[5].split(',').map(String::from).collect();
+    cells[12] = "NaN".into();
+    lines[5] = cells.join(",");
+    let nan_log = dir.path().join("nan.csv");
+    std::fs::write(&nan_log, lines.join("\n")).expect("write");
+    let bad = std::process::Command::new(bin)
+        .args([
+            "replay",
+            nan_log.to_str().expect("utf8"),
+            "--estimator",
+            "ekf",
+        ])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success());
+    assert!(err.contains("nan.csv:6: column `gyro_x_dps`"), "{err}");
+}
