@@ -179,6 +179,9 @@ impl ProcessModel {
         let j_psi = m.k1 * c * c + m.k2 * s * s;
         // dJ_ψ/dθ = (K2 − K1) sin 2θ.
         let dj_psi = -dk * s2;
+        // One division each; the entries multiply by the reciprocals.
+        let inv_jth = 1.0 / m.j_theta;
+        let inv_jpsi = 1.0 / j_psi;
         let reaction = m.yaw_reaction * u.u_theta_n;
         let (a_th, a_w, a_om, b_th, b_w, b_ps, b_om);
         if m.thesis_exact {
@@ -186,30 +189,30 @@ impl ProcessModel {
             a_th = (-m.grav_cos_nm * s + m.grav_sin_nm * c
                 - 2.0 * m.d_thesis * om * om * c2
                 - m.k_c_theta)
-                / m.j_theta;
-            a_w = -m.k_p / m.j_theta;
-            a_om = -2.0 * m.d_thesis * om * s2 / m.j_theta;
+                * inv_jth;
+            a_w = -m.k_p * inv_jth;
+            a_om = -2.0 * m.d_thesis * om * s2 * inv_jth;
             // ψ̈ = N/J_ψ, N = l_t cos θ U_ψ − k_y ψ̇ − k_cψ ψ + reaction
             let nn = m.l_t * c * u.u_psi_n - m.k_y * om - m.k_c_psi * ps + reaction;
-            b_th = (-m.l_t * s * u.u_psi_n) / j_psi - nn * dj_psi / (j_psi * j_psi);
+            b_th = (-m.l_t * s * u.u_psi_n) * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
             b_w = 0.0;
-            b_ps = -m.k_c_psi / j_psi;
-            b_om = -m.k_y / j_psi;
+            b_ps = -m.k_c_psi * inv_jpsi;
+            b_om = -m.k_y * inv_jpsi;
         } else {
             // SPEC §2: J_θ θ̈ = l_m U_θ + g_c cos θ − g_s sin θ − k_cθ(θ − θ_c0) − k_p θ̇
             //                    − ½(K1 − K2) ψ̇² sin 2θ
             a_th = (-m.grav_cos_nm * s - m.grav_sin_nm * c - m.k_c_theta - dk * om * om * c2)
-                / m.j_theta;
-            a_w = -m.k_p / m.j_theta;
-            a_om = -dk * om * s2 / m.j_theta;
+                * inv_jth;
+            a_w = -m.k_p * inv_jth;
+            a_om = -dk * om * s2 * inv_jth;
             // J_ψ ψ̈ = N = l_t cos θ U_ψ − k_cψ ψ − k_y ψ̇ + (K1 − K2) sin 2θ θ̇ ψ̇ + reaction
             let nn =
                 m.l_t * c * u.u_psi_n - m.k_c_psi * ps - m.k_y * om + dk * s2 * w * om + reaction;
             let dn_dth = -m.l_t * s * u.u_psi_n + 2.0 * dk * c2 * w * om;
-            b_th = dn_dth / j_psi - nn * dj_psi / (j_psi * j_psi);
-            b_w = dk * s2 * om / j_psi;
-            b_ps = -m.k_c_psi / j_psi;
-            b_om = (-m.k_y + dk * s2 * w) / j_psi;
+            b_th = dn_dth * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
+            b_w = dk * s2 * om * inv_jpsi;
+            b_ps = -m.k_c_psi * inv_jpsi;
+            b_om = (-m.k_y + dk * s2 * w) * inv_jpsi;
         }
         let h = dt_s;
         StateMatrix::new(
@@ -348,7 +351,10 @@ mod tests {
         let u_ss = steady.input_over_step(&d, 0.005);
         assert!(u_ss.u_theta_n > 0.0 && u_ss.u_psi_n > 0.0);
         let first = lag.input_over_step(&d, 0.005);
-        assert!(first.u_theta_n < 0.1 * u_ss.u_theta_n, "motors start stopped");
+        assert!(
+            first.u_theta_n < 0.1 * u_ss.u_theta_n,
+            "motors start stopped"
+        );
         // After one τ the speed is at 1 − 1/e of its final value, thrust ∝ ω².
         let n = (tau / 0.005).round() as usize;
         let mut u = first;
