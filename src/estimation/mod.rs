@@ -52,7 +52,8 @@ pub struct Estimate {
     pub std_dev: [f64; 4],
     /// Angular acceleration estimate [θ̈, ψ̈] [rad/s²].
     pub accel_rad_s2: [f64; 2],
-    /// The fused measurement z = [θ, θ̇, ψ, ψ̇] the filter used this tick, if any (SI).
+    /// The fused IMU measurement z = [θ, θ̇, ψ, ψ̇] of this tick, when a fresh sample passed the
+    /// IMU pipeline (SI); an update the filter then refused shows in `rejected_count`.
     pub fused_measurement: Option<[f64; 4]>,
     /// Measurements refused so far (non-finite or out of range).
     pub rejected_count: u64,
