@@ -41,6 +41,9 @@ pub struct FusionConfig {
     pub accel_angle_noise_deg: f64,
     /// Per-axis KF: std of the magnetometer heading [deg].
     pub mag_heading_noise_deg: f64,
+    /// Magnetic heading of the rig's ψ = 0 direction [deg] (0 in simulation, where ψ = 0 points
+    /// to magnetic north); ψ = heading − offset.
+    pub heading_offset_deg: f64,
 }
 
 impl Default for FusionConfig {
@@ -51,6 +54,7 @@ impl Default for FusionConfig {
             gyro_noise_dps: 0.5,
             accel_angle_noise_deg: 3.0,
             mag_heading_noise_deg: 2.0,
+            heading_offset_deg: 0.0,
         }
     }
 }
@@ -74,6 +78,12 @@ impl FusionConfig {
             if !(v.is_finite() && v > 0.0) {
                 return Err((n.into(), format!("must be finite and > 0, got {v}")));
             }
+        }
+        if !self.heading_offset_deg.is_finite() {
+            return Err((
+                "heading_offset_deg".into(),
+                format!("must be finite, got {}", self.heading_offset_deg),
+            ));
         }
         Ok(())
     }
@@ -216,7 +226,7 @@ impl ImuFusion {
         //    unwrapped next to the gyro-predicted yaw, then fused the same way.
         let heading = tilt_compensated_heading(&cal.mag_ut, out[TH], out[PHI])
             .ok_or(FusionRefusal::Degenerate)?;
-        let mag_psi = unwrap_near(heading, pred[PS]);
+        let mag_psi = unwrap_near(heading - self.cfg.heading_offset_deg.to_radians(), pred[PS]);
         out[PS] = match self.method {
             FusionMethod::Complementary => blend(pred[PS], mag_psi, alpha),
             FusionMethod::Kalman => self.axis_kf[PS].fuse(pred[PS], mag_psi, q, r_mag),
@@ -299,6 +309,28 @@ mod tests {
             (z[0] + 0.4).abs() < 1e-3 && (z[2] - 0.5).abs() < 1e-3,
             "{z:?}"
         );
+    }
+
+    #[test]
+    fn heading_offset_shifts_the_yaw_zero() {
+        let cfg = ImuConfig::default();
+        let x = RigState {
+            psi_rad: 0.7,
+            ..Default::default()
+        };
+        let fc = FusionConfig {
+            heading_offset_deg: 30.0,
+            ..Default::default()
+        };
+        let x0 = RigState {
+            psi_rad: 0.7 - 30f64.to_radians(),
+            ..Default::default()
+        };
+        let mut f =
+            ImuFusion::new(fc, FusionMethod::Kalman, &cfg.calibration, 110.0, &x0).expect("valid");
+        let fm = f.process(&sample(&cfg, &x)).expect("fused");
+        assert!((fm.mag_psi_rad - x0.psi_rad).abs() < 1e-9);
+        assert!((fm.z[2] - x0.psi_rad).abs() < 1e-9);
     }
 
     #[test]
