@@ -98,13 +98,16 @@ fn feed(
 fn every_estimator_kind_builds_from_a_scenario_and_runs() {
     let mut sc = load("estimators_sine.toml");
     sc.file.duration_s = 2.0;
-    for kind in ["truth", "complementary", "kf", "ekf", "ukf"] {
-        sc.file.estimator.kind = kind.parse::<EstimatorKind>().expect("kind");
-        let recs = run(&sc);
-        let last = recs.last().expect("records");
-        assert!(last.estimate.state.is_finite(), "{kind}");
-        let e = dtras::metrics::estimator_rms_error(&recs);
-        assert!(e[0] < 2.0, "{kind}: θ RMS {}°", e[0]);
+    for thesis_exact in [false, true] {
+        sc.file.thesis_exact = thesis_exact;
+        for kind in ["truth", "complementary", "kf", "ekf", "ukf"] {
+            sc.file.estimator.kind = kind.parse::<EstimatorKind>().expect("kind");
+            let recs = run(&sc);
+            let last = recs.last().expect("records");
+            assert!(last.estimate.state.is_finite(), "{kind}");
+            let e = dtras::metrics::estimator_rms_error(&recs);
+            assert!(e[0] < 2.0, "{kind} (thesis_exact {thesis_exact}): θ RMS {}°", e[0]);
+        }
     }
 }
 
@@ -666,4 +669,66 @@ fn dtras_replay_cli_reruns_an_estimator_on_a_sim_log_and_writes_estimates() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success());
     assert!(err.contains("nan.csv:6: column `gyro_x_dps`"), "{err}");
+}
+
+/// Known answer: each estimator's state every 0.5 s on the first 10 s of `estimators_sine`,
+/// kept in `tests/data/golden/estimators_sine_10s.csv` (made by this test with
+/// `UPDATE_GOLDEN=1 cargo test --test estimation golden`), so any change in estimator output
+/// shows up in review. Tolerance 1e-9 (rad, rad/s).
+#[test]
+fn golden_estimates_on_the_sine_scenario_are_unchanged() {
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 10.0;
+    let recs = run(&sc);
+    let ctx = context_from_scenario(&sc);
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let mut text =
+        String::from("estimator,t_s,theta_rad,theta_rate_rad_s,psi_rad,psi_rate_rad_s\n");
+    for kind in [
+        EstimatorKind::Complementary,
+        EstimatorKind::Kf,
+        EstimatorKind::Ekf,
+        EstimatorKind::Ukf,
+    ] {
+        let mut section = sc.file.estimator.clone();
+        section.kind = kind;
+        let mut est = estimation::build(&section, &ctx).expect("builds");
+        est.reset(&ctx.x0);
+        let out = feed(&recs, est.as_mut(), dt, |_, _, i| i);
+        for (r, e) in recs.iter().zip(&out).step_by(100) {
+            let x = e.state.to_array();
+            text.push_str(&format!(
+                "{},{},{},{},{},{}\n",
+                kind.as_str(),
+                r.t_s,
+                x[0],
+                x[1],
+                x[2],
+                x[3]
+            ));
+        }
+    }
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/golden/estimators_sine_10s.csv");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+        std::fs::write(&path, &text).expect("write golden");
+    }
+    let golden = std::fs::read_to_string(&path).expect("golden file (run with UPDATE_GOLDEN=1)");
+    let (a, b): (Vec<&str>, Vec<&str>) = (golden.lines().collect(), text.lines().collect());
+    assert_eq!(a.len(), b.len(), "row count");
+    assert_eq!(a[0], b[0], "header");
+    for (k, (ga, gb)) in a.iter().zip(&b).enumerate().skip(1) {
+        let fa: Vec<&str> = ga.split(',').collect();
+        let fb: Vec<&str> = gb.split(',').collect();
+        assert_eq!(fa[0], fb[0], "line {}", k + 1);
+        for (va, vb) in fa[1..].iter().zip(&fb[1..]) {
+            let (va, vb): (f64, f64) = (va.parse().expect("num"), vb.parse().expect("num"));
+            assert!(
+                (va - vb).abs() <= 1e-9,
+                "line {}: golden {va}, now {vb}",
+                k + 1
+            );
+        }
+    }
 }
