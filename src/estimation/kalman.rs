@@ -24,8 +24,9 @@ use crate::propulsion::MotorDuties;
 
 /// Largest |angle| a fused measurement may report [rad] (beyond the ±85° stop by a margin).
 const MAX_ANGLE_RAD: f64 = 1.6;
-/// Largest |yaw| [rad] (the cable allows ±180°; ten turns is certainly a fault).
-const MAX_YAW_RAD: f64 = 20.0 * std::f64::consts::PI;
+/// Largest |yaw| [rad]: yaw is continuous (the simulator lets the rig spin; the real cable
+/// allows about ±180°), so this is only a sanity bound (≈ 1600 turns).
+const MAX_YAW_RAD: f64 = 1e4;
 /// Largest |rate| [rad/s] (the gyro range, ±2000 °/s).
 const MAX_RATE_RAD_S: f64 = 2000.0 * std::f64::consts::PI / 180.0;
 /// Longest prediction step accepted [s] (a longer gap is a fault, not a step).
