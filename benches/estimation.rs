@@ -54,6 +54,22 @@ fn bench(c: &mut Criterion) {
             black_box(joseph_update_identity(&p, black_box(&z), &r, 0.0))
         })
     });
+    c.bench_function("ekf_predict_maths", |b| {
+        b.iter(|| black_box(ekf_predict(&pm, black_box(&prior), &u, dt, &q)))
+    });
+    c.bench_function("joseph_update_identity_maths", |b| {
+        b.iter(|| {
+            black_box(joseph_update_identity(
+                black_box(&prior),
+                black_box(&z),
+                &r,
+                0.0,
+            ))
+        })
+    });
+    c.bench_function("jacobian_only", |b| {
+        b.iter(|| black_box(pm.jacobian(black_box(&prior.x), &u, dt)))
+    });
     let w = UkfWeights::default();
     c.bench_function("ukf_predict_update_maths", |b| {
         b.iter(|| {

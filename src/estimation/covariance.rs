@@ -219,6 +219,59 @@ fn plausibly_positive_definite(sc: &StateAndCovariance) -> bool {
     true
 }
 
+/// Lower Cholesky factor L (S = L Lᵀ) of a 4 × 4 matrix, written out for the fixed size (the
+/// generic factorisation costs several times more per step). `None` unless S is positive
+/// definite (every pivot > 0 and finite).
+#[inline]
+pub fn cholesky4(s: &StateMatrix) -> Option<StateMatrix> {
+    let mut l = StateMatrix::zeros();
+    for j in 0..N_STATES {
+        let mut d = s[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[(j, j)] = ljj;
+        let inv = 1.0 / ljj;
+        for i in (j + 1)..N_STATES {
+            let mut v = s[(i, j)];
+            for k in 0..j {
+                v -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = v * inv;
+        }
+    }
+    Some(l)
+}
+
+/// Solve L Lᵀ X = B for X given the factor from [`cholesky4`].
+#[inline]
+pub fn cholesky4_solve(l: &StateMatrix, b: &StateMatrix) -> StateMatrix {
+    let mut x = *b;
+    for c in 0..N_STATES {
+        // Forward: L y = b.
+        for i in 0..N_STATES {
+            let mut v = x[(i, c)];
+            for k in 0..i {
+                v -= l[(i, k)] * x[(k, c)];
+            }
+            x[(i, c)] = v / l[(i, i)];
+        }
+        // Backward: Lᵀ x = y.
+        for i in (0..N_STATES).rev() {
+            let mut v = x[(i, c)];
+            for k in (i + 1)..N_STATES {
+                v -= l[(k, i)] * x[(k, c)];
+            }
+            x[(i, c)] = v / l[(i, i)];
+        }
+    }
+    x
+}
+
 /// [`joseph_update`] specialised to H = I (the fused measurement z = x + v, SPEC §5.6) and a
 /// diagonal R given by `r_diag`: the same result with the identity products left out.
 pub fn joseph_update_identity(
@@ -241,7 +294,7 @@ pub fn joseph_update_identity(
             report.gate_ratio = report.gate_ratio.max(y[i].abs() / s[(i, i)].sqrt());
         }
     }
-    let Some(chol) = Cholesky::new(s) else {
+    let Some(l) = cholesky4(&s) else {
         return (
             *prior,
             report,
@@ -251,8 +304,8 @@ pub fn joseph_update_identity(
     if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
         return (*prior, report, Some(CovarianceFault::Gated));
     }
-    // K = P S⁻¹ (S Kᵀ = P, both symmetric).
-    let k = chol.solve(p).transpose();
+    // K = P S⁻¹: solve S Kᵀ = P (both symmetric) with the factor.
+    let k = cholesky4_solve(&l, p).transpose();
     let x = prior.x + k * y;
     let ik = StateMatrix::identity() - k;
     // K R Kᵀ with R diagonal: scale K's columns, then one product.
@@ -302,6 +355,21 @@ mod tests {
         assert!((post.x - x).amax() < 1e-12);
         assert!((post.p - p).amax() < 1e-12);
         assert!(is_positive_definite(&post.p));
+    }
+
+    #[test]
+    fn fixed_size_cholesky_matches_nalgebra_and_solves() {
+        let s = spd();
+        let l = cholesky4(&s).expect("SPD");
+        let n = Cholesky::new(s).expect("SPD").l();
+        assert!((l - n).amax() < 1e-12);
+        let b = StateMatrix::from_fn(|i, j| (i as f64 - j as f64) * 0.3 + 1.0);
+        let x = cholesky4_solve(&l, &b);
+        assert!((s * x - b).amax() < 1e-10);
+        assert!(cholesky4(&(-s)).is_none());
+        let mut bad = s;
+        bad[(2, 2)] = f64::NAN;
+        assert!(cholesky4(&bad).is_none());
     }
 
     #[test]

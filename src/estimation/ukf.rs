@@ -7,10 +7,9 @@
 //!
 //! Must not: allocate (sigma points live in a fixed array).
 
-use super::covariance::symmetrize;
+use super::covariance::{cholesky4, symmetrize};
 use super::process::{ProcessInput, ProcessModel};
 use super::state::{StateAndCovariance, StateMatrix, StateVector, N_STATES};
-use nalgebra::Cholesky;
 
 /// Number of sigma points.
 pub const N_SIGMA: usize = 2 * N_STATES + 1;
@@ -58,7 +57,7 @@ pub fn ukf_predict(
     dt_s: f64,
     q: &StateMatrix,
 ) -> Option<StateAndCovariance> {
-    let l = Cholesky::new(prior.p)?.l();
+    let l = cholesky4(&prior.p)?;
     let mut chi = [StateVector::zeros(); N_SIGMA];
     chi[0] = pm.predict(&prior.x, u, dt_s);
     for i in 0..N_STATES {
