@@ -106,7 +106,11 @@ fn every_estimator_kind_builds_from_a_scenario_and_runs() {
             let last = recs.last().expect("records");
             assert!(last.estimate.state.is_finite(), "{kind}");
             let e = dtras::metrics::estimator_rms_error(&recs);
-            assert!(e[0] < 2.0, "{kind} (thesis_exact {thesis_exact}): θ RMS {}°", e[0]);
+            assert!(
+                e[0] < 2.0,
+                "{kind} (thesis_exact {thesis_exact}): θ RMS {}°",
+                e[0]
+            );
         }
     }
 }
