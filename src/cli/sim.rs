@@ -43,19 +43,42 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         None => None,
     };
     let start = std::time::Instant::now();
+    // Records are kept in memory only for --metrics; the CSV is streamed to a temporary file
+    // that is renamed into place only when the whole run succeeded.
     let mut recs = Vec::new();
-    while !sim.finished() {
-        let r = sim.step();
-        if let Some(rec) = recorder.as_mut() {
-            rec.record(&r)?;
-        }
-        if a.realtime {
-            let ahead = r.t_s - start.elapsed().as_secs_f64();
-            if ahead > 0.0 {
-                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+    let mut n_records = 0usize;
+    let mut step_all = |sim: &mut Simulation,
+                        sink: &mut dyn FnMut(&dtras::sim::LoopRecord) -> anyhow::Result<()>|
+     -> anyhow::Result<()> {
+        while !sim.finished() {
+            let r = sim.step();
+            if let Some(rec) = recorder.as_mut() {
+                rec.record(&r)?;
+            }
+            if a.realtime {
+                let ahead = r.t_s - start.elapsed().as_secs_f64();
+                if ahead > 0.0 {
+                    std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+                }
+            }
+            sink(&r)?;
+            n_records += 1;
+            if a.metrics {
+                recs.push(r);
             }
         }
-        recs.push(r);
+        Ok(())
+    };
+    match &a.out {
+        Some(out) => {
+            super::write_atomic(out, |w| {
+                let mut tw = TelemetryWriter::new(w)?;
+                step_all(&mut sim, &mut |r| Ok(tw.write(r)?))?;
+                tw.flush()?;
+                Ok(())
+            })?;
+        }
+        None => step_all(&mut sim, &mut |_| Ok(()))?,
     }
     if let Some(rec) = recorder {
         let dir = rec.dir().to_path_buf();
@@ -63,15 +86,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         eprintln!("recorded {n} rows to {}", dir.display());
     }
     if let Some(out) = &a.out {
-        super::write_atomic(out, |w| {
-            let mut tw = TelemetryWriter::new(w)?;
-            for r in &recs {
-                tw.write(r)?;
-            }
-            tw.flush()?;
-            Ok(())
-        })?;
-        eprintln!("wrote {} records to {}", recs.len(), out.display());
+        eprintln!("wrote {n_records} records to {}", out.display());
     }
     if a.metrics {
         let enc = &sc.file.sensors.encoders;
@@ -93,8 +108,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.out.is_none() && !a.metrics {
         eprintln!(
             "simulated {} s ({} records); pass --out FILE.csv and/or --metrics",
-            sc.file.duration_s,
-            recs.len()
+            sc.file.duration_s, n_records
         );
     }
     Ok(())
