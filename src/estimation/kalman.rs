@@ -8,7 +8,7 @@
 //! Must not: use the encoders or the true state, or allocate inside `step`.
 
 use super::accel_iir::AccelFilter;
-use super::covariance::{joseph_update, CovarianceFault, KalmanConfig, UpdateReport};
+use super::covariance::{joseph_update_identity, CovarianceFault, KalmanConfig, UpdateReport};
 use super::ekf::ekf_predict;
 use super::fusion::{FusedMeasurement, ImuFusion};
 use super::kf::{kf_predict, Linearization};
@@ -24,8 +24,9 @@ use crate::propulsion::MotorDuties;
 
 /// Largest |angle| a fused measurement may report [rad] (beyond the ±85° stop by a margin).
 const MAX_ANGLE_RAD: f64 = 1.6;
-/// Largest |yaw| [rad] (the cable allows ±180°; ten turns is certainly a fault).
-const MAX_YAW_RAD: f64 = 20.0 * std::f64::consts::PI;
+/// Largest |yaw| [rad]: yaw is continuous (the simulator lets the rig spin; the real cable
+/// allows about ±180°), so this is only a sanity bound (≈ 1600 turns).
+const MAX_YAW_RAD: f64 = 1e4;
 /// Largest |rate| [rad/s] (the gyro range, ±2000 °/s).
 const MAX_RATE_RAD_S: f64 = 2000.0 * std::f64::consts::PI / 180.0;
 /// Longest prediction step accepted [s] (a longer gap is a fault, not a step).
@@ -65,7 +66,7 @@ pub struct KalmanEstimator {
     accel: AccelFilter,
     cfg: KalmanConfig,
     q_per_imu: StateMatrix,
-    r: StateMatrix,
+    r: StateVector,
     imu_rate_hz: f64,
     sc: StateAndCovariance,
     rejected: u64,
@@ -119,7 +120,7 @@ impl KalmanEstimator {
             fusion,
             accel: AccelFilter::new(&cfg.accel, [0.0; 2]),
             q_per_imu: kc.q_si(),
-            r: kc.r_si(),
+            r: kc.r_si().diagonal(),
             imu_rate_hz: ctx.imu.rate_hz,
             cfg: kc,
             sc: StateAndCovariance::new(&ctx.x0, [0.0; 4]),
@@ -219,13 +220,8 @@ impl Estimator for KalmanEstimator {
                     report.fused = Some(fm);
                     fused_z = Some(fm.z);
                     let z = StateVector::from(fm.z);
-                    let (post, up, fault) = joseph_update(
-                        &self.sc,
-                        &z,
-                        &StateMatrix::identity(),
-                        &self.r,
-                        self.cfg.gate_sigma,
-                    );
+                    let (post, up, fault) =
+                        joseph_update_identity(&self.sc, &z, &self.r, self.cfg.gate_sigma);
                     report.update = Some(up);
                     match fault {
                         None => self.sc = post,
@@ -289,8 +285,13 @@ impl Estimator for KalmanEstimator {
                     Linearization::at_theta(&self.process, kc.equilibrium_theta_deg.to_radians());
             }
         }
+        self.process.set_thrust_input(if kc.motor_lag {
+            ThrustInput::MotorLag
+        } else {
+            ThrustInput::SteadyState
+        });
         self.q_per_imu = kc.q_si();
-        self.r = kc.r_si();
+        self.r = kc.r_si().diagonal();
         self.cfg = kc;
         self.fusion.set_config(cfg.fusion.clone());
         self.accel.set_config(&cfg.accel);
