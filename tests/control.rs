@@ -358,7 +358,9 @@ fn every_shipped_scenario_loads_and_runs_deterministically() {
     names.sort();
     assert!(names.len() >= 13);
     for p in names {
-        let sc = Scenario::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let mut sc = Scenario::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        // Hardware sessions run for an hour: the first 20 s are enough here.
+        sc.file.duration_s = sc.file.duration_s.min(20.0);
         let a = sim::run_scenario(&sc).expect("runs");
         let b = sim::run_scenario(&sc).expect("runs");
         assert_eq!(a.len(), b.len());
