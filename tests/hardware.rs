@@ -291,12 +291,35 @@ fn fault_string_errors_name_the_bad_part() {
         .contains("drop"));
 }
 
+fn cfsf_step() -> Scenario {
+    common::scenario_from(
+        r#"
+name = "hw step"
+params = "../params/default.toml"
+duration_s = 60.0
+[rates]
+control_hz = 500.0
+[initial]
+theta_deg = -1.3324
+[trajectory.pitch]
+type = "step"
+initial_deg = 0.0
+final_deg = 20.0
+at_s = 0.5
+[controller]
+kind = "cfsf"
+[estimator]
+kind = "ekf"
+"#,
+    )
+}
+
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
-fn end_to_end_through_a_real_pseudo_terminal() {
+fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_reference() {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
-    let sc = open_loop(54.0, 51.5);
+    let sc = cfsf_step();
     let (master, slave, path) = dtras::hardware::transport::pty_pair().expect("pty");
     assert!(path.starts_with("/dev/"), "{path}");
     let stop = Arc::new(AtomicBool::new(false));
@@ -307,29 +330,33 @@ fn end_to_end_through_a_real_pseudo_terminal() {
     let (rec_tx, rec_rx) = std::sync::mpsc::sync_channel(100_000);
     let lp = HardwareLoop::new(slave, &sc, HwLoopConfig::default()).expect("loop");
     let loop_thread = std::thread::spawn(move || lp.run(cmd_rx, rec_tx, |_, _| {}));
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(400));
     cmd_tx
         .send(HwCommand::Arm(ARM_RISK_STATEMENT.into()))
         .expect("send");
-    std::thread::sleep(Duration::from_millis(2500));
+    std::thread::sleep(Duration::from_millis(4500));
     cmd_tx.send(HwCommand::Stop).expect("send");
     let skipped = loop_thread.join().expect("join").expect("loop ok");
     stop.store(true, Ordering::Relaxed);
     let _ = emu_thread.join();
     let recs: Vec<_> = rec_rx.try_iter().collect();
     assert_eq!(skipped, 0);
-    assert!(recs.len() > 1000, "{} records", recs.len());
     let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
-    assert!(armed.len() > 800, "armed for {} ticks", armed.len());
-    // Down motor at 54 % lifts the beam from rest.
-    let last = recs.last().expect("records");
-    assert!(
-        last.truth.theta_rad.to_degrees() > 10.0,
-        "θ = {}°",
-        last.truth.theta_rad.to_degrees()
-    );
+    assert!(armed.len() > 1000, "armed for {} ticks", armed.len());
     assert!(
         armed.iter().any(|r| r.imu_fresh),
         "IMU samples arrive through the link"
     );
+    // The last second armed: within 2° of the 20° reference (the simulation's tolerance in
+    // tests/control.rs), on the encoder state the rig reports.
+    let t_end = armed.last().expect("armed").t_s;
+    let tail: Vec<_> = armed.iter().filter(|r| r.t_s > t_end - 1.0).collect();
+    for r in &tail {
+        assert!(
+            (r.truth.theta_rad.to_degrees() - 20.0).abs() < 2.0,
+            "θ = {:.2}° at {:.2} s",
+            r.truth.theta_rad.to_degrees(),
+            r.t_s
+        );
+    }
 }

@@ -77,6 +77,7 @@ pub struct HardwareLoop<T: Transport> {
     last_duties: MotorDuties,
     pending_gains: Option<Box<ControllerSection>>,
     tick: u64,
+    armed_at_s: Option<f64>,
     /// Last error reported by the port, if it failed.
     pub port_error: Option<String>,
     /// Handshake answer (MCU version, ceiling, telemetry rate).
@@ -114,6 +115,7 @@ impl<T: Transport> HardwareLoop<T> {
             last_duties: MotorDuties::zero(),
             pending_gains: None,
             tick: 0,
+            armed_at_s: None,
             port_error: None,
             hello_ack: None,
         })
@@ -158,6 +160,7 @@ impl<T: Transport> HardwareLoop<T> {
                 let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
                 self.sup.request_arm(&ack, idle)?;
                 self.controller.reset();
+                self.armed_at_s = Some(now_s);
                 self.send(&Message::Arm {
                     magic: link::ARM_MAGIC,
                 });
@@ -324,8 +327,13 @@ impl<T: Transport> HardwareLoop<T> {
             truth: None,
         };
         let estimate: Estimate = self.estimator.step(dt, &meas, &self.last_duties);
-        let reference = self.reference_at(now_s);
-        let cmd = self.controller.update(now_s, &reference, &estimate, dt);
+        // Trajectories run from the moment of arming; disarmed, the reference rests at t = 0.
+        let t_ref = match self.armed_at_s {
+            Some(t0) if self.sup.armed() => now_s - t0,
+            _ => 0.0,
+        };
+        let reference = self.reference_at(t_ref);
+        let cmd = self.controller.update(t_ref, &reference, &estimate, dt);
         let duties = self.sup.gate(&cmd);
         if self.sup.armed() {
             self.send(&Message::SetDuties {
