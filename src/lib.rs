@@ -16,10 +16,13 @@
 
 pub mod control;
 pub mod estimation;
+pub mod figures;
+pub mod hardware;
 pub mod link;
 pub mod metrics;
 pub mod model;
 pub mod propulsion;
+pub mod record;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

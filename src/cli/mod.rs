@@ -1,8 +1,14 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+mod compare;
+#[cfg(feature = "hardware")]
+mod emulate;
+mod fuzzy;
 mod identify;
 mod params;
+mod replay;
 mod sim;
+mod sweep;
 mod um7;
 
 use clap::{Parser, Subcommand};
@@ -25,8 +31,19 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Inspect parameter sets.
     Params(params::ParamsArgs),
+    /// Run the simulated rig behind a pseudo-terminal (prints its device path).
+    #[cfg(feature = "hardware")]
+    Emulate(emulate::EmulateArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
+    /// Re-run an estimator over a recorded telemetry log.
+    Replay(replay::ReplayArgs),
+    /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
+    Fuzzy(fuzzy::FuzzyArgs),
+    /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
+    Compare(compare::CompareArgs),
+    /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
+    Sweep(sweep::SweepArgs),
     /// Open DTRAS Studio, the desktop app (the default without a subcommand).
     App(AppArgs),
 }
@@ -59,9 +76,15 @@ pub fn main() -> ExitCode {
         Some(Command::Sim(a)) => sim::run(a),
         Some(Command::Identify(a)) => identify::run(a),
         Some(Command::Params(a)) => params::run(a),
+        Some(Command::Um7(a)) => um7::run(a),
+        #[cfg(feature = "hardware")]
+        Some(Command::Emulate(a)) => emulate::run(a),
+        Some(Command::Replay(a)) => replay::run(a),
+        Some(Command::Fuzzy(a)) => fuzzy::run(a),
+        Some(Command::Compare(a)) => compare::run(a),
+        Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::App(a)) => run_app(a),
         None => run_app(AppArgs::default()),
-        Some(Command::Um7(a)) => um7::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -21,6 +21,12 @@ pub struct SimArgs {
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Record the run into this session folder (scenario, events, telemetry written as it runs).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Pace the simulation to the wall clock (1 s simulated per second).
+    #[arg(long)]
+    pub realtime: bool,
 }
 
 /// Run the command.
@@ -32,17 +38,55 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     }
     let mut sim = Simulation::new(&sc)
         .with_context(|| format!("building simulation of {}", a.scenario.display()))?;
-    let recs = sim.run_collect();
-    if let Some(out) = &a.out {
-        super::write_atomic(out, |w| {
-            let mut tw = TelemetryWriter::new(w)?;
-            for r in &recs {
-                tw.write(r)?;
+    let mut recorder = match &a.record {
+        Some(dir) => Some(dtras::record::Recorder::create(dir, &sc)?),
+        None => None,
+    };
+    let start = std::time::Instant::now();
+    // Records are kept in memory only for --metrics; the CSV is streamed to a temporary file
+    // that is renamed into place only when the whole run succeeded.
+    let mut recs = Vec::new();
+    let mut n_records = 0usize;
+    let mut step_all = |sim: &mut Simulation,
+                        sink: &mut dyn FnMut(&dtras::sim::LoopRecord) -> anyhow::Result<()>|
+     -> anyhow::Result<()> {
+        while !sim.finished() {
+            let r = sim.step();
+            if let Some(rec) = recorder.as_mut() {
+                rec.record(&r)?;
             }
-            tw.flush()?;
-            Ok(())
-        })?;
-        eprintln!("wrote {} records to {}", recs.len(), out.display());
+            if a.realtime {
+                let ahead = r.t_s - start.elapsed().as_secs_f64();
+                if ahead > 0.0 {
+                    std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+                }
+            }
+            sink(&r)?;
+            n_records += 1;
+            if a.metrics {
+                recs.push(r);
+            }
+        }
+        Ok(())
+    };
+    match &a.out {
+        Some(out) => {
+            super::write_atomic(out, |w| {
+                let mut tw = TelemetryWriter::new(w)?;
+                step_all(&mut sim, &mut |r| Ok(tw.write(r)?))?;
+                tw.flush()?;
+                Ok(())
+            })?;
+        }
+        None => step_all(&mut sim, &mut |_| Ok(()))?,
+    }
+    if let Some(rec) = recorder {
+        let dir = rec.dir().to_path_buf();
+        let n = rec.finish()?;
+        eprintln!("recorded {n} rows to {}", dir.display());
+    }
+    if let Some(out) = &a.out {
+        eprintln!("wrote {n_records} records to {}", out.display());
     }
     if a.metrics {
         let enc = &sc.file.sensors.encoders;
@@ -64,8 +108,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.out.is_none() && !a.metrics {
         eprintln!(
             "simulated {} s ({} records); pass --out FILE.csv and/or --metrics",
-            sc.file.duration_s,
-            recs.len()
+            sc.file.duration_s, n_records
         );
     }
     Ok(())
