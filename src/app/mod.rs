@@ -18,6 +18,8 @@
 //! Must not: do physics or block on the loop.
 
 pub mod fields;
+#[cfg(feature = "hardware")]
+pub mod hardware_link;
 pub mod history;
 pub mod loop_handle;
 pub mod panel;
@@ -173,6 +175,10 @@ impl DtrasApp {
 
     /// Emergency stop: zero duties and disarm.
     pub fn emergency_stop(&mut self) {
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.session.hardware {
+            hw.emergency_stop();
+        }
         self.session
             .send(LoopCommand::Sim(crate::sim::SimCommand::EmergencyStop));
         self.session
@@ -183,6 +189,14 @@ impl DtrasApp {
         // Esc stops the motors even while a field has focus.
         if ctx.input(|i| i.key_pressed(Key::Escape)) {
             self.emergency_stop();
+        }
+        // On the real rig, any key while armed stops it (SPEC §10: an E-stop that always works).
+        #[cfg(feature = "hardware")]
+        if self.session.hardware.as_ref().is_some_and(|h| h.armed())
+            && ctx.input(|i| i.events.iter().any(|e| matches!(e, egui::Event::Key { pressed: true, .. })))
+        {
+            self.emergency_stop();
+            return;
         }
         if ctx.egui_wants_keyboard_input() {
             return;

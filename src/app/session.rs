@@ -46,7 +46,13 @@ pub struct Session {
     pub scenario_error: Option<String>,
     /// Recently opened or saved scenario files, newest first.
     pub recent: Vec<PathBuf>,
+    /// The real rig (or the emulated one), when the Hardware source is connected.
+    #[cfg(feature = "hardware")]
+    pub hardware: Option<super::hardware_link::HardwareLink>,
 }
+
+/// Run id of telemetry that comes from the hardware loop (simulation runs count from 1).
+pub const HARDWARE_RUN_ID: u64 = u64::MAX;
 
 impl Session {
     /// Start a session on `scenario` (running unless `paused`).
@@ -62,6 +68,8 @@ impl Session {
             status: None,
             scenario_error: None,
             recent: Vec::new(),
+            #[cfg(feature = "hardware")]
+            hardware: None,
         })
     }
 
@@ -78,7 +86,37 @@ impl Session {
             }
         }
         let history = &mut self.history;
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            // While the rig is connected its telemetry feeds the plots; the paused simulation
+            // sends nothing.
+            hw.drain(|record| history.push(super::loop_handle::Telemetry { run_id: HARDWARE_RUN_ID, record }));
+            self.handle.drain_telemetry(|_| {});
+            return;
+        }
         self.handle.drain_telemetry(|t| history.push(t));
+    }
+
+    /// Connect the Hardware source (pauses the simulation; plots follow the rig).
+    #[cfg(feature = "hardware")]
+    pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
+        let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario).map_err(|e| format!("{e:#}"))?;
+        self.send(LoopCommand::SetPaused(true));
+        self.history.clear(HARDWARE_RUN_ID);
+        self.info(format!("connected to {} (disarmed)", link.port));
+        self.hardware = Some(link);
+        Ok(())
+    }
+
+    /// Disconnect the Hardware source (the loop disarms and zeroes the motors first).
+    #[cfg(feature = "hardware")]
+    pub fn disconnect_hardware(&mut self) {
+        if let Some(link) = self.hardware.take() {
+            let port = link.port.clone();
+            link.disconnect();
+            self.info(format!("disconnected from {port}; back to the simulation (paused)"));
+            self.restart();
+        }
     }
 
     /// Manual clock only: let `wall_s` of virtual wall time pass in 50 ms steps, taking the
@@ -123,6 +161,11 @@ impl Session {
         c.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
         control::build(&c, &self.scenario.params).map_err(|e| e.to_string())?;
         self.scenario.file.controller = c.clone();
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            // Applied by the hardware loop only while disarmed unless live apply is on.
+            hw.send(crate::hardware::HwCommand::SetController(Box::new(c.clone())));
+        }
         self.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
         Ok(())
     }
@@ -141,6 +184,10 @@ impl Session {
         };
         estimation::build(&e, &ctx).map_err(|e| e.to_string())?;
         self.scenario.file.estimator = e.clone();
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            hw.send(crate::hardware::HwCommand::SetEstimator(Box::new(e.clone())));
+        }
         self.send(LoopCommand::Sim(SimCommand::SetEstimator(Box::new(e))));
         Ok(())
     }

@@ -1,12 +1,39 @@
-//! Source panel: where the loop's data come from (Simulation now; Hardware arrives with the
-//! hardware issue and is shown disabled), and what the session runs.
+//! Source panel: where the loop's data come from — the simulation, or the real rig over a
+//! serial port (or the emulated rig behind a pseudo-terminal) — with the link statistics,
+//! arming (with a stated risk to acknowledge), disarm and the emergency stop.
 
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 
 /// The data source.
-#[derive(Debug, Default)]
-pub struct SourcePanel;
+#[derive(Debug)]
+pub struct SourcePanel {
+    /// Selected port.
+    pub port: String,
+    /// Baud rate text.
+    pub baud: String,
+    /// The user ticked the risk statement.
+    pub risk_acknowledged: bool,
+    /// Apply gain changes while armed.
+    pub live_apply: bool,
+    /// Show the hardware controls (else the simulation).
+    pub hardware_selected: bool,
+    /// Inline error of the baud field.
+    pub baud_error: Option<String>,
+}
+
+impl Default for SourcePanel {
+    fn default() -> Self {
+        Self {
+            port: String::new(),
+            baud: "500000".into(),
+            risk_acknowledged: false,
+            live_apply: false,
+            hardware_selected: false,
+            baud_error: None,
+        }
+    }
+}
 
 impl Panel for SourcePanel {
     fn name(&self) -> &'static str {
@@ -15,11 +42,23 @@ impl Panel for SourcePanel {
 
     fn ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         ui.horizontal(|ui| {
-            let _ = ui.selectable_label(true, "Simulation");
+            if ui.selectable_label(!self.hardware_selected, "Simulation").clicked() {
+                self.hardware_selected = false;
+            }
+            #[cfg(feature = "hardware")]
+            if ui.selectable_label(self.hardware_selected, "Hardware").clicked() {
+                self.hardware_selected = true;
+            }
+            #[cfg(not(feature = "hardware"))]
             ui.add_enabled(false, egui::Button::selectable(false, "Hardware"))
-                .on_disabled_hover_text("The hardware link comes with its own issue.");
+                .on_disabled_hover_text("This build has no serial support (feature `hardware`).");
         });
         ui.separator();
+        #[cfg(feature = "hardware")]
+        if self.hardware_selected {
+            self.hardware_ui(ui, session);
+            ui.separator();
+        }
         let f = &session.scenario.file;
         egui::Grid::new("source_grid")
             .num_columns(2)
@@ -63,6 +102,109 @@ impl Panel for SourcePanel {
         if !f.description.is_empty() {
             ui.separator();
             ui.label(egui::RichText::new(&f.description).italics());
+        }
+    }
+}
+
+#[cfg(feature = "hardware")]
+impl SourcePanel {
+    fn hardware_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+        use crate::app::hardware_link::{available_ports, EMULATED_PORT};
+        use crate::hardware::supervisor::{SupervisorState, ARM_RISK_STATEMENT};
+        use crate::hardware::HwCommand;
+        use egui::{Color32, RichText};
+        if session.hardware.is_none() {
+            if self.port.is_empty() {
+                self.port = EMULATED_PORT.to_string();
+            }
+            egui::ComboBox::from_label("port").selected_text(self.port.clone()).show_ui(ui, |ui| {
+                for p in available_ports() {
+                    ui.selectable_value(&mut self.port, p.clone(), p);
+                }
+            });
+            ui.horizontal(|ui| {
+                ui.label("baud");
+                ui.add(egui::TextEdit::singleline(&mut self.baud).desired_width(80.0));
+            });
+            let baud = self.baud.trim().parse::<u32>().ok().filter(|b| (300..=4_000_000).contains(b));
+            self.baud_error = baud.is_none().then(|| format!("`{}` is not a baud rate (300–4000000)", self.baud.trim()));
+            if let Some(e) = &self.baud_error {
+                ui.colored_label(Color32::LIGHT_RED, e);
+            }
+            if ui.add_enabled(baud.is_some(), egui::Button::new("Connect")).clicked() {
+                if let Some(b) = baud {
+                    if let Err(e) = session.connect_hardware(&self.port, b) {
+                        session.error(format!("connect failed: {e}"));
+                    }
+                }
+            }
+            ui.label(RichText::new("The controller and estimator of the current scenario run on the rig. It starts disarmed.").small());
+            return;
+        }
+        let Some(hw) = &session.hardware else { return };
+        let snap = hw.snapshot();
+        let armed = matches!(snap.state, Some(SupervisorState::Armed));
+        egui::Grid::new("link_stats").num_columns(2).striped(true).show(ui, |ui| {
+            ui.label("port");
+            ui.label(&hw.port);
+            ui.end_row();
+            ui.label("state");
+            let (text, color) = match &snap.state {
+                None | Some(SupervisorState::Disconnected) => ("waiting for telemetry".to_string(), Color32::YELLOW),
+                Some(SupervisorState::Disarmed) => ("disarmed".into(), Color32::LIGHT_GREEN),
+                Some(SupervisorState::Armed) => ("ARMED".into(), Color32::from_rgb(255, 120, 60)),
+                Some(SupervisorState::Fault(r)) => (format!("FAULT: {r:?}"), Color32::LIGHT_RED),
+            };
+            ui.colored_label(color, text);
+            ui.end_row();
+            ui.label("telemetry [Hz]");
+            ui.label(format!("{:.0}", snap.rx_rate_hz));
+            ui.end_row();
+            ui.label("frames ok");
+            ui.label(snap.stats.frames_ok.to_string());
+            ui.end_row();
+            ui.label("CRC errors · malformed · drops");
+            ui.label(format!("{} · {} · {}", snap.stats.crc_errors, snap.stats.malformed, snap.stats.dropped));
+            ui.end_row();
+            if let Some((v, ceil, hz)) = snap.hello_ack {
+                ui.label("rig");
+                ui.label(format!("protocol v{v}, ceiling {:.2} %, {hz} Hz", ceil as f64 / 100.0));
+                ui.end_row();
+            }
+            if let Some(e) = &snap.port_error {
+                ui.label("port error");
+                ui.colored_label(Color32::LIGHT_RED, e);
+                ui.end_row();
+            }
+        });
+        let estop = egui::Button::new(RichText::new("EMERGENCY STOP").strong().size(20.0).color(Color32::WHITE))
+            .fill(Color32::from_rgb(200, 30, 30))
+            .min_size(egui::vec2(ui.available_width(), 44.0));
+        if ui.add(estop).clicked() {
+            hw.emergency_stop();
+            session.error("EMERGENCY STOP sent to the rig: duties zero, disarmed");
+            return;
+        }
+        if armed {
+            if ui.button("Disarm").clicked() {
+                hw.send(HwCommand::Disarm);
+            }
+        } else {
+            ui.checkbox(&mut self.risk_acknowledged, ARM_RISK_STATEMENT);
+            let can_arm = self.risk_acknowledged && matches!(snap.state, Some(SupervisorState::Disarmed));
+            if ui.add_enabled(can_arm, egui::Button::new("Arm")).on_disabled_hover_text("Acknowledge the risk; the rig must be connected, idle and without a fault.").clicked() {
+                hw.send(HwCommand::Arm(ARM_RISK_STATEMENT.to_string()));
+                self.risk_acknowledged = false;
+            }
+            if matches!(snap.state, Some(SupervisorState::Fault(_))) && ui.button("Clear fault").clicked() {
+                hw.send(HwCommand::ClearFault);
+            }
+        }
+        if ui.checkbox(&mut self.live_apply, "apply gain changes while armed").changed() {
+            hw.send(HwCommand::SetLiveApply(self.live_apply));
+        }
+        if ui.button("Disconnect").clicked() {
+            session.disconnect_hardware();
         }
     }
 }
