@@ -22,6 +22,8 @@ pub mod metrics;
 pub mod model;
 pub mod propulsion;
 pub mod record;
+#[cfg(feature = "app")]
+pub mod render;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

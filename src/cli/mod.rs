@@ -4,6 +4,8 @@
 mod emulate;
 mod identify;
 mod params;
+#[cfg(feature = "app")]
+mod screenshot;
 mod sim;
 mod um7;
 
@@ -31,6 +33,9 @@ enum Command {
     Emulate(emulate::EmulateArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
+    /// Run a scenario to a time and render one view off-screen to a PNG.
+    #[cfg(feature = "app")]
+    Screenshot(screenshot::ScreenshotArgs),
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
@@ -43,6 +48,8 @@ pub fn main() -> ExitCode {
         Command::Um7(a) => um7::run(a),
         #[cfg(feature = "hardware")]
         Command::Emulate(a) => emulate::run(a),
+        #[cfg(feature = "app")]
+        Command::Screenshot(a) => screenshot::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

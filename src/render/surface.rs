@@ -1,0 +1,820 @@
+//! The fuzzy control-surface view (thesis Fig. 4.11/4.12): each FLC's output DC over (e, ė),
+//! both motors of an axis, as a lit 3D surface coloured by height with labelled axes or as a
+//! 2-D heat map, with the live operating point on it.
+//!
+//! The surface is plain grid data ([`FuzzySurface`]), filled by any `Fn(e, ė) -> (DC+, DC−)`,
+//! so the controller's own inference plugs in (`control::fuzzy::infer_pair`). Until that lands
+//! on the main branch, [`FuzzySurface::rule_table_preview`] reads a rule-table CSV with a
+//! bilinear stand-in. Must not: own the rule-table editor (an app panel) or run inference
+//! itself beyond that stand-in.
+
+use super::camera::OrbitCamera;
+use super::gpu::{Pipeline, SceneFrame};
+use super::mesh::{Mesh, Vertex};
+use super::RenderError;
+use nalgebra::Vector3;
+
+/// Output DC of both FLCs of one axis on a rectangular (e, ė) grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FuzzySurface {
+    /// Title, e.g. "Pitch FLC".
+    pub title: String,
+    /// Name of the motor read with (e, ė), e.g. "down motor".
+    pub positive_motor: String,
+    /// Name of the motor read with (−e, −ė), e.g. "up motor".
+    pub negative_motor: String,
+    /// Grid along e [deg], strictly increasing.
+    pub e_deg: Vec<f64>,
+    /// Grid along ė [deg/s], strictly increasing.
+    pub edot_deg_s: Vec<f64>,
+    /// DC [0, 100] of the positive motor, `e` outer, `ė` inner (index i·n_ė + j).
+    pub positive_dc: Vec<f64>,
+    /// DC [0, 100] of the negative motor, same layout.
+    pub negative_dc: Vec<f64>,
+}
+
+/// The live operating point of the axis: the FLC inputs now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    /// e = r − y [deg].
+    pub e_deg: f64,
+    /// ė = ṙ − ẏ [deg/s].
+    pub edot_deg_s: f64,
+}
+
+/// 3D surface or 2-D heat map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SurfaceMode {
+    /// Lit 3D surface coloured by height.
+    #[default]
+    Surface3d,
+    /// Flat heat map.
+    HeatMap,
+}
+
+/// Which motor's FLC is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SurfaceMotor {
+    /// The positive-torque motor (down / left).
+    Positive,
+    /// The negative-torque motor (up / right).
+    Negative,
+    /// Both, side by side.
+    #[default]
+    Both,
+}
+
+/// What the surface view keeps between frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceViewState {
+    /// Camera of the 3D mode (shared by both motors' panels).
+    pub camera: OrbitCamera,
+    /// 3D or heat map.
+    pub mode: SurfaceMode,
+    /// Which motor(s).
+    pub motor: SurfaceMotor,
+    /// Show the mode / motor selector row.
+    pub show_controls: bool,
+}
+
+impl Default for SurfaceViewState {
+    fn default() -> Self {
+        Self {
+            camera: OrbitCamera::surface_default(),
+            mode: SurfaceMode::default(),
+            motor: SurfaceMotor::default(),
+            show_controls: true,
+        }
+    }
+}
+
+/// Output set centres QT, VS, S, M, F, VF [DC] (SPEC §6).
+const OUTPUT_CENTRES: [(&str, f64); 6] = [
+    ("QT", 0.0),
+    ("VS", 20.0),
+    ("S", 40.0),
+    ("M", 60.0),
+    ("F", 80.0),
+    ("VF", 100.0),
+];
+/// Input set names in universe order (SPEC §6).
+const INPUT_SETS: [&str; 9] = ["VNL", "NL", "NM", "NS", "ZE", "PS", "PM", "PL", "VPL"];
+/// World size of the plot box: e and ė span [−½, ½], DC 100 is this high.
+const BOX_HEIGHT: f32 = 0.5;
+
+impl FuzzySurface {
+    /// `n` evenly spaced values over [−90, 90] (n < 2 is treated as 2).
+    pub fn uniform_grid(n: usize) -> Vec<f64> {
+        let n = n.max(2);
+        (0..n)
+            .map(|i| -90.0 + 180.0 * i as f64 / (n - 1) as f64)
+            .collect()
+    }
+
+    /// Fill the grid with `f(e, ė) = (positive DC, negative DC)`; non-finite outputs become 0.
+    pub fn from_fn(
+        title: impl Into<String>,
+        positive_motor: impl Into<String>,
+        negative_motor: impl Into<String>,
+        e_deg: Vec<f64>,
+        edot_deg_s: Vec<f64>,
+        f: impl Fn(f64, f64) -> (f64, f64),
+    ) -> Self {
+        let mut positive_dc = Vec::with_capacity(e_deg.len() * edot_deg_s.len());
+        let mut negative_dc = Vec::with_capacity(positive_dc.capacity());
+        let clean = |x: f64| {
+            if x.is_finite() {
+                x.clamp(0.0, 100.0)
+            } else {
+                0.0
+            }
+        };
+        for &e in &e_deg {
+            for &d in &edot_deg_s {
+                let (p, n) = f(e, d);
+                positive_dc.push(clean(p));
+                negative_dc.push(clean(n));
+            }
+        }
+        Self {
+            title: title.into(),
+            positive_motor: positive_motor.into(),
+            negative_motor: negative_motor.into(),
+            e_deg,
+            edot_deg_s,
+            positive_dc,
+            negative_dc,
+        }
+    }
+
+    /// Stand-in surface from a 9×9 rule-table CSV (`e\edot,VNL,…` header, one row per e set,
+    /// as `assets/data/table_4_3_fuzzy_rules_pitch.csv`): each rule's output set centre placed
+    /// at its (e, ė) set centres and interpolated bilinearly, (−e, −ė) for the negative motor
+    /// (SPEC §6). Replace by `control::fuzzy::infer_pair` once that lands.
+    pub fn rule_table_preview(
+        title: &str,
+        positive_motor: &str,
+        negative_motor: &str,
+        csv: &str,
+        n: usize,
+    ) -> Result<Self, RenderError> {
+        let table = parse_rule_table(csv)?;
+        let f = |e: f64, d: f64| {
+            let s = |x: f64| {
+                let s = (x.clamp(-90.0, 90.0) + 90.0) / 22.5;
+                let i = (s.floor().max(0.0) as usize).min(7);
+                (i, s - i as f64)
+            };
+            let ((i, fe), (j, fd)) = (s(e), s(d));
+            let v = |a: usize, b: usize| table[a][b];
+            v(i, j) * (1.0 - fe) * (1.0 - fd)
+                + v(i + 1, j) * fe * (1.0 - fd)
+                + v(i, j + 1) * (1.0 - fe) * fd
+                + v(i + 1, j + 1) * fe * fd
+        };
+        let grid = Self::uniform_grid(n);
+        Ok(Self::from_fn(
+            title,
+            positive_motor,
+            negative_motor,
+            grid.clone(),
+            grid,
+            |e, d| (f(e, d), f(-e, -d)),
+        ))
+    }
+
+    /// Check the grid: at least 2×2, increasing, finite, value counts matching.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        let bad = |reason: String| Err(RenderError::Surface { reason });
+        let (ne, nd) = (self.e_deg.len(), self.edot_deg_s.len());
+        if ne < 2 || nd < 2 {
+            return bad(format!("grid is {ne}×{nd}, needs at least 2×2"));
+        }
+        for (name, g) in [("e", &self.e_deg), ("ė", &self.edot_deg_s)] {
+            if !g.iter().all(|x| x.is_finite()) || g.windows(2).any(|w| w[1] <= w[0]) {
+                return bad(format!("{name} grid is not finite and strictly increasing"));
+            }
+        }
+        for (name, v) in [
+            ("positive", &self.positive_dc),
+            ("negative", &self.negative_dc),
+        ] {
+            if v.len() != ne * nd {
+                return bad(format!(
+                    "{name} DC has {} values for a {ne}×{nd} grid",
+                    v.len()
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn values(&self, positive: bool) -> &[f64] {
+        if positive {
+            &self.positive_dc
+        } else {
+            &self.negative_dc
+        }
+    }
+
+    /// DC of one motor at (e, ė), bilinear between grid points, clamped to the grid.
+    pub fn value_at(&self, positive: bool, e_deg: f64, edot_deg_s: f64) -> Option<f64> {
+        self.validate().ok()?;
+        let locate = |g: &[f64], x: f64| {
+            let x = x.clamp(g[0], g[g.len() - 1]);
+            let i = g.partition_point(|v| *v <= x).clamp(1, g.len() - 1) - 1;
+            let f = (x - g[i]) / (g[i + 1] - g[i]);
+            (i, f)
+        };
+        let (i, fe) = locate(&self.e_deg, e_deg);
+        let (j, fd) = locate(&self.edot_deg_s, edot_deg_s);
+        let n = self.edot_deg_s.len();
+        let v = self.values(positive);
+        let at = |a: usize, b: usize| v[a * n + b];
+        Some(
+            at(i, j) * (1.0 - fe) * (1.0 - fd)
+                + at(i + 1, j) * fe * (1.0 - fd)
+                + at(i, j + 1) * (1.0 - fe) * fd
+                + at(i + 1, j + 1) * fe * fd,
+        )
+    }
+}
+
+fn parse_rule_table(csv: &str) -> Result<[[f64; 9]; 9], RenderError> {
+    let bad = |line: usize, reason: String| RenderError::Surface {
+        reason: format!("rule table line {line}: {reason}"),
+    };
+    let mut out = [[0.0; 9]; 9];
+    let mut rows = csv
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let _header = rows.next().ok_or_else(|| bad(1, "empty file".into()))?;
+    let mut count = 0;
+    for (k, (ln, line)) in rows.enumerate() {
+        if k >= 9 {
+            return Err(bad(ln + 1, "more than nine rows".into()));
+        }
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != 10 || cells[0] != INPUT_SETS[k] {
+            return Err(bad(
+                ln + 1,
+                format!("expected `{}` and nine cells", INPUT_SETS[k]),
+            ));
+        }
+        for (j, c) in cells[1..].iter().enumerate() {
+            out[k][j] = OUTPUT_CENTRES
+                .iter()
+                .find(|(n, _)| n == c)
+                .map(|(_, v)| *v)
+                .ok_or_else(|| bad(ln + 1, format!("unknown output set `{c}`")))?;
+        }
+        count += 1;
+    }
+    if count != 9 {
+        return Err(bad(count + 1, format!("{count} rows, expected nine")));
+    }
+    Ok(out)
+}
+
+/// Polynomial fit of matplotlib's viridis, t in [0, 1] → sRGB (same fit as `surface.wgsl`).
+pub fn viridis(t: f32) -> egui::Color32 {
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let c: [[f32; 3]; 7] = [
+        [0.277_727_3, 0.005_407_3, 0.334_099_8],
+        [0.105_093, 1.404_613_5, 1.384_590_2],
+        [-0.330_861_8, 0.214_847_6, 0.095_095_2],
+        [-4.634_230_5, -5.799_101, -19.332_441],
+        [6.228_27, 14.179_933, 56.690_553],
+        [4.776_385, -13.745_145, -65.353_033],
+        [-5.435_456, 4.645_852_6, 26.312_435],
+    ];
+    let ch = |k: usize| {
+        let mut v = c[6][k];
+        for i in (0..6).rev() {
+            v = c[i][k] + t * v;
+        }
+        (v.clamp(0.0, 1.0) * 255.0).round() as u8
+    };
+    egui::Color32::from_rgb(ch(0), ch(1), ch(2))
+}
+
+/// World position of (e, ė, DC) inside the plot box.
+fn world(e: f64, d: f64, dc: f64) -> Vector3<f32> {
+    Vector3::new(
+        (e.clamp(-90.0, 90.0) / 180.0) as f32,
+        (d.clamp(-90.0, 90.0) / 180.0) as f32,
+        (dc.clamp(0.0, 100.0) / 100.0) as f32 * BOX_HEIGHT,
+    )
+}
+
+/// Triangles of one motor's surface for the surface shader (vertex colour = data, see
+/// `surface.wgsl`), with smooth normals from the grid.
+fn surface_vertices(s: &FuzzySurface, positive: bool) -> Vec<Vertex> {
+    let (ne, nd) = (s.e_deg.len(), s.edot_deg_s.len());
+    let vals = s.values(positive);
+    let p = |i: usize, j: usize| world(s.e_deg[i], s.edot_deg_s[j], vals[i * nd + j]);
+    let normal = |i: usize, j: usize| {
+        let dx = p((i + 1).min(ne - 1), j) - p(i.saturating_sub(1), j);
+        let dy = p(i, (j + 1).min(nd - 1)) - p(i, j.saturating_sub(1));
+        dx.cross(&dy).try_normalize(1e-9).unwrap_or(Vector3::z())
+    };
+    let vert = |i: usize, j: usize| {
+        let q = p(i, j);
+        let n = normal(i, j);
+        Vertex {
+            position: [q.x, q.y, q.z],
+            normal: [n.x, n.y, n.z],
+            color: [
+                (vals[i * nd + j] / 100.0) as f32,
+                ((s.e_deg[i] + 90.0) / 22.5) as f32,
+                ((s.edot_deg_s[j] + 90.0) / 22.5) as f32,
+                1.0,
+            ],
+        }
+    };
+    let mut out = Vec::with_capacity((ne - 1) * (nd - 1) * 6);
+    for i in 0..ne - 1 {
+        for j in 0..nd - 1 {
+            let (a, b, c, d) = (
+                vert(i, j),
+                vert(i + 1, j),
+                vert(i + 1, j + 1),
+                vert(i, j + 1),
+            );
+            out.extend_from_slice(&[a, b, c, a, c, d]);
+        }
+    }
+    out
+}
+
+/// Draw the surface view into the space `ui` has left; returns the response of the plot area.
+///
+/// `op` is the live operating point (drawn as a marker on each surface) or `None`.
+pub fn surface_view_ui(
+    ui: &mut egui::Ui,
+    surface: &FuzzySurface,
+    op: Option<OperatingPoint>,
+    state: &mut SurfaceViewState,
+) -> egui::Response {
+    if state.show_controls {
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut state.mode, SurfaceMode::Surface3d, "3D surface");
+            ui.selectable_value(&mut state.mode, SurfaceMode::HeatMap, "Heat map");
+            ui.separator();
+            ui.selectable_value(
+                &mut state.motor,
+                SurfaceMotor::Positive,
+                surface.positive_motor.as_str(),
+            );
+            ui.selectable_value(
+                &mut state.motor,
+                SurfaceMotor::Negative,
+                surface.negative_motor.as_str(),
+            );
+            ui.selectable_value(&mut state.motor, SurfaceMotor::Both, "both");
+            if state.mode == SurfaceMode::Surface3d {
+                ui.separator();
+                ui.weak("drag: orbit · scroll: zoom · double-click: reset");
+            }
+        });
+    }
+    let size = ui.available_size().max(egui::vec2(120.0, 80.0));
+    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+    if let Err(e) = surface.validate() {
+        ui.painter_at(rect).text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            format!("{e}"),
+            egui::FontId::proportional(14.0),
+            ui.visuals().error_fg_color,
+        );
+        return response;
+    }
+    if state.mode == SurfaceMode::Surface3d {
+        state.camera.handle_input(ui, &response);
+    }
+    // Colour bar on the right, panels share the rest.
+    let bar_w = 64.0;
+    let plots = egui::Rect::from_min_max(rect.min, egui::pos2(rect.right() - bar_w, rect.bottom()));
+    let motors: &[bool] = match state.motor {
+        SurfaceMotor::Positive => &[true],
+        SurfaceMotor::Negative => &[false],
+        SurfaceMotor::Both => &[true, false],
+    };
+    let w = plots.width() / motors.len() as f32;
+    for (k, &positive) in motors.iter().enumerate() {
+        let r = egui::Rect::from_min_size(
+            plots.min + egui::vec2(w * k as f32, 0.0),
+            egui::vec2(w, plots.height()),
+        )
+        .shrink(2.0);
+        let name = if positive {
+            &surface.positive_motor
+        } else {
+            &surface.negative_motor
+        };
+        let title = format!("{} — {name}", surface.title);
+        match state.mode {
+            SurfaceMode::Surface3d => surface_3d(
+                ui,
+                response.id.with(k),
+                r,
+                surface,
+                positive,
+                op,
+                &state.camera,
+                &title,
+            ),
+            SurfaceMode::HeatMap => heat_map(ui, r, surface, positive, op, &title),
+        }
+    }
+    color_bar(
+        ui,
+        egui::Rect::from_min_max(egui::pos2(rect.right() - bar_w, rect.top()), rect.max),
+    );
+    response
+}
+
+fn text_colors(ui: &egui::Ui) -> (egui::Color32, egui::Color32) {
+    if ui.visuals().dark_mode {
+        (egui::Color32::from_gray(230), egui::Color32::from_gray(160))
+    } else {
+        (egui::Color32::from_gray(20), egui::Color32::from_gray(90))
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn surface_3d(
+    ui: &egui::Ui,
+    id: egui::Id,
+    rect: egui::Rect,
+    s: &FuzzySurface,
+    positive: bool,
+    op: Option<OperatingPoint>,
+    cam: &OrbitCamera,
+    title: &str,
+) {
+    let (text, weak) = text_colors(ui);
+    let painter = ui.painter_at(rect);
+    painter.text(
+        rect.center(),
+        egui::Align2::CENTER_CENTER,
+        "3D view unavailable: the wgpu renderer is not registered",
+        egui::FontId::proportional(13.0),
+        text,
+    );
+    let (top, bottom) = if ui.visuals().dark_mode {
+        (
+            egui::Color32::from_rgb(40, 44, 52),
+            egui::Color32::from_rgb(22, 24, 28),
+        )
+    } else {
+        (
+            egui::Color32::from_rgb(250, 250, 252),
+            egui::Color32::from_rgb(226, 230, 236),
+        )
+    };
+    // Narrow panels (two side by side) step back so the whole box and its labels fit.
+    let aspect = rect.width() / rect.height().max(1.0);
+    let mut cam = *cam;
+    cam.distance_m *= (1.4 / aspect).max(1.0);
+    let cam = &cam;
+    let mut frame = SceneFrame::new(id, rect, cam, top, bottom);
+    frame.push(Pipeline::Surface, &surface_vertices(s, positive));
+    let mut extra = Mesh::default();
+    let floor_col = if ui.visuals().dark_mode {
+        [0.30, 0.32, 0.36, 1.0]
+    } else {
+        [0.80, 0.82, 0.85, 1.0]
+    };
+    extra.cuboid(
+        Vector3::new(0.0, 0.0, -0.004),
+        &nalgebra::Matrix3::identity(),
+        Vector3::new(0.5, 0.5, 0.003),
+        floor_col,
+    );
+    let marker = op.and_then(|o| {
+        let dc = s.value_at(positive, o.e_deg, o.edot_deg_s)?;
+        Some((o, dc))
+    });
+    if let Some((o, dc)) = marker {
+        let p = world(o.e_deg, o.edot_deg_s, dc);
+        extra.sphere(p, 0.024, [1.0, 0.15, 0.1, 1.0], 20);
+        extra.cylinder(
+            Vector3::new(p.x, p.y, 0.0),
+            p,
+            0.003,
+            [1.0, 0.95, 0.9, 1.0],
+            10,
+        );
+    }
+    frame.push_mesh(&extra);
+    painter.add(frame.into_shape());
+
+    // Axes along the box edges nearest the eye, drawn over the scene.
+    let eye = cam.eye();
+    let xf = if eye[0] >= 0.0 { 0.5 } else { -0.5 };
+    let yf = if eye[1] >= 0.0 { 0.5 } else { -0.5 };
+    let proj = |v: [f32; 3]| cam.project(v, rect);
+    let stroke = egui::Stroke::new(1.2, text);
+    let small = egui::FontId::proportional(12.0);
+    let label_font = egui::FontId::proportional(14.0);
+    let line = |a: [f32; 3], b: [f32; 3]| {
+        if let (Some(a), Some(b)) = (proj(a), proj(b)) {
+            painter.line_segment([a, b], stroke);
+        }
+    };
+    line([-0.5, yf, 0.0], [0.5, yf, 0.0]);
+    line([xf, -0.5, 0.0], [xf, 0.5, 0.0]);
+    // Vertical axis at the left corner, away from the e and ė labels.
+    let zc = [xf, -yf, 0.0];
+    line(zc, [zc[0], zc[1], BOX_HEIGHT]);
+    let ticks = [-90.0f32, -45.0, 0.0, 45.0, 90.0];
+    let put = |p: [f32; 3], s: String, font: &egui::FontId, c: egui::Color32| {
+        if let Some(q) = proj(p) {
+            painter.text(q, egui::Align2::CENTER_CENTER, s, font.clone(), c);
+        }
+    };
+    for t in ticks {
+        let x = t / 180.0;
+        line([x, yf, 0.0], [x, yf * 1.06, 0.0]);
+        put([x, yf * 1.18, 0.0], format!("{t:.0}"), &small, text);
+        line([xf, x, 0.0], [xf * 1.06, x, 0.0]);
+        put([xf * 1.18, x, 0.0], format!("{t:.0}"), &small, text);
+    }
+    put([0.0, yf * 1.42, 0.0], "e [deg]".into(), &label_font, text);
+    put([xf * 1.42, 0.0, 0.0], "ė [deg/s]".into(), &label_font, text);
+    for k in 0..=5 {
+        let z = BOX_HEIGHT * k as f32 / 5.0;
+        let (ox, oy) = (xf * 0.06, -yf * 0.06);
+        line([zc[0], zc[1], z], [zc[0] + ox * 0.5, zc[1] + oy * 0.5, z]);
+        put(
+            [zc[0] + ox * 1.9, zc[1] + oy * 1.9, z],
+            format!("{}", k * 20),
+            &small,
+            text,
+        );
+    }
+    put(
+        [zc[0], zc[1], BOX_HEIGHT + 0.07],
+        "DC [%]".into(),
+        &label_font,
+        text,
+    );
+    painter.text(
+        rect.center_top() + egui::vec2(0.0, 6.0),
+        egui::Align2::CENTER_TOP,
+        title,
+        egui::FontId::proportional(15.0),
+        text,
+    );
+    if let Some((o, dc)) = marker {
+        painter.text(
+            rect.left_bottom() + egui::vec2(6.0, -6.0),
+            egui::Align2::LEFT_BOTTOM,
+            format!(
+                "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
+                o.e_deg, o.edot_deg_s
+            ),
+            small.clone(),
+            text,
+        );
+    }
+}
+
+fn heat_map(
+    ui: &egui::Ui,
+    rect: egui::Rect,
+    s: &FuzzySurface,
+    positive: bool,
+    op: Option<OperatingPoint>,
+    title: &str,
+) {
+    let (text, weak) = text_colors(ui);
+    let painter = ui.painter_at(rect);
+    let small = egui::FontId::proportional(12.0);
+    let label_font = egui::FontId::proportional(14.0);
+    painter.text(
+        rect.center_top() + egui::vec2(0.0, 6.0),
+        egui::Align2::CENTER_TOP,
+        title,
+        egui::FontId::proportional(15.0),
+        text,
+    );
+    // Square plot area with room for ticks and labels.
+    let avail = rect.shrink2(egui::vec2(30.0, 30.0));
+    let side = (avail.width() - 30.0).min(avail.height() - 40.0).max(20.0);
+    let plot = egui::Rect::from_center_size(
+        egui::pos2(avail.center().x + 15.0, avail.center().y + 4.0),
+        egui::vec2(side, side),
+    );
+    let (e0, e1) = (s.e_deg[0], s.e_deg[s.e_deg.len() - 1]);
+    let (d0, d1) = (s.edot_deg_s[0], s.edot_deg_s[s.edot_deg_s.len() - 1]);
+    let sx = |e: f64| plot.left() + ((e - e0) / (e1 - e0)) as f32 * plot.width();
+    let sy = |d: f64| plot.bottom() - ((d - d0) / (d1 - d0)) as f32 * plot.height();
+    let nd = s.edot_deg_s.len();
+    let vals = s.values(positive);
+    let mut mesh = egui::Mesh::default();
+    for (i, &e) in s.e_deg.iter().enumerate() {
+        for (j, &d) in s.edot_deg_s.iter().enumerate() {
+            mesh.colored_vertex(
+                egui::pos2(sx(e), sy(d)),
+                viridis((vals[i * nd + j] / 100.0) as f32),
+            );
+        }
+    }
+    for i in 0..s.e_deg.len() - 1 {
+        for j in 0..nd - 1 {
+            let a = (i * nd + j) as u32;
+            let b = ((i + 1) * nd + j) as u32;
+            mesh.add_triangle(a, b, b + 1);
+            mesh.add_triangle(a, b + 1, a + 1);
+        }
+    }
+    painter.add(egui::Shape::mesh(mesh));
+    // Rule-cell grid at the input set centres.
+    let grid = egui::Stroke::new(0.6, egui::Color32::from_black_alpha(90));
+    for k in 0..9 {
+        let v = -90.0 + 22.5 * f64::from(k);
+        if v > e0 && v < e1 {
+            painter.line_segment(
+                [
+                    egui::pos2(sx(v), plot.top()),
+                    egui::pos2(sx(v), plot.bottom()),
+                ],
+                grid,
+            );
+        }
+        if v > d0 && v < d1 {
+            painter.line_segment(
+                [
+                    egui::pos2(plot.left(), sy(v)),
+                    egui::pos2(plot.right(), sy(v)),
+                ],
+                grid,
+            );
+        }
+    }
+    painter.rect_stroke(
+        plot,
+        0.0,
+        egui::Stroke::new(1.0, text),
+        egui::StrokeKind::Outside,
+    );
+    for t in [-90.0, -45.0, 0.0, 45.0, 90.0] {
+        if t >= e0 && t <= e1 {
+            let x = sx(t);
+            painter.line_segment(
+                [
+                    egui::pos2(x, plot.bottom()),
+                    egui::pos2(x, plot.bottom() + 4.0),
+                ],
+                egui::Stroke::new(1.0, text),
+            );
+            painter.text(
+                egui::pos2(x, plot.bottom() + 6.0),
+                egui::Align2::CENTER_TOP,
+                format!("{t:.0}"),
+                small.clone(),
+                text,
+            );
+        }
+        if t >= d0 && t <= d1 {
+            let y = sy(t);
+            painter.line_segment(
+                [egui::pos2(plot.left() - 4.0, y), egui::pos2(plot.left(), y)],
+                egui::Stroke::new(1.0, text),
+            );
+            painter.text(
+                egui::pos2(plot.left() - 6.0, y),
+                egui::Align2::RIGHT_CENTER,
+                format!("{t:.0}"),
+                small.clone(),
+                text,
+            );
+        }
+    }
+    painter.text(
+        egui::pos2(plot.center().x, plot.bottom() + 22.0),
+        egui::Align2::CENTER_TOP,
+        "e [deg]",
+        label_font.clone(),
+        text,
+    );
+    painter.add(egui::Shape::Text(
+        egui::epaint::TextShape::new(
+            egui::pos2(plot.left() - 44.0, plot.center().y + 30.0),
+            painter.layout_no_wrap("ė [deg/s]".into(), label_font, text),
+            text,
+        )
+        .with_angle(-std::f32::consts::FRAC_PI_2),
+    ));
+    if let Some(o) = op {
+        if let Some(dc) = s.value_at(positive, o.e_deg, o.edot_deg_s) {
+            let p = egui::pos2(sx(o.e_deg.clamp(e0, e1)), sy(o.edot_deg_s.clamp(d0, d1)));
+            painter.circle(
+                p,
+                5.0,
+                egui::Color32::from_rgb(255, 40, 25),
+                egui::Stroke::new(1.5, egui::Color32::WHITE),
+            );
+            painter.text(
+                rect.left_bottom() + egui::vec2(6.0, -6.0),
+                egui::Align2::LEFT_BOTTOM,
+                format!(
+                    "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
+                    o.e_deg, o.edot_deg_s
+                ),
+                small.clone(),
+                text,
+            );
+        }
+    }
+    let _ = weak;
+}
+
+fn color_bar(ui: &egui::Ui, rect: egui::Rect) {
+    let (text, _) = text_colors(ui);
+    let painter = ui.painter_at(rect);
+    let bar = egui::Rect::from_min_max(
+        egui::pos2(rect.left() + 8.0, rect.top() + 40.0),
+        egui::pos2(rect.left() + 22.0, rect.bottom() - 40.0),
+    );
+    if bar.height() < 20.0 {
+        return;
+    }
+    let mut mesh = egui::Mesh::default();
+    let n = 32;
+    for k in 0..=n {
+        let t = k as f32 / n as f32;
+        let y = bar.bottom() - t * bar.height();
+        let c = viridis(t);
+        mesh.colored_vertex(egui::pos2(bar.left(), y), c);
+        mesh.colored_vertex(egui::pos2(bar.right(), y), c);
+        if k > 0 {
+            let i = (2 * k) as u32;
+            mesh.add_triangle(i - 2, i - 1, i + 1);
+            mesh.add_triangle(i - 2, i + 1, i);
+        }
+    }
+    painter.add(egui::Shape::mesh(mesh));
+    painter.rect_stroke(
+        bar,
+        0.0,
+        egui::Stroke::new(1.0, text),
+        egui::StrokeKind::Outside,
+    );
+    for k in 0..=5 {
+        let y = bar.bottom() - bar.height() * k as f32 / 5.0;
+        painter.text(
+            egui::pos2(bar.right() + 4.0, y),
+            egui::Align2::LEFT_CENTER,
+            format!("{}", k * 20),
+            egui::FontId::proportional(12.0),
+            text,
+        );
+    }
+    painter.text(
+        egui::pos2(bar.center().x + 6.0, bar.top() - 8.0),
+        egui::Align2::CENTER_BOTTOM,
+        "DC [%]",
+        egui::FontId::proportional(13.0),
+        text,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PITCH: &str = include_str!("../../assets/data/table_4_3_fuzzy_rules_pitch.csv");
+
+    #[test]
+    fn preview_hits_rule_centres_and_mirrors_the_negative_motor() {
+        let s =
+            FuzzySurface::rule_table_preview("Pitch FLC", "down", "up", PITCH, 9).expect("table");
+        s.validate().expect("valid");
+        // Row VPL, column VNL is VF (100); the up motor reads (−e, −ė) = row VNL, column VPL: QT.
+        assert_eq!(s.value_at(true, 90.0, -90.0), Some(100.0));
+        assert_eq!(s.value_at(false, -90.0, 90.0), Some(100.0));
+        assert_eq!(s.value_at(true, 0.0, 0.0), Some(0.0));
+    }
+
+    #[test]
+    fn malformed_rule_table_is_an_error_naming_the_line() {
+        let bad = PITCH.replace("PL,VF,F,M,S,S,VS,S,M,M", "PL,VF,F,M,S,S,XX,S,M,M");
+        let e = FuzzySurface::rule_table_preview("P", "d", "u", &bad, 9).unwrap_err();
+        assert!(format!("{e}").contains("line 9"), "{e}");
+    }
+
+    #[test]
+    fn viridis_ends_are_purple_and_yellow() {
+        let (a, b) = (viridis(0.0), viridis(1.0));
+        assert!(a.b() > a.g() && b.r() > 200 && b.g() > 200 && b.b() < 80);
+    }
+}
