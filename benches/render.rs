@@ -90,6 +90,8 @@ fn main() {
         std::hint::black_box(m.triangle_count());
     }
     report("rig mesh build (CPU only)", times);
+    let m = build_rig_scene(&g, &pose(0), Some(&state.trail), &opts);
+    println!("rig mesh: {} triangles", m.triangle_count());
 
     let surface = match FuzzySurface::rule_table_preview("Pitch FLC", "down", "up", PITCH_RULES, 61)
     {

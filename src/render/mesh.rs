@@ -384,7 +384,7 @@ pub fn build_rig_scene(
     if opts.show_ghost {
         if let Some((tr, pr)) = pose.reference_rad {
             let (tr, pr) = (finite(tr), finite(pr));
-            if (tr - theta).abs() > 0.3f32.to_radians() || (pr - psi).abs() > 0.3f32.to_radians() {
+            if (tr - theta).abs() > 1.5f32.to_radians() || (pr - psi).abs() > 1.5f32.to_radians() {
                 fuselage(&mut m, geom, tr, pr, None, Some(palette::GHOST));
             }
         }

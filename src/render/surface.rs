@@ -459,7 +459,7 @@ fn surface_3d(
     cam: &OrbitCamera,
     title: &str,
 ) {
-    let (text, weak) = text_colors(ui);
+    let (text, _) = text_colors(ui);
     let painter = ui.painter_at(rect);
     painter.text(
         rect.center(),
@@ -595,7 +595,7 @@ fn heat_map(
     op: Option<OperatingPoint>,
     title: &str,
 ) {
-    let (text, weak) = text_colors(ui);
+    let (text, _) = text_colors(ui);
     let painter = ui.painter_at(rect);
     let small = egui::FontId::proportional(12.0);
     let label_font = egui::FontId::proportional(14.0);
@@ -735,7 +735,6 @@ fn heat_map(
             );
         }
     }
-    let _ = weak;
 }
 
 fn color_bar(ui: &egui::Ui, rect: egui::Rect) {
