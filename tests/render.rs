@@ -145,3 +145,31 @@ fn offscreen_renderer_draws_the_rig_without_a_window() {
         .count();
     assert!(orange > 5, "no pitch-unit pixels: the 3D pass is missing");
 }
+
+#[test]
+fn screenshot_command_writes_a_png_and_refuses_unwired_views() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("rig.png");
+    let run = |view: &str, out: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+            .args(["screenshot", "--scenario", "assets/scenarios/default.toml"])
+            .args(["--at", "0.5", "--view", view, "--size", "320x200", "--out"])
+            .arg(out)
+            .output()
+            .expect("runs dtras")
+    };
+    let ok = run("rig", &out);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let img = image::open(&out).expect("a PNG").to_rgba8();
+    assert_eq!(img.dimensions(), (320, 200));
+
+    let app = run("app", &dir.path().join("app.png"));
+    assert!(!app.status.success());
+    let msg = String::from_utf8_lossy(&app.stderr);
+    assert!(msg.contains("not wired"), "{msg}");
+    assert!(!dir.path().join("app.png").exists());
+}
