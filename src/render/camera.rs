@@ -56,10 +56,10 @@ impl OrbitCamera {
     /// The fuzzy surface box ([−0.5, 0.5]² × [0, 0.6]) seen from the thesis's viewpoint.
     pub fn surface_default() -> Self {
         Self::new(
-            [0.0, 0.0, 0.20],
+            [0.0, 0.0, 0.10],
             (-125f32).to_radians(),
             30f32.to_radians(),
-            2.0,
+            2.45,
         )
     }
 

@@ -482,7 +482,7 @@ fn surface_3d(
     // Narrow panels (two side by side) step back so the whole box and its labels fit.
     let aspect = rect.width() / rect.height().max(1.0);
     let mut cam = *cam;
-    cam.distance_m *= (1.4 / aspect).max(1.0);
+    cam.distance_m *= (1.15 / aspect).max(1.0);
     let cam = &cam;
     let mut frame = SceneFrame::new(id, rect, cam, top, bottom);
     frame.push(Pipeline::Surface, &surface_vertices(s, positive));
