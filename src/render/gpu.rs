@@ -127,11 +127,21 @@ impl SceneFrame {
 
 /// Register the renderer's GPU resources once (e.g. in `App::new` from
 /// `cc.wgpu_render_state`). Without it the views paint a notice instead of the 3D scene.
+/// Assumes egui's own pass is not multisampled (eframe's default `multisampling: 0`); use
+/// [`register_with_egui_msaa`] otherwise.
 pub fn register(render_state: &RenderState) {
+    register_with_egui_msaa(render_state, 1);
+}
+
+/// [`register`] for an egui render pass with `egui_msaa_samples` samples per pixel (eframe's
+/// `NativeOptions::multisampling`; 0 and 1 both mean none). The 3D scene has its own MSAA
+/// either way; this only matches the blit pipeline to egui's pass.
+pub fn register_with_egui_msaa(render_state: &RenderState, egui_msaa_samples: u16) {
     let res = SceneResources::new(
         &render_state.device,
         &render_state.adapter,
         render_state.target_format,
+        u32::from(egui_msaa_samples.max(1)),
     );
     render_state.renderer.write().callback_resources.insert(res);
 }
@@ -160,7 +170,12 @@ struct SceneResources {
 }
 
 impl SceneResources {
-    fn new(device: &wgpu::Device, adapter: &wgpu::Adapter, target: wgpu::TextureFormat) -> Self {
+    fn new(
+        device: &wgpu::Device,
+        adapter: &wgpu::Adapter,
+        target: wgpu::TextureFormat,
+        egui_samples: u32,
+    ) -> Self {
         // 4× MSAA where both formats allow it, otherwise none.
         let ok = |f: wgpu::TextureFormat| {
             adapter
@@ -320,7 +335,10 @@ impl SceneResources {
             },
             primitive: wgpu::PrimitiveState::default(),
             depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
+            multisample: wgpu::MultisampleState {
+                count: egui_samples,
+                ..Default::default()
+            },
             fragment: Some(wgpu::FragmentState {
                 module: &blit,
                 entry_point: Some(if target.is_srgb() {

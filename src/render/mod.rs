@@ -25,10 +25,10 @@ pub mod rig_view;
 pub mod surface;
 
 pub use camera::OrbitCamera;
-pub use gpu::register;
+pub use gpu::{register, register_with_egui_msaa};
 pub use offscreen::OffscreenRenderer;
 pub use pose::{RigPose, RigTrail};
-pub use rig_view::{rig_view_ui, RigViewOptions, RigViewState};
+pub use rig_view::{rig_view_options_ui, rig_view_ui, RigViewOptions, RigViewState};
 pub use surface::{
     surface_view_ui, FuzzySurface, OperatingPoint, SurfaceMode, SurfaceMotor, SurfaceViewState,
 };

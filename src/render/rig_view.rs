@@ -211,3 +211,23 @@ fn overlay(
         }
     }
 }
+
+/// A row of toggles for the rig view (ghost, trail, thrust, pitch stops, floor) with
+/// "reset camera" and "clear trail" buttons, for the panel that hosts the view.
+pub fn rig_view_options_ui(ui: &mut egui::Ui, state: &mut RigViewState) {
+    ui.horizontal_wrapped(|ui| {
+        let o = &mut state.options;
+        ui.checkbox(&mut o.show_ghost, "reference ghost");
+        ui.checkbox(&mut o.show_trail, "tip trail");
+        ui.checkbox(&mut o.show_thrust, "thrust arrows");
+        ui.checkbox(&mut o.show_pitch_stops, "pitch stops");
+        ui.checkbox(&mut o.show_floor, "floor");
+        ui.checkbox(&mut state.show_overlay, "labels");
+        if ui.button("reset camera").clicked() {
+            state.camera.reset();
+        }
+        if ui.button("clear trail").clicked() {
+            state.trail.clear();
+        }
+    });
+}
