@@ -16,6 +16,7 @@
 
 pub mod control;
 pub mod estimation;
+pub mod figures;
 pub mod hardware;
 pub mod link;
 pub mod metrics;
@@ -30,3 +31,6 @@ pub mod sim;
 pub mod trajectory;
 pub mod um7;
 pub mod units;
+
+#[cfg(feature = "app")]
+pub mod app;

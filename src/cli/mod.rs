@@ -1,12 +1,16 @@
 //! clap definitions, one file per subcommand: parse, call the library, print.
 
+mod compare;
 #[cfg(feature = "hardware")]
 mod emulate;
+mod fuzzy;
 mod identify;
 mod params;
+mod replay;
 #[cfg(feature = "app")]
 mod screenshot;
 mod sim;
+mod sweep;
 mod um7;
 
 use clap::{Parser, Subcommand};
@@ -16,8 +20,9 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "dtras", version, about, long_about = None)]
 pub struct Cli {
+    /// Without a subcommand the desktop app opens (feature `app`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -33,23 +38,60 @@ enum Command {
     Emulate(emulate::EmulateArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
+    /// Re-run an estimator over a recorded telemetry log.
+    Replay(replay::ReplayArgs),
+    /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
+    Fuzzy(fuzzy::FuzzyArgs),
+    /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
+    Compare(compare::CompareArgs),
+    /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
+    Sweep(sweep::SweepArgs),
     /// Run a scenario to a time and render one view off-screen to a PNG.
     #[cfg(feature = "app")]
     Screenshot(screenshot::ScreenshotArgs),
+    /// Open DTRAS Studio, the desktop app (the default without a subcommand).
+    App(AppArgs),
+}
+
+/// Arguments of `dtras app`.
+#[derive(clap::Args, Debug, Default)]
+struct AppArgs {
+    /// Scenario TOML to open (default: the built-in default scenario).
+    #[arg(long)]
+    scenario: Option<std::path::PathBuf>,
+}
+
+#[cfg(feature = "app")]
+fn run_app(a: AppArgs) -> anyhow::Result<()> {
+    dtras::app::run(dtras::app::AppOptions {
+        scenario: a.scenario,
+        ..Default::default()
+    })
+}
+
+#[cfg(not(feature = "app"))]
+fn run_app(_a: AppArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no desktop app (built without the `app` feature)")
 }
 
 /// Entry point: run the chosen subcommand, print errors with their causes.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Sim(a) => sim::run(a),
-        Command::Identify(a) => identify::run(a),
-        Command::Params(a) => params::run(a),
-        Command::Um7(a) => um7::run(a),
+        Some(Command::Sim(a)) => sim::run(a),
+        Some(Command::Identify(a)) => identify::run(a),
+        Some(Command::Params(a)) => params::run(a),
+        Some(Command::Um7(a)) => um7::run(a),
         #[cfg(feature = "hardware")]
-        Command::Emulate(a) => emulate::run(a),
+        Some(Command::Emulate(a)) => emulate::run(a),
+        Some(Command::Replay(a)) => replay::run(a),
+        Some(Command::Fuzzy(a)) => fuzzy::run(a),
+        Some(Command::Compare(a)) => compare::run(a),
+        Some(Command::Sweep(a)) => sweep::run(a),
+        Some(Command::App(a)) => run_app(a),
         #[cfg(feature = "app")]
-        Command::Screenshot(a) => screenshot::run(a),
+        Some(Command::Screenshot(a)) => screenshot::run(a),
+        None => run_app(AppArgs::default()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

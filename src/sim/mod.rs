@@ -12,6 +12,7 @@
 //! threads inside a step, iterate unsorted maps.
 
 pub mod plant;
+pub mod replay;
 pub mod telemetry;
 
 pub use plant::PlantSim;
@@ -26,7 +27,7 @@ use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
 use crate::scenario::Scenario;
 use crate::sensors::ImuSample;
-use crate::trajectory::{Axis, Reference};
+use crate::trajectory::{Axis, Reference, Trajectory};
 
 /// Errors building a simulation.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +38,14 @@ pub enum SimError {
     /// The controller could not be built.
     #[error("controller: {0}")]
     Controller(#[from] ControlError),
+    /// A live command carried an invalid value (nothing was changed).
+    #[error("{field}: {reason}")]
+    InvalidCommand {
+        /// Which setting.
+        field: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// A live change applied between control ticks (from the app or a script).
@@ -72,6 +81,13 @@ pub enum SimCommand {
     EmergencyStop,
     /// Arm again after an emergency stop.
     Arm,
+    /// Replace one axis's reference trajectory (validated; angles in degrees as in files).
+    SetTrajectory {
+        /// Axis.
+        axis: Axis,
+        /// The new trajectory.
+        trajectory: Box<Trajectory>,
+    },
 }
 
 /// The running simulation.
@@ -191,6 +207,23 @@ impl Simulation {
                 self.plant.set_duties(&MotorDuties::zero());
             }
             SimCommand::Arm => self.armed = true,
+            SimCommand::SetTrajectory { axis, trajectory } => {
+                let name = match axis {
+                    Axis::Pitch => "pitch",
+                    Axis::Yaw => "yaw",
+                };
+                trajectory
+                    .validate()
+                    .map_err(|(f, reason)| SimError::InvalidCommand {
+                        field: format!("trajectory.{name}.{f}"),
+                        reason,
+                    })?;
+                let slot = match axis {
+                    Axis::Pitch => &mut self.scenario.file.trajectory.pitch,
+                    Axis::Yaw => &mut self.scenario.file.trajectory.yaw,
+                };
+                *slot = *trajectory;
+            }
         }
         Ok(())
     }
