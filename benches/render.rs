@@ -12,8 +12,6 @@ use dtras::render::{
 };
 use std::time::{Duration, Instant};
 
-const PITCH_RULES: &str = include_str!("../assets/data/table_4_3_fuzzy_rules_pitch.csv");
-
 fn median(mut v: Vec<Duration>) -> Duration {
     v.sort();
     v[v.len() / 2]
@@ -93,14 +91,7 @@ fn main() {
     let m = build_rig_scene(&g, &pose(0), Some(&state.trail), &opts);
     println!("rig mesh: {} triangles", m.triangle_count());
 
-    let surface = match FuzzySurface::rule_table_preview("Pitch FLC", "down", "up", PITCH_RULES, 61)
-    {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("{e}");
-            return;
-        }
-    };
+    let surface = FuzzySurface::thesis_pitch(61);
     let mut st = SurfaceViewState::default();
     let mut times = Vec::new();
     for k in 0..frames + 2 {

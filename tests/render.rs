@@ -11,7 +11,6 @@ use dtras::render::{
 use egui_kittest::wgpu::WgpuTestRenderer;
 use egui_kittest::{Harness, SnapshotError, SnapshotOptions, SnapshotResults};
 
-const PITCH_RULES: &str = include_str!("../assets/data/table_4_3_fuzzy_rules_pitch.csv");
 const SIZE: (f32, f32) = (800.0, 500.0);
 
 /// A harness on our own headless render state (with the renderer's resources registered),
@@ -52,8 +51,7 @@ fn pitched_pose(theta_deg: f64) -> (RigPose, RigViewState) {
 }
 
 fn pitch_surface() -> FuzzySurface {
-    FuzzySurface::rule_table_preview("Pitch FLC", "down motor", "up motor", PITCH_RULES, 61)
-        .expect("Table 4.3 parses")
+    FuzzySurface::thesis_pitch(61)
 }
 
 #[test]

@@ -12,11 +12,6 @@ use dtras::scenario::Scenario;
 use dtras::sim::Simulation;
 use std::path::PathBuf;
 
-/// Pitch rule table (thesis Table 4.3).
-const PITCH_RULES: &str = include_str!("../../assets/data/table_4_3_fuzzy_rules_pitch.csv");
-/// Yaw rule table (thesis Table 4.4).
-const YAW_RULES: &str = include_str!("../../assets/data/table_4_4_fuzzy_rules_yaw.csv");
-
 /// Which view to render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum View {
@@ -127,25 +122,19 @@ pub fn run(a: ScreenshotArgs) -> anyhow::Result<()> {
             })?
         }
         _ => {
-            let (title, pos, neg, csv, e, edot) = match a.axis {
+            // The thesis rule tables through the controller's own inference.
+            let (surface, e, edot) = match a.axis {
                 FuzzyAxis::Pitch => (
-                    "Pitch FLC",
-                    "down motor",
-                    "up motor",
-                    PITCH_RULES,
+                    FuzzySurface::thesis_pitch(61),
                     rec.reference.theta_rad - rec.truth.theta_rad,
                     rec.reference.theta_rate_rad_s - rec.truth.theta_rate_rad_s,
                 ),
                 FuzzyAxis::Yaw => (
-                    "Yaw FLC",
-                    "left motor",
-                    "right motor",
-                    YAW_RULES,
+                    FuzzySurface::thesis_yaw(61),
                     rec.reference.psi_rad - rec.truth.psi_rad,
                     rec.reference.psi_rate_rad_s - rec.truth.psi_rate_rad_s,
                 ),
             };
-            let surface = FuzzySurface::rule_table_preview(title, pos, neg, csv, 61)?;
             let op = OperatingPoint {
                 e_deg: e.to_degrees(),
                 edot_deg_s: edot.to_degrees(),

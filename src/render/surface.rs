@@ -2,16 +2,16 @@
 //! both motors of an axis, as a lit 3D surface coloured by height with labelled axes or as a
 //! 2-D heat map, with the live operating point on it.
 //!
-//! The surface is plain grid data ([`FuzzySurface`]), filled by any `Fn(e, ė) -> (DC+, DC−)`,
-//! so the controller's own inference plugs in (`control::fuzzy::infer_pair`). Until that lands
-//! on the main branch, [`FuzzySurface::rule_table_preview`] reads a rule-table CSV with a
-//! bilinear stand-in. Must not: own the rule-table editor (an app panel) or run inference
-//! itself beyond that stand-in.
+//! The surface is plain grid data ([`FuzzySurface`]), filled by any `Fn(e, ė) -> (DC+, DC−)`;
+//! [`FuzzySurface::from_rule_table`] fills it with the controller's own Mamdani inference
+//! (`control::fuzzy::infer_pair`), so an edited rule table shows at once.
+//! Must not: own the rule-table editor (an app panel) or implement inference itself.
 
 use super::camera::OrbitCamera;
 use super::gpu::{Pipeline, SceneFrame};
 use super::mesh::{Mesh, Vertex};
 use super::RenderError;
+use crate::control::fuzzy::{infer_pair, RuleTable};
 use nalgebra::Vector3;
 
 /// Output DC of both FLCs of one axis on a rectangular (e, ė) grid.
@@ -88,17 +88,6 @@ impl Default for SurfaceViewState {
     }
 }
 
-/// Output set centres QT, VS, S, M, F, VF [DC] (SPEC §6).
-const OUTPUT_CENTRES: [(&str, f64); 6] = [
-    ("QT", 0.0),
-    ("VS", 20.0),
-    ("S", 40.0),
-    ("M", 60.0),
-    ("F", 80.0),
-    ("VF", 100.0),
-];
-/// Input set names in universe order (SPEC §6).
-const INPUT_SETS: [&str; 9] = ["VNL", "NL", "NM", "NS", "ZE", "PS", "PM", "PL", "VPL"];
 /// World size of the plot box: e and ė span [−½, ½], DC 100 is this high.
 const BOX_HEIGHT: f32 = 0.5;
 
@@ -147,40 +136,47 @@ impl FuzzySurface {
         }
     }
 
-    /// Stand-in surface from a 9×9 rule-table CSV (`e\edot,VNL,…` header, one row per e set,
-    /// as `assets/data/table_4_3_fuzzy_rules_pitch.csv`): each rule's output set centre placed
-    /// at its (e, ė) set centres and interpolated bilinearly, (−e, −ė) for the negative motor
-    /// (SPEC §6). Replace by `control::fuzzy::infer_pair` once that lands.
-    pub fn rule_table_preview(
+    /// Both FLCs of an axis from a rule table, by the controller's own inference
+    /// (`control::fuzzy::infer_pair`: down/left motor at (e, ė), up/right at (−e, −ė)), on an
+    /// n×n grid over [−90, 90]², DC before the output gain (thesis Fig. 4.11/4.12).
+    pub fn from_rule_table(
         title: &str,
         positive_motor: &str,
         negative_motor: &str,
-        csv: &str,
+        table: &RuleTable,
         n: usize,
-    ) -> Result<Self, RenderError> {
-        let table = parse_rule_table(csv)?;
-        let f = |e: f64, d: f64| {
-            let s = |x: f64| {
-                let s = (x.clamp(-90.0, 90.0) + 90.0) / 22.5;
-                let i = (s.floor().max(0.0) as usize).min(7);
-                (i, s - i as f64)
-            };
-            let ((i, fe), (j, fd)) = (s(e), s(d));
-            let v = |a: usize, b: usize| table[a][b];
-            v(i, j) * (1.0 - fe) * (1.0 - fd)
-                + v(i + 1, j) * fe * (1.0 - fd)
-                + v(i, j + 1) * (1.0 - fe) * fd
-                + v(i + 1, j + 1) * fe * fd
-        };
+    ) -> Self {
         let grid = Self::uniform_grid(n);
-        Ok(Self::from_fn(
+        Self::from_fn(
             title,
             positive_motor,
             negative_motor,
             grid.clone(),
             grid,
-            |e, d| (f(e, d), f(-e, -d)),
-        ))
+            |e, d| infer_pair(table, e, d),
+        )
+    }
+
+    /// The pitch FLCs of thesis Table 4.3 (down / up motor) on an n×n grid.
+    pub fn thesis_pitch(n: usize) -> Self {
+        Self::from_rule_table(
+            "Pitch FLC",
+            "down motor",
+            "up motor",
+            &RuleTable::thesis_pitch(),
+            n,
+        )
+    }
+
+    /// The yaw FLCs of thesis Table 4.4 (left / right motor) on an n×n grid.
+    pub fn thesis_yaw(n: usize) -> Self {
+        Self::from_rule_table(
+            "Yaw FLC",
+            "left motor",
+            "right motor",
+            &RuleTable::thesis_yaw(),
+            n,
+        )
     }
 
     /// Check the grid: at least 2×2, increasing, finite, value counts matching.
@@ -238,43 +234,6 @@ impl FuzzySurface {
                 + at(i + 1, j + 1) * fe * fd,
         )
     }
-}
-
-fn parse_rule_table(csv: &str) -> Result<[[f64; 9]; 9], RenderError> {
-    let bad = |line: usize, reason: String| RenderError::Surface {
-        reason: format!("rule table line {line}: {reason}"),
-    };
-    let mut out = [[0.0; 9]; 9];
-    let mut rows = csv
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let _header = rows.next().ok_or_else(|| bad(1, "empty file".into()))?;
-    let mut count = 0;
-    for (k, (ln, line)) in rows.enumerate() {
-        if k >= 9 {
-            return Err(bad(ln + 1, "more than nine rows".into()));
-        }
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() != 10 || cells[0] != INPUT_SETS[k] {
-            return Err(bad(
-                ln + 1,
-                format!("expected `{}` and nine cells", INPUT_SETS[k]),
-            ));
-        }
-        for (j, c) in cells[1..].iter().enumerate() {
-            out[k][j] = OUTPUT_CENTRES
-                .iter()
-                .find(|(n, _)| n == c)
-                .map(|(_, v)| *v)
-                .ok_or_else(|| bad(ln + 1, format!("unknown output set `{c}`")))?;
-        }
-        count += 1;
-    }
-    if count != 9 {
-        return Err(bad(count + 1, format!("{count} rows, expected nine")));
-    }
-    Ok(out)
 }
 
 /// Polynomial fit of matplotlib's viridis, t in [0, 1] → sRGB (same fit as `surface.wgsl`).
@@ -791,24 +750,27 @@ fn color_bar(ui: &egui::Ui, rect: egui::Rect) {
 mod tests {
     use super::*;
 
-    const PITCH: &str = include_str!("../../assets/data/table_4_3_fuzzy_rules_pitch.csv");
-
     #[test]
-    fn preview_hits_rule_centres_and_mirrors_the_negative_motor() {
-        let s =
-            FuzzySurface::rule_table_preview("Pitch FLC", "down", "up", PITCH, 9).expect("table");
+    fn thesis_pitch_surface_is_the_controllers_inference_and_mirrors_the_up_motor() {
+        let s = FuzzySurface::thesis_pitch(9);
         s.validate().expect("valid");
-        // Row VPL, column VNL is VF (100); the up motor reads (−e, −ė) = row VNL, column VPL: QT.
-        assert_eq!(s.value_at(true, 90.0, -90.0), Some(100.0));
-        assert_eq!(s.value_at(false, -90.0, 90.0), Some(100.0));
-        assert_eq!(s.value_at(true, 0.0, 0.0), Some(0.0));
+        // ZE/ZE fires QT alone: the centroid is 20/3 on both motors (SPEC §6).
+        let ze = s.value_at(true, 0.0, 0.0).expect("on the grid");
+        assert!((ze - 20.0 / 3.0).abs() < 1e-9, "{ze}");
+        // The up motor reads (−e, −ė).
+        let (p, n) = (
+            s.value_at(true, 45.0, -22.5),
+            s.value_at(false, -45.0, 22.5),
+        );
+        assert_eq!(p, n);
     }
 
     #[test]
-    fn malformed_rule_table_is_an_error_naming_the_line() {
-        let bad = PITCH.replace("PL,VF,F,M,S,S,VS,S,M,M", "PL,VF,F,M,S,S,XX,S,M,M");
-        let e = FuzzySurface::rule_table_preview("P", "d", "u", &bad, 9).unwrap_err();
-        assert!(format!("{e}").contains("line 9"), "{e}");
+    fn malformed_grid_is_an_error_not_a_panic() {
+        let mut s = FuzzySurface::thesis_yaw(5);
+        s.positive_dc.pop();
+        assert!(s.validate().is_err());
+        assert_eq!(s.value_at(true, 0.0, 0.0), None);
     }
 
     #[test]
