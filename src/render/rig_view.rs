@@ -120,14 +120,14 @@ fn overlay(
     let pad = 8.0;
     let mut head = format!(
         "θ {:+.1}°   ψ {:+.1}°",
-        pose.theta_rad.to_degrees(),
-        pose.psi_rad.to_degrees()
+        pose.theta_rad.to_degrees() + 0.0,
+        pose.psi_rad.to_degrees() + 0.0
     );
     if let Some((tr, pr)) = pose.reference_rad {
         head.push_str(&format!(
             "   ref θ {:+.1}°  ψ {:+.1}°",
-            tr.to_degrees(),
-            pr.to_degrees()
+            tr.to_degrees() + 0.0,
+            pr.to_degrees() + 0.0
         ));
     }
     head.push_str(&format!("   t {:.2} s", pose.t_s));

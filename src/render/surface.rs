@@ -538,7 +538,8 @@ fn surface_3d(
             egui::Align2::LEFT_BOTTOM,
             format!(
                 "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
-                o.e_deg, o.edot_deg_s
+                o.e_deg + 0.0,
+                o.edot_deg_s + 0.0
             ),
             small.clone(),
             text,
@@ -687,7 +688,8 @@ fn heat_map(
                 egui::Align2::LEFT_BOTTOM,
                 format!(
                     "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
-                    o.e_deg, o.edot_deg_s
+                    o.e_deg + 0.0,
+                    o.edot_deg_s + 0.0
                 ),
                 small.clone(),
                 text,
