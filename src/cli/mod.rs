@@ -7,6 +7,8 @@ mod fuzzy;
 mod identify;
 mod params;
 mod replay;
+#[cfg(feature = "app")]
+mod screenshot;
 mod sim;
 mod sweep;
 mod um7;
@@ -44,6 +46,9 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Run a scenario to a time and render one view off-screen to a PNG.
+    #[cfg(feature = "app")]
+    Screenshot(screenshot::ScreenshotArgs),
     /// Open DTRAS Studio, the desktop app (the default without a subcommand).
     App(AppArgs),
 }
@@ -84,6 +89,8 @@ pub fn main() -> ExitCode {
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::App(a)) => run_app(a),
+        #[cfg(feature = "app")]
+        Some(Command::Screenshot(a)) => screenshot::run(a),
         None => run_app(AppArgs::default()),
     };
     match result {
