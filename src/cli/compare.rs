@@ -203,13 +203,34 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     let dir = asset_dir(&a.scenarios, "scenarios");
     let data = asset_dir(&a.data, "data");
     let ests = estimators(&a.estimator)?;
-    if a.noise_sweep {
-        return noise_sweep(&dir, &data, &ests, a.format);
+    let text = if a.noise_sweep {
+        noise_sweep(&dir, &data, &ests, a.format)?
+    } else {
+        table_5_1(&dir, &data, &ests, a.format)?
+    };
+    print!("{text}");
+    Ok(())
+}
+
+/// Write Tables 5.1 (KF and EKF) and 5.2 as CSV and Markdown into `out` (`dtras figures`).
+pub fn write_tables(out: &Path) -> anyhow::Result<()> {
+    let dir = asset_dir(&None, "scenarios");
+    let data = asset_dir(&None, "data");
+    let both = [EstimatorKind::Kf, EstimatorKind::Ekf];
+    for (name, f) in [("csv", Format::Csv), ("md", Format::Table)] {
+        std::fs::write(out.join(format!("table_5_1_step_metrics.{name}")), table_5_1(&dir, &data, &both, f)?)?;
+        std::fs::write(out.join(format!("table_5_2_ise_vs_r.{name}")), noise_sweep(&dir, &data, &[EstimatorKind::Ekf], f)?)?;
     }
+    Ok(())
+}
+
+fn table_5_1(dir: &Path, data: &Path, ests: &[EstimatorKind], format: Format) -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    let mut out = String::new();
     let mut xs = Vec::new();
     for axis in [Axis::Pitch, Axis::Yaw] {
         for c in CONTROLLERS {
-            for e in &ests {
+            for e in ests {
                 xs.push(Experiment {
                     controller: c,
                     estimator: *e,
@@ -219,14 +240,14 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let outs = run_all(&dir, &xs)?;
+    let outs = run_all(dir, &xs)?;
     let thesis = read_thesis(&data.join("table_5_1_step_metrics.csv"), 3)?;
-    match a.format {
+    match format {
         Format::Csv => {
-            println!("axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg");
+            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg");
             for (x, o) in xs.iter().zip(&outs) {
                 let s = o.step;
-                println!(
+                let _ = writeln!(out, 
                     "{},{},{},{},{},{},{}",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -239,8 +260,8 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             }
         }
         Format::Table => {
-            println!("| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
-            println!("|---|---|---|---|---|---|---|");
+            let _ = writeln!(out, "| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
+            let _ = writeln!(out, "|---|---|---|---|---|---|---|");
             for (x, o) in xs.iter().zip(&outs) {
                 let s = o.step;
                 // The thesis has KF and EKF rows only (no LQR): other estimators are shown
@@ -255,7 +276,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
                         .cloned()
                         .unwrap_or_else(|| "—".into())
                 };
-                println!(
+                let _ = writeln!(out, 
                     "| {} | {} | {} | {} / {} | {} / {} | {} / {} | {} / {} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -274,7 +295,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             }
         }
     }
-    Ok(())
+    Ok(out)
 }
 
 fn noise_sweep(
@@ -282,7 +303,9 @@ fn noise_sweep(
     data: &Path,
     ests: &[EstimatorKind],
     format: Format,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    let mut out = String::new();
     // Table 5.2 has one estimator (the thesis's EKF): with `both`, use the EKF.
     let est = if ests.len() > 1 {
         EstimatorKind::Ekf
@@ -306,9 +329,9 @@ fn noise_sweep(
     let thesis = read_thesis(&data.join("table_5_2_ise_vs_r.csv"), 3)?;
     match format {
         Format::Csv => {
-            println!("axis,controller,r,ise");
+            let _ = writeln!(out, "axis,controller,r,ise");
             for (x, o) in xs.iter().zip(&outs) {
-                println!(
+                let _ = writeln!(out, 
                     "{},{},{},{:.5}",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -318,17 +341,17 @@ fn noise_sweep(
             }
         }
         Format::Table => {
-            println!(
+            let _ = writeln!(out, 
                 "| axis | controller | R | ISE rad²·s, whole run (ours, estimator {}) | ISE (thesis) | ISE from 5 s after the step (ours) |",
                 est.as_str()
             );
-            println!("|---|---|---|---|---|---|");
+            let _ = writeln!(out, "|---|---|---|---|---|---|");
             for (x, o) in xs.iter().zip(&outs) {
                 let r = format!("{}", x.r);
                 let th = thesis_row(&thesis, &[axis_name(x.axis), x.controller.as_str(), &r])
                     .and_then(|v| v.first().cloned())
                     .unwrap_or_else(|| "—".into());
-                println!(
+                let _ = writeln!(out, 
                     "| {} | {} | {} | {:.5} | {} | {:.3e} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -340,5 +363,5 @@ fn noise_sweep(
             }
         }
     }
-    Ok(())
+    Ok(out)
 }

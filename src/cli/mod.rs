@@ -3,6 +3,8 @@
 mod compare;
 #[cfg(feature = "hardware")]
 mod emulate;
+#[cfg(feature = "app")]
+mod figures;
 mod fuzzy;
 mod identify;
 mod params;
@@ -40,6 +42,9 @@ enum Command {
     Um7(um7::Um7Args),
     /// Re-run an estimator over a recorded telemetry log.
     Replay(replay::ReplayArgs),
+    /// Regenerate the thesis figures (SPEC §9) as PNGs plus Tables 5.1/5.2 (CSV, Markdown).
+    #[cfg(feature = "app")]
+    Figures(figures::FiguresArgs),
     /// Fuzzy controller surfaces and single evaluations (thesis Fig. 4.11/4.12).
     Fuzzy(fuzzy::FuzzyArgs),
     /// Thesis Table 5.1 / 5.2 experiments for every controller, beside the thesis's numbers.
@@ -86,6 +91,8 @@ pub fn main() -> ExitCode {
         Some(Command::Emulate(a)) => emulate::run(a),
         Some(Command::Replay(a)) => replay::run(a),
         Some(Command::Fuzzy(a)) => fuzzy::run(a),
+        #[cfg(feature = "app")]
+        Some(Command::Figures(a)) => figures::run(a),
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::App(a)) => run_app(a),
