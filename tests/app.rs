@@ -57,34 +57,35 @@ fn changing_a_gain_in_the_panel_changes_the_running_controller() {
     let mut h = harness(None);
     h.run_steps(2);
     advance(&mut h, 0.2);
-    type_into(&mut h, "open_loop.duties_pct.down", "60");
+    let gains = |h: &Harness<'static, DtrasApp>| {
+        let sim = h
+            .state()
+            .session()
+            .handle
+            .simulation()
+            .expect("manual clock");
+        assert_eq!(sim.controller_name(), "cfsf");
+        sim.scenario().file.controller.cfsf.clone()
+    };
+    assert_eq!(gains(&h).pitch_down.k_p_per_s, 4.0);
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
     advance(&mut h, 0.2);
-    let sim = h
-        .state()
-        .session()
-        .handle
-        .simulation()
-        .expect("manual clock");
     assert_eq!(
-        sim.scenario().file.controller.open_loop.duties_pct.down,
-        60.0
+        gains(&h).pitch_down.k_p_per_s,
+        5.5,
+        "the running controller got the new gain"
     );
-    let store = h.state().session().handle.store().lock().expect("store");
-    let last = store.records.last().expect("records");
-    assert_eq!(
-        last.duties.down, 60.0,
-        "the running controller applies the new duty"
-    );
+    assert_eq!(gains(&h).pitch_up.k_p_per_s, 2.5, "nothing else changed");
 }
 
 #[test]
 fn a_non_finite_gain_is_refused_with_an_inline_message() {
     let mut h = harness(None);
     h.run_steps(2);
-    type_into(&mut h, "open_loop.duties_pct.down", "inf");
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "inf");
     assert!(h.query_by_label("must be a finite number").is_some());
-    type_into(&mut h, "open_loop.duties_pct.up", "150");
-    assert!(h.query_by_label("must be in [0, 100] %").is_some());
+    type_into(&mut h, "duty_ceiling_pct", "150");
+    assert!(h.query_by_label("must be in [50, 100] %").is_some());
     advance(&mut h, 0.1);
     let sim = h
         .state()
@@ -93,10 +94,10 @@ fn a_non_finite_gain_is_refused_with_an_inline_message() {
         .simulation()
         .expect("manual clock");
     assert_eq!(
-        sim.scenario().file.controller.open_loop.duties_pct.down,
-        50.0
+        sim.scenario().file.controller.cfsf.pitch_down.k_p_per_s,
+        4.0
     );
-    assert_eq!(sim.scenario().file.controller.open_loop.duties_pct.up, 51.5);
+    assert_eq!(sim.scenario().file.controller.duty_ceiling_pct, 74.0);
 }
 
 #[test]
@@ -346,13 +347,33 @@ fn a_saved_scenario_loads_back_with_the_live_edits() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut h = harness(None);
     h.run_steps(2);
-    type_into(&mut h, "open_loop.duties_pct.down", "55");
+    type_into(&mut h, "cfsf.yaw.k_v_per_s", "17");
     let out = dir.path().join("saved.toml");
     h.state_mut()
         .session_mut()
         .save_scenario(&out)
         .expect("save");
     let back = dtras::scenario::Scenario::load(&out).expect("the saved file loads");
-    assert_eq!(back.file.controller.open_loop.duties_pct.down, 55.0);
+    assert_eq!(back.file.controller.cfsf.yaw.k_v_per_s, 17.0);
     assert_eq!(back.params, h.state().session().scenario.params);
+}
+
+#[test]
+fn a_covariance_entry_typed_in_the_estimator_panel_reaches_the_running_filter() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Estimator").click();
+    h.run_steps(2);
+    type_into(&mut h, "ekf.r_diag_deg2[0]", "0.25");
+    advance(&mut h, 0.1);
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(sim.estimator_name(), "ekf");
+    assert_eq!(sim.scenario().file.estimator.ekf.r_diag_deg2[0], 0.25);
+    type_into(&mut h, "ekf.r_diag_deg2[1]", "-1");
+    assert!(h.query_by_label_contains("must be in [").is_some());
 }

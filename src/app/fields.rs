@@ -12,30 +12,50 @@ use std::ops::RangeInclusive;
 /// Colour of inline error messages.
 pub const ERROR_COLOR: Color32 = Color32::from_rgb(0xff, 0x6b, 0x6b);
 
-/// Unit shown and range allowed for a setting, from its name's suffix.
-pub fn unit_and_range(key: &str) -> (&'static str, RangeInclusive<f64>) {
-    const TABLE: &[(&str, &str, f64, f64)] = &[
-        ("_pct", "%", 0.0, 100.0),
-        ("_dps2", "°/s²", -1.0e5, 1.0e5),
-        ("_dps", "°/s", -1.0e4, 1.0e4),
-        ("_deg2", "°²", 0.0, 1.0e6),
-        ("_deg", "°", -360.0, 360.0),
-        ("_hz", "Hz", 0.0, 1.0e5),
-        ("_rad_s", "rad/s", -1.0e4, 1.0e4),
-        ("_rad", "rad", -10.0, 10.0),
-        ("_nm", "N·m", -100.0, 100.0),
-        ("_n", "N", -100.0, 100.0),
-        ("_ms", "ms", 0.0, 1.0e6),
-        ("_s", "s", 0.0, 1.0e6),
-        ("_m", "m", 0.0, 100.0),
-        ("_kg", "kg", 0.0, 100.0),
-    ];
-    for (suffix, unit, lo, hi) in TABLE {
-        if key.ends_with(suffix) {
-            return (unit, *lo..=*hi);
+const UNIT_TABLE: &[(&str, &str, f64, f64)] = &[
+    ("_pct", "%", 0.0, 100.0),
+    ("_dps2", "°/s²", -1.0e5, 1.0e5),
+    ("_dps", "°/s", -1.0e4, 1.0e4),
+    ("_deg2", "°²", 0.0, 1.0e6),
+    ("_deg", "°", -360.0, 360.0),
+    ("_hz", "Hz", 0.0, 1.0e5),
+    ("_rad_s", "rad/s", -1.0e4, 1.0e4),
+    ("_rad", "rad", -10.0, 10.0),
+    ("_nm", "N·m", -100.0, 100.0),
+    ("_n", "N", -100.0, 100.0),
+    ("_ms", "ms", 0.0, 1.0e6),
+    ("_s", "s", 0.0, 1.0e6),
+    ("_m", "m", 0.0, 100.0),
+    ("_kg", "kg", 0.0, 100.0),
+];
+
+fn suffix_unit(key: &str) -> Option<(&'static str, f64, f64)> {
+    UNIT_TABLE
+        .iter()
+        .find(|(suffix, ..)| key.ends_with(suffix))
+        .map(|(_, unit, lo, hi)| (*unit, *lo, *hi))
+}
+
+/// Unit shown and range allowed for a setting, from its name's suffix. A gain named
+/// `<quantity>_per_<quantity>` (`k_a_pct_per_dps2`, `k_p_per_s`) gets the quotient unit
+/// (`%/(°/s²)`, `1/s`) and a symmetric range.
+pub fn unit_and_range(key: &str) -> (String, RangeInclusive<f64>) {
+    if let Some(i) = key.rfind("_per_") {
+        let (num, den) = (&key[..i], &key[i + 4..]);
+        if let Some((den_unit, ..)) = suffix_unit(den) {
+            let num_unit = suffix_unit(num).map_or("1", |(u, ..)| u);
+            let den_unit = if den_unit.contains('/') {
+                format!("({den_unit})")
+            } else {
+                den_unit.to_string()
+            };
+            return (format!("{num_unit}/{den_unit}"), -1.0e4..=1.0e4);
         }
     }
-    ("", -1.0e6..=1.0e6)
+    match suffix_unit(key) {
+        Some((unit, lo, hi)) => (unit.to_string(), lo..=hi),
+        None => (String::new(), -1.0e6..=1.0e6),
+    }
 }
 
 fn fmt_bound(v: f64) -> String {
@@ -128,12 +148,17 @@ pub fn log_number_ui(
     let (lo, hi) = (range.start().max(f64::MIN_POSITIVE), *range.end());
     let refused: RefCell<Option<String>> = RefCell::new(None);
     let mut exponent = value.clamp(lo, hi).log10();
+    // A typed value is kept exactly (10^log10(v) can differ from v in the last bit).
+    let accepted: std::cell::Cell<Option<f64>> = std::cell::Cell::new(None);
     let parser = |text: &str| -> Option<f64> {
         let reason = match text.trim().parse::<f64>() {
             Err(_) => format!("`{}` is not a number", text.trim()),
             Ok(v) if !v.is_finite() => "must be a finite number".to_string(),
             Ok(v) if v < lo || v > hi => format!("must be in [{lo:e}, {hi:e}]"),
-            Ok(v) => return Some(v.log10()),
+            Ok(v) => {
+                accepted.set(Some(v));
+                return Some(v.log10());
+            }
         };
         *refused.borrow_mut() = Some(reason);
         None
@@ -148,7 +173,7 @@ pub fn log_number_ui(
     name_widget(ui, &response, name);
     let changed = response.changed();
     if changed {
-        *value = 10f64.powf(exponent);
+        *value = accepted.get().unwrap_or_else(|| 10f64.powf(exponent));
     }
     let new_refusal = refused.into_inner();
     let message = ui.data_mut(|d| {
@@ -219,6 +244,7 @@ fn fields_ui(
                 let full = join(path, key);
                 let unit_key = unit_key(key, parent_key);
                 let (unit, _) = unit_and_range(unit_key);
+                let unit = unit.as_str();
                 let label = if unit.is_empty() {
                     key.clone()
                 } else {
@@ -277,6 +303,7 @@ fn leaf_ui(ui: &mut egui::Ui, full: &str, key: &str, v: &mut serde_json::Value, 
             }
             let mut x = n.as_f64().unwrap_or(0.0);
             let (unit, range) = unit_and_range(key);
+            let unit = unit.as_str();
             let changed = if log {
                 log_number_ui(ui, full, &mut x, 1.0e-12..=1.0e6)
             } else {
@@ -318,5 +345,21 @@ fn leaf_ui(ui: &mut egui::Ui, full: &str, key: &str, v: &mut serde_json::Value, 
             false
         }
         serde_json::Value::Object(_) => fields_ui(ui, full, key, v, &|_| log),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_come_from_name_suffixes_and_quotients() {
+        assert_eq!(unit_and_range("duty_ceiling_pct").0, "%");
+        assert_eq!(unit_and_range("k_a_pct_per_dps2").0, "%/(°/s²)");
+        assert_eq!(unit_and_range("k_p_per_s").0, "1/s");
+        assert_eq!(unit_and_range("kp").0, "");
+        assert!(
+            is_covariance_key("q_diag") && is_covariance_key("R") && !is_covariance_key("rate")
+        );
     }
 }

@@ -66,22 +66,46 @@ impl Panel for EstimatorPanel {
         let key = kind.as_str();
         match serde_json::to_value(&current) {
             Ok(mut value) => {
+                let mut changed = false;
                 if let Some(sub) = value.get_mut(key) {
                     ui.label(egui::RichText::new(format!("{key} settings")).strong());
-                    let empty = sub.as_object().is_some_and(|m| m.is_empty());
-                    if empty {
+                    if sub.as_object().is_some_and(|m| m.is_empty()) {
                         ui.weak("no settings");
                     }
-                    if value_fields_ui(ui, key, sub, &is_covariance_key) {
-                        match serde_json::from_value::<EstimatorSection>(value) {
-                            Ok(next) => self.apply(session, next),
-                            Err(e) => self.error = Some(e.to_string()),
-                        }
-                    }
+                    changed |= value_fields_ui(ui, key, sub, &is_covariance_key);
                 } else {
                     ui.weak(format!(
                         "`{key}` has no settings in this build (it arrives with its estimator)."
                     ));
+                }
+                // Settings shared by several kinds (IMU pipeline, acceleration filter, …):
+                // every table of the section that is not named after a kind.
+                let kinds: Vec<&str> = ESTIMATOR_KINDS.iter().map(|k| k.as_str()).collect();
+                let shared: Vec<String> = value
+                    .as_object()
+                    .map(|m| {
+                        m.iter()
+                            .filter(|(k, v)| {
+                                v.is_object() && !kinds.contains(&k.as_str()) && *k != "kind"
+                            })
+                            .map(|(k, _)| k.clone())
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                if kind != EstimatorKind::Truth {
+                    for k in shared {
+                        if let Some(sub) = value.get_mut(&k) {
+                            ui.separator();
+                            ui.label(egui::RichText::new(format!("{k} (shared)")).strong());
+                            changed |= value_fields_ui(ui, &k, sub, &is_covariance_key);
+                        }
+                    }
+                }
+                if changed {
+                    match serde_json::from_value::<EstimatorSection>(value) {
+                        Ok(next) => self.apply(session, next),
+                        Err(e) => self.error = Some(e.to_string()),
+                    }
                 }
             }
             Err(e) => self.error = Some(e.to_string()),
