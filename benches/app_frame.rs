@@ -1,38 +1,32 @@
 //! CPU time of one app frame at 1600×1000 with 60 s of history in every plot (issue 5 target:
-//! ≤ 4 ms). Drives the whole app headless with egui_kittest on a manual clock; a frame is the
-//! egui pass (layout, plots, decimation) plus tessellation, i.e. everything the app costs on
-//! the CPU before the GPU draws. The `_cpu` benches report this thread's CPU time
-//! (`CLOCK_THREAD_CPUTIME_ID`), so other load on the machine does not count; the `_wall` one
-//! is criterion's usual wall clock. Run: `cargo bench --bench app_frame`.
+//! ≤ 4 ms). A frame is the egui pass (layout, every panel, plot decimation, plot items) plus
+//! tessellation of its shapes, i.e. everything the app costs on the CPU before the GPU draws.
+//!
+//! - `app_frame_cpu`: the app run the way eframe runs it (a plain `egui::Context`, AccessKit off
+//!   as it is without a screen reader), this thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`),
+//!   history not changing (paused).
+//! - `app_frame_live_cpu`: the same while 1/60 s of new data arrives before each frame (the
+//!   simulation's own work is the loop thread's in the app and is not counted).
+//! - `app_frame_kittest_cpu`: the live frame under egui_kittest (AccessKit tree built and
+//!   consumed every frame, as the tests run it).
+//!
+//! Run: `cargo bench --bench app_frame`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::app::loop_handle::Clock;
 use dtras::app::{AppOptions, DtrasApp};
-use egui_kittest::Harness;
+use eframe::App as _;
 use std::time::Duration;
 
-fn app_with_history() -> Harness<'static, DtrasApp> {
-    let mut h = Harness::builder()
-        .with_size([1600.0, 1000.0])
-        .build_eframe(|cc| {
-            DtrasApp::new(
-                cc,
-                AppOptions {
-                    scenario: None,
-                    clock: Clock::Manual,
-                    start_paused: false,
-                    persist: false,
-                },
-            )
-            .expect("app starts")
-        });
-    h.run_steps(2);
-    h.state_mut().session_mut().run_for(60.5);
-    h.state_mut().plots_mut().settings.window_s = 60.0;
-    h.run_steps(3);
-    let n = h.state().session().history.records().len();
-    assert!(n >= 12_000, "60 s at 200 Hz in the history, got {n}");
-    h
+const SIZE: [f32; 2] = [1600.0, 1000.0];
+
+fn options() -> AppOptions {
+    AppOptions {
+        scenario: None,
+        clock: Clock::Manual,
+        start_paused: false,
+        persist: false,
+    }
 }
 
 /// CPU time this thread has used.
@@ -47,36 +41,98 @@ fn thread_cpu() -> Duration {
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
-/// One frame: the egui pass and the tessellation of its shapes.
-fn frame(h: &mut Harness<'static, DtrasApp>) {
-    h.step();
-    let shapes = h.output().shapes.clone();
-    let ppp = h.output().pixels_per_point;
-    std::hint::black_box(h.ctx.tessellate(shapes, ppp));
+/// The app on a plain egui context, as eframe drives it.
+struct Plain {
+    ctx: egui::Context,
+    frame: eframe::Frame,
+    app: DtrasApp,
+    time: f64,
+}
+
+impl Plain {
+    fn new() -> Self {
+        let ctx = egui::Context::default();
+        let cc = eframe::CreationContext::_new_kittest(ctx.clone());
+        let app = DtrasApp::new(&cc, options()).expect("app starts");
+        let mut p = Self {
+            ctx,
+            frame: eframe::Frame::_new_kittest(),
+            app,
+            time: 0.0,
+        };
+        p.frame();
+        p.app.session_mut().run_for(60.5);
+        p.app.plots_mut().settings.window_s = 60.0;
+        for _ in 0..3 {
+            p.frame();
+        }
+        let n = p.app.session().history.records().len();
+        assert!(n >= 12_000, "60 s at 200 Hz in the history, got {n}");
+        p
+    }
+
+    fn frame(&mut self) {
+        self.time += 1.0 / 60.0;
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, SIZE.into())),
+            time: Some(self.time),
+            ..Default::default()
+        };
+        let (app, frame) = (&mut self.app, &mut self.frame);
+        let mut out = self.ctx.run_ui(input, |ui| app.ui(ui, frame));
+        // Texture uploads are the renderer's job; nothing renders here.
+        out.textures_delta.clear();
+        std::hint::black_box(self.ctx.tessellate(out.shapes, out.pixels_per_point));
+    }
+}
+
+fn kittest_app() -> egui_kittest::Harness<'static, DtrasApp> {
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(SIZE)
+        .build_eframe(|cc| DtrasApp::new(cc, options()).expect("app starts"));
+    h.run_steps(2);
+    h.state_mut().session_mut().run_for(60.5);
+    h.state_mut().plots_mut().settings.window_s = 60.0;
+    h.run_steps(3);
+    h
+}
+
+fn cpu_of(iters: u64, mut f: impl FnMut()) -> Duration {
+    let start = thread_cpu();
+    for _ in 0..iters {
+        f();
+    }
+    thread_cpu() - start
 }
 
 fn benches(c: &mut Criterion) {
-    let mut h = app_with_history();
+    let mut plain = Plain::new();
     c.bench_function("app_frame_cpu", |b| {
-        b.iter_custom(|iters| {
-            let start = thread_cpu();
-            for _ in 0..iters {
-                frame(&mut h);
-            }
-            thread_cpu() - start
-        })
+        b.iter_custom(|iters| cpu_of(iters, || plain.frame()))
     });
-    c.bench_function("app_frame_wall", |b| b.iter(|| frame(&mut h)));
-    let mut live = app_with_history();
+    let mut live = Plain::new();
     c.bench_function("app_frame_live_cpu", |b| {
         b.iter_custom(|iters| {
             let mut gui = Duration::ZERO;
             for _ in 0..iters {
-                // 1/60 s of simulation (the loop thread's work in the real app; not counted).
-                live.state_mut().session_mut().run_for(1.0 / 60.0);
-                let start = thread_cpu();
-                frame(&mut live);
-                gui += thread_cpu() - start;
+                live.app.session_mut().run_for(1.0 / 60.0);
+                gui += cpu_of(1, || live.frame());
+            }
+            gui
+        })
+    });
+    let mut h = kittest_app();
+    c.bench_function("app_frame_kittest_cpu", |b| {
+        b.iter_custom(|iters| {
+            let mut gui = Duration::ZERO;
+            for _ in 0..iters {
+                h.state_mut().session_mut().run_for(1.0 / 60.0);
+                gui += cpu_of(1, || {
+                    h.step();
+                    let shapes = h.output().shapes.clone();
+                    let ppp = h.output().pixels_per_point;
+                    std::hint::black_box(h.ctx.tessellate(shapes, ppp));
+                });
             }
             gui
         })

@@ -73,9 +73,10 @@ impl History {
 }
 
 /// Min/max decimation: at most two points (the column's minimum and maximum, in time order)
-/// per column of `columns` equal index ranges of the samples (`t`, `v`). Non-finite values
-/// are left out. Short series come back unchanged.
-pub fn decimate_min_max(t: &[f64], v: &[f32], columns: usize, out: &mut Vec<[f64; 2]>) {
+/// per column of `columns` equal index ranges of the samples (`t`, `v`); a column whose
+/// values span no more than `y_eps` (about half a pixel) gives one point, its last sample.
+/// Non-finite values are left out. Short series come back unchanged.
+pub fn decimate_min_max(t: &[f64], v: &[f32], columns: usize, y_eps: f32, out: &mut Vec<[f64; 2]>) {
     out.clear();
     let n = t.len().min(v.len());
     let (t, v) = (&t[..n], &v[..n]);
@@ -92,29 +93,33 @@ pub fn decimate_min_max(t: &[f64], v: &[f32], columns: usize, out: &mut Vec<[f64
     out.reserve(2 * columns + 2);
     let per = n.div_ceil(columns);
     for (tc, vc) in t.chunks(per).zip(v.chunks(per)) {
-        let mut lo: Option<(usize, f32)> = None;
-        let mut hi: Option<(usize, f32)> = None;
+        // Comparisons with NaN are false, so NaN never becomes an extreme.
+        let (mut il, mut ih) = (usize::MAX, usize::MAX);
+        let (mut yl, mut yh) = (f32::INFINITY, f32::NEG_INFINITY);
         for (i, &y) in vc.iter().enumerate() {
-            if !y.is_finite() {
-                continue;
+            if y < yl {
+                yl = y;
+                il = i;
             }
-            if lo.is_none_or(|(_, l)| y < l) {
-                lo = Some((i, y));
-            }
-            if hi.is_none_or(|(_, h)| y > h) {
-                hi = Some((i, y));
+            if y > yh {
+                yh = y;
+                ih = i;
             }
         }
-        if let (Some((il, yl)), Some((ih, yh))) = (lo, hi) {
-            if il == ih {
-                out.push([tc[il], f64::from(yl)]);
-            } else if il < ih {
-                out.push([tc[il], f64::from(yl)]);
-                out.push([tc[ih], f64::from(yh)]);
-            } else {
-                out.push([tc[ih], f64::from(yh)]);
-                out.push([tc[il], f64::from(yl)]);
-            }
+        if il == usize::MAX || !yl.is_finite() || !yh.is_finite() {
+            continue;
+        }
+        if yh - yl <= y_eps {
+            let last = vc.iter().rposition(|y| y.is_finite()).unwrap_or(il);
+            out.push([tc[last], f64::from(vc[last])]);
+        } else if il == ih {
+            out.push([tc[il], f64::from(yl)]);
+        } else if il < ih {
+            out.push([tc[il], f64::from(yl)]);
+            out.push([tc[ih], f64::from(yh)]);
+        } else {
+            out.push([tc[ih], f64::from(yh)]);
+            out.push([tc[il], f64::from(yl)]);
         }
     }
 }
@@ -142,7 +147,7 @@ mod tests {
         let t: Vec<f64> = r.iter().map(|r| r.t_s).collect();
         let v: Vec<f32> = r.iter().map(|r| r.truth.theta_rad as f32).collect();
         let mut out = Vec::new();
-        decimate_min_max(&t, &v, 600, &mut out);
+        decimate_min_max(&t, &v, 600, 0.0, &mut out);
         assert!(out.len() <= 1200);
         let max = out.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
         let min = out.iter().map(|p| p[1]).fold(f64::MAX, f64::min);

@@ -349,6 +349,22 @@ pub struct PlotsPanel {
     /// Set the bounds from `view_end_s` on the next frame (after a scroll-bar or window change).
     pub force_bounds: bool,
     columns: SeriesColumns,
+    /// Data units per pixel of each plot's y axis in the last frame (decimation tolerance).
+    y_per_px: std::collections::BTreeMap<&'static str, f32>,
+    /// Last decimation of each series and what it was computed from (reused while the data,
+    /// the view and the size stay the same, e.g. when paused).
+    decimated: Vec<(DecimationKey, Vec<[f64; 2]>)>,
+}
+
+/// What a decimated series depends on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct DecimationKey {
+    run_id: u64,
+    samples: usize,
+    start: usize,
+    end: usize,
+    columns: usize,
+    y_eps_bits: u32,
 }
 
 impl PlotsPanel {
@@ -390,13 +406,18 @@ impl PlotsPanel {
         // Decimate a little wider than the view so panning is smooth.
         let range = self.columns.window(t0 - window_s * 0.1, t1);
         let cols = &self.columns;
+        let decimated = &mut self.decimated;
         let times = cols.t.get(range.clone()).unwrap_or(&[]);
-        let columns = (w as usize).max(1);
+        // One column per pixel of the data area (the plot less its y axis).
+        let columns = ((w - 60.0).max(60.0) * ui.ctx().pixels_per_point()) as usize;
         let mut series_index = 0;
+        let mut y_per_px_now: Vec<(&'static str, f32)> = Vec::new();
         for row in PLOTS.chunks(2) {
             ui.horizontal(|ui| {
                 for def in row {
                     let first = series_index;
+                    // Half a pixel at last frame's scale; 0 (no merging) before the first.
+                    let y_eps = self.y_per_px.get(def.id).copied().unwrap_or(0.0) * 0.5;
                     series_index += def.series.len();
                     let unit = def.unit;
                     let resp = Plot::new(def.id)
@@ -440,8 +461,24 @@ impl PlotsPanel {
                                     .get(first + k)
                                     .and_then(|c| c.get(range.clone()))
                                     .unwrap_or(&[]);
-                                let mut points = Vec::new();
-                                decimate_min_max(times, values, columns, &mut points);
+                                let key = DecimationKey {
+                                    run_id: cols.run_id,
+                                    samples: cols.t.len(),
+                                    start: range.start,
+                                    end: range.end,
+                                    columns,
+                                    y_eps_bits: y_eps.to_bits(),
+                                };
+                                let slot = first + k;
+                                if decimated.len() <= slot {
+                                    decimated.resize_with(slot + 1, Default::default);
+                                }
+                                let (cached_key, cached) = &mut decimated[slot];
+                                if *cached_key != key || cached.is_empty() {
+                                    decimate_min_max(times, values, columns, y_eps, cached);
+                                    *cached_key = key;
+                                }
+                                let points = cached.clone();
                                 let mut line = Line::new(s.name, points).color(s.color).width(1.5);
                                 if s.dashed {
                                     line = line.style(LineStyle::dashed_loose());
@@ -457,8 +494,18 @@ impl PlotsPanel {
                     }
                     let b = resp.transform.bounds();
                     seen_range.get_or_insert((b.min()[0], b.max()[0]));
+                    let px = resp.transform.frame().height() * ui.ctx().pixels_per_point();
+                    if px > 0.0 {
+                        let per_px = ((b.max()[1] - b.min()[1]) / f64::from(px)) as f32;
+                        y_per_px_now.push((def.id, per_px));
+                    }
                 }
             });
+        }
+        for (id, v) in y_per_px_now {
+            if v.is_finite() && v >= 0.0 {
+                self.y_per_px.insert(id, v);
+            }
         }
         if user_moved && self.settings.follow {
             self.settings.follow = false;
