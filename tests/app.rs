@@ -377,3 +377,31 @@ fn a_covariance_entry_typed_in_the_estimator_panel_reaches_the_running_filter() 
     type_into(&mut h, "ekf.r_diag_deg2[1]", "-1");
     assert!(h.query_by_label_contains("must be in [").is_some());
 }
+
+#[test]
+fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 5.0);
+    h.get_by_label("Metrics").click();
+    h.run_steps(3);
+    // The default scenario steps both axes at t = 1 s: four columns report it.
+    assert_eq!(h.query_all_by_label("1.00").count(), 4);
+    assert_eq!(
+        h.query_all_by_label("20.00").count(),
+        2,
+        "pitch step size 20°, true and estimate"
+    );
+    assert_eq!(
+        h.query_all_by_label("30.00").count(),
+        2,
+        "yaw step size 30°"
+    );
+
+    h.get_by_label("Parameters").click();
+    h.run_steps(2);
+    h.get_by_label("Re-identify").click();
+    h.run_steps(3);
+    assert!(h.query_by_label("Identification report").is_some());
+    assert!(h.query_by_label_contains("identification failed").is_none());
+}
