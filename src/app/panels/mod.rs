@@ -15,7 +15,7 @@ use super::panel::Panel;
 /// Every side-bar panel, in tab order.
 pub fn all() -> Vec<Box<dyn Panel>> {
     vec![
-        Box::new(source::SourcePanel),
+        Box::new(source::SourcePanel::default()),
         Box::new(controller::ControllerPanel::default()),
         Box::new(estimator::EstimatorPanel::default()),
         Box::new(trajectory::TrajectoryPanel::default()),
