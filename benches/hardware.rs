@@ -115,7 +115,7 @@ fn pty_latency() {
 }
 
 /// The hardware loop at 500 Hz against the emulator on a pty for 5 s: period jitter.
-fn loop_jitter() {
+fn loop_jitter(spin_wait: bool) {
     let sc = scenario();
     let (master, slave, _) = dtras::hardware::transport::pty_pair().expect("pty");
     let stop = Arc::new(AtomicBool::new(false));
@@ -124,7 +124,15 @@ fn loop_jitter() {
     let emu_thread = std::thread::spawn(move || emu.run(master, &s2));
     let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
     let (rec_tx, _rec_rx) = std::sync::mpsc::sync_channel(10);
-    let lp = HardwareLoop::new(slave, &sc, HwLoopConfig::default()).expect("loop");
+    let lp = HardwareLoop::new(
+        slave,
+        &sc,
+        HwLoopConfig {
+            spin_wait,
+            ..Default::default()
+        },
+    )
+    .expect("loop");
     let ticks = Arc::new(std::sync::Mutex::new(Vec::with_capacity(3000)));
     let t2 = ticks.clone();
     let h = std::thread::spawn(move || {
@@ -148,7 +156,7 @@ fn loop_jitter() {
         .collect();
     let n = jit.len();
     println!(
-        "hardware loop at 500 Hz, {n} periods: |period − 2 ms| p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs (target p99 ≤ 200 µs)",
+        "hardware loop at 500 Hz (spin_wait = {spin_wait}), {n} periods: |period − 2 ms| p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs (target p99 ≤ 200 µs)",
         pct(&mut jit, 0.5),
         pct(&mut jit, 0.99),
         pct(&mut jit, 1.0)
@@ -164,5 +172,6 @@ fn main() {
         return;
     }
     pty_latency();
-    loop_jitter();
+    loop_jitter(false);
+    loop_jitter(true);
 }

@@ -317,19 +317,61 @@ kind = "ekf"
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
 fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_reference() {
+    // This machine is a virtual machine whose threads are sometimes descheduled for ~100 ms;
+    // then the rig's watchdog (correctly) cuts the motors and the run proves only the safety
+    // path. Such a run is retried (up to 3 attempts); a run without a fault must track.
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        match pty_cfsf_step_run() {
+            Ok(()) => return,
+            Err(e) => {
+                eprintln!("attempt {attempt}: {e}");
+                last = e;
+            }
+        }
+    }
+    panic!("no fault-free end-to-end run in 3 attempts; last: {last}");
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+fn pty_cfsf_step_run() -> Result<(), String> {
     use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
+    use std::sync::{Arc, Mutex};
     let sc = cfsf_step();
     let (master, slave, path) = dtras::hardware::transport::pty_pair().expect("pty");
     assert!(path.starts_with("/dev/"), "{path}");
     let stop = Arc::new(AtomicBool::new(false));
-    let emu = RigEmulator::new(&sc, EmulatorConfig::default());
+    let emu = RigEmulator::new(
+        &sc,
+        EmulatorConfig {
+            spin_wait: true,
+            ..Default::default()
+        },
+    );
     let s2 = stop.clone();
     let emu_thread = std::thread::spawn(move || emu.run(master, &s2));
     let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
     let (rec_tx, rec_rx) = std::sync::mpsc::sync_channel(100_000);
-    let lp = HardwareLoop::new(slave, &sc, HwLoopConfig::default()).expect("loop");
-    let loop_thread = std::thread::spawn(move || lp.run(cmd_rx, rec_tx, |_, _| {}));
+    let lp = HardwareLoop::new(
+        slave,
+        &sc,
+        HwLoopConfig {
+            spin_wait: true,
+            ..Default::default()
+        },
+    )
+    .expect("loop");
+    let fault: Arc<Mutex<Option<SupervisorState>>> = Arc::new(Mutex::new(None));
+    let f2 = fault.clone();
+    let loop_thread = std::thread::spawn(move || {
+        lp.run(cmd_rx, rec_tx, move |_, l| {
+            if matches!(l.state(), SupervisorState::Fault(_)) {
+                if let Ok(mut f) = f2.lock() {
+                    f.get_or_insert_with(|| l.state().clone());
+                }
+            }
+        })
+    });
     std::thread::sleep(Duration::from_millis(400));
     cmd_tx
         .send(HwCommand::Arm(ARM_RISK_STATEMENT.into()))
@@ -341,6 +383,14 @@ fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_refer
     let _ = emu_thread.join();
     let recs: Vec<_> = rec_rx.try_iter().collect();
     assert_eq!(skipped, 0);
+    if let Some(f) = fault.lock().expect("lock").clone() {
+        // The safety path worked: after the fault the motors are off.
+        let after: Vec<_> = recs.iter().skip_while(|r| r.armed || r.t_s < 0.5).collect();
+        assert!(after
+            .iter()
+            .all(|r| !r.armed && r.duties == dtras::propulsion::MotorDuties::zero()));
+        return Err(format!("{f:?}"));
+    }
     let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
     assert!(armed.len() > 1000, "armed for {} ticks", armed.len());
     assert!(
@@ -350,8 +400,7 @@ fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_refer
     // The last second armed: within 2° of the 20° reference (the simulation's tolerance in
     // tests/control.rs), on the encoder state the rig reports.
     let t_end = armed.last().expect("armed").t_s;
-    let tail: Vec<_> = armed.iter().filter(|r| r.t_s > t_end - 1.0).collect();
-    for r in &tail {
+    for r in armed.iter().filter(|r| r.t_s > t_end - 1.0) {
         assert!(
             (r.truth.theta_rad.to_degrees() - 20.0).abs() < 2.0,
             "θ = {:.2}° at {:.2} s",
@@ -359,4 +408,5 @@ fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_refer
             r.t_s
         );
     }
+    Ok(())
 }

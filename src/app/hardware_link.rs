@@ -5,7 +5,9 @@
 //! Must not: block the GUI (every call here returns at once).
 
 use crate::hardware::supervisor::SupervisorState;
-use crate::hardware::{EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, RigEmulator, Transport};
+use crate::hardware::{
+    EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, RigEmulator, Transport,
+};
 use crate::link::LinkStats;
 use crate::scenario::Scenario;
 use crate::sim::LoopRecord;
@@ -47,39 +49,52 @@ pub struct HardwareLink {
     emulator_thread: Option<JoinHandle<()>>,
 }
 
-fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::Result<(Sender<HwCommand>, Receiver<LoopRecord>, Arc<Mutex<LinkSnapshot>>, JoinHandle<()>)> {
+fn spawn_loop<T: Transport + 'static>(
+    port: T,
+    scenario: &Scenario,
+) -> anyhow::Result<(
+    Sender<HwCommand>,
+    Receiver<LoopRecord>,
+    Arc<Mutex<LinkSnapshot>>,
+    JoinHandle<()>,
+)> {
     let lp = HardwareLoop::new(port, scenario, HwLoopConfig::default())?;
     let (cmd_tx, cmd_rx) = mpsc::channel();
     let (rec_tx, rec_rx) = mpsc::sync_channel(8192);
-    let snap = Arc::new(Mutex::new(LinkSnapshot { running: true, ..Default::default() }));
+    let snap = Arc::new(Mutex::new(LinkSnapshot {
+        running: true,
+        ..Default::default()
+    }));
     let s2 = snap.clone();
-    let thread = std::thread::Builder::new().name("dtras-hardware-loop".into()).spawn(move || {
-        let mut window_start = Instant::now();
-        let mut frames_at_start = 0u64;
-        let s3 = s2.clone();
-        let res = lp.run(cmd_rx, rec_tx, move |_, lp| {
-            // try_lock: the loop never waits for the GUI.
-            if let Ok(mut s) = s3.try_lock() {
-                let st = lp.link_stats();
-                let el = window_start.elapsed().as_secs_f64();
-                if el >= 1.0 {
-                    s.rx_rate_hz = (st.frames_ok - frames_at_start) as f64 / el;
-                    frames_at_start = st.frames_ok;
-                    window_start = Instant::now();
+    let thread = std::thread::Builder::new()
+        .name("dtras-hardware-loop".into())
+        .spawn(move || {
+            let mut window_start = Instant::now();
+            let mut frames_at_start = 0u64;
+            let s3 = s2.clone();
+            let res = lp.run(cmd_rx, rec_tx, move |_, lp| {
+                // try_lock: the loop never waits for the GUI.
+                if let Ok(mut s) = s3.try_lock() {
+                    let st = lp.link_stats();
+                    let el = window_start.elapsed().as_secs_f64();
+                    if el >= 1.0 {
+                        s.rx_rate_hz = (st.frames_ok - frames_at_start) as f64 / el;
+                        frames_at_start = st.frames_ok;
+                        window_start = Instant::now();
+                    }
+                    s.stats = st;
+                    s.state = Some(lp.state().clone());
+                    s.port_error.clone_from(&lp.port_error);
+                    s.hello_ack = lp.hello_ack;
                 }
-                s.stats = st;
-                s.state = Some(lp.state().clone());
-                s.port_error.clone_from(&lp.port_error);
-                s.hello_ack = lp.hello_ack;
+            });
+            if let Ok(mut s) = s2.lock() {
+                s.running = false;
+                if let Err(e) = res {
+                    s.port_error = Some(e.to_string());
+                }
             }
-        });
-        if let Ok(mut s) = s2.lock() {
-            s.running = false;
-            if let Err(e) = res {
-                s.port_error = Some(e.to_string());
-            }
-        }
-    })?;
+        })?;
     Ok((cmd_tx, rec_rx, snap, thread))
 }
 
@@ -91,10 +106,18 @@ impl HardwareLink {
             let (master, slave, path) = crate::hardware::transport::pty_pair()?;
             let stop = Arc::new(AtomicBool::new(false));
             let s2 = stop.clone();
-            let emu = RigEmulator::new(scenario, EmulatorConfig { seed: scenario.file.seed, ..Default::default() });
-            let et = std::thread::Builder::new().name("dtras-rig-emulator".into()).spawn(move || {
-                let _ = emu.run(master, &s2);
-            })?;
+            let emu = RigEmulator::new(
+                scenario,
+                EmulatorConfig {
+                    seed: scenario.file.seed,
+                    ..Default::default()
+                },
+            );
+            let et = std::thread::Builder::new()
+                .name("dtras-rig-emulator".into())
+                .spawn(move || {
+                    let _ = emu.run(master, &s2);
+                })?;
             let (commands, records, snapshot, thread) = spawn_loop(slave, scenario)?;
             return Ok(Self {
                 port: format!("{path} (emulated)"),
@@ -108,7 +131,15 @@ impl HardwareLink {
         }
         let t = crate::hardware::transport::open_port(port, baud)?;
         let (commands, records, snapshot, thread) = spawn_loop(t, scenario)?;
-        Ok(Self { port: port.to_string(), commands, records, snapshot, thread: Some(thread), emulator_stop: None, emulator_thread: None })
+        Ok(Self {
+            port: port.to_string(),
+            commands,
+            records,
+            snapshot,
+            thread: Some(thread),
+            emulator_stop: None,
+            emulator_thread: None,
+        })
     }
 
     /// Send a command to the loop (applied before its next tick).

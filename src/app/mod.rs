@@ -193,7 +193,11 @@ impl DtrasApp {
         // On the real rig, any key while armed stops it (SPEC §10: an E-stop that always works).
         #[cfg(feature = "hardware")]
         if self.session.hardware.as_ref().is_some_and(|h| h.armed())
-            && ctx.input(|i| i.events.iter().any(|e| matches!(e, egui::Event::Key { pressed: true, .. })))
+            && ctx.input(|i| {
+                i.events
+                    .iter()
+                    .any(|e| matches!(e, egui::Event::Key { pressed: true, .. }))
+            })
         {
             self.emergency_stop();
             return;

@@ -90,7 +90,12 @@ impl Session {
         if let Some(hw) = &self.hardware {
             // While the rig is connected its telemetry feeds the plots; the paused simulation
             // sends nothing.
-            hw.drain(|record| history.push(super::loop_handle::Telemetry { run_id: HARDWARE_RUN_ID, record }));
+            hw.drain(|record| {
+                history.push(super::loop_handle::Telemetry {
+                    run_id: HARDWARE_RUN_ID,
+                    record,
+                })
+            });
             self.handle.drain_telemetry(|_| {});
             return;
         }
@@ -100,7 +105,8 @@ impl Session {
     /// Connect the Hardware source (pauses the simulation; plots follow the rig).
     #[cfg(feature = "hardware")]
     pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
-        let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario).map_err(|e| format!("{e:#}"))?;
+        let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario)
+            .map_err(|e| format!("{e:#}"))?;
         self.send(LoopCommand::SetPaused(true));
         self.history.clear(HARDWARE_RUN_ID);
         self.info(format!("connected to {} (disarmed)", link.port));
@@ -114,7 +120,9 @@ impl Session {
         if let Some(link) = self.hardware.take() {
             let port = link.port.clone();
             link.disconnect();
-            self.info(format!("disconnected from {port}; back to the simulation (paused)"));
+            self.info(format!(
+                "disconnected from {port}; back to the simulation (paused)"
+            ));
             self.restart();
         }
     }
@@ -164,7 +172,9 @@ impl Session {
         #[cfg(feature = "hardware")]
         if let Some(hw) = &self.hardware {
             // Applied by the hardware loop only while disarmed unless live apply is on.
-            hw.send(crate::hardware::HwCommand::SetController(Box::new(c.clone())));
+            hw.send(crate::hardware::HwCommand::SetController(Box::new(
+                c.clone(),
+            )));
         }
         self.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
         Ok(())
@@ -186,7 +196,9 @@ impl Session {
         self.scenario.file.estimator = e.clone();
         #[cfg(feature = "hardware")]
         if let Some(hw) = &self.hardware {
-            hw.send(crate::hardware::HwCommand::SetEstimator(Box::new(e.clone())));
+            hw.send(crate::hardware::HwCommand::SetEstimator(Box::new(
+                e.clone(),
+            )));
         }
         self.send(LoopCommand::Sim(SimCommand::SetEstimator(Box::new(e))));
         Ok(())

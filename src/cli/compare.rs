@@ -218,13 +218,24 @@ pub fn write_tables(out: &Path) -> anyhow::Result<()> {
     let data = asset_dir(&None, "data");
     let both = [EstimatorKind::Kf, EstimatorKind::Ekf];
     for (name, f) in [("csv", Format::Csv), ("md", Format::Table)] {
-        std::fs::write(out.join(format!("table_5_1_step_metrics.{name}")), table_5_1(&dir, &data, &both, f)?)?;
-        std::fs::write(out.join(format!("table_5_2_ise_vs_r.{name}")), noise_sweep(&dir, &data, &[EstimatorKind::Ekf], f)?)?;
+        std::fs::write(
+            out.join(format!("table_5_1_step_metrics.{name}")),
+            table_5_1(&dir, &data, &both, f)?,
+        )?;
+        std::fs::write(
+            out.join(format!("table_5_2_ise_vs_r.{name}")),
+            noise_sweep(&dir, &data, &[EstimatorKind::Ekf], f)?,
+        )?;
     }
     Ok(())
 }
 
-fn table_5_1(dir: &Path, data: &Path, ests: &[EstimatorKind], format: Format) -> anyhow::Result<String> {
+fn table_5_1(
+    dir: &Path,
+    data: &Path,
+    ests: &[EstimatorKind],
+    format: Format,
+) -> anyhow::Result<String> {
     use std::fmt::Write as _;
     let mut out = String::new();
     let mut xs = Vec::new();
@@ -247,7 +258,8 @@ fn table_5_1(dir: &Path, data: &Path, ests: &[EstimatorKind], format: Format) ->
             let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg");
             for (x, o) in xs.iter().zip(&outs) {
                 let s = o.step;
-                let _ = writeln!(out, 
+                let _ = writeln!(
+                    out,
                     "{},{},{},{},{},{},{}",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -276,7 +288,8 @@ fn table_5_1(dir: &Path, data: &Path, ests: &[EstimatorKind], format: Format) ->
                         .cloned()
                         .unwrap_or_else(|| "—".into())
                 };
-                let _ = writeln!(out, 
+                let _ = writeln!(
+                    out,
                     "| {} | {} | {} | {} / {} | {} / {} | {} / {} | {} / {} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -331,7 +344,8 @@ fn noise_sweep(
         Format::Csv => {
             let _ = writeln!(out, "axis,controller,r,ise");
             for (x, o) in xs.iter().zip(&outs) {
-                let _ = writeln!(out, 
+                let _ = writeln!(
+                    out,
                     "{},{},{},{:.5}",
                     axis_name(x.axis),
                     x.controller.as_str(),
@@ -341,7 +355,7 @@ fn noise_sweep(
             }
         }
         Format::Table => {
-            let _ = writeln!(out, 
+            let _ = writeln!(out,
                 "| axis | controller | R | ISE rad²·s, whole run (ours, estimator {}) | ISE (thesis) | ISE from 5 s after the step (ours) |",
                 est.as_str()
             );
@@ -351,7 +365,8 @@ fn noise_sweep(
                 let th = thesis_row(&thesis, &[axis_name(x.axis), x.controller.as_str(), &r])
                     .and_then(|v| v.first().cloned())
                     .unwrap_or_else(|| "—".into());
-                let _ = writeln!(out, 
+                let _ = writeln!(
+                    out,
                     "| {} | {} | {} | {:.5} | {} | {:.3e} |",
                     axis_name(x.axis),
                     x.controller.as_str(),

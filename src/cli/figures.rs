@@ -46,7 +46,11 @@ pub fn figure_ui(ui: &mut egui::Ui, f: &Figure, panel_h: f32) {
                     let pts = PlotPoints::from(s.points.clone());
                     match s.style {
                         Style::Line => plot.line(Line::new(s.name.clone(), pts).width(1.5)),
-                        Style::Dashed => plot.line(Line::new(s.name.clone(), pts).width(1.5).style(LineStyle::dashed_dense())),
+                        Style::Dashed => plot.line(
+                            Line::new(s.name.clone(), pts)
+                                .width(1.5)
+                                .style(LineStyle::dashed_dense()),
+                        ),
                         Style::Points => plot.points(Points::new(s.name.clone(), pts).radius(3.0)),
                     }
                 }
@@ -70,12 +74,19 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
                 anyhow::bail!("unknown figure `{o}` (dtras figures --list)");
             }
         }
-        figures::FIGURE_IDS.iter().copied().filter(|id| a.only.iter().any(|o| o == id)).collect()
+        figures::FIGURE_IDS
+            .iter()
+            .copied()
+            .filter(|id| a.only.iter().any(|o| o == id))
+            .collect()
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let assets = Assets::shipped();
     let bar = ProgressBar::new(2 * ids.len() as u64 + 1);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     bar.set_message("simulating");
     let built: Vec<_> = {
         use rayon::prelude::*;
@@ -96,13 +107,18 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
             .render(a.width, h, 1.0, 3, |ui| figure_ui(ui, &f, PANEL_H as f32))
             .with_context(|| format!("rendering {id}"))?;
         let png = a.out.join(format!("{id}.png"));
-        img.save(&png).with_context(|| format!("writing {}", png.display()))?;
+        img.save(&png)
+            .with_context(|| format!("writing {}", png.display()))?;
         std::fs::write(a.out.join(format!("{id}.csv")), f.to_csv())?;
         bar.inc(1);
     }
     bar.set_message("tables");
     super::compare::write_tables(&a.out)?;
     bar.inc(1);
-    bar.finish_with_message(format!("wrote {} figures and Tables 5.1/5.2 to {}", ids.len(), a.out.display()));
+    bar.finish_with_message(format!(
+        "wrote {} figures and Tables 5.1/5.2 to {}",
+        ids.len(),
+        a.out.display()
+    ));
     Ok(())
 }

@@ -78,6 +78,9 @@ pub struct EmulatorConfig {
     pub faults: FaultInjection,
     /// Seed of the fault injector.
     pub seed: u64,
+    /// Poll the port without sleeping (an MCU never oversleeps; a virtual machine's sleeps can
+    /// wake 100 ms late). Costs a core.
+    pub spin_wait: bool,
 }
 
 impl Default for EmulatorConfig {
@@ -87,6 +90,7 @@ impl Default for EmulatorConfig {
             duty_ceiling_pct: 74.0,
             faults: FaultInjection::default(),
             seed: 1,
+            spin_wait: false,
         }
     }
 }
@@ -386,7 +390,12 @@ impl RigEmulator {
         let start = Instant::now();
         let mut buf = [0u8; 1024];
         while !stop.load(Ordering::Relaxed) {
-            let n = port.read(&mut buf, Duration::from_micros(300))?;
+            let wait = if self.cfg.spin_wait {
+                Duration::ZERO
+            } else {
+                Duration::from_micros(300)
+            };
+            let n = port.read(&mut buf, wait)?;
             let now = start.elapsed().as_secs_f64();
             if n > 0 {
                 self.receive(now, &buf[..n]);

@@ -27,6 +27,10 @@ pub struct HwLoopConfig {
     pub rate_hz: f64,
     /// PC-side duty ceiling [%].
     pub duty_ceiling_pct: f64,
+    /// Busy-wait the whole period instead of sleeping most of it: costs a core, but keeps the
+    /// period on machines whose sleeps wake late (virtual machines have been seen oversleeping
+    /// a 2 ms sleep by 100 ms, enough to trip the rig's 100 ms watchdog).
+    pub spin_wait: bool,
 }
 
 impl Default for HwLoopConfig {
@@ -34,6 +38,7 @@ impl Default for HwLoopConfig {
         Self {
             rate_hz: 500.0,
             duty_ceiling_pct: 74.0,
+            spin_wait: false,
         }
     }
 }
@@ -408,7 +413,7 @@ impl<T: Transport> HardwareLoop<T> {
                     break;
                 }
                 let left = next - now;
-                if left > Duration::from_micros(300) {
+                if !self.cfg.spin_wait && left > Duration::from_micros(300) {
                     std::thread::sleep(left - Duration::from_micros(200));
                 } else {
                     std::hint::spin_loop();

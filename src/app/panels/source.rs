@@ -42,11 +42,17 @@ impl Panel for SourcePanel {
 
     fn ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         ui.horizontal(|ui| {
-            if ui.selectable_label(!self.hardware_selected, "Simulation").clicked() {
+            if ui
+                .selectable_label(!self.hardware_selected, "Simulation")
+                .clicked()
+            {
                 self.hardware_selected = false;
             }
             #[cfg(feature = "hardware")]
-            if ui.selectable_label(self.hardware_selected, "Hardware").clicked() {
+            if ui
+                .selectable_label(self.hardware_selected, "Hardware")
+                .clicked()
+            {
                 self.hardware_selected = true;
             }
             #[cfg(not(feature = "hardware"))]
@@ -117,21 +123,33 @@ impl SourcePanel {
             if self.port.is_empty() {
                 self.port = EMULATED_PORT.to_string();
             }
-            egui::ComboBox::from_label("port").selected_text(self.port.clone()).show_ui(ui, |ui| {
-                for p in available_ports() {
-                    ui.selectable_value(&mut self.port, p.clone(), p);
-                }
-            });
+            egui::ComboBox::from_label("port")
+                .selected_text(self.port.clone())
+                .show_ui(ui, |ui| {
+                    for p in available_ports() {
+                        ui.selectable_value(&mut self.port, p.clone(), p);
+                    }
+                });
             ui.horizontal(|ui| {
                 ui.label("baud");
                 ui.add(egui::TextEdit::singleline(&mut self.baud).desired_width(80.0));
             });
-            let baud = self.baud.trim().parse::<u32>().ok().filter(|b| (300..=4_000_000).contains(b));
-            self.baud_error = baud.is_none().then(|| format!("`{}` is not a baud rate (300–4000000)", self.baud.trim()));
+            let baud = self
+                .baud
+                .trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|b| (300..=4_000_000).contains(b));
+            self.baud_error = baud
+                .is_none()
+                .then(|| format!("`{}` is not a baud rate (300–4000000)", self.baud.trim()));
             if let Some(e) = &self.baud_error {
                 ui.colored_label(Color32::LIGHT_RED, e);
             }
-            if ui.add_enabled(baud.is_some(), egui::Button::new("Connect")).clicked() {
+            if ui
+                .add_enabled(baud.is_some(), egui::Button::new("Connect"))
+                .clicked()
+            {
                 if let Some(b) = baud {
                     if let Err(e) = session.connect_hardware(&self.port, b) {
                         session.error(format!("connect failed: {e}"));
@@ -144,42 +162,62 @@ impl SourcePanel {
         let Some(hw) = &session.hardware else { return };
         let snap = hw.snapshot();
         let armed = matches!(snap.state, Some(SupervisorState::Armed));
-        egui::Grid::new("link_stats").num_columns(2).striped(true).show(ui, |ui| {
-            ui.label("port");
-            ui.label(&hw.port);
-            ui.end_row();
-            ui.label("state");
-            let (text, color) = match &snap.state {
-                None | Some(SupervisorState::Disconnected) => ("waiting for telemetry".to_string(), Color32::YELLOW),
-                Some(SupervisorState::Disarmed) => ("disarmed".into(), Color32::LIGHT_GREEN),
-                Some(SupervisorState::Armed) => ("ARMED".into(), Color32::from_rgb(255, 120, 60)),
-                Some(SupervisorState::Fault(r)) => (format!("FAULT: {r:?}"), Color32::LIGHT_RED),
-            };
-            ui.colored_label(color, text);
-            ui.end_row();
-            ui.label("telemetry [Hz]");
-            ui.label(format!("{:.0}", snap.rx_rate_hz));
-            ui.end_row();
-            ui.label("frames ok");
-            ui.label(snap.stats.frames_ok.to_string());
-            ui.end_row();
-            ui.label("CRC errors · malformed · drops");
-            ui.label(format!("{} · {} · {}", snap.stats.crc_errors, snap.stats.malformed, snap.stats.dropped));
-            ui.end_row();
-            if let Some((v, ceil, hz)) = snap.hello_ack {
-                ui.label("rig");
-                ui.label(format!("protocol v{v}, ceiling {:.2} %, {hz} Hz", ceil as f64 / 100.0));
+        egui::Grid::new("link_stats")
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                ui.label("port");
+                ui.label(&hw.port);
                 ui.end_row();
-            }
-            if let Some(e) = &snap.port_error {
-                ui.label("port error");
-                ui.colored_label(Color32::LIGHT_RED, e);
+                ui.label("state");
+                let (text, color) = match &snap.state {
+                    None | Some(SupervisorState::Disconnected) => {
+                        ("waiting for telemetry".to_string(), Color32::YELLOW)
+                    }
+                    Some(SupervisorState::Disarmed) => ("disarmed".into(), Color32::LIGHT_GREEN),
+                    Some(SupervisorState::Armed) => {
+                        ("ARMED".into(), Color32::from_rgb(255, 120, 60))
+                    }
+                    Some(SupervisorState::Fault(r)) => {
+                        (format!("FAULT: {r:?}"), Color32::LIGHT_RED)
+                    }
+                };
+                ui.colored_label(color, text);
                 ui.end_row();
-            }
-        });
-        let estop = egui::Button::new(RichText::new("EMERGENCY STOP").strong().size(20.0).color(Color32::WHITE))
-            .fill(Color32::from_rgb(200, 30, 30))
-            .min_size(egui::vec2(ui.available_width(), 44.0));
+                ui.label("telemetry [Hz]");
+                ui.label(format!("{:.0}", snap.rx_rate_hz));
+                ui.end_row();
+                ui.label("frames ok");
+                ui.label(snap.stats.frames_ok.to_string());
+                ui.end_row();
+                ui.label("CRC errors · malformed · drops");
+                ui.label(format!(
+                    "{} · {} · {}",
+                    snap.stats.crc_errors, snap.stats.malformed, snap.stats.dropped
+                ));
+                ui.end_row();
+                if let Some((v, ceil, hz)) = snap.hello_ack {
+                    ui.label("rig");
+                    ui.label(format!(
+                        "protocol v{v}, ceiling {:.2} %, {hz} Hz",
+                        ceil as f64 / 100.0
+                    ));
+                    ui.end_row();
+                }
+                if let Some(e) = &snap.port_error {
+                    ui.label("port error");
+                    ui.colored_label(Color32::LIGHT_RED, e);
+                    ui.end_row();
+                }
+            });
+        let estop = egui::Button::new(
+            RichText::new("EMERGENCY STOP")
+                .strong()
+                .size(20.0)
+                .color(Color32::WHITE),
+        )
+        .fill(Color32::from_rgb(200, 30, 30))
+        .min_size(egui::vec2(ui.available_width(), 44.0));
         if ui.add(estop).clicked() {
             hw.emergency_stop();
             session.error("EMERGENCY STOP sent to the rig: duties zero, disarmed");
@@ -191,16 +229,28 @@ impl SourcePanel {
             }
         } else {
             ui.checkbox(&mut self.risk_acknowledged, ARM_RISK_STATEMENT);
-            let can_arm = self.risk_acknowledged && matches!(snap.state, Some(SupervisorState::Disarmed));
-            if ui.add_enabled(can_arm, egui::Button::new("Arm")).on_disabled_hover_text("Acknowledge the risk; the rig must be connected, idle and without a fault.").clicked() {
+            let can_arm =
+                self.risk_acknowledged && matches!(snap.state, Some(SupervisorState::Disarmed));
+            if ui
+                .add_enabled(can_arm, egui::Button::new("Arm"))
+                .on_disabled_hover_text(
+                    "Acknowledge the risk; the rig must be connected, idle and without a fault.",
+                )
+                .clicked()
+            {
                 hw.send(HwCommand::Arm(ARM_RISK_STATEMENT.to_string()));
                 self.risk_acknowledged = false;
             }
-            if matches!(snap.state, Some(SupervisorState::Fault(_))) && ui.button("Clear fault").clicked() {
+            if matches!(snap.state, Some(SupervisorState::Fault(_)))
+                && ui.button("Clear fault").clicked()
+            {
                 hw.send(HwCommand::ClearFault);
             }
         }
-        if ui.checkbox(&mut self.live_apply, "apply gain changes while armed").changed() {
+        if ui
+            .checkbox(&mut self.live_apply, "apply gain changes while armed")
+            .changed()
+        {
             hw.send(HwCommand::SetLiveApply(self.live_apply));
         }
         if ui.button("Disconnect").clicked() {
