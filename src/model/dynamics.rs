@@ -86,6 +86,8 @@ pub struct Model {
     pub l_t: f64,
     /// J_θ [kg·m²] (eq. 3.9).
     pub j_theta: f64,
+    /// 1/J_θ [1/(kg·m²)] (a multiply is cheaper than a divide in the integrator).
+    pub inv_j_theta: f64,
     /// K1 = F l_m² + E l_t² [kg·m²] (eq. 3.16).
     pub k1: f64,
     /// K2 = G l_c² [kg·m²] (eq. 3.16).
@@ -140,6 +142,7 @@ impl Model {
             l_m,
             l_t,
             j_theta: e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c,
+            inv_j_theta: 1.0 / (e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c),
             k1: f * l_m * l_m + e * l_t * l_t,
             k2: gg * l_c * l_c,
             d_thesis,
@@ -217,7 +220,7 @@ impl Model {
                 - self.k_p * thd
                 + cable_th
                 + dist.pitch_nm)
-                / self.j_theta;
+                * self.inv_j_theta;
             let psdd =
                 (self.l_t * c * u_psi_n - self.k_y * psd + cable_ps + dist.yaw_nm + reaction)
                     / j_psi;
@@ -229,7 +232,7 @@ impl Model {
             - self.k_p * thd
             - 0.5 * dk * psd * psd * s2
             + dist.pitch_nm)
-            / self.j_theta;
+            * self.inv_j_theta;
         // SPEC §2: J_ψ ψ̈ = l_t cos θ U_ψ + M_cable,ψ − k_y ψ̇ + (K1−K2) sin 2θ θ̇ ψ̇ + τ
         let psdd = (self.l_t * c * u_psi_n + cable_ps - self.k_y * psd
             + dk * s2 * thd * psd
