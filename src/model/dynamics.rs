@@ -58,8 +58,10 @@ fn shifted_sin_cos(s0: f64, c0: f64, d: f64) -> (f64, f64) {
     let (sd, cd) = if d.abs() < 0.02 {
         let d2 = d * d;
         (
-            d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0))),
-            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+            // Multiplications by constant reciprocals: a divide per term would cost more than
+            // the sin_cos it replaces.
+            d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0)))),
+            1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0))),
         )
     } else {
         d.sin_cos()
@@ -207,7 +209,6 @@ impl Model {
         dist: &Torques,
     ) -> [f64; 2] {
         let (th, thd, ps, psd) = (x.theta_rad, x.theta_rate_rad_s, x.psi_rad, x.psi_rate_rad_s);
-        let s2 = 2.0 * s * c; // sin 2θ
         let cable_th = -self.k_c_theta * (th - self.theta_c0);
         let cable_ps = -self.k_c_psi * ps;
         let reaction = self.yaw_reaction * u_theta_n;
@@ -216,7 +217,7 @@ impl Model {
             // Thesis eq. 3.21 as printed (+C l_c g sin θ, D ψ̇² sin 2θ, no Coriolis), with the
             // input signs of SPEC §1 so the same controllers apply.
             let thdd = (self.grav_cos_nm * c + self.grav_sin_nm * s + self.l_m * u_theta_n
-                - self.d_thesis * psd * psd * s2
+                - self.d_thesis * psd * psd * 2.0 * s * c
                 - self.k_p * thd
                 + cable_th
                 + dist.pitch_nm)
@@ -226,16 +227,17 @@ impl Model {
                     / j_psi;
             return [thdd, psdd];
         }
-        let dk = self.k1 - self.k2;
+        // (K1 − K2) ψ̇ sin θ cos θ, shared by the centrifugal and Coriolis terms.
+        let dk_psd_sc = (self.k1 - self.k2) * psd * s * c;
         // SPEC §2: J_θ θ̈ = l_m U_θ + M_g + M_cable − k_p θ̇ − ½(K1−K2) ψ̇² sin 2θ + τ
         let thdd = (self.l_m * u_theta_n + self.grav_cos_nm * c - self.grav_sin_nm * s + cable_th
             - self.k_p * thd
-            - 0.5 * dk * psd * psd * s2
+            - dk_psd_sc * psd
             + dist.pitch_nm)
             * self.inv_j_theta;
         // SPEC §2: J_ψ ψ̈ = l_t cos θ U_ψ + M_cable,ψ − k_y ψ̇ + (K1−K2) sin 2θ θ̇ ψ̇ + τ
         let psdd = (self.l_t * c * u_psi_n + cable_ps - self.k_y * psd
-            + dk * s2 * thd * psd
+            + 2.0 * dk_psd_sc * thd
             + dist.yaw_nm
             + reaction)
             / j_psi;
