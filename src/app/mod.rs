@@ -3,7 +3,7 @@
 //!
 //! ```text
 //!  ┌ menu: File · run controls (pause, step, reset, speed, E-STOP) ──────────────┐
-//!  │ side bar (tabs, resizable):   │ plots (linked time axis, 2 × 3 grid)        │
+//!  │ side bar (tabs, resizable):   │ plots (linked time axis, 2 × 3 grid) │ 3D rig │
 //!  │ Source Controller Estimator   │                                             │
 //!  │ Trajectory Disturbances       │                                             │
 //!  │ Parameters Metrics            │                                             │
@@ -109,6 +109,10 @@ pub struct DtrasApp {
     speed: f64,
     prompt: Option<(FileAction, String)>,
     persist: bool,
+    /// The 3D rig view's camera and options.
+    rig: crate::render::RigViewState,
+    /// Show the 3D rig beside the plots.
+    show_rig: bool,
 }
 
 impl DtrasApp {
@@ -134,7 +138,13 @@ impl DtrasApp {
         }
         let speed = state.speed.clamp(*SPEED_RANGE.start(), *SPEED_RANGE.end());
         session.send(LoopCommand::SetSpeed(speed));
+        // The 3D rig view's GPU resources, once (without wgpu the view shows a notice).
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            crate::render::register(rs);
+        }
         Ok(Self {
+            rig: crate::render::RigViewState::default(),
+            show_rig: true,
             session,
             panels: panels::all(),
             tab: state.tab,
@@ -278,6 +288,8 @@ impl DtrasApp {
             if r.changed() {
                 self.session.send(LoopCommand::SetSpeed(self.speed));
             }
+            ui.separator();
+            ui.checkbox(&mut self.show_rig, "3D rig");
             ui.separator();
             let estop = egui::Button::new(RichText::new("E-STOP").strong().color(Color32::WHITE))
                 .fill(Color32::from_rgb(0xb0, 0x1c, 0x1c));
@@ -427,6 +439,30 @@ impl DtrasApp {
     }
 }
 
+impl DtrasApp {
+    /// The 3D rig at the latest record (true attitude, reference ghost, motor speeds, thrusts).
+    fn rig_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.strong("3D rig");
+            crate::render::rig_view_options_ui(ui, &mut self.rig);
+        });
+        match self.session.history.records().last() {
+            Some(r) => {
+                let pose = crate::render::RigPose::from_record(r);
+                // A landscape viewport (the rig is wide); the panel's width sets its size.
+                let w = ui.available_width();
+                let h = (w / 1.25).min(ui.available_height());
+                ui.allocate_ui(egui::vec2(w, h), |ui| {
+                    crate::render::rig_view_ui(ui, &pose, &mut self.rig);
+                });
+            }
+            None => {
+                ui.label("waiting for the first record…");
+            }
+        }
+    }
+}
+
 impl eframe::App for DtrasApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.session.poll();
@@ -439,6 +475,13 @@ impl eframe::App for DtrasApp {
             .default_size(400.0)
             .size_range(280.0..=800.0)
             .show(ui, |ui| self.side_ui(ui));
+        if self.show_rig {
+            egui::Panel::right("dtras_rig")
+                .resizable(true)
+                .default_size(480.0)
+                .size_range(240.0..=1000.0)
+                .show(ui, |ui| self.rig_ui(ui));
+        }
         egui::CentralPanel::default().show(ui, |ui| self.plots.ui(ui, &self.session));
         self.windows_ui(&ctx);
         if !self.paused {
