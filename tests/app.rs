@@ -228,6 +228,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Disturbances",
         "Parameters",
         "Metrics",
+        "Fuzzy",
         "Controller",
     ] {
         h.get_by_label(tab).click();
@@ -280,6 +281,7 @@ fn the_main_window_renders_headless() {
         "Disturbances",
         "Parameters",
         "Metrics",
+        "Fuzzy",
     ] {
         h.get_by_label(tab).click();
         h.run_steps(3);

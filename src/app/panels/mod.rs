@@ -4,6 +4,7 @@
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
+pub mod fuzzy_rules;
 pub mod metrics;
 pub mod parameters;
 pub mod plots;
@@ -22,5 +23,6 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(disturbances::DisturbancesPanel::default()),
         Box::new(parameters::ParametersPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
+        Box::new(fuzzy_rules::FuzzyRulesPanel::default()),
     ]
 }
