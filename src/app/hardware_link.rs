@@ -200,3 +200,38 @@ pub fn available_ports() -> Vec<String> {
     v.extend(crate::hardware::transport::list_ports());
     v
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn the_emulated_rig_connects_streams_telemetry_and_honours_the_emergency_stop() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenarios/default.toml");
+        let sc = Scenario::load(&path).expect("default scenario");
+        let link = HardwareLink::connect(EMULATED_PORT, 500_000, &sc).expect("connect");
+        assert!(link.port.contains("emulated"));
+        std::thread::sleep(Duration::from_millis(600));
+        let mut n = 0;
+        link.drain(|_| n += 1);
+        let snap = link.snapshot();
+        assert!(n > 100, "{n} records in 0.6 s");
+        assert!(snap.stats.frames_ok > 100, "{snap:?}");
+        assert!(snap.hello_ack.is_some(), "handshake answered");
+        assert_eq!(
+            snap.state,
+            Some(SupervisorState::Disarmed),
+            "starts disarmed"
+        );
+        link.emergency_stop();
+        std::thread::sleep(Duration::from_millis(100));
+        assert!(matches!(
+            link.snapshot().state,
+            Some(SupervisorState::Fault(_))
+        ));
+        assert!(!link.armed());
+        link.disconnect();
+    }
+}

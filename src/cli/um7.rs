@@ -67,23 +67,8 @@ pub fn run(a: Um7Args) -> anyhow::Result<()> {
             let mut dec = um7::Decoder::new();
             let stdout = std::io::stdout();
             let mut out = std::io::BufWriter::new(stdout.lock());
-            let mut res = Ok(());
-            dec.feed(&bytes, |p| {
-                for (addr, word) in p.registers() {
-                    if res.is_ok() {
-                        res = writeln!(out, "{}", register_line(addr, word));
-                    }
-                }
-            });
-            res?;
-            dec.finish();
-            let st = dec.stats();
-            writeln!(
-                out,
-                "{}",
-                serde_json::json!({"valid_packets": st.valid_packets, "rejected_packets": st.rejected_packets})
-            )?;
-            Ok(())
+            feed_and_print(&mut dec, &bytes, &mut out)?;
+            finish_and_print(&mut dec, &mut out)
         }
     }
 }
@@ -99,16 +84,30 @@ fn live(port: &str, baud: u32, seconds: Option<f64>) -> anyhow::Result<()> {
     let mut out = std::io::LineWriter::new(stdout.lock());
     while seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s) {
         let n = t.read(&mut buf, std::time::Duration::from_millis(50))?;
-        let mut res = Ok(());
-        dec.feed(&buf[..n], |p| {
-            for (addr, word) in p.registers() {
-                if res.is_ok() {
-                    res = writeln!(out, "{}", register_line(addr, word));
-                }
-            }
-        });
-        res?;
+        feed_and_print(&mut dec, &buf[..n], &mut out)?;
     }
+    finish_and_print(&mut dec, &mut out)
+}
+
+/// Decode `bytes` and print one JSON line per register of every valid packet.
+fn feed_and_print(
+    dec: &mut um7::Decoder,
+    bytes: &[u8],
+    out: &mut impl Write,
+) -> std::io::Result<()> {
+    let mut res = Ok(());
+    dec.feed(bytes, |p| {
+        for (addr, word) in p.registers() {
+            if res.is_ok() {
+                res = writeln!(out, "{}", register_line(addr, word));
+            }
+        }
+    });
+    res
+}
+
+/// End of stream: count a trailing partial packet and print the closing counts line.
+fn finish_and_print(dec: &mut um7::Decoder, out: &mut impl Write) -> anyhow::Result<()> {
     dec.finish();
     let st = dec.stats();
     writeln!(
