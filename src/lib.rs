@@ -25,6 +25,8 @@ pub mod propulsion;
 pub mod record;
 #[cfg(feature = "app")]
 pub mod render;
+#[cfg(feature = "rerun")]
+pub mod rerun_log;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;

@@ -144,3 +144,37 @@ pub fn write_atomic(
         }
     }
 }
+
+/// The rerun target of `--rerun T` or `--rrd` (the latter: `session.rrd` in the record folder).
+#[cfg(feature = "rerun")]
+pub fn rerun_target(
+    target: Option<dtras::rerun_log::RerunTarget>,
+    rrd_in_record: bool,
+    record_dir: Option<&std::path::Path>,
+) -> Option<dtras::rerun_log::RerunTarget> {
+    match (target, rrd_in_record, record_dir) {
+        (Some(t), _, _) => Some(t),
+        (None, true, Some(dir)) => Some(dtras::rerun_log::RerunTarget::Save(
+            dir.join(dtras::rerun_log::SESSION_RRD_FILE),
+        )),
+        _ => None,
+    }
+}
+
+/// The first event of a logged run: which scenario, controller and estimator.
+#[cfg(feature = "rerun")]
+pub fn run_start_event(
+    sc: &dtras::scenario::Scenario,
+    sim: &dtras::sim::Simulation,
+) -> dtras::record::Event {
+    dtras::record::Event {
+        t_s: 0.0,
+        kind: "run_start".into(),
+        detail: serde_json::json!({
+            "scenario": sc.file.name,
+            "controller": sim.controller_name(),
+            "estimator": sim.estimator_name(),
+            "seed": sc.file.seed,
+        }),
+    }
+}

@@ -27,6 +27,15 @@ pub struct SimArgs {
     /// Pace the simulation to the wall clock (1 s simulated per second).
     #[arg(long)]
     pub realtime: bool,
+    /// Log the run to rerun: `spawn` (start a viewer), `connect[=ADDR]` (a running viewer) or
+    /// `save=FILE.rrd`.
+    #[cfg(feature = "rerun")]
+    #[arg(long, value_name = "TARGET")]
+    pub rerun: Option<dtras::rerun_log::RerunTarget>,
+    /// With --record: also write the rerun log as `session.rrd` into the session folder.
+    #[cfg(feature = "rerun")]
+    #[arg(long, requires = "record", conflicts_with = "rerun")]
+    pub rrd: bool,
 }
 
 /// Run the command.
@@ -42,6 +51,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         Some(dir) => Some(dtras::record::Recorder::create(dir, &sc)?),
         None => None,
     };
+    #[cfg(feature = "rerun")]
+    let mut rerun = super::rerun_target(a.rerun.clone(), a.rrd, a.record.as_deref())
+        .map(|t| {
+            let mut l = dtras::rerun_log::RerunLogger::open(&t, &sc, &sc.file.name)?;
+            l.event(&super::run_start_event(&sc, &sim))?;
+            anyhow::Ok(l)
+        })
+        .transpose()?;
     let start = std::time::Instant::now();
     // Records are kept in memory only for --metrics; the CSV is streamed to a temporary file
     // that is renamed into place only when the whole run succeeded.
@@ -54,6 +71,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             let r = sim.step();
             if let Some(rec) = recorder.as_mut() {
                 rec.record(&r)?;
+            }
+            #[cfg(feature = "rerun")]
+            if let Some(l) = rerun.as_mut() {
+                l.record(&r)?;
             }
             if a.realtime {
                 let ahead = r.t_s - start.elapsed().as_secs_f64();
@@ -79,6 +100,16 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             })?;
         }
         None => step_all(&mut sim, &mut |_| Ok(()))?,
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(mut l) = rerun {
+        l.event(&dtras::record::Event {
+            t_s: sim.time_s(),
+            kind: "run_end".into(),
+            detail: serde_json::Value::Null,
+        })?;
+        let n = l.finish()?;
+        eprintln!("logged {n} rows to rerun");
     }
     if let Some(rec) = recorder {
         let dir = rec.dir().to_path_buf();

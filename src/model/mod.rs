@@ -4,8 +4,10 @@
 //! Must not: do I/O beyond reading the tables it is given, or add noise.
 
 pub mod dynamics;
+pub mod geometry;
 pub mod identification;
 pub mod params;
 
 pub use dynamics::{Model, PlantState, RigState};
+pub use geometry::RigGeometry;
 pub use params::{Param, ParamError, ParamSet, Provenance};

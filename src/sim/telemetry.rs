@@ -95,17 +95,21 @@ pub const CSV_COLUMNS: &[&str] = &[
     "armed",
 ];
 
+/// Number of telemetry columns.
+pub const N_COLUMNS: usize = CSV_COLUMNS.len();
+
 impl LoopRecord {
-    /// Write this record as one CSV line (shortest round-trip float formatting, so raw IMU
-    /// values read back bit for bit).
-    pub fn write_csv<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+    /// Every telemetry value in [`CSV_COLUMNS`] order and units (angles in degrees; counts,
+    /// flags and the rejection counter as exact small integers). The one place the column order
+    /// is spelled out: the CSV and the rerun log both read it.
+    pub fn values(&self) -> [f64; N_COLUMNS] {
         let r = &self.reference;
         let x = &self.truth;
         let e = &self.estimate;
-        let d = |v: f64| rad_to_deg(v);
-        write!(
-            w,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+        let s = &e.state;
+        let d = rad_to_deg;
+        let mut out = [0.0; N_COLUMNS];
+        let head = [
             self.t_s,
             d(r.theta_rad),
             d(r.theta_rate_rad_s),
@@ -117,52 +121,64 @@ impl LoopRecord {
             d(x.psi_rate_rad_s),
             d(self.truth_accel_rad_s2[0]),
             d(self.truth_accel_rad_s2[1]),
-            self.imu_fresh as u8
-        )?;
-        for v in self
+            self.imu_fresh as u8 as f64,
+        ];
+        let imu = self
             .imu
             .gyro_dps
             .iter()
             .chain(&self.imu.accel_mps2)
             .chain(&self.imu.mag_ut)
-        {
-            write!(w, ",{v}")?;
-        }
-        write!(
-            w,
-            ",{},{}",
-            self.encoders.pitch_counts, self.encoders.yaw_counts
-        )?;
-        let s = &e.state;
-        write!(
-            w,
-            ",{},{},{},{}",
+            .copied();
+        let enc = [
+            self.encoders.pitch_counts as f64,
+            self.encoders.yaw_counts as f64,
+        ];
+        let est = [
             d(s.theta_rad),
             d(s.theta_rate_rad_s),
             d(s.psi_rad),
-            d(s.psi_rate_rad_s)
-        )?;
-        for v in e.std_dev {
-            write!(w, ",{}", d(v))?;
-        }
-        write!(
-            w,
-            ",{},{},{}",
+            d(s.psi_rate_rad_s),
+        ]
+        .into_iter()
+        .chain(e.std_dev.iter().map(|&v| d(v)))
+        .chain([
             d(e.accel_rad_s2[0]),
             d(e.accel_rad_s2[1]),
-            e.rejected_count
-        )?;
-        for arr in [
-            self.duties.to_array(),
-            self.thrust_n.to_array(),
-            self.motor_rpm.to_array(),
-            self.current_a.to_array(),
-        ] {
-            for v in arr {
-                write!(w, ",{v}")?;
-            }
+            e.rejected_count as f64,
+        ]);
+        let motors = self
+            .duties
+            .to_array()
+            .into_iter()
+            .chain(self.thrust_n.to_array())
+            .chain(self.motor_rpm.to_array())
+            .chain(self.current_a.to_array());
+        let all = head
+            .into_iter()
+            .chain(imu)
+            .chain(enc)
+            .chain(est)
+            .chain(motors)
+            .chain([self.armed as u8 as f64]);
+        let mut n = 0;
+        for (slot, v) in out.iter_mut().zip(all) {
+            *slot = v;
+            n += 1;
         }
-        writeln!(w, ",{}", self.armed as u8)
+        debug_assert_eq!(n, N_COLUMNS, "values() must fill every CSV column");
+        out
+    }
+
+    /// Write this record as one CSV line (shortest round-trip float formatting, so raw IMU
+    /// values read back bit for bit; integers print without a fraction).
+    pub fn write_csv<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+        let v = self.values();
+        write!(w, "{}", v[0])?;
+        for x in &v[1..] {
+            write!(w, ",{x}")?;
+        }
+        writeln!(w)
     }
 }
 
