@@ -229,6 +229,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Parameters",
         "Metrics",
         "Fuzzy",
+        "Record",
         "Controller",
     ] {
         h.get_by_label(tab).click();
@@ -406,4 +407,201 @@ fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
     h.run_steps(3);
     assert!(h.query_by_label("Identification report").is_some());
     assert!(h.query_by_label_contains("identification failed").is_none());
+}
+
+/// Set the Record tab's folder to `dir`.
+fn set_record_folder(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    h.get_by_label("recording folder").click();
+    h.run_steps(1);
+    // Replace the generated default with the typed path.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_label("recording folder")
+        .type_text(&dir.display().to_string());
+    h.run_steps(2);
+}
+
+#[test]
+fn recording_in_the_app_writes_every_row_and_the_gain_change_with_its_sim_time() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("session");
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    set_record_folder(&mut h, &sd);
+    assert_eq!(h.state().session().record_dir, sd.display().to_string());
+    h.get_by_label("● Record").click();
+    h.run_steps(2);
+    assert!(h.state().session().is_recording());
+    assert!(h.query_by_label("■ Stop").is_some());
+    advance(&mut h, 0.4);
+    h.get_by_label("Controller").click();
+    h.run_steps(2);
+    let t_change = sim_time(&h);
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
+    advance(&mut h, 0.4);
+    h.get_by_label("■ Stop").click();
+    h.run_steps(2);
+    let report = h
+        .state_mut()
+        .session_mut()
+        .finish_recording(std::time::Duration::from_secs(10))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert!(!h.state().session().is_recording());
+
+    // Every row of the run, from t = 0, one control period apart: no gaps.
+    let s = dtras::record::Session::open(&sd).expect("the folder is a session");
+    let data = s.read_data().expect("telemetry reads");
+    let dt = 1.0 / s.scenario.file.rates.control_hz;
+    assert_eq!(data.records.len() as u64, report.rows);
+    assert!(report.rows >= 220, "{} rows", report.rows);
+    for (k, r) in data.records.iter().enumerate() {
+        assert!(
+            (r.t_s - k as f64 * dt).abs() < 1e-9,
+            "row {k} at t = {}",
+            r.t_s
+        );
+    }
+    let store = h.state().session().handle.store().lock().expect("store");
+    assert!(store.records.len() >= data.records.len());
+    drop(store);
+    // The gain change, at the sim time it took effect, with old and new value.
+    let e = s
+        .events
+        .iter()
+        .find(|e| e.kind == "set_controller")
+        .expect("the gain change is an event");
+    assert_eq!(e.t_s, t_change);
+    assert_eq!(data.records[e.row as usize].t_s, t_change);
+    assert_eq!(
+        e.detail["changes"],
+        serde_json::json!([{"field": "controller.cfsf.pitch_down.k_p_per_s", "old": 4.0, "new": 5.5}])
+    );
+    assert!(s.events.iter().any(|e| e.kind == "recording_stopped"));
+    // Recording again into the same folder is refused with the reason.
+    let err = h
+        .state_mut()
+        .session_mut()
+        .start_recording(&sd)
+        .unwrap_err();
+    assert!(err.contains("already holds a recording"), "{err}");
+}
+
+/// A session recorded by the simulation (`Recorder`, as `dtras sim --record` writes it).
+fn fixture_session(dir: &Path) -> PathBuf {
+    let sd = dir.join("fixture");
+    let mut sc = dtras::app::default_scenario().expect("default scenario");
+    sc.file.duration_s = 3.0;
+    let mut rec = dtras::record::Recorder::create(&sd, &sc).expect("recorder");
+    let mut sim = dtras::sim::Simulation::new(&sc).expect("sim");
+    sim.run(|r| rec.record(r).expect("row"));
+    rec.finish().expect("finish");
+    sd
+}
+
+#[test]
+fn a_recorded_session_replays_in_the_app_with_a_cursor_and_a_re_estimated_overlay() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = fixture_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    h.get_by_label("session folder").click();
+    h.run_steps(1);
+    h.get_by_label("session folder")
+        .type_text(&sd.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Open session").click();
+    let wait = |h: &mut Harness<'static, DtrasApp>| {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while h.state().session().replay_busy() {
+            assert!(std::time::Instant::now() < until, "replay job finishes");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            h.run_steps(1);
+        }
+        h.run_steps(2);
+    };
+    wait(&mut h);
+    {
+        let rp = h
+            .state()
+            .session()
+            .replay
+            .as_ref()
+            .expect("the replay is open");
+        assert_eq!(rp.history.records().len(), 601);
+    }
+    assert!(h.query_by_label_contains("REPLAY").is_some());
+
+    // Scrub: the 3D view's record follows the cursor.
+    type_into(&mut h, "replay_time_s", "1.5");
+    {
+        let s = h.state().session();
+        assert_eq!(s.replay.as_ref().map(|r| r.cursor_s), Some(1.5));
+        let shown = s.display_record().expect("a record at the cursor");
+        assert!(
+            (shown.t_s - 1.5).abs() < 1e-9,
+            "3D view at t = {}",
+            shown.t_s
+        );
+    }
+
+    // Re-estimate with another estimator chosen in the UI.
+    h.get_by_label("replay estimator").click();
+    h.run_steps(2);
+    h.get_by_label("kf").click();
+    h.run_steps(2);
+    h.get_by_label("Re-estimate").click();
+    h.run_steps(1);
+    wait(&mut h);
+    assert!(
+        h.query_by_label("θ replay (kf)").is_some(),
+        "the overlay is in the pitch plot's legend"
+    );
+    let s = h.state().session();
+    let rp = s.replay.as_ref().expect("replay");
+    assert_eq!(rp.overlays.len(), 1);
+    let o = &rp.overlays[0];
+    assert_eq!(o.kind, dtras::estimation::EstimatorKind::Kf);
+    // The overlay is exactly the core replay of the recording.
+    let core = dtras::record::Session::open(&sd).expect("opens");
+    let data = core.read_data().expect("reads");
+    let want = core
+        .reestimate(&data.log, dtras::estimation::EstimatorKind::Kf)
+        .expect("core replay");
+    assert_eq!(o.output, want);
+    let theta = o
+        .lines
+        .iter()
+        .find(|l| l.name == "θ replay (kf)")
+        .expect("θ line");
+    assert_eq!(theta.t, want.t_s);
+    for (v, e) in theta.v.iter().zip(&want.estimates) {
+        assert_eq!(*v, e.state.theta_rad.to_degrees() as f32);
+    }
+}
+
+#[test]
+fn opening_a_folder_that_is_not_a_session_shows_why() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    h.state_mut().session_mut().open_replay(dir.path());
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while h.state().session().replay_busy() {
+        assert!(std::time::Instant::now() < until);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    assert!(h.state().session().replay.is_none());
+    assert!(h
+        .query_by_label_contains("is not a recorded session: it has no scenario.toml")
+        .is_some());
 }

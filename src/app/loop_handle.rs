@@ -6,17 +6,25 @@
 //!   GUI ◀──Telemetry (bounded sync_channel, try_send; full ⇒ skipped += 1)── loop thread
 //!   GUI ◀──LoopEvent (restarts, refused commands)── loop thread
 //!   export ◀──RunStore (Mutex, loop only try_locks; every record of the run)── loop thread
+//!   recorder ◀──RecordSink (unbounded; every record and live change)── loop thread
 //! ```
 //!
 //! Neither side ever waits for the other: the loop never blocks on a send or a lock (a
 //! record that cannot go to the GUI is counted as skipped; one that cannot go to the run
 //! store yet is kept and stored on a later tick), and the GUI only drains.
 //!
+//! Recording happens here, not on the GUI's side of the telemetry channel, because that
+//! channel may skip records: the loop hands every record to the recorder's own unbounded
+//! channel, and the rows of the run before the recording started are read from the run
+//! store by the writer thread. Every applied live change is logged as an event at the sim
+//! time it took effect (kept for the whole run, so a later recording has them too).
+//!
 //! The same [`LoopCore`] runs on the thread ([`Clock::RealTime`]) or in the caller
 //! ([`Clock::Manual`], for tests and benches: nothing moves until [`LoopHandle::advance_wall`]).
 //!
 //! Must not: do physics (the [`Simulation`] does), draw, or block.
 
+use crate::record::{self, Backlog, Begin, Event, RecordSink, SessionMeta, SinkHandoff};
 use crate::scenario::Scenario;
 use crate::sim::{LoopRecord, SimCommand, Simulation};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -56,6 +64,11 @@ pub enum LoopCommand {
     SetSpeed(f64),
     /// Advance exactly one control tick (meant for when paused).
     StepOnce,
+    /// Record the current run from its first tick into the sink's writer (a recording in
+    /// progress is ended first). A restart ends the recording.
+    StartRecording(SinkHandoff),
+    /// End the recording (the writer finishes once the loop has dropped its sink).
+    StopRecording,
 }
 
 /// One record and the run it belongs to.
@@ -78,6 +91,11 @@ pub enum LoopEvent {
     /// A command was refused (nothing changed).
     Refused {
         /// Why (with the setting's name).
+        reason: String,
+    },
+    /// The loop ended a recording on its own (the run restarted).
+    RecordingEnded {
+        /// Why.
         reason: String,
     },
 }
@@ -155,6 +173,42 @@ pub struct LoopCore {
     store: Arc<Mutex<RunStore>>,
     /// Records not yet in the run store (its lock was busy).
     pending: Vec<LoopRecord>,
+    /// The scenario the current run started from (what a recording writes as run).
+    run_scenario: Scenario,
+    /// Records of the current run so far.
+    run_rows: u64,
+    /// Records of the current run already in the run store.
+    stored_rows: u64,
+    /// Every live change of the current run.
+    run_events: Vec<Event>,
+    /// The recording in progress.
+    recording: Option<RecordSink>,
+}
+
+/// The rows of the current run in the run store, read by the writer thread.
+struct StoreBacklog {
+    store: Arc<Mutex<RunStore>>,
+    run_id: u64,
+    len: usize,
+}
+
+impl Backlog for StoreBacklog {
+    fn len(&self) -> usize {
+        self.len
+    }
+    fn read(&mut self, from: usize, max: usize, out: &mut Vec<LoopRecord>) -> Result<(), String> {
+        // Blocking here is fine: this is the writer thread, and the loop only try_locks.
+        let store = self
+            .store
+            .lock()
+            .map_err(|_| "the run store is unavailable (loop thread failed)".to_string())?;
+        if store.run_id != self.run_id {
+            return Err("the run restarted before its rows were recorded".into());
+        }
+        let end = (from + max).min(self.len).min(store.records.len());
+        out.extend_from_slice(store.records.get(from..end).unwrap_or(&[]));
+        Ok(())
+    }
 }
 
 impl LoopCore {
@@ -177,16 +231,84 @@ impl LoopCore {
         let _ = self.events.send(LoopEvent::Refused { reason });
     }
 
+    /// Log an event of the current run (and to the recording, if any).
+    fn log_event(&mut self, e: Event) {
+        if let Some(s) = &mut self.recording {
+            s.event(e.clone());
+        }
+        self.run_events.push(e);
+    }
+
+    fn start_recording(&mut self, mut sink: RecordSink) {
+        self.stop_recording("a new recording started");
+        // Rows already in the store come from it (read by the writer); the pending ones,
+        // not in the store yet, are sent as live rows right after.
+        let backlog = StoreBacklog {
+            store: self.store.clone(),
+            run_id: self.run_id,
+            len: self.stored_rows as usize,
+        };
+        sink.begin(Begin {
+            scenario: self.run_scenario.clone(),
+            meta: SessionMeta::simulation(&self.run_scenario),
+            events: self.run_events.clone(),
+            backlog: Some(Box::new(backlog)),
+        });
+        for r in &self.pending {
+            sink.row(r);
+        }
+        sink.log(
+            self.sim.time_s(),
+            "recording_started",
+            serde_json::json!({"source": "simulation"}),
+        );
+        self.recording = Some(sink);
+    }
+
+    fn stop_recording(&mut self, reason: &str) {
+        if let Some(mut s) = self.recording.take() {
+            s.log(
+                self.sim.time_s(),
+                "recording_stopped",
+                serde_json::json!({ "reason": reason }),
+            );
+        }
+    }
+
     fn apply(&mut self, cmd: LoopCommand) {
         match cmd {
             LoopCommand::Sim(c) => {
-                if let Err(e) = self.sim.apply(c) {
-                    self.refuse(e.to_string());
+                let pending = record::events::before_sim_command(&c, self.sim.scenario());
+                match self.sim.apply(c) {
+                    Ok(()) => {
+                        let t = self.sim.time_s();
+                        if let Some(e) = pending.after(self.sim.scenario(), t, self.run_rows) {
+                            self.log_event(e);
+                        }
+                    }
+                    Err(e) => self.refuse(e.to_string()),
                 }
             }
+            LoopCommand::StartRecording(h) => {
+                if let Some(sink) = h.take() {
+                    self.start_recording(sink);
+                }
+            }
+            LoopCommand::StopRecording => self.stop_recording("stopped"),
             LoopCommand::Restart(sc) => match Simulation::new(&sc) {
                 Ok(sim) => {
+                    if self.recording.is_some() {
+                        let reason = "the run restarted (reset, scenario or parameters)";
+                        self.stop_recording(reason);
+                        let _ = self.events.send(LoopEvent::RecordingEnded {
+                            reason: reason.into(),
+                        });
+                    }
                     self.sim = sim;
+                    self.run_scenario = *sc;
+                    self.run_rows = 0;
+                    self.stored_rows = 0;
+                    self.run_events.clear();
                     self.run_id += 1;
                     self.target_s = self.sim.time_s();
                     self.pending.clear();
@@ -229,6 +351,14 @@ impl LoopCore {
             }
             Err(TrySendError::Disconnected(_)) => self.shared.stop.store(true, Ordering::Relaxed),
         }
+        self.run_rows += 1;
+        if let Some(s) = &mut self.recording {
+            s.row(&record);
+            if s.broken() {
+                // The writer stopped on a file error (its status says which); stop sending.
+                self.recording = None;
+            }
+        }
         self.pending.push(record);
         self.flush_store();
     }
@@ -240,6 +370,7 @@ impl LoopCore {
                 store.run_id = self.run_id;
                 store.records.clear();
             }
+            self.stored_rows += self.pending.len() as u64;
             store.records.append(&mut self.pending);
         }
     }
@@ -321,6 +452,11 @@ impl LoopHandle {
         let shared = Arc::new(LoopShared::default());
         let store = Arc::new(Mutex::new(RunStore::default()));
         let core = LoopCore {
+            run_scenario: scenario.clone(),
+            run_rows: 0,
+            stored_rows: 0,
+            run_events: Vec::new(),
+            recording: None,
             target_s: sim.time_s(),
             sim,
             run_id: 0,

@@ -24,6 +24,7 @@ pub mod history;
 pub mod loop_handle;
 pub mod panel;
 pub mod panels;
+pub mod replay;
 pub mod session;
 
 use anyhow::Context as _;
@@ -289,6 +290,8 @@ impl DtrasApp {
                 self.session.send(LoopCommand::SetSpeed(self.speed));
             }
             ui.separator();
+            panels::recording::record_button_ui(ui, &mut self.session);
+            ui.separator();
             ui.checkbox(&mut self.show_rig, "3D rig");
             ui.separator();
             let estop = egui::Button::new(RichText::new("E-STOP").strong().color(Color32::WHITE))
@@ -446,7 +449,8 @@ impl DtrasApp {
             ui.strong("3D rig");
             crate::render::rig_view_options_ui(ui, &mut self.rig);
         });
-        match self.session.history.records().last() {
+        // The live run's newest record, or the replay's at its cursor.
+        match self.session.display_record() {
             Some(r) => {
                 let pose = crate::render::RigPose::from_record(r);
                 // A landscape viewport (the rig is wide); the panel's width sets its size.

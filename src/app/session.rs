@@ -1,20 +1,31 @@
 //! The running session as the GUI sees it: the scenario with every live edit, the loop
-//! handle, the received history, status messages, and the file actions (open, save,
-//! export). Panels change the session only through these methods, so every change is
-//! validated here before a command goes to the loop.
+//! handle, the received history, status messages, the file actions (open, save, export),
+//! the recording in progress and an opened recording (replay). Panels change the session
+//! only through these methods, so every change is validated here before a command goes to
+//! the loop.
+//!
+//! Recording: the GUI only starts and stops it; the loop that produces the records (the
+//! simulation loop, or the hardware loop while the rig is connected) feeds the recorder's
+//! writer thread directly, so the GUI's own telemetry channel skipping records never leaves
+//! a gap in the file, and neither the GUI nor the loop waits for the disk.
 //!
 //! Must not: step the simulation (the loop does) or draw.
 
 use super::history::History;
 use super::loop_handle::{Clock, LoopCommand, LoopEvent, LoopHandle, TELEMETRY_CAPACITY};
+use super::replay::Replay;
 use crate::control::{self, ControllerSection};
 use crate::estimation::{self, EstimatorContext, EstimatorSection};
 use crate::model::{Model, ParamSet, RigState};
+use crate::record::{self, RecordingWriter, SinkHandoff, Source};
 use crate::scenario::{Scenario, ScenarioFile};
+use crate::sim::LoopRecord;
 use crate::sim::{SimCommand, Simulation, TelemetryWriter};
 use crate::trajectory::{Axis, Trajectory};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::time::Duration;
 
 /// Most recent files remembered.
 pub const RECENT_MAX: usize = 8;
@@ -49,6 +60,74 @@ pub struct Session {
     /// The real rig (or the emulated one), when the Hardware source is connected.
     #[cfg(feature = "hardware")]
     pub hardware: Option<super::hardware_link::HardwareLink>,
+    /// Folder the next recording goes to (typed in the Record tab).
+    pub record_dir: String,
+    /// Whether `record_dir` is the generated default (then each recording gets a fresh one).
+    record_dir_is_default: bool,
+    /// How the last recording ended.
+    pub last_recording: Option<RecordingReport>,
+    /// An opened recording: while set, the plots and the 3D view show it.
+    pub replay: Option<Replay>,
+    replay_loading: Option<(PathBuf, Receiver<Result<Replay, String>>)>,
+    replays_opened: u64,
+    /// The recording in progress. Declared after the loops on purpose: fields drop in order,
+    /// so the loops end (dropping their sinks) before the writer is waited for.
+    pub recording: Option<ActiveRecording>,
+}
+
+/// A recording in progress (or finishing its last rows).
+pub struct ActiveRecording {
+    /// The writer thread.
+    pub writer: RecordingWriter,
+    /// Which loop feeds it.
+    pub source: Source,
+    /// Stop was asked for (the writer ends once the loop has let go of it).
+    pub stopping: bool,
+    /// Why the loop ended it on its own, if it did.
+    pub ended_by_loop: Option<String>,
+}
+
+/// How a recording ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingReport {
+    /// Session folder.
+    pub dir: PathBuf,
+    /// Telemetry rows written.
+    pub rows: u64,
+    /// Events written.
+    pub events: u64,
+    /// Time of the last row [s].
+    pub last_t_s: Option<f64>,
+    /// The failure, if it failed.
+    pub error: Option<String>,
+}
+
+/// Run ids of opened recordings start here (far above any live run's).
+pub const REPLAY_RUN_ID_BASE: u64 = 1 << 62;
+
+/// A fresh default recording folder, `recordings/run-YYYYMMDD-HHMMSS` (UTC), relative to the
+/// working directory.
+pub fn default_record_dir() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "recordings/run-{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// Run id of telemetry that comes from the hardware loop (simulation runs count from 1).
@@ -70,10 +149,18 @@ impl Session {
             recent: Vec::new(),
             #[cfg(feature = "hardware")]
             hardware: None,
+            record_dir: default_record_dir(),
+            record_dir_is_default: true,
+            last_recording: None,
+            replay: None,
+            replay_loading: None,
+            replays_opened: 0,
+            recording: None,
         })
     }
 
-    /// Take what the loop sent: records into the history, events into the status bar.
+    /// Take what the loop sent: records into the history, events into the status bar; see
+    /// whether the recording has finished and a replay job has arrived.
     pub fn poll(&mut self) {
         for ev in self.handle.drain_events() {
             match ev {
@@ -83,8 +170,15 @@ impl Session {
                     }
                 }
                 LoopEvent::Refused { reason } => self.error(reason),
+                LoopEvent::RecordingEnded { reason } => {
+                    if let Some(r) = &mut self.recording {
+                        r.ended_by_loop = Some(reason);
+                    }
+                }
             }
         }
+        self.poll_recording();
+        self.poll_replay();
         let history = &mut self.history;
         #[cfg(feature = "hardware")]
         if let Some(hw) = &self.hardware {
@@ -107,6 +201,8 @@ impl Session {
     pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
         let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario)
             .map_err(|e| format!("{e:#}"))?;
+        // A simulation recording ends here: its loop pauses while the rig is connected.
+        self.stop_recording();
         self.send(LoopCommand::SetPaused(true));
         self.history.clear(HARDWARE_RUN_ID);
         self.info(format!("connected to {} (disarmed)", link.port));
@@ -124,6 +220,213 @@ impl Session {
                 "disconnected from {port}; back to the simulation (paused)"
             ));
             self.restart();
+        }
+    }
+
+    /// Start recording the current run into `dir` (created; it must not hold a recording
+    /// already). The simulation records its run from t = 0 (earlier rows and live changes
+    /// included); the hardware loop from its next tick. Err: why (nothing started).
+    pub fn start_recording(&mut self, dir: &Path) -> Result<(), String> {
+        if let Some(r) = &self.recording {
+            return Err(format!("already recording to {}", r.writer.dir().display()));
+        }
+        if dir.as_os_str().is_empty() {
+            return Err("type a folder for the recording".into());
+        }
+        if dir.join(record::TELEMETRY_FILE).exists() {
+            return Err(format!(
+                "{} already holds a recording; choose another folder",
+                dir.display()
+            ));
+        }
+        // Made here so a bad path is reported at once (the writer thread writes the files).
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
+        let (sink, writer) = record::start_writer(dir)
+            .map_err(|e| format!("cannot start the recorder thread: {e}"))?;
+        let handoff = SinkHandoff::new(sink);
+        let mut source = Source::Simulation;
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            hw.send(crate::hardware::HwCommand::StartRecording(handoff.clone()));
+            source = Source::Hardware;
+        }
+        if source == Source::Simulation {
+            self.send(LoopCommand::StartRecording(handoff));
+        }
+        self.recording = Some(ActiveRecording {
+            writer,
+            source,
+            stopping: false,
+            ended_by_loop: None,
+        });
+        self.info(format!(
+            "recording the {} run to {}",
+            source.as_str(),
+            dir.display()
+        ));
+        Ok(())
+    }
+
+    /// Stop the recording (the writer finishes its last rows on its own; [`Session::poll`]
+    /// reports the result).
+    pub fn stop_recording(&mut self) {
+        let Some(r) = &mut self.recording else { return };
+        if r.stopping {
+            return;
+        }
+        r.stopping = true;
+        match r.source {
+            Source::Simulation => self.send(LoopCommand::StopRecording),
+            Source::Hardware =>
+            {
+                #[cfg(feature = "hardware")]
+                if let Some(hw) = &self.hardware {
+                    hw.send(crate::hardware::HwCommand::StopRecording);
+                }
+            }
+        }
+    }
+
+    /// Whether a recording is in progress (or finishing).
+    pub fn is_recording(&self) -> bool {
+        self.recording.is_some()
+    }
+
+    fn poll_recording(&mut self) {
+        if !self
+            .recording
+            .as_ref()
+            .is_some_and(|r| r.writer.is_finished())
+        {
+            return;
+        }
+        let Some(r) = self.recording.take() else {
+            return;
+        };
+        let dir = r.writer.dir().to_path_buf();
+        let st = r.writer.finish();
+        let report = RecordingReport {
+            dir: dir.clone(),
+            rows: st.rows,
+            events: st.events,
+            last_t_s: st.last_t_s,
+            error: st.error.clone(),
+        };
+        match (&st.error, &r.ended_by_loop) {
+            (Some(e), _) => self.error(format!("recording failed: {e}")),
+            (None, Some(why)) => self.info(format!(
+                "recording ended ({why}): {} rows in {}",
+                st.rows,
+                dir.display()
+            )),
+            (None, None) => self.info(format!(
+                "recorded {} rows and {} events to {}",
+                st.rows,
+                st.events,
+                dir.display()
+            )),
+        }
+        self.last_recording = Some(report);
+        if self.record_dir_is_default {
+            let mut next = default_record_dir();
+            if next == self.record_dir {
+                // Same second: keep the folders apart.
+                next.push_str("-2");
+            }
+            self.record_dir = next;
+        }
+    }
+
+    /// Set the folder of the next recording (typed by the user).
+    pub fn set_record_dir(&mut self, dir: String) {
+        self.record_dir = dir;
+        self.record_dir_is_default = false;
+    }
+
+    /// Tests and benches: stop the recording and wait (at most `timeout`) until its writer has
+    /// finished; returns how it ended. On a manual clock the loop is let apply the stop first.
+    pub fn finish_recording(&mut self, timeout: Duration) -> Option<RecordingReport> {
+        self.stop_recording();
+        self.handle.process_commands();
+        if let Some(r) = &self.recording {
+            r.writer.wait(timeout);
+        }
+        self.poll();
+        self.last_recording.clone()
+    }
+
+    /// Open a recorded session folder for replay (read on a worker thread; [`Session::poll`]
+    /// takes the result). A replay already open stays until the new one has loaded.
+    pub fn open_replay(&mut self, dir: &Path) {
+        let (tx, rx) = mpsc::channel();
+        self.replays_opened += 1;
+        let run_id = REPLAY_RUN_ID_BASE + self.replays_opened;
+        let d2 = dir.to_path_buf();
+        let spawned = std::thread::Builder::new()
+            .name("dtras-open-replay".into())
+            .spawn(move || {
+                // The GUI may have gone meanwhile; then nobody wants the result.
+                let _ = tx.send(Replay::load(&d2, run_id));
+            });
+        match spawned {
+            Ok(_) => {
+                self.replay_loading = Some((dir.to_path_buf(), rx));
+                self.info(format!("opening {}…", dir.display()));
+            }
+            Err(e) => self.error(format!("cannot start loading: {e}")),
+        }
+    }
+
+    /// The folder being opened for replay, while it loads.
+    pub fn replay_loading(&self) -> Option<&Path> {
+        self.replay_loading.as_ref().map(|(p, _)| p.as_path())
+    }
+
+    /// Whether a replay is loading or re-estimating.
+    pub fn replay_busy(&self) -> bool {
+        self.replay_loading.is_some() || self.replay.as_ref().is_some_and(|r| r.busy())
+    }
+
+    /// Back to the live run in the plots and the 3D view.
+    pub fn close_replay(&mut self) {
+        self.replay = None;
+        self.replay_loading = None;
+        self.info("back to the live run");
+    }
+
+    fn poll_replay(&mut self) {
+        if let Some((dir, rx)) = &self.replay_loading {
+            let res = match rx.try_recv() {
+                Ok(r) => Some(r),
+                Err(TryRecvError::Empty) => None,
+                Err(TryRecvError::Disconnected) => {
+                    Some(Err(format!("{}: the loading thread failed", dir.display())))
+                }
+            };
+            if let Some(res) = res {
+                let dir = dir.clone();
+                self.replay_loading = None;
+                match res {
+                    Ok(r) => {
+                        let n = r.history.records().len();
+                        self.replay = Some(r);
+                        self.info(format!("replaying {} ({n} rows)", dir.display()));
+                    }
+                    Err(e) => self.error(e),
+                }
+            }
+        }
+        if let Some(r) = &mut self.replay {
+            r.poll();
+        }
+    }
+
+    /// The record the 3D view shows: the replay's at its cursor, else the newest live one.
+    pub fn display_record(&self) -> Option<&LoopRecord> {
+        match &self.replay {
+            Some(r) => r.record_at_cursor(),
+            None => self.history.records().last(),
         }
     }
 

@@ -1,4 +1,6 @@
-//! `dtras replay LOG.csv --estimator NAME [--q a,b,c,d] [--r a,b,c,d] [--scenario S] --out est.csv`.
+//! `dtras replay LOG.csv --estimator NAME [--q a,b,c,d] [--r a,b,c,d] [--scenario S] --out est.csv`,
+//! or `dtras replay SESSION_DIR --estimator NAME …` for a recorded session folder (its scenario,
+//! rate, start state and events set the replay up as the loop ran).
 
 use anyhow::{bail, Context};
 use clap::Args;
@@ -12,7 +14,7 @@ use std::path::PathBuf;
 /// Arguments of `dtras replay`.
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
-    /// Telemetry CSV (as written by `dtras sim --out` or the hardware recorder).
+    /// Telemetry CSV (as written by `dtras sim --out`), or a recorded session folder.
     pub log: PathBuf,
     /// Estimator to run: truth, complementary, kf, ekf, ukf.
     #[arg(long)]
@@ -47,8 +49,27 @@ fn parse_diag(s: &str) -> Result<[f64; 4], String> {
     }
 }
 
+/// Apply `--q`/`--r` to an estimator section.
+fn set_q_r(section: &mut EstimatorSection, a: &ReplayArgs) -> anyhow::Result<()> {
+    if a.q.is_some() || a.r.is_some() {
+        let Some(k) = section.kalman_mut() else {
+            bail!("--q and --r apply to kf, ekf and ukf only");
+        };
+        if let Some(q) = a.q {
+            k.q_diag_deg2 = q;
+        }
+        if let Some(r) = a.r {
+            k.r_diag_deg2 = r;
+        }
+    }
+    Ok(())
+}
+
 /// Run the command.
 pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
+    if a.log.is_dir() {
+        return run_session(&a);
+    }
     let log =
         replay::read_log(&a.log).with_context(|| format!("reading log {}", a.log.display()))?;
     let (mut section, ctx, dt_s) = match &a.scenario {
@@ -86,26 +107,43 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
         }
     };
     section.kind = a.estimator;
-    if a.q.is_some() || a.r.is_some() {
-        let Some(k) = section.kalman_mut() else {
-            bail!("--q and --r apply to kf, ekf and ukf only");
-        };
-        if let Some(q) = a.q {
-            k.q_diag_deg2 = q;
-        }
-        if let Some(r) = a.r {
-            k.r_diag_deg2 = r;
-        }
-    }
+    set_q_r(&mut section, &a)?;
     section
         .validate()
         .map_err(|(f, r)| anyhow::anyhow!("estimator.{f}: {r}"))?;
     let mut est = estimation::build(&section, &ctx).context("building the estimator")?;
     est.reset(&ctx.x0);
     let out = replay::replay(&log, est.as_mut(), dt_s, &ctx.encoders);
+    report(&a, est.name(), &out)
+}
+
+/// A session folder: set up from its own files (`--scenario` is not needed).
+fn run_session(a: &ReplayArgs) -> anyhow::Result<()> {
+    if a.scenario.is_some() {
+        bail!("--scenario is for a CSV log; a session folder has its scenario.toml");
+    }
+    let s = dtras::record::Session::open(&a.log)?;
+    let data = s.read_data()?;
+    if let Some(line) = data.cut_line {
+        eprintln!(
+            "{}:{line}: last line cut off (interrupted recording); left out",
+            s.telemetry_path().display()
+        );
+    }
+    let mut setup = s.replay_setup(a.estimator)?;
+    set_q_r(&mut setup.section, a)?;
+    setup
+        .section
+        .validate()
+        .map_err(|(f, r)| anyhow::anyhow!("estimator.{f}: {r}"))?;
+    let out = replay::reestimate(&data.log, &setup).context("building the estimator")?;
+    report(a, a.estimator.as_str(), &out)
+}
+
+fn report(a: &ReplayArgs, name: &str, out: &replay::ReplayOutput) -> anyhow::Result<()> {
     if let Some(path) = &a.out {
         super::write_atomic(path, |w| {
-            replay::write_estimates_csv(w, &out)?;
+            replay::write_estimates_csv(w, out)?;
             Ok(())
         })?;
         eprintln!(
@@ -117,7 +155,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     let rejected = out.estimates.last().map(|e| e.rejected_count).unwrap_or(0);
     let json = serde_json::json!({
         "log": a.log.display().to_string(),
-        "estimator": est.name(),
+        "estimator": name,
         "ticks": out.estimates.len(),
         "rejected": rejected,
         "rms_vs_truth": out.rms_vs_truth.map(|r| serde_json::json!({

@@ -1,6 +1,10 @@
 //! The hardware control loop: telemetry in → the same estimator and controller as the
 //! simulation → supervisor gate → duties out, at a fixed rate on its own thread. Emits the
 //! same [`LoopRecord`] as the simulation (the "true" state is the encoder state).
+//!
+//! Recording hook: with a [`RecordSink`] set ([`HardwareLoop::set_recording`] or
+//! [`HwCommand::StartRecording`]) every tick's record and every command, supervisor change
+//! and motor stop goes to the recorder's writer thread, without waiting.
 
 use super::supervisor::{ArmError, FaultReason, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
@@ -13,10 +17,12 @@ use crate::link::{
 };
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
+use crate::record::{events::change_detail, Begin, RecordSink, SessionMeta, SinkHandoff, Source};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderReading, ImuSample};
 use crate::sim::{LoopRecord, SimError};
 use crate::trajectory::Reference;
+use serde_json::json;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::time::{Duration, Instant};
 
@@ -60,6 +66,10 @@ pub enum HwCommand {
     SetEstimator(Box<EstimatorSection>),
     /// Allow gain changes while armed.
     SetLiveApply(bool),
+    /// Record from the next tick on into the sink's writer (see the module doc).
+    StartRecording(SinkHandoff),
+    /// End the recording.
+    StopRecording,
     /// End the loop.
     Stop,
 }
@@ -83,6 +93,9 @@ pub struct HardwareLoop<T: Transport> {
     pending_gains: Option<Box<ControllerSection>>,
     tick: u64,
     armed_at_s: Option<f64>,
+    recording: Option<RecordSink>,
+    /// Supervisor state at the end of the last tick (changes are recorded as events).
+    last_state: SupervisorState,
     /// Last error reported by the port, if it failed.
     pub port_error: Option<String>,
     /// Handshake answer (MCU version, ceiling, telemetry rate).
@@ -121,6 +134,8 @@ impl<T: Transport> HardwareLoop<T> {
             pending_gains: None,
             tick: 0,
             armed_at_s: None,
+            recording: None,
+            last_state: SupervisorState::Disarmed,
             port_error: None,
             hello_ack: None,
         })
@@ -149,6 +164,37 @@ impl<T: Transport> HardwareLoop<T> {
         }
     }
 
+    /// Start (Some) or end (None) recording at loop time `now_s`: the scenario as run, how
+    /// the estimator is stepped, then every record and event from the next tick on.
+    pub fn set_recording(&mut self, sink: Option<RecordSink>, now_s: f64) {
+        self.log(now_s, "recording_stopped", json!({}));
+        self.recording = None;
+        let Some(mut sink) = sink else { return };
+        sink.begin(Begin {
+            scenario: self.scenario.clone(),
+            meta: SessionMeta {
+                format: crate::record::SESSION_FORMAT,
+                source: Source::Hardware,
+                control_hz: self.cfg.rate_hz,
+                // `new` builds the estimator at the zero state and never resets it.
+                estimator_x0_si: RigState::default().to_array(),
+                from_run_start: self.tick == 0,
+                feeds_truth: false,
+            },
+            events: Vec::new(),
+            backlog: None,
+        });
+        sink.log(now_s, "recording_started", json!({"source": "hardware"}));
+        self.recording = Some(sink);
+    }
+
+    /// Record an event (when recording).
+    fn log(&mut self, t_s: f64, kind: &str, detail: serde_json::Value) {
+        if let Some(s) = &mut self.recording {
+            s.log(t_s, kind, detail);
+        }
+    }
+
     /// Send `Hello` (the MCU answers with `HelloAck` and starts telemetry).
     pub fn hello(&mut self) {
         self.send(&Message::Hello {
@@ -163,7 +209,11 @@ impl<T: Transport> HardwareLoop<T> {
                 let still = self.enc_state.theta_rate_rad_s.abs() < 0.05
                     && self.enc_state.psi_rate_rad_s.abs() < 0.05;
                 let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
-                self.sup.request_arm(&ack, idle)?;
+                if let Err(e) = self.sup.request_arm(&ack, idle) {
+                    self.log(now_s, "arm_refused", json!({"reason": e.to_string()}));
+                    return Err(e);
+                }
+                self.log(now_s, "arm", json!({}));
                 self.controller.reset();
                 self.armed_at_s = Some(now_s);
                 self.send(&Message::Arm {
@@ -171,20 +221,28 @@ impl<T: Transport> HardwareLoop<T> {
                 });
             }
             HwCommand::Disarm => {
+                self.log(now_s, "disarm", json!({"duties_zeroed": true}));
                 self.sup.disarm();
                 self.stop_motors();
             }
-            HwCommand::EmergencyStop => self.emergency_stop(),
-            HwCommand::ClearFault => self.sup.clear_fault(now_s),
+            HwCommand::EmergencyStop => {
+                self.log(now_s, "emergency_stop", json!({"duties_zeroed": true}));
+                self.emergency_stop();
+            }
+            HwCommand::ClearFault => {
+                self.log(now_s, "clear_fault", json!({}));
+                self.sup.clear_fault(now_s);
+            }
             HwCommand::SetController(c) => {
                 if self.sup.may_apply_gains() {
-                    self.apply_gains(&c);
+                    self.apply_gains(&c, now_s);
                 } else {
                     self.pending_gains = Some(c);
                 }
             }
             HwCommand::SetEstimator(e) => {
-                if self.estimator.set_config(&e).is_err() {
+                let mut applied = self.estimator.set_config(&e).is_ok();
+                if !applied {
                     let ctx = EstimatorContext {
                         model: self.model.clone(),
                         imu: self.scenario.file.sensors.imu.clone(),
@@ -194,11 +252,30 @@ impl<T: Transport> HardwareLoop<T> {
                     if let Ok(mut est) = estimation::build(&e, &ctx) {
                         est.reset(&self.enc_state);
                         self.estimator = est;
+                        applied = true;
                     }
                 }
+                if applied {
+                    if let Some(d) = change_detail("estimator", &self.scenario.file.estimator, &*e)
+                    {
+                        self.log(now_s, "set_estimator", d);
+                    }
+                    // Kept so a recording started later writes the estimator as it runs.
+                    self.scenario.file.estimator = *e;
+                }
             }
-            HwCommand::SetLiveApply(on) => self.sup.live_apply = on,
+            HwCommand::SetLiveApply(on) => {
+                self.log(now_s, "set_live_apply", json!({ "on": on }));
+                self.sup.live_apply = on;
+            }
+            HwCommand::StartRecording(h) => {
+                if let Some(sink) = h.take() {
+                    self.set_recording(Some(sink), now_s);
+                }
+            }
+            HwCommand::StopRecording => self.set_recording(None, now_s),
             HwCommand::Stop => {
+                self.log(now_s, "stop", json!({"duties_zeroed": true}));
                 self.sup.disarm();
                 self.stop_motors();
             }
@@ -206,7 +283,10 @@ impl<T: Transport> HardwareLoop<T> {
         Ok(())
     }
 
-    fn apply_gains(&mut self, c: &ControllerSection) {
+    fn apply_gains(&mut self, c: &ControllerSection, now_s: f64) {
+        if let Some(d) = change_detail("controller", &self.scenario.file.controller, c) {
+            self.log(now_s, "set_controller", d);
+        }
         let ok = c.kind.as_str() == self.controller.name() && self.controller.set_config(c).is_ok();
         if !ok {
             if let Ok(new) = control::build(c, &self.scenario.params) {
@@ -313,11 +393,16 @@ impl<T: Transport> HardwareLoop<T> {
         let dt = 1.0 / self.cfg.rate_hz;
         self.poll_port(now_s);
         if self.sup.check_timeout(now_s) {
+            self.log(
+                now_s,
+                "motors_stopped",
+                json!({"reason": "telemetry lost", "duties_zeroed": true}),
+            );
             self.stop_motors();
         }
         if self.sup.may_apply_gains() {
             if let Some(g) = self.pending_gains.take() {
-                self.apply_gains(&g);
+                self.apply_gains(&g, now_s);
             }
         }
         let imu = self.fresh_imu.take();
@@ -351,7 +436,7 @@ impl<T: Transport> HardwareLoop<T> {
         }
         self.last_duties = duties;
         self.tick += 1;
-        LoopRecord {
+        let rec = LoopRecord {
             t_s: now_s,
             reference,
             truth: self.enc_state,
@@ -376,7 +461,27 @@ impl<T: Transport> HardwareLoop<T> {
                 .propulsion
                 .currents_a(&self.model.propulsion.steady_speeds_rad_s(&duties)),
             armed: self.sup.armed(),
+        };
+        if self.recording.is_some() {
+            let state = self.sup.state().clone();
+            if state != self.last_state {
+                let old = format!("{:?}", self.last_state);
+                self.log(
+                    now_s,
+                    "supervisor",
+                    json!({"old": old, "new": format!("{state:?}")}),
+                );
+            }
+            if let Some(s) = &mut self.recording {
+                s.row(&rec);
+                if s.broken() {
+                    // The writer stopped on a file error (its status says which).
+                    self.recording = None;
+                }
+            }
         }
+        self.last_state = self.sup.state().clone();
+        rec
     }
 
     /// Run at the fixed rate until `Stop` or the command channel closes. Records go to

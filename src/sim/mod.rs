@@ -201,7 +201,11 @@ impl Simulation {
             } => self.plant.push(axis, torque_nm, duration_s),
             SimCommand::Hold { axis, angle_rad } => self.plant.hold(axis, angle_rad),
             SimCommand::Release => self.plant.release(),
-            SimCommand::SetNoiseScale(k) => self.plant.set_noise_scale(k),
+            SimCommand::SetNoiseScale(k) => {
+                self.plant.set_noise_scale(k);
+                // Kept in the scenario too, so it shows the live value like every other edit.
+                self.scenario.file.sensors.imu.noise_scale = k;
+            }
             SimCommand::EmergencyStop => {
                 self.armed = false;
                 self.plant.set_duties(&MotorDuties::zero());

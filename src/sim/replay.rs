@@ -7,12 +7,15 @@
 //!
 //! Must not: run the plant, or accept a non-finite number from the file.
 
-use super::telemetry::CSV_COLUMNS;
-use crate::estimation::{Estimate, Estimator, EstimatorContext, Measurement};
+use super::telemetry::{LoopRecord, CSV_COLUMNS};
+use crate::estimation::{
+    self, Estimate, EstimationError, Estimator, EstimatorContext, EstimatorSection, Measurement,
+};
 use crate::model::{Model, RigState};
-use crate::propulsion::MotorDuties;
+use crate::propulsion::{MotorDuties, PerMotor};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderConfig, EncoderReading, ImuSample};
+use crate::trajectory::Reference;
 use crate::units::deg_to_rad;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -128,9 +131,60 @@ pub fn read_log(path: &Path) -> Result<TelemetryLog, ReplayError> {
     parse_log(&text, path)
 }
 
-/// Parse log text (`path` names it in errors). Columns are found by name, so extra columns
-/// and any order are accepted.
-pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
+/// One data row of a CSV with the header it belongs to: typed cell access whose errors name
+/// file, line and column.
+struct Cells<'a> {
+    rec: &'a csv::StringRecord,
+    headers: &'a csv::StringRecord,
+    path: &'a Path,
+    line: u64,
+}
+
+impl Cells<'_> {
+    fn bad(&self, col: usize, reason: String) -> ReplayError {
+        ReplayError::Invalid {
+            path: self.path.into(),
+            line: self.line,
+            column: self.headers.get(col).unwrap_or("").to_string(),
+            reason,
+        }
+    }
+    fn text(&self, col: usize) -> Result<&str, ReplayError> {
+        self.rec
+            .get(col)
+            .ok_or_else(|| self.bad(col, "missing value".into()))
+    }
+    fn num(&self, col: usize) -> Result<f64, ReplayError> {
+        let s = self.text(col)?;
+        let v: f64 = s
+            .parse()
+            .map_err(|_| self.bad(col, format!("not a number: `{s}`")))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.bad(col, format!("not a finite number: `{s}`")))
+        }
+    }
+    fn int(&self, col: usize) -> Result<i64, ReplayError> {
+        let s = self.text(col)?;
+        s.parse()
+            .map_err(|_| self.bad(col, format!("not an integer: `{s}`")))
+    }
+    fn flag(&self, col: usize) -> Result<bool, ReplayError> {
+        match self.int(col)? {
+            0 => Ok(false),
+            1 => Ok(true),
+            v => Err(self.bad(col, format!("must be 0 or 1, got {v}"))),
+        }
+    }
+}
+
+/// Read the header and hand each data row to `row` (in file order) as typed cells.
+fn for_each_row(
+    text: &str,
+    path: &Path,
+    mut row: impl FnMut(&csv::StringRecord, &Cells<'_>) -> Result<(), ReplayError>,
+) -> Result<(), ReplayError> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
@@ -144,21 +198,6 @@ pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
             reason: e.to_string(),
         })?
         .clone();
-    let find = |name: &str| headers.iter().position(|h| h == name);
-    let mut req = [0usize; 17];
-    for (slot, name) in req.iter_mut().zip(REQUIRED_COLUMNS) {
-        *slot = find(name).ok_or_else(|| ReplayError::MissingColumn {
-            path: path.into(),
-            column: (*name).into(),
-        })?;
-    }
-    let opt4 = |names: [&str; 4]| -> Option<[usize; 4]> {
-        let v: Vec<usize> = names.iter().filter_map(|n| find(n)).collect();
-        (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
-    };
-    let truth_idx = opt4(TRUTH_COLUMNS);
-    let est_idx = opt4(ESTIMATE_COLUMNS);
-    let mut rows = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| ReplayError::Invalid {
             path: path.into(),
@@ -166,41 +205,76 @@ pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
             column: String::new(),
             reason: e.to_string(),
         })?;
-        let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let bad = |col: usize, reason: String| ReplayError::Invalid {
-            path: path.into(),
-            line,
-            column: headers.get(col).unwrap_or("").to_string(),
-            reason,
+        let cells = Cells {
+            rec: &rec,
+            headers: &headers,
+            path,
+            line: rec.position().map(|p| p.line()).unwrap_or(0),
         };
-        let num = |col: usize| -> Result<f64, ReplayError> {
-            let s = rec
-                .get(col)
-                .ok_or_else(|| bad(col, "missing value".into()))?;
-            let v: f64 = s
-                .parse()
-                .map_err(|_| bad(col, format!("not a number: `{s}`")))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(bad(col, format!("not a finite number: `{s}`")))
+        row(&headers, &cells)?;
+    }
+    Ok(())
+}
+
+/// The header's column indices for `names`; a missing one is an error.
+fn required_columns<const N: usize>(
+    headers: &csv::StringRecord,
+    names: &[&str],
+    path: &Path,
+) -> Result<[usize; N], ReplayError> {
+    let mut out = [0usize; N];
+    for (slot, name) in out.iter_mut().zip(names) {
+        *slot =
+            headers
+                .iter()
+                .position(|h| h == *name)
+                .ok_or_else(|| ReplayError::MissingColumn {
+                    path: path.into(),
+                    column: (*name).into(),
+                })?;
+    }
+    Ok(out)
+}
+
+fn check_time(
+    cells: &Cells<'_>,
+    col: usize,
+    t_s: f64,
+    prev: Option<f64>,
+) -> Result<(), ReplayError> {
+    match prev {
+        Some(p) if t_s <= p => Err(cells.bad(col, format!("time must increase, {t_s} after {p}"))),
+        _ => Ok(()),
+    }
+}
+
+/// Parse log text (`path` names it in errors). Columns are found by name, so extra columns
+/// and any order are accepted.
+pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
+    let mut rows: Vec<LogRow> = Vec::new();
+    let mut cols: Option<([usize; 17], Option<[usize; 4]>, Option<[usize; 4]>)> = None;
+    for_each_row(text, path, |headers, c| {
+        let (req, truth_idx, est_idx) = match cols {
+            Some(v) => v,
+            None => {
+                let find = |name: &str| headers.iter().position(|h| h == name);
+                let opt4 = |names: [&str; 4]| -> Option<[usize; 4]> {
+                    let v: Vec<usize> = names.iter().filter_map(|n| find(n)).collect();
+                    (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
+                };
+                let v = (
+                    required_columns::<17>(headers, REQUIRED_COLUMNS, path)?,
+                    opt4(TRUTH_COLUMNS),
+                    opt4(ESTIMATE_COLUMNS),
+                );
+                cols = Some(v);
+                v
             }
         };
-        let int = |col: usize| -> Result<i64, ReplayError> {
-            let s = rec
-                .get(col)
-                .ok_or_else(|| bad(col, "missing value".into()))?;
-            s.parse()
-                .map_err(|_| bad(col, format!("not an integer: `{s}`")))
-        };
-        let t_s = num(req[0])?;
-        let fresh = match int(req[1])? {
-            0 => false,
-            1 => true,
-            v => return Err(bad(req[1], format!("must be 0 or 1, got {v}"))),
-        };
+        let t_s = c.num(req[0])?;
+        let fresh = c.flag(req[1])?;
         let tri = |k: usize| -> Result<[f64; 3], ReplayError> {
-            Ok([num(req[k])?, num(req[k + 1])?, num(req[k + 2])?])
+            Ok([c.num(req[k])?, c.num(req[k + 1])?, c.num(req[k + 2])?])
         };
         let imu = ImuSample {
             gyro_dps: tri(2)?,
@@ -208,32 +282,25 @@ pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
             mag_ut: tri(8)?,
         };
         let encoders = EncoderReading {
-            pitch_counts: int(req[11])?,
-            yaw_counts: int(req[12])?,
+            pitch_counts: c.int(req[11])?,
+            yaw_counts: c.int(req[12])?,
         };
         let duties = MotorDuties {
-            down: num(req[13])?,
-            up: num(req[14])?,
-            left: num(req[15])?,
-            right: num(req[16])?,
+            down: c.num(req[13])?,
+            up: c.num(req[14])?,
+            left: c.num(req[15])?,
+            right: c.num(req[16])?,
         };
         let state_of = |idx: Option<[usize; 4]>| -> Result<Option<RigState>, ReplayError> {
             let Some(i) = idx else { return Ok(None) };
             Ok(Some(RigState {
-                theta_rad: deg_to_rad(num(i[0])?),
-                theta_rate_rad_s: deg_to_rad(num(i[1])?),
-                psi_rad: deg_to_rad(num(i[2])?),
-                psi_rate_rad_s: deg_to_rad(num(i[3])?),
+                theta_rad: deg_to_rad(c.num(i[0])?),
+                theta_rate_rad_s: deg_to_rad(c.num(i[1])?),
+                psi_rad: deg_to_rad(c.num(i[2])?),
+                psi_rate_rad_s: deg_to_rad(c.num(i[3])?),
             }))
         };
-        if let Some(prev) = rows.last().map(|r: &LogRow| r.t_s) {
-            if t_s <= prev {
-                return Err(bad(
-                    req[0],
-                    format!("time must increase, {t_s} after {prev}"),
-                ));
-            }
-        }
+        check_time(c, req[0], t_s, rows.last().map(|r| r.t_s))?;
         rows.push(LogRow {
             t_s,
             imu: fresh.then_some(imu),
@@ -242,11 +309,137 @@ pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
             truth: state_of(truth_idx)?,
             logged_estimate: state_of(est_idx)?,
         });
-    }
+        Ok(())
+    })?;
     if rows.is_empty() {
+        if cols.is_none() {
+            // No data row: still report a missing column before "empty".
+            let mut rdr = csv::ReaderBuilder::new()
+                .trim(csv::Trim::All)
+                .from_reader(text.as_bytes());
+            if let Ok(h) = rdr.headers() {
+                required_columns::<17>(h, REQUIRED_COLUMNS, path)?;
+            }
+        }
         return Err(ReplayError::Empty { path: path.into() });
     }
     Ok(TelemetryLog { rows })
+}
+
+/// Positions in [`CSV_COLUMNS`] (the order [`LoopRecord::write_csv`] writes), checked by a
+/// test against the names.
+mod at {
+    pub const T: usize = 0;
+    pub const REF: usize = 1;
+    pub const TRUTH: usize = 5;
+    pub const TRUTH_ACCEL: usize = 9;
+    pub const IMU_FRESH: usize = 11;
+    pub const GYRO: usize = 12;
+    pub const ACCEL: usize = 15;
+    pub const MAG: usize = 18;
+    pub const ENC: usize = 21;
+    pub const EST: usize = 23;
+    pub const EST_STD: usize = 27;
+    pub const EST_ACCEL: usize = 31;
+    pub const REJECTED: usize = 33;
+    pub const DUTY: usize = 34;
+    pub const THRUST: usize = 38;
+    pub const SPEED: usize = 42;
+    pub const CURRENT: usize = 46;
+    pub const ARMED: usize = 50;
+    pub const N: usize = 51;
+    /// Columns holding integers (kept exact, not read through f64).
+    pub const INTEGER: [usize; 5] = [IMU_FRESH, ENC, ENC + 1, REJECTED, ARMED];
+}
+
+/// Parse every column of a telemetry CSV back into [`LoopRecord`]s (for plotting a recorded
+/// run). The raw-sensor columns ([`REQUIRED_COLUMNS`]) must be there; any other column of
+/// [`CSV_COLUMNS`] that is missing reads as zero. The estimate's fused measurement is not in
+/// the file and comes back as None.
+pub fn parse_records(text: &str, path: &Path) -> Result<Vec<LoopRecord>, ReplayError> {
+    let mut out: Vec<LoopRecord> = Vec::new();
+    let mut idx: Option<[Option<usize>; at::N]> = None;
+    for_each_row(text, path, |headers, c| {
+        let cols = match idx {
+            Some(v) => v,
+            None => {
+                required_columns::<17>(headers, REQUIRED_COLUMNS, path)?;
+                let v: [Option<usize>; at::N] =
+                    std::array::from_fn(|k| headers.iter().position(|h| h == CSV_COLUMNS[k]));
+                idx = Some(v);
+                v
+            }
+        };
+        let mut f = [0.0f64; at::N];
+        let mut i = [0i64; at::N];
+        for (k, col) in cols.iter().enumerate() {
+            let Some(col) = *col else { continue };
+            if at::INTEGER.contains(&k) {
+                i[k] = if k == at::IMU_FRESH || k == at::ARMED {
+                    i64::from(c.flag(col)?)
+                } else {
+                    c.int(col)?
+                };
+            } else {
+                f[k] = c.num(col)?;
+            }
+        }
+        let rad = |k: usize| deg_to_rad(f[k]);
+        let state = |k: usize| RigState {
+            theta_rad: rad(k),
+            theta_rate_rad_s: rad(k + 1),
+            psi_rad: rad(k + 2),
+            psi_rate_rad_s: rad(k + 3),
+        };
+        let per = |k: usize| PerMotor::from_array([f[k], f[k + 1], f[k + 2], f[k + 3]]);
+        let tri = |k: usize| [f[k], f[k + 1], f[k + 2]];
+        let rec = LoopRecord {
+            t_s: f[at::T],
+            reference: Reference {
+                theta_rad: rad(at::REF),
+                theta_rate_rad_s: rad(at::REF + 1),
+                psi_rad: rad(at::REF + 2),
+                psi_rate_rad_s: rad(at::REF + 3),
+            },
+            truth: state(at::TRUTH),
+            truth_accel_rad_s2: [rad(at::TRUTH_ACCEL), rad(at::TRUTH_ACCEL + 1)],
+            imu: ImuSample {
+                gyro_dps: tri(at::GYRO),
+                accel_mps2: tri(at::ACCEL),
+                mag_ut: tri(at::MAG),
+            },
+            imu_fresh: i[at::IMU_FRESH] != 0,
+            encoders: EncoderReading {
+                pitch_counts: i[at::ENC],
+                yaw_counts: i[at::ENC + 1],
+            },
+            estimate: Estimate {
+                state: state(at::EST),
+                std_dev: [
+                    rad(at::EST_STD),
+                    rad(at::EST_STD + 1),
+                    rad(at::EST_STD + 2),
+                    rad(at::EST_STD + 3),
+                ],
+                accel_rad_s2: [rad(at::EST_ACCEL), rad(at::EST_ACCEL + 1)],
+                fused_measurement: None,
+                rejected_count: i[at::REJECTED].max(0) as u64,
+            },
+            duties: per(at::DUTY),
+            thrust_n: per(at::THRUST),
+            motor_rpm: per(at::SPEED),
+            current_a: per(at::CURRENT),
+            armed: i[at::ARMED] != 0,
+        };
+        let t_col = cols[at::T].unwrap_or(0);
+        check_time(c, t_col, rec.t_s, out.last().map(|r| r.t_s))?;
+        out.push(rec);
+        Ok(())
+    })?;
+    if out.is_empty() {
+        return Err(ReplayError::Empty { path: path.into() });
+    }
+    Ok(out)
 }
 
 /// The estimator context a scenario's simulation builds (same model, IMU settings, encoders and
@@ -281,6 +474,56 @@ pub struct ReplayOutput {
     pub rms_vs_encoder_deg: [f64; 2],
 }
 
+/// How a replay feeds the estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayOptions {
+    /// Step [s] (the loop's 1/rate); None: the time between rows.
+    pub dt_s: Option<f64>,
+    /// Give the estimator the log's true-state columns, as the simulation does (the hardware
+    /// loop has no true state and gives none).
+    pub feed_truth: bool,
+    /// Rows (0-based, sorted) before whose tick the duties were set to zero between ticks (an
+    /// emergency stop or a disarm): the estimator is fed zero duties there, as in the loop.
+    pub zero_duties_rows: Vec<usize>,
+}
+
+impl Default for ReplayOptions {
+    fn default() -> Self {
+        Self {
+            dt_s: None,
+            feed_truth: true,
+            zero_duties_rows: Vec::new(),
+        }
+    }
+}
+
+/// Everything a replay needs besides the log: which estimator with which settings, its
+/// context (model, sensors, start state) and how to feed it.
+#[derive(Debug, Clone)]
+pub struct ReplaySetup {
+    /// Estimator settings (kind included).
+    pub section: EstimatorSection,
+    /// Model, sensor settings and the state the estimator is reset to.
+    pub ctx: EstimatorContext,
+    /// Feeding.
+    pub options: ReplayOptions,
+}
+
+/// Build the estimator of `setup`, reset it to `setup.ctx.x0` and run it over `log`.
+pub fn reestimate(
+    log: &TelemetryLog,
+    setup: &ReplaySetup,
+) -> Result<ReplayOutput, EstimationError> {
+    let mut est = estimation::build(&setup.section, &setup.ctx)?;
+    est.reset(&setup.ctx.x0);
+    Ok(replay_with(
+        log,
+        est.as_mut(),
+        &setup.options,
+        &setup.ctx.encoders,
+    ))
+}
+
 /// Run `est` over the log. The caller resets the estimator first. Tick k is stepped with the
 /// duties of row k − 1 (those applied up to this tick; zero at the start) and `dt_s`, or with
 /// the time step between rows when `dt_s` is `None`.
@@ -290,6 +533,21 @@ pub fn replay(
     dt_s: Option<f64>,
     encoders: &EncoderConfig,
 ) -> ReplayOutput {
+    let opts = ReplayOptions {
+        dt_s,
+        ..Default::default()
+    };
+    replay_with(log, est, &opts, encoders)
+}
+
+/// [`replay`] with every feeding option (see [`ReplayOptions`]).
+pub fn replay_with(
+    log: &TelemetryLog,
+    est: &mut dyn Estimator,
+    opts: &ReplayOptions,
+    encoders: &EncoderConfig,
+) -> ReplayOutput {
+    let dt_s = opts.dt_s;
     let n = log.rows.len();
     let mut out = ReplayOutput {
         t_s: Vec::with_capacity(n),
@@ -313,8 +571,11 @@ pub fn replay(
             t_s: row.t_s,
             imu: row.imu,
             encoders: Some(row.encoders),
-            truth: row.truth,
+            truth: if opts.feed_truth { row.truth } else { None },
         };
+        if opts.zero_duties_rows.binary_search(&k).is_ok() {
+            duties = MotorDuties::zero();
+        }
         let e = est.step(dt, &meas, &duties);
         duties = row.duties;
         let x = e.state.to_array();
@@ -471,5 +732,148 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("time must increase"));
+    }
+
+    #[test]
+    fn column_positions_match_the_written_order() {
+        assert_eq!(CSV_COLUMNS.len(), at::N);
+        for (k, name) in [
+            (at::T, "t_s"),
+            (at::REF, "ref_theta_deg"),
+            (at::TRUTH, "theta_deg"),
+            (at::TRUTH_ACCEL, "theta_accel_dps2"),
+            (at::IMU_FRESH, "imu_fresh"),
+            (at::GYRO, "gyro_x_dps"),
+            (at::ACCEL, "accel_x_mps2"),
+            (at::MAG, "mag_x_ut"),
+            (at::ENC, "enc_pitch_counts"),
+            (at::EST, "est_theta_deg"),
+            (at::EST_STD, "est_theta_std_deg"),
+            (at::EST_ACCEL, "est_theta_accel_dps2"),
+            (at::REJECTED, "est_rejected_count"),
+            (at::DUTY, "duty_down_pct"),
+            (at::THRUST, "thrust_down_n"),
+            (at::SPEED, "speed_down_rpm"),
+            (at::CURRENT, "current_down_a"),
+            (at::ARMED, "armed"),
+        ] {
+            assert_eq!(CSV_COLUMNS[k], name);
+        }
+    }
+
+    #[test]
+    fn records_read_back_what_was_written() {
+        let r = LoopRecord {
+            t_s: 0.125,
+            truth: RigState {
+                theta_rad: 0.3,
+                theta_rate_rad_s: -0.2,
+                psi_rad: 1.1,
+                psi_rate_rad_s: 0.05,
+            },
+            imu: ImuSample {
+                gyro_dps: [0.1, -2.5, 3.0],
+                accel_mps2: [0.0, 0.2, 9.81],
+                mag_ut: [20.0, -3.0, 40.0],
+            },
+            imu_fresh: true,
+            encoders: EncoderReading {
+                pitch_counts: -123,
+                yaw_counts: 4567,
+            },
+            duties: MotorDuties {
+                down: 55.5,
+                up: 51.0,
+                left: 3.0,
+                right: 0.0,
+            },
+            armed: true,
+            estimate: Estimate {
+                rejected_count: 7,
+                std_dev: [0.01, 0.02, 0.03, 0.04],
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let mut text = header().into_bytes();
+        text.push(b'\n');
+        r.write_csv(&mut text).expect("write");
+        let back = parse_records(
+            std::str::from_utf8(&text).expect("utf8"),
+            Path::new("x.csv"),
+        )
+        .expect("parses");
+        let b = back[0];
+        assert_eq!(
+            (b.t_s, b.imu, b.imu_fresh, b.encoders),
+            (r.t_s, r.imu, true, r.encoders)
+        );
+        assert_eq!(
+            (b.duties, b.armed, b.estimate.rejected_count),
+            (r.duties, true, 7)
+        );
+        assert!((b.truth.psi_rad - 1.1).abs() < 1e-15);
+        assert!((b.estimate.std_dev[3] - 0.04).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_broken_record_row_names_file_line_and_column() {
+        let mut bad = row(0.005, "0");
+        bad = bad.replacen(",0,", ",x,", 1);
+        let text = format!("{}\n{}\n{}\n", header(), row(0.0, "0"), bad);
+        let msg = parse_records(&text, Path::new("s/telemetry.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.starts_with("s/telemetry.csv:3: column `"), "{msg}");
+        assert!(msg.contains("`x`"), "{msg}");
+    }
+
+    #[test]
+    fn zeroed_duties_and_no_truth_are_fed_as_asked() {
+        struct Spy(Vec<(MotorDuties, bool)>);
+        impl Estimator for Spy {
+            fn name(&self) -> &'static str {
+                "spy"
+            }
+            fn step(&mut self, _dt: f64, m: &Measurement, d: &MotorDuties) -> Estimate {
+                self.0.push((*d, m.truth.is_some()));
+                Estimate::default()
+            }
+            fn reset(&mut self, _x0: &RigState) {}
+            fn set_config(&mut self, _c: &EstimatorSection) -> Result<(), EstimationError> {
+                Ok(())
+            }
+        }
+        let duty_row = |t: f64| -> String {
+            CSV_COLUMNS
+                .iter()
+                .map(|c| match *c {
+                    "t_s" => t.to_string(),
+                    "duty_down_pct" => "50".into(),
+                    "imu_fresh" => "1".into(),
+                    _ => "0".into(),
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let text = format!(
+            "{}\n{}\n{}\n{}\n",
+            header(),
+            duty_row(0.0),
+            duty_row(0.005),
+            duty_row(0.01)
+        );
+        let log = parse_log(&text, Path::new("x.csv")).expect("valid");
+        let mut spy = Spy(Vec::new());
+        let opts = ReplayOptions {
+            dt_s: Some(0.005),
+            feed_truth: false,
+            zero_duties_rows: vec![2],
+        };
+        replay_with(&log, &mut spy, &opts, &EncoderConfig::default());
+        let downs: Vec<f64> = spy.0.iter().map(|(d, _)| d.down).collect();
+        // Tick 0: nothing applied yet; tick 1: row 0's duties; tick 2: zeroed by the event.
+        assert_eq!(downs, [0.0, 50.0, 0.0]);
+        assert!(spy.0.iter().all(|(_, truth)| !truth));
     }
 }

@@ -8,6 +8,7 @@ pub mod fuzzy_rules;
 pub mod metrics;
 pub mod parameters;
 pub mod plots;
+pub mod recording;
 pub mod source;
 pub mod trajectory;
 
@@ -24,5 +25,6 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(parameters::ParametersPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
         Box::new(fuzzy_rules::FuzzyRulesPanel::default()),
+        Box::new(recording::RecordingPanel::default()),
     ]
 }

@@ -5,12 +5,17 @@
 //! zoom a plot, or use the scroll bar, to look back over the whole run. Each line is drawn
 //! min/max-decimated to about two points per pixel column; the history keeps every record.
 //! Click a legend entry to hide or show its line; hover for a readout.
+//!
+//! With a recording open for replay the plots show it instead of the live run, with a
+//! vertical cursor line at the replay time (the view follows the cursor while "Live" is on)
+//! and each re-estimation's lines beside the recorded estimate.
 
-use crate::app::history::decimate_min_max;
+use crate::app::history::{decimate_min_max, History};
+use crate::app::replay::OverlayLine;
 use crate::app::session::Session;
 use crate::sim::LoopRecord;
 use egui::Color32;
-use egui_plot::{Corner, Legend, Line, LineStyle, Plot};
+use egui_plot::{Corner, Legend, Line, LineStyle, Plot, VLine};
 
 /// Shortest and longest time window [s].
 pub const WINDOW_RANGE_S: std::ops::RangeInclusive<f64> = 5.0..=60.0;
@@ -54,6 +59,14 @@ const EST: Color32 = Color32::from_rgb(0xff, 0x9f, 0x1c);
 const MEAS: Color32 = Color32::from_rgb(0x5c, 0xd6, 0x5c);
 const PITCH2: Color32 = Color32::from_rgb(0x9b, 0x6b, 0xff);
 const YAW2: Color32 = Color32::from_rgb(0xff, 0x5c, 0x8a);
+/// Colours of re-estimation overlays, in overlay order.
+const OVERLAY: [Color32; 4] = [
+    Color32::from_rgb(0xff, 0xe0, 0x4f),
+    Color32::from_rgb(0x3f, 0xe0, 0xd0),
+    Color32::from_rgb(0xff, 0x7f, 0xff),
+    Color32::from_rgb(0xb0, 0xff, 0x6f),
+];
+const CURSOR: Color32 = Color32::from_rgb(0xf0, 0xf0, 0xf0);
 
 fn deg(v: f64) -> f64 {
     v.to_degrees()
@@ -295,8 +308,7 @@ struct SeriesColumns {
 }
 
 impl SeriesColumns {
-    fn update(&mut self, session: &Session, ctx: &SeriesContext) {
-        let h = &session.history;
+    fn update(&mut self, h: &History, ctx: &SeriesContext) {
         let recs = h.records();
         let bits = (
             ctx.pitch_rad_per_count.to_bits(),
@@ -378,15 +390,45 @@ impl PlotsPanel {
 
     /// The controls row (window, live/scroll) and the plot grid.
     pub fn ui(&mut self, ui: &mut egui::Ui, session: &Session) {
-        let end = session.history.end_s();
+        // The live run, or the opened recording with its cursor and overlays.
+        let (history, encoders, cursor_s, overlays): (_, _, _, Vec<&OverlayLine>) =
+            match &session.replay {
+                Some(r) => (
+                    &r.history,
+                    &r.session.scenario.file.sensors.encoders,
+                    Some(r.cursor_s),
+                    r.overlay_lines().collect(),
+                ),
+                None => (
+                    &session.history,
+                    &session.scenario.file.sensors.encoders,
+                    None,
+                    Vec::new(),
+                ),
+            };
+        let end = history.end_s();
         self.controls_ui(ui, end);
+        if let Some(r) = &session.replay {
+            ui.colored_label(
+                CURSOR,
+                format!(
+                    "REPLAY {} at t = {:.3} s (Record tab: scrub, re-estimate, back to live)",
+                    r.session.dir.display(),
+                    r.cursor_s
+                ),
+            );
+        }
         let ctx = SeriesContext {
-            pitch_rad_per_count: session.scenario.file.sensors.encoders.pitch_rad_per_count(),
-            yaw_rad_per_count: session.scenario.file.sensors.encoders.yaw_rad_per_count(),
+            pitch_rad_per_count: encoders.pitch_rad_per_count(),
+            yaw_rad_per_count: encoders.yaw_rad_per_count(),
         };
-        self.columns.update(session, &ctx);
+        self.columns.update(history, &ctx);
         let window_s = self.settings.window_s;
-        let (t0, t1) = if self.settings.follow {
+        let (t0, t1) = if let (true, Some(c)) = (self.settings.follow, cursor_s) {
+            // Replay: the cursor in the middle of the window.
+            let t1 = (c + window_s / 2.0).max(window_s);
+            (t1 - window_s, t1)
+        } else if self.settings.follow {
             let t1 = end.max(window_s);
             (t1 - window_s, t1)
         } else {
@@ -484,6 +526,24 @@ impl PlotsPanel {
                                     line = line.style(LineStyle::dashed_loose());
                                 }
                                 p.line(line);
+                            }
+                            let overlay_lines = overlays.iter().filter(|o| o.plot_id == def.id);
+                            for (k, o) in overlay_lines.enumerate() {
+                                let a = o.t.partition_point(|t| *t < t0 - window_s * 0.1);
+                                let b = (o.t.partition_point(|t| *t <= t1) + 1).min(o.t.len());
+                                let (a, b) = (a.saturating_sub(1), b.max(a));
+                                let mut pts = Vec::new();
+                                decimate_min_max(&o.t[a..b], &o.v[a..b], columns, y_eps, &mut pts);
+                                let color = OVERLAY[k % OVERLAY.len()];
+                                let line = Line::new(o.name.clone(), pts)
+                                    .color(color)
+                                    .width(1.5)
+                                    .style(LineStyle::dashed_dense());
+                                p.line(line);
+                            }
+                            if let Some(c) = cursor_s {
+                                // No name: the cursor stays out of the legend.
+                                p.vline(VLine::new("", c).color(CURSOR).width(1.0));
                             }
                         });
                     let r = &resp.response;
