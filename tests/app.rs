@@ -229,7 +229,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Parameters",
         "Metrics",
         "Fuzzy",
-        "Record",
+        "Recording",
         "Controller",
     ] {
         h.get_by_label(tab).click();
@@ -411,7 +411,7 @@ fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
 
 /// Set the Record tab's folder to `dir`.
 fn set_record_folder(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
-    h.get_by_label("Record").click();
+    h.get_by_label("Recording").click();
     h.run_steps(2);
     h.get_by_label("recording folder").click();
     h.run_steps(1);
@@ -432,17 +432,17 @@ fn recording_in_the_app_writes_every_row_and_the_gain_change_with_its_sim_time()
     advance(&mut h, 0.3);
     set_record_folder(&mut h, &sd);
     assert_eq!(h.state().session().record_dir, sd.display().to_string());
-    h.get_by_label("● Record").click();
+    h.get_by_label("Record").click();
     h.run_steps(2);
     assert!(h.state().session().is_recording());
-    assert!(h.query_by_label("■ Stop").is_some());
+    assert!(h.query_by_label("Stop").is_some());
     advance(&mut h, 0.4);
     h.get_by_label("Controller").click();
     h.run_steps(2);
     let t_change = sim_time(&h);
     type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
     advance(&mut h, 0.4);
-    h.get_by_label("■ Stop").click();
+    h.get_by_label("Stop").click();
     h.run_steps(2);
     let report = h
         .state_mut()
@@ -508,7 +508,7 @@ fn a_recorded_session_replays_in_the_app_with_a_cursor_and_a_re_estimated_overla
     let sd = fixture_session(dir.path());
     let mut h = harness(None);
     h.run_steps(2);
-    h.get_by_label("Record").click();
+    h.get_by_label("Recording").click();
     h.run_steps(2);
     h.get_by_label("session folder").click();
     h.run_steps(1);
@@ -516,6 +516,7 @@ fn a_recorded_session_replays_in_the_app_with_a_cursor_and_a_re_estimated_overla
         .type_text(&sd.display().to_string());
     h.run_steps(1);
     h.get_by_label("Open session").click();
+    h.run_steps(1);
     let wait = |h: &mut Harness<'static, DtrasApp>| {
         let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
         while h.state().session().replay_busy() {
@@ -527,12 +528,11 @@ fn a_recorded_session_replays_in_the_app_with_a_cursor_and_a_re_estimated_overla
     };
     wait(&mut h);
     {
-        let rp = h
-            .state()
-            .session()
+        let s = h.state().session();
+        let rp = s
             .replay
             .as_ref()
-            .expect("the replay is open");
+            .unwrap_or_else(|| panic!("not open: {:?}", s.status));
         assert_eq!(rp.history.records().len(), 601);
     }
     assert!(h.query_by_label_contains("REPLAY").is_some());
@@ -590,7 +590,7 @@ fn opening_a_folder_that_is_not_a_session_shows_why() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut h = harness(None);
     h.run_steps(2);
-    h.get_by_label("Record").click();
+    h.get_by_label("Recording").click();
     h.run_steps(2);
     h.state_mut().session_mut().open_replay(dir.path());
     let until = std::time::Instant::now() + std::time::Duration::from_secs(10);

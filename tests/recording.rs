@@ -380,6 +380,14 @@ mod sim_loop {
     use dtras::record::{start_writer, SinkHandoff};
     use dtras::sim::{SimCommand, TelemetryWriter};
 
+    /// Let `wall_s` of virtual wall time pass in 50 ms steps (one big step would count as
+    /// the loop lagging and drop the backlog).
+    fn run(h: &mut LoopHandle, wall_s: f64) {
+        for _ in 0..(wall_s / 0.05).round() as usize {
+            h.advance_wall(0.05);
+        }
+    }
+
     fn csv_of(records: &[LoopRecord]) -> String {
         let mut w = TelemetryWriter::new(Vec::new()).expect("header");
         for r in records {
@@ -395,20 +403,20 @@ mod sim_loop {
         let sc = dtras::app::default_scenario().expect("default scenario");
         // A GUI that never drains, behind 64 records: most records are skipped for it.
         let mut h = LoopHandle::start(&sc, Clock::Manual, false, 64).expect("loop");
-        h.advance_wall(0.5);
+        run(&mut h, 0.5);
         let mut c = sc.file.controller.clone();
         c.cfsf.yaw.k_v_per_s = 12.0;
         let change_t = h.shared().sim_time_s();
         h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
-        h.advance_wall(0.7);
+        run(&mut h, 0.7);
         let (sink, writer) = start_writer(&sd).expect("writer");
         h.send(LoopCommand::StartRecording(SinkHandoff::new(sink)));
-        h.advance_wall(0.6);
+        run(&mut h, 0.6);
         let stop_t = h.shared().sim_time_s();
         h.send(LoopCommand::Sim(SimCommand::EmergencyStop));
-        h.advance_wall(0.3);
+        run(&mut h, 0.3);
         h.send(LoopCommand::Sim(SimCommand::Arm));
-        h.advance_wall(0.3);
+        run(&mut h, 0.3);
         h.send(LoopCommand::StopRecording);
         h.process_commands();
         let st = writer.finish();
@@ -485,10 +493,10 @@ mod sim_loop {
         let mut h = LoopHandle::start(&sc, Clock::Manual, false, 4096).expect("loop");
         let (sink, writer) = start_writer(&sd).expect("writer");
         h.send(LoopCommand::StartRecording(SinkHandoff::new(sink)));
-        h.advance_wall(0.2);
+        run(&mut h, 0.2);
         let rows_before = h.shared().ticks();
         h.send(LoopCommand::Restart(Box::new(sc.clone())));
-        h.advance_wall(0.2);
+        run(&mut h, 0.2);
         let st = writer.finish();
         assert_eq!(st.rows, rows_before, "only the first run's rows");
         assert!(h

@@ -60,7 +60,7 @@ pub struct Session {
     /// The real rig (or the emulated one), when the Hardware source is connected.
     #[cfg(feature = "hardware")]
     pub hardware: Option<super::hardware_link::HardwareLink>,
-    /// Folder the next recording goes to (typed in the Record tab).
+    /// Folder the next recording goes to (typed in the Recording tab).
     pub record_dir: String,
     /// Whether `record_dir` is the generated default (then each recording gets a fresh one).
     record_dir_is_default: bool,

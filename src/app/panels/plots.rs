@@ -412,7 +412,7 @@ impl PlotsPanel {
             ui.colored_label(
                 CURSOR,
                 format!(
-                    "REPLAY {} at t = {:.3} s (Record tab: scrub, re-estimate, back to live)",
+                    "REPLAY {} at t = {:.3} s (Recording tab: scrub, re-estimate, back to live)",
                     r.session.dir.display(),
                     r.cursor_s
                 ),

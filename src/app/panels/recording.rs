@@ -1,9 +1,9 @@
-//! Record tab: record the current run (simulated or on the rig) into a session folder, and
+//! Recording tab: record the current run (simulated or on the rig) into a session folder, and
 //! open a recorded session for replay: scrub it (plots and the 3D view follow the cursor),
 //! re-run another estimator over its raw sensor data and overlay the result.
 //!
-//! The menu bar's "● Record" / "■ Stop" button ([`record_button_ui`]) does the same as this
-//! tab's start and stop. Must not: write files or run an estimator itself (the session and
+//! The menu bar's "Record" / "Stop" button ([`record_button_ui`]) does the same as this
+//! tab's start and stop. (Labels are plain words: the bundled fonts have no ● or ■ glyph.) Must not: write files or run an estimator itself (the session and
 //! the core do).
 
 use crate::app::fields::{number_ui, ERROR_COLOR};
@@ -17,7 +17,7 @@ use std::path::PathBuf;
 /// Colour of the recording indicator.
 const REC_COLOR: Color32 = Color32::from_rgb(0xe0, 0x3c, 0x3c);
 
-/// The Record tab's state.
+/// The Recording tab's state.
 #[derive(Debug)]
 pub struct RecordingPanel {
     replay_dir: String,
@@ -33,14 +33,22 @@ impl Default for RecordingPanel {
     }
 }
 
-/// The menu bar's record button: "● Record" into the Record tab's folder, "■ Stop" while
+/// Paint the recording dot (red while recording, grey otherwise).
+fn rec_dot(ui: &mut egui::Ui, on: bool) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+    let color = if on { REC_COLOR } else { Color32::GRAY };
+    ui.painter().circle_filled(rect.center(), 5.0, color);
+}
+
+/// The menu bar's record button: "Record" into the Recording tab's folder, "Stop" while
 /// recording, with the rows written so far.
 pub fn record_button_ui(ui: &mut egui::Ui, session: &mut Session) {
+    rec_dot(ui, session.recording.is_some());
     match &session.recording {
         Some(r) => {
             let st = r.writer.status();
             if ui
-                .button(RichText::new("■ Stop").color(REC_COLOR))
+                .button(RichText::new("Stop").color(REC_COLOR))
                 .on_hover_text(format!("Stop recording to {}", r.writer.dir().display()))
                 .clicked()
             {
@@ -57,9 +65,9 @@ pub fn record_button_ui(ui: &mut egui::Ui, session: &mut Session) {
         }
         None => {
             if ui
-                .button("● Record")
+                .button("Record")
                 .on_hover_text(format!(
-                    "Record this run into {} (folder set in the Record tab)",
+                    "Record this run into {} (folder set in the Recording tab)",
                     session.record_dir
                 ))
                 .clicked()
@@ -75,7 +83,7 @@ pub fn record_button_ui(ui: &mut egui::Ui, session: &mut Session) {
 
 impl RecordingPanel {
     fn record_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
-        ui.label(RichText::new("Record").strong());
+        ui.label(RichText::new("Record the run").strong());
         let mut dir = session.record_dir.clone();
         ui.horizontal(|ui| {
             ui.label("folder");
@@ -92,7 +100,7 @@ impl RecordingPanel {
                 ui.colored_label(
                     REC_COLOR,
                     format!(
-                        "● recording the {} run to {}: {} rows, {} events, t = {:.2} s",
+                        "recording the {} run to {}: {} rows, {} events, t = {:.2} s",
                         r.source.as_str(),
                         r.writer.dir().display(),
                         st.rows,
@@ -174,7 +182,7 @@ impl RecordingPanel {
         if let Some(rp) = &mut session.replay {
             let s = &rp.session;
             ui.label(format!(
-                "{} — {} ({}), {} rows, t = {:.2} … {:.2} s, {} events",
+                "{}: {} ({}), {} rows, t = {:.2} to {:.2} s, {} events",
                 s.dir.display(),
                 s.scenario.file.name,
                 s.meta.source.as_str(),
@@ -208,7 +216,11 @@ impl RecordingPanel {
                     rp.playing = false;
                     rp.set_cursor(typed);
                 }
-                let label = if rp.playing { "⏸ Pause" } else { "▶ Play" };
+                let label = if rp.playing {
+                    "Pause replay"
+                } else {
+                    "Play replay"
+                };
                 if ui.button(label).clicked() {
                     if !rp.playing && rp.cursor_s >= rp.end_s() {
                         rp.set_cursor(lo);
@@ -303,7 +315,7 @@ pub fn event_text(e: &crate::record::Event) -> String {
         Some(changes) => {
             for c in changes {
                 s.push_str(&format!(
-                    "  {} {} → {}",
+                    "  {} {} -> {}",
                     c["field"].as_str().unwrap_or("?"),
                     c["old"],
                     c["new"]
@@ -321,7 +333,7 @@ pub fn event_text(e: &crate::record::Event) -> String {
 
 impl Panel for RecordingPanel {
     fn name(&self) -> &'static str {
-        "Record"
+        "Recording"
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
