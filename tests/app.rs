@@ -605,3 +605,43 @@ fn opening_a_folder_that_is_not_a_session_shows_why() {
         .query_by_label_contains("is not a recorded session: it has no scenario.toml")
         .is_some());
 }
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn recording_with_the_emulated_rig_connected_goes_through_the_hardware_loop() {
+    use dtras::app::hardware_link::EMULATED_PORT;
+    use std::time::Duration;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("rig");
+    let scenario = dtras::app::default_scenario().expect("default scenario");
+    let mut s = dtras::app::session::Session::start(scenario, Clock::Manual, false)
+        .expect("session starts");
+    s.connect_hardware(EMULATED_PORT, 500_000)
+        .expect("the emulated rig connects");
+    std::thread::sleep(Duration::from_millis(300));
+    s.start_recording(&sd).expect("recording starts");
+    std::thread::sleep(Duration::from_millis(400));
+    s.hardware.as_ref().expect("connected").emergency_stop();
+    std::thread::sleep(Duration::from_millis(100));
+    let report = s
+        .finish_recording(Duration::from_secs(10))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert!(report.rows > 50, "{} rows from the rig", report.rows);
+    s.disconnect_hardware();
+
+    let rec = dtras::record::Session::open(&sd).expect("a session");
+    assert_eq!(rec.meta.source, dtras::record::Source::Hardware);
+    assert!(!rec.meta.from_run_start, "started on a running loop");
+    let kinds: Vec<&str> = rec.events.iter().map(|e| e.kind.as_str()).collect();
+    for k in [
+        "recording_started",
+        "emergency_stop",
+        "supervisor",
+        "recording_stopped",
+    ] {
+        assert!(kinds.contains(&k), "{k} in {kinds:?}");
+    }
+    let data = rec.read_data().expect("telemetry reads");
+    assert_eq!(data.records.len() as u64, report.rows);
+}

@@ -248,11 +248,14 @@ fn check_time(
     }
 }
 
+/// Column indices of a log: the required ones, the true state's, the in-loop estimate's.
+type LogColumns = ([usize; 17], Option<[usize; 4]>, Option<[usize; 4]>);
+
 /// Parse log text (`path` names it in errors). Columns are found by name, so extra columns
 /// and any order are accepted.
 pub fn parse_log(text: &str, path: &Path) -> Result<TelemetryLog, ReplayError> {
     let mut rows: Vec<LogRow> = Vec::new();
-    let mut cols: Option<([usize; 17], Option<[usize; 4]>, Option<[usize; 4]>)> = None;
+    let mut cols: Option<LogColumns> = None;
     for_each_row(text, path, |headers, c| {
         let (req, truth_idx, est_idx) = match cols {
             Some(v) => v,
