@@ -3,6 +3,8 @@
 //! widgets). The loop runs on a manual clock: nothing moves until a test lets virtual wall
 //! time pass with `Session::run_for`, so every test is deterministic.
 
+mod common;
+
 use dtras::app::loop_handle::Clock;
 use dtras::app::{AppOptions, DtrasApp};
 use dtras::trajectory::Trajectory;
@@ -488,6 +490,51 @@ fn recording_in_the_app_writes_every_row_and_the_gain_change_with_its_sim_time()
         .start_recording(&sd)
         .unwrap_err();
     assert!(err.contains("already holds a recording"), "{err}");
+}
+
+/// The rerun toggle: the recording also writes `session.rrd`, which rerun's decoder reads
+/// back with one row per telemetry row and every event.
+#[cfg(feature = "rerun")]
+#[test]
+fn the_rerun_toggle_logs_the_recording_to_an_rrd_in_the_session_folder() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("session");
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    set_record_folder(&mut h, &sd);
+    h.get_by_label("also log to rerun").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().session().rerun,
+        dtras::app::session::RerunChoice::SessionFile
+    );
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    h.get_by_label("Controller").click();
+    h.run_steps(2);
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
+    advance(&mut h, 0.3);
+    let report = h
+        .state_mut()
+        .session_mut()
+        .finish_recording(std::time::Duration::from_secs(20))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert_eq!(report.rerun_error, None);
+    let s = dtras::record::Session::open(&sd).expect("the folder is a session");
+    let c = common::rrd::read_rrd(&sd.join(dtras::rerun_log::SESSION_RRD_FILE));
+    assert_eq!(
+        c.rows.get("/telemetry/pitch/theta_deg").copied(),
+        Some(report.rows as usize)
+    );
+    assert_eq!(
+        c.rows.get("/rig/yaw/pitch").copied(),
+        Some(report.rows as usize)
+    );
+    assert_eq!(c.rows.get("/events").copied(), Some(s.events.len()));
+    assert!(s.events.iter().any(|e| e.kind == "set_controller"));
 }
 
 /// A session recorded by the simulation (`Recorder`, as `dtras sim --record` writes it).

@@ -3,48 +3,12 @@
 
 mod common;
 
+use common::rrd::read_rrd;
 use dtras::record::Event;
 use dtras::rerun_log::{column_entity, RerunLogger, RerunTarget, BATCH_ROWS};
 use dtras::scenario::Scenario;
 use dtras::sim::telemetry::CSV_COLUMNS;
 use dtras::sim::Simulation;
-use rerun::external::re_log_encoding::rrd::DecoderApp;
-use rerun::external::re_log_types::LogMsg;
-use std::collections::BTreeMap;
-use std::path::Path;
-
-/// Rows and staticness per entity path of an .rrd, as rerun decodes it.
-#[derive(Debug, Default)]
-struct Contents {
-    rows: BTreeMap<String, usize>,
-    is_static: BTreeMap<String, bool>,
-    /// Smallest and largest `sim_time` of temporal rows [ns].
-    sim_time_ns: Option<(i64, i64)>,
-}
-
-fn read_rrd(path: &Path) -> Contents {
-    let file = std::fs::File::open(path).expect("rrd exists");
-    let mut c = Contents::default();
-    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
-        let msg = msg.expect("rrd decodes");
-        let LogMsg::ArrowMsg(_, arrow) = msg else {
-            continue;
-        };
-        let chunk = rerun::Chunk::from_arrow_msg(&arrow).expect("chunk decodes");
-        let path = chunk.entity_path().to_string();
-        *c.rows.entry(path.clone()).or_default() += chunk.num_rows();
-        c.is_static.insert(path, chunk.is_static());
-        if let Some(col) = chunk.timelines().get(&"sim_time".into()) {
-            let r = col.time_range();
-            let (lo, hi) = (r.min().as_i64(), r.max().as_i64());
-            c.sim_time_ns = Some(match c.sim_time_ns {
-                None => (lo, hi),
-                Some((a, b)) => (a.min(lo), b.max(hi)),
-            });
-        }
-    }
-    c
-}
 
 fn short_default(duration_s: f64) -> Scenario {
     let mut sc = Scenario::load(&common::asset("scenarios/default.toml")).expect("default");
@@ -67,6 +31,7 @@ fn an_rrd_of_a_short_run_reads_back_with_every_column_the_rig_and_the_events() {
         if n == 100 {
             log.event(&Event {
                 t_s: r.t_s,
+                row: n as u64,
                 kind: "set_controller".into(),
                 detail: serde_json::json!({"cfsf.yaw.k_p_per_s": [1.8, 2.0]}),
             })
@@ -117,9 +82,9 @@ fn an_rrd_of_a_short_run_reads_back_with_every_column_the_rig_and_the_events() {
     assert_eq!(c.rows.get("/events"), Some(&1), "one text event");
     let dt_ns = (1e9 / sc.file.rates.control_hz).round() as i64;
     let (lo, hi) = c.sim_time_ns.expect("a sim_time timeline");
-    assert_eq!(lo, dt_ns, "first row at the first control tick");
+    assert_eq!(lo, 0, "first row at t = 0");
     assert!(
-        (hi - (1.3e9 as i64)).abs() <= dt_ns,
+        (hi - (1.3e9 as i64)).abs() <= dt_ns && hi == (n as i64 - 1) * dt_ns,
         "last row at the end of the run: {hi} ns"
     );
 }

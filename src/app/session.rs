@@ -66,6 +66,9 @@ pub struct Session {
     record_dir_is_default: bool,
     /// How the last recording ended.
     pub last_recording: Option<RecordingReport>,
+    /// Whether (and where) recordings also log to rerun (the Recording tab's toggle).
+    #[cfg(feature = "rerun")]
+    pub rerun: RerunChoice,
     /// An opened recording: while set, the plots and the 3D view show it.
     pub replay: Option<Replay>,
     replay_loading: Option<(PathBuf, Receiver<Result<Replay, String>>)>,
@@ -87,6 +90,38 @@ pub struct ActiveRecording {
     pub ended_by_loop: Option<String>,
 }
 
+/// The app's rerun toggle: where a recording's rows and events also go (docs/rerun.md).
+#[cfg(feature = "rerun")]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum RerunChoice {
+    /// No rerun log.
+    #[default]
+    Off,
+    /// `session.rrd` inside the session folder.
+    SessionFile,
+    /// Start a rerun viewer and stream to it.
+    Spawn,
+    /// Stream to a running viewer at this address (empty: rerun's default).
+    Connect(String),
+}
+
+#[cfg(feature = "rerun")]
+impl RerunChoice {
+    /// The rerun target for a recording into `dir` (None when off).
+    pub fn target(&self, dir: &Path) -> Option<crate::rerun_log::RerunTarget> {
+        use crate::rerun_log::RerunTarget;
+        match self {
+            Self::Off => None,
+            Self::SessionFile => Some(RerunTarget::Save(
+                dir.join(crate::rerun_log::SESSION_RRD_FILE),
+            )),
+            Self::Spawn => Some(RerunTarget::Spawn),
+            Self::Connect(a) if a.trim().is_empty() => Some(RerunTarget::Connect(None)),
+            Self::Connect(a) => Some(RerunTarget::Connect(Some(a.trim().to_string()))),
+        }
+    }
+}
+
 /// How a recording ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingReport {
@@ -100,6 +135,8 @@ pub struct RecordingReport {
     pub last_t_s: Option<f64>,
     /// The failure, if it failed.
     pub error: Option<String>,
+    /// Why the rerun log failed (the folder was still written).
+    pub rerun_error: Option<String>,
 }
 
 /// Run ids of opened recordings start here (far above any live run's).
@@ -152,6 +189,8 @@ impl Session {
             record_dir: default_record_dir(),
             record_dir_is_default: true,
             last_recording: None,
+            #[cfg(feature = "rerun")]
+            rerun: RerunChoice::Off,
             replay: None,
             replay_loading: None,
             replays_opened: 0,
@@ -242,7 +281,13 @@ impl Session {
         // Made here so a bad path is reported at once (the writer thread writes the files).
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
-        let (sink, writer) = record::start_writer(dir)
+        #[allow(unused_mut)]
+        let mut options = record::WriterOptions::default();
+        #[cfg(feature = "rerun")]
+        {
+            options.rerun = self.rerun.target(dir);
+        }
+        let (sink, writer) = record::start_writer_with(dir, options)
             .map_err(|e| format!("cannot start the recorder thread: {e}"))?;
         let handoff = SinkHandoff::new(sink);
         let mut source = Source::Simulation;
@@ -312,8 +357,15 @@ impl Session {
             events: st.events,
             last_t_s: st.last_t_s,
             error: st.error.clone(),
+            rerun_error: st.rerun_error.clone(),
         };
         match (&st.error, &r.ended_by_loop) {
+            (None, _) if st.rerun_error.is_some() => self.error(format!(
+                "recorded {} rows to {}, but the rerun log failed: {}",
+                st.rows,
+                dir.display(),
+                st.rerun_error.as_deref().unwrap_or_default()
+            )),
             (Some(e), _) => self.error(format!("recording failed: {e}")),
             (None, Some(why)) => self.info(format!(
                 "recording ended ({why}): {} rows in {}",

@@ -169,6 +169,7 @@ pub fn run_start_event(
 ) -> dtras::record::Event {
     dtras::record::Event {
         t_s: 0.0,
+        row: 0,
         kind: "run_start".into(),
         detail: serde_json::json!({
             "scenario": sc.file.name,

@@ -105,6 +105,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if let Some(mut l) = rerun {
         l.event(&dtras::record::Event {
             t_s: sim.time_s(),
+            row: n_records as u64,
             kind: "run_end".into(),
             detail: serde_json::Value::Null,
         })?;

@@ -20,7 +20,10 @@ pub mod writer;
 
 pub use events::{changes, Change};
 pub use session::{Session, SessionError};
-pub use writer::{start_writer, Backlog, Begin, RecordSink, RecordingWriter, SinkHandoff};
+pub use writer::{
+    start_writer, start_writer_with, Backlog, Begin, RecordSink, RecordingWriter, SinkHandoff,
+    WriterOptions,
+};
 
 use crate::scenario::Scenario;
 use crate::sim::{LoopRecord, TelemetryWriter};

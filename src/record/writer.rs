@@ -165,6 +165,9 @@ pub struct WriterStatus {
     pub finished: bool,
     /// Why it ended early (file, reason).
     pub error: Option<String>,
+    /// Why the rerun log (if one was asked for) stopped or never started; the session folder
+    /// is written regardless.
+    pub rerun_error: Option<String>,
 }
 
 /// The writer thread.
@@ -219,13 +222,29 @@ impl Drop for RecordingWriter {
 /// Start a writer for the session folder `dir` (created when the producer calls
 /// [`RecordSink::begin`]).
 pub fn start_writer(dir: &Path) -> std::io::Result<(RecordSink, RecordingWriter)> {
+    start_writer_with(dir, WriterOptions::default())
+}
+
+/// What the writer produces besides the session folder.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WriterOptions {
+    /// Also log every row and event to rerun (docs/rerun.md).
+    #[cfg(feature = "rerun")]
+    pub rerun: Option<crate::rerun_log::RerunTarget>,
+}
+
+/// [`start_writer`] with options (e.g. a rerun log fed by the same thread).
+pub fn start_writer_with(
+    dir: &Path,
+    options: WriterOptions,
+) -> std::io::Result<(RecordSink, RecordingWriter)> {
     let (tx, rx) = mpsc::channel();
     let status = Arc::new(Mutex::new(WriterStatus::default()));
     let (d2, s2) = (dir.to_path_buf(), status.clone());
     let thread = std::thread::Builder::new()
         .name("dtras-recorder".into())
         .spawn(move || {
-            let res = write_session(&d2, &rx, &s2);
+            let res = write_session(&d2, &rx, &s2, options);
             drop(rx);
             if let Ok(mut s) = s2.lock() {
                 s.finished = true;
@@ -246,10 +265,87 @@ pub fn start_writer(dir: &Path) -> std::io::Result<(RecordSink, RecordingWriter)
     ))
 }
 
+/// The optional rerun side of a writer: a failure there is reported in the status and ends
+/// only the rerun log, never the session folder.
+struct RerunSide {
+    #[cfg(feature = "rerun")]
+    log: Option<crate::rerun_log::RerunLogger>,
+}
+
+impl RerunSide {
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    fn open(
+        options: &WriterOptions,
+        scenario: &Scenario,
+        dir: &Path,
+        status: &Mutex<WriterStatus>,
+    ) -> Self {
+        #[cfg(feature = "rerun")]
+        {
+            let log = options.rerun.as_ref().and_then(|t| {
+                let name = dir.file_name().map_or_else(
+                    || scenario.file.name.clone(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                match crate::rerun_log::RerunLogger::open(t, scenario, &name) {
+                    Ok(l) => Some(l),
+                    Err(e) => {
+                        Self::fail(status, e.to_string());
+                        None
+                    }
+                }
+            });
+            Self { log }
+        }
+        #[cfg(not(feature = "rerun"))]
+        Self {}
+    }
+
+    #[cfg(feature = "rerun")]
+    fn fail(status: &Mutex<WriterStatus>, why: String) {
+        if let Ok(mut s) = status.lock() {
+            s.rerun_error = Some(why);
+        }
+    }
+
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    fn row(&mut self, r: &LoopRecord, status: &Mutex<WriterStatus>) {
+        #[cfg(feature = "rerun")]
+        if let Some(l) = &mut self.log {
+            if let Err(e) = l.record(r) {
+                Self::fail(status, e.to_string());
+                self.log = None;
+            }
+        }
+    }
+
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    fn event(&mut self, e: &Event, status: &Mutex<WriterStatus>) {
+        #[cfg(feature = "rerun")]
+        if let Some(l) = &mut self.log {
+            if let Err(err) = l.event(e) {
+                Self::fail(status, err.to_string());
+                self.log = None;
+            }
+        }
+    }
+
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    fn finish(self, status: &Mutex<WriterStatus>) {
+        #[cfg(feature = "rerun")]
+        if let Some(l) = self.log {
+            if let Err(e) = l.finish() {
+                Self::fail(status, e.to_string());
+            }
+        }
+    }
+}
+
 fn write_session(
     dir: &Path,
     rx: &Receiver<Msg>,
     status: &Mutex<WriterStatus>,
+    options: WriterOptions,
 ) -> Result<(), String> {
     let update = |f: &mut dyn FnMut(&mut WriterStatus)| {
         if let Ok(mut s) = status.lock() {
@@ -268,9 +364,11 @@ fn write_session(
         backlog,
     } = *begin;
     let mut rec = Recorder::create_with_meta(dir, &scenario, &meta).map_err(|e| e.to_string())?;
+    let mut rerun = RerunSide::open(&options, &scenario, dir, status);
     update(&mut |s| s.started = true);
     for e in &events {
         rec.event(e).map_err(|e| e.to_string())?;
+        rerun.event(e, status);
     }
     update(&mut |s| s.events += events.len() as u64);
     if let Some(mut b) = backlog {
@@ -289,6 +387,7 @@ fn write_session(
             }
             for r in &buf {
                 rec.record(r).map_err(|e| e.to_string())?;
+                rerun.row(r, status);
             }
             from += buf.len();
             let last = buf.last().map(|r| r.t_s);
@@ -302,6 +401,7 @@ fn write_session(
         match rx.recv_timeout(IDLE_FLUSH) {
             Ok(Msg::Row(r)) => {
                 rec.record(&r).map_err(|e| e.to_string())?;
+                rerun.row(&r, status);
                 let n = rec.rows();
                 update(&mut |s| {
                     s.rows = n;
@@ -310,6 +410,7 @@ fn write_session(
             }
             Ok(Msg::Event(e)) => {
                 rec.event(&e).map_err(|e| e.to_string())?;
+                rerun.event(&e, status);
                 update(&mut |s| s.events += 1);
             }
             Ok(Msg::Begin(_)) => {
@@ -319,6 +420,7 @@ fn write_session(
             Err(RecvTimeoutError::Disconnected) => break,
         }
     }
+    rerun.finish(status);
     rec.finish().map_err(|e| e.to_string())?;
     Ok(())
 }

@@ -1,6 +1,9 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+#[cfg(feature = "rerun")]
+pub mod rrd;
+
 use std::path::PathBuf;
 
 /// Repository root.

@@ -81,6 +81,64 @@ pub fn record_button_ui(ui: &mut egui::Ui, session: &mut Session) {
     }
 }
 
+/// The rerun toggle: whether the next recording also logs to rerun, and where.
+#[cfg(feature = "rerun")]
+fn rerun_ui(ui: &mut egui::Ui, session: &mut Session) {
+    use crate::app::session::RerunChoice;
+    let idle = session.recording.is_none();
+    ui.add_enabled_ui(idle, |ui| {
+        ui.horizontal(|ui| {
+            let mut on = session.rerun != RerunChoice::Off;
+            if ui
+                .checkbox(&mut on, "also log to rerun")
+                .on_hover_text(
+                    "Every row and event of the recording also goes to rerun (docs/rerun.md)",
+                )
+                .changed()
+            {
+                session.rerun = if on {
+                    RerunChoice::SessionFile
+                } else {
+                    RerunChoice::Off
+                };
+            }
+            if on {
+                let label = |c: &RerunChoice| match c {
+                    RerunChoice::Off => "off",
+                    RerunChoice::SessionFile => "session.rrd in the folder",
+                    RerunChoice::Spawn => "spawn a viewer",
+                    RerunChoice::Connect(_) => "connect to a viewer",
+                };
+                egui::ComboBox::from_id_salt("rerun target")
+                    .selected_text(label(&session.rerun))
+                    .show_ui(ui, |ui| {
+                        for c in [
+                            RerunChoice::SessionFile,
+                            RerunChoice::Spawn,
+                            RerunChoice::Connect(String::new()),
+                        ] {
+                            let selected = std::mem::discriminant(&c)
+                                == std::mem::discriminant(&session.rerun);
+                            if ui.selectable_label(selected, label(&c)).clicked() && !selected {
+                                session.rerun = c;
+                            }
+                        }
+                    });
+            }
+        });
+        if let RerunChoice::Connect(addr) = &mut session.rerun {
+            ui.horizontal(|ui| {
+                ui.label("address");
+                ui.add(
+                    egui::TextEdit::singleline(addr)
+                        .hint_text(crate::rerun_log::DEFAULT_CONNECT_ADDR)
+                        .desired_width(260.0),
+                );
+            });
+        }
+    });
+}
+
 impl RecordingPanel {
     fn record_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         ui.label(RichText::new("Record the run").strong());
@@ -94,6 +152,8 @@ impl RecordingPanel {
                 session.set_record_dir(dir.clone());
             }
         });
+        #[cfg(feature = "rerun")]
+        rerun_ui(ui, session);
         match &session.recording {
             Some(r) => {
                 let st = r.writer.status();
