@@ -126,12 +126,35 @@ pub fn column_entity(column: &str) -> String {
     format!("telemetry/{group}/{column}")
 }
 
+/// Which telemetry a log carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Columns {
+    /// A control loop's records: every column, and the reference ghost.
+    Loop,
+    /// A plant without a controller (the rig emulator): no reference or estimate columns, no
+    /// ghost.
+    Plant,
+}
+
+impl Columns {
+    /// Whether the CSV column `name` is logged.
+    pub fn includes(self, name: &str) -> bool {
+        match self {
+            Self::Loop => name != "t_s",
+            Self::Plant => name != "t_s" && !name.starts_with("ref_") && !name.starts_with("est_"),
+        }
+    }
+}
+
 /// Streams one run to rerun.
 pub struct RerunLogger {
     rec: rerun::RecordingStream,
     geometry: RigGeometry,
+    columns_kind: Columns,
     times: Vec<f64>,
-    /// One buffer per column after `t_s`.
+    /// Indices into [`LoopRecord::values`] of the logged columns.
+    keep: Vec<usize>,
+    /// One buffer per logged column.
     columns: Vec<Vec<f64>>,
     /// Truth and reference attitude per buffered row [rad]: (θ, ψ, θ_r, ψ_r).
     attitude: Vec<[f64; 4]>,
@@ -165,31 +188,60 @@ impl RerunLogger {
                 .save(path)
                 .map_err(|e| open_err(format!("{}: {e}", path.display())))?,
         };
-        Self::with_stream(rec, scenario)
+        Self::with_stream(rec, scenario, Columns::Loop)
+    }
+
+    /// [`RerunLogger::open`] for a plant without a controller (see [`Columns::Plant`]).
+    pub fn open_plant(
+        target: &RerunTarget,
+        scenario: &Scenario,
+        recording_name: &str,
+    ) -> Result<Self, RerunError> {
+        let mut me = Self::open(target, scenario, recording_name)?;
+        me.set_columns(Columns::Plant);
+        Ok(me)
+    }
+
+    fn set_columns(&mut self, kind: Columns) {
+        self.columns_kind = kind;
+        self.keep = (0..N_COLUMNS)
+            .filter(|&i| kind.includes(CSV_COLUMNS[i]))
+            .collect();
+        self.entities = self
+            .keep
+            .iter()
+            .map(|&i| column_entity(CSV_COLUMNS[i]))
+            .collect();
+        self.columns = self
+            .keep
+            .iter()
+            .map(|_| Vec::with_capacity(BATCH_ROWS))
+            .collect();
     }
 
     /// Log into an existing stream (e.g. a memory sink in tests).
     pub fn with_stream(
         rec: rerun::RecordingStream,
         scenario: &Scenario,
+        columns: Columns,
     ) -> Result<Self, RerunError> {
         // Our own timeline only: wall-clock log_time/log_tick would differ between identical runs.
         rec.set_log_time_enabled(false);
         rec.set_log_tick_enabled(false);
         let geometry = RigGeometry::from_params(&scenario.params);
-        let entities: Vec<String> = CSV_COLUMNS[1..].iter().map(|c| column_entity(c)).collect();
-        let me = Self {
+        let mut me = Self {
             rec,
             geometry,
+            columns_kind: columns,
             times: Vec::with_capacity(BATCH_ROWS),
-            columns: (1..N_COLUMNS)
-                .map(|_| Vec::with_capacity(BATCH_ROWS))
-                .collect(),
+            keep: vec![],
+            columns: vec![],
             attitude: Vec::with_capacity(BATCH_ROWS),
-            entities,
+            entities: vec![],
             rows: 0,
         };
-        scene::log_static_rig(&me.rec, &me.geometry)?;
+        me.set_columns(columns);
+        scene::log_static_rig(&me.rec, &me.geometry, me.roots())?;
         let fz = &scenario.file.controller.fuzzy;
         me.log_fuzzy_surfaces(&fz.pitch_rules, &fz.yaw_rules)?;
         Ok(me)
@@ -205,8 +257,8 @@ impl RerunLogger {
     pub fn record(&mut self, r: &LoopRecord) -> Result<(), RerunError> {
         let v = r.values();
         self.times.push(v[0]);
-        for (buf, x) in self.columns.iter_mut().zip(&v[1..]) {
-            buf.push(*x);
+        for (buf, &i) in self.columns.iter_mut().zip(&self.keep) {
+            buf.push(v[i]);
         }
         self.attitude.push([
             r.truth.theta_rad,
@@ -240,6 +292,14 @@ impl RerunLogger {
             .map_err(log_err("events"))
     }
 
+    /// Rig hierarchies drawn: the rig, and the reference ghost for a control loop.
+    fn roots(&self) -> &'static [&'static str] {
+        match self.columns_kind {
+            Columns::Loop => &scene::RIG_ROOTS,
+            Columns::Plant => &scene::RIG_ROOTS[..1],
+        }
+    }
+
     /// Rows recorded so far.
     pub fn rows(&self) -> u64 {
         self.rows
@@ -262,7 +322,13 @@ impl RerunLogger {
                 .send_columns(entity.as_str(), [time()], cols)
                 .map_err(log_err(entity))?;
         }
-        scene::send_attitudes(&self.rec, &self.geometry, &self.times, &self.attitude)?;
+        scene::send_attitudes(
+            &self.rec,
+            &self.geometry,
+            self.roots(),
+            &self.times,
+            &self.attitude,
+        )?;
         self.times.clear();
         self.columns.iter_mut().for_each(Vec::clear);
         self.attitude.clear();
@@ -277,5 +343,46 @@ impl RerunLogger {
             message: e.to_string(),
         })?;
         Ok(self.rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_are_grouped_by_axis_sensor_and_motor_quantity() {
+        for (col, entity) in [
+            ("ref_theta_deg", "telemetry/pitch/ref_theta_deg"),
+            ("est_psi_std_deg", "telemetry/yaw/est_psi_std_deg"),
+            ("gyro_x_dps", "telemetry/imu/gyro_x_dps"),
+            ("mag_z_ut", "telemetry/imu/mag_z_ut"),
+            ("enc_yaw_counts", "telemetry/encoders/enc_yaw_counts"),
+            ("duty_up_pct", "telemetry/motors/duty/duty_up_pct"),
+            ("speed_left_rpm", "telemetry/motors/speed/speed_left_rpm"),
+            ("armed", "telemetry/status/armed"),
+        ] {
+            assert_eq!(column_entity(col), entity);
+        }
+    }
+
+    #[test]
+    fn a_plant_log_leaves_out_reference_and_estimate() {
+        let plant: Vec<_> = CSV_COLUMNS
+            .iter()
+            .filter(|c| Columns::Plant.includes(c))
+            .collect();
+        assert!(plant.contains(&&"theta_deg") && plant.contains(&&"duty_down_pct"));
+        assert!(!plant
+            .iter()
+            .any(|c| c.starts_with("ref_") || c.starts_with("est_")));
+        assert!(!Columns::Loop.includes("t_s"));
+        assert_eq!(
+            CSV_COLUMNS
+                .iter()
+                .filter(|c| Columns::Loop.includes(c))
+                .count(),
+            N_COLUMNS - 1
+        );
     }
 }

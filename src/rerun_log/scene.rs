@@ -107,7 +107,11 @@ fn discs(centers: &[V], r: f32, h: f32, axis: V, color: [u8; 4]) -> rerun::Cylin
 
 /// The stand and, for both hierarchies, the beams and motor units in their body frames
 /// (static: only the transforms move).
-pub fn log_static_rig(rec: &rerun::RecordingStream, g: &RigGeometry) -> Result<(), RerunError> {
+pub fn log_static_rig(
+    rec: &rerun::RecordingStream,
+    g: &RigGeometry,
+    roots: &[&str],
+) -> Result<(), RerunError> {
     rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
         .map_err(log_err("/"))?;
     // Stand: three discs and the column (world frame; thesis Fig. 2.4 proportions).
@@ -131,7 +135,7 @@ pub fn log_static_rig(rec: &rerun::RecordingStream, g: &RigGeometry) -> Result<(
     rec.log_static("rig/stand/column", &column.archetype())
         .map_err(log_err("rig/stand/column"))?;
 
-    for root in RIG_ROOTS {
+    for &root in roots {
         let ghost = root == "reference";
         let col = |c: [u8; 4]| if ghost { GHOST } else { c };
         let body = format!("{root}/yaw/pitch");
@@ -178,11 +182,12 @@ pub fn log_static_rig(rec: &rerun::RecordingStream, g: &RigGeometry) -> Result<(
 pub fn send_attitudes(
     rec: &rerun::RecordingStream,
     g: &RigGeometry,
+    roots: &[&str],
     times: &[f64],
     attitude: &[[f64; 4]],
 ) -> Result<(), RerunError> {
     let pivot = g.pivot(0.0);
-    for (k, root) in RIG_ROOTS.iter().enumerate() {
+    for (k, root) in roots.iter().enumerate() {
         let (ti, pi) = (2 * k, 2 * k + 1);
         let yaw_entity = format!("{root}/yaw");
         let yaw = rerun::Transform3D::update_fields()
