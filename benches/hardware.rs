@@ -30,6 +30,7 @@ fn stream(n: usize) -> Vec<u8> {
             duty_echo: [5600, 5150, 5300, 5000],
             status: 3,
             faults: 0,
+            cmd_echo: i as u8,
         };
         let k = encode_frame(&Message::Telemetry(t), i as u8, &mut f);
         v.extend_from_slice(&f[..k]);

@@ -410,3 +410,310 @@ fn pty_cfsf_step_run() -> Result<(), String> {
     }
     Ok(())
 }
+
+#[test]
+fn round_trip_latency_through_the_emulator_is_the_injected_delay_plus_at_most_two_periods() {
+    let faults: FaultInjection = "latency_ms=10".parse().expect("faults");
+    let mut b = Bench::new(&open_loop(53.0, 51.5), faults);
+    b.connect_and_arm();
+    for _ in 0..500 {
+        b.tick();
+    }
+    let r = b.lp.link_stats().rtt;
+    assert!(r.samples > 400, "{r:?}");
+    // On this simulated clock a command reaches the rig at the next 2 ms pump, the rig's
+    // telemetry slot comes with it, leaves 10 ms later, and the loop reads it on that tick:
+    // 12 ms. Never less than the injected 10 ms; at most one telemetry period and one loop
+    // period more.
+    assert!(r.min_us >= 10_000, "{r:?}");
+    assert!(r.max_us <= 14_000, "{r:?}");
+    assert!((11_500..=12_500).contains(&r.mean_us), "{r:?}");
+    // Without the injected delay the same path is the two periods alone.
+    let mut b = Bench::new(&open_loop(53.0, 51.5), FaultInjection::default());
+    b.connect_and_arm();
+    for _ in 0..200 {
+        b.tick();
+    }
+    let r0 = b.lp.link_stats().rtt;
+    assert!(r0.min_us >= 1_000 && r0.max_us <= 4_000, "{r0:?}");
+    assert!(r.mean_us - r0.mean_us >= 9_500, "{r:?} vs {r0:?}");
+}
+
+/// A memory pipe that can be unplugged and plugged back in: `reopen` takes the end that the
+/// test put into `next`.
+struct Replug {
+    cur: Option<MemoryTransport>,
+    next: std::sync::Arc<std::sync::Mutex<Option<MemoryTransport>>>,
+}
+
+impl Transport for Replug {
+    fn name(&self) -> String {
+        "replug".into()
+    }
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), dtras::hardware::TransportError> {
+        match self.cur.as_mut() {
+            Some(p) => p.write_all(bytes),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "closed".into(),
+            )),
+        }
+    }
+    fn read(
+        &mut self,
+        buf: &mut [u8],
+        timeout: Duration,
+    ) -> Result<usize, dtras::hardware::TransportError> {
+        let r = match self.cur.as_mut() {
+            Some(p) => p.read(buf, timeout),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "closed".into(),
+            )),
+        };
+        if r.is_err() {
+            self.cur = None;
+        }
+        r
+    }
+    fn reopen(&mut self) -> Result<(), dtras::hardware::TransportError> {
+        let p = self.next.lock().expect("lock").take().ok_or_else(|| {
+            dtras::hardware::TransportError::Disconnected("replug: not plugged in".into())
+        })?;
+        self.cur = Some(p);
+        Ok(())
+    }
+}
+
+/// The loop on a [`Replug`] pipe and a rig that can be unplugged (`emu_port = None`) and
+/// replaced by a freshly powered-up one, on one simulated clock.
+struct ReplugBench {
+    lp: HardwareLoop<Replug>,
+    next: std::sync::Arc<std::sync::Mutex<Option<MemoryTransport>>>,
+    sc: Scenario,
+    emu: RigEmulator,
+    emu_port: Option<MemoryTransport>,
+    /// Loop time of the rig's power-up (the emulator's clock starts there).
+    emu_t0: f64,
+    t: f64,
+}
+
+impl ReplugBench {
+    fn new(sc: &Scenario) -> Self {
+        let (a, b) = MemoryTransport::pair();
+        let next = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let lp = HardwareLoop::new(
+            Replug {
+                cur: Some(a),
+                next: next.clone(),
+            },
+            sc,
+            HwLoopConfig::default(),
+        )
+        .expect("loop");
+        Self {
+            lp,
+            next,
+            sc: sc.clone(),
+            emu: RigEmulator::new(sc, EmulatorConfig::default()),
+            emu_port: Some(b),
+            emu_t0: 0.0,
+            t: 0.0,
+        }
+    }
+    /// One 2 ms tick: the rig (if plugged in) answers, then the loop ticks.
+    fn tick(&mut self) -> dtras::sim::LoopRecord {
+        self.t += 0.002;
+        let te = self.t - self.emu_t0;
+        if let Some(p) = self.emu_port.as_mut() {
+            let mut buf = [0u8; 4096];
+            while let Ok(n @ 1..) = p.read(&mut buf, Duration::ZERO) {
+                self.emu.receive(te, &buf[..n]);
+            }
+            self.emu.advance(te);
+            let out = self.emu.take_output(te);
+            if !out.is_empty() {
+                let _ = p.write_all(&out);
+            }
+        }
+        self.lp.tick(self.t)
+    }
+    fn unplug(&mut self) {
+        self.emu_port = None;
+    }
+    fn plug_new_rig(&mut self) {
+        let (a, b) = MemoryTransport::pair();
+        *self.next.lock().expect("lock") = Some(a);
+        self.emu = RigEmulator::new(&self.sc, EmulatorConfig::default());
+        self.emu_port = Some(b);
+        self.emu_t0 = self.t;
+    }
+}
+
+#[test]
+fn unplugging_faults_at_once_and_the_reopened_port_comes_back_disarmed_never_armed() {
+    let mut b = ReplugBench::new(&open_loop(56.0, 51.5));
+    for _ in 0..50 {
+        b.tick();
+    }
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm");
+    for _ in 0..100 {
+        assert!(b.tick().armed);
+    }
+    assert!(b.emu.armed() && b.emu.plant().duties().down > 50.0);
+
+    // Unplug: the rig's end goes away. The very next tick faults, commands zero, disarms.
+    b.unplug();
+    let r = b.tick();
+    assert!(
+        matches!(
+            b.lp.state(),
+            SupervisorState::Fault(FaultReason::Disconnected(_))
+        ),
+        "{:?}",
+        b.lp.state()
+    );
+    assert!(b.lp.port_lost());
+    assert!(!r.armed);
+    assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+    // Clearing the fault does not pretend the port is back; arming is refused.
+    b.lp.handle(HwCommand::ClearFault, b.t).expect("clear");
+    assert!(b.lp.port_lost());
+    assert!(b
+        .lp
+        .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .is_err());
+    // Unplugged for 1.2 s: reopen attempts (every 0.5 s) fail, the loop keeps ticking.
+    for _ in 0..600 {
+        let r = b.tick();
+        assert!(!r.armed && r.duties == dtras::propulsion::MotorDuties::zero());
+    }
+    assert!(b.lp.port_lost());
+    assert!(
+        b.lp.reopen_error
+            .as_deref()
+            .is_some_and(|e| e.contains("not plugged in")),
+        "{:?}",
+        b.lp.reopen_error
+    );
+    assert_eq!(b.lp.reconnects(), 0);
+
+    // Plug a freshly powered-up rig in.
+    b.plug_new_rig();
+    let mut back_at = None;
+    for _ in 0..400 {
+        let r = b.tick();
+        assert!(!r.armed, "never re-armed by itself");
+        assert!(!b.emu.armed());
+        if back_at.is_none() && *b.lp.state() == SupervisorState::Disarmed {
+            back_at = Some(b.t);
+        }
+    }
+    let back = back_at.expect("came back disarmed");
+    assert_eq!(b.lp.reconnects(), 1);
+    assert!(!b.lp.port_lost() && b.lp.port_error.is_none());
+    assert!(b.lp.last_disconnect.is_some());
+    assert!(b.lp.hello_ack.is_some(), "handshake again");
+    // The first reopen attempt falls at most 0.5 s after the plug, plus the handshake.
+    assert!(
+        back - b.emu_t0 <= 0.5 + 0.02,
+        "back {:.3} s after the plug",
+        back - b.emu_t0
+    );
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+    assert!(
+        b.emu.stats().commands_ok > 100,
+        "the new rig hears the loop"
+    );
+    // And it can be armed again, by the user.
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm again");
+    for _ in 0..5 {
+        b.tick();
+    }
+    assert!(b.emu.armed());
+}
+
+#[test]
+fn an_emergency_stop_stays_latched_through_an_unplug_and_replug() {
+    let mut b = ReplugBench::new(&open_loop(0.0, 0.0));
+    for _ in 0..50 {
+        b.tick();
+    }
+    b.lp.handle(HwCommand::EmergencyStop, b.t).expect("estop");
+    b.unplug();
+    for _ in 0..10 {
+        b.tick();
+    }
+    b.plug_new_rig();
+    for _ in 0..400 {
+        b.tick();
+    }
+    assert_eq!(b.lp.reconnects(), 1);
+    assert_eq!(
+        *b.lp.state(),
+        SupervisorState::Fault(FaultReason::EmergencyStop)
+    );
+    b.lp.handle(HwCommand::ClearFault, b.t).expect("clear");
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+}
+
+#[test]
+fn hello_repeats_until_answered_and_a_rig_of_another_version_is_refused() {
+    let sc = open_loop(0.0, 0.0);
+    let (a, mut mcu) = MemoryTransport::pair();
+    let mut lp = HardwareLoop::new(a, &sc, HwLoopConfig::default()).expect("loop");
+    let mut dec = dtras::link::FrameDecoder::new();
+    let mut buf = [0u8; 4096];
+    let mut hellos = 0;
+    for i in 1..=500 {
+        lp.tick(i as f64 * 0.002);
+        let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
+        dec.feed(&buf[..n], |_, m| {
+            if matches!(m, dtras::link::Message::Hello { .. }) {
+                hellos += 1;
+            }
+        });
+    }
+    // 1 s unanswered: a Hello every 200 ms.
+    assert!((5..=6).contains(&hellos), "{hellos} hellos");
+    // A version-1 rig answers.
+    let mut f = [0u8; dtras::link::MAX_FRAME];
+    let k = dtras::link::encode_frame(
+        &dtras::link::Message::HelloAck {
+            version: 1,
+            duty_ceiling: 7400,
+            telemetry_hz: 500,
+        },
+        0,
+        &mut f,
+    );
+    mcu.write_all(&f[..k]).expect("write");
+    lp.tick(1.002);
+    assert_eq!(
+        *lp.state(),
+        SupervisorState::Fault(FaultReason::VersionMismatch {
+            pc: dtras::link::PROTOCOL_VERSION,
+            rig: 1
+        })
+    );
+    lp.handle(HwCommand::ClearFault, 1.004).expect("clear");
+    assert!(matches!(
+        lp.state(),
+        SupervisorState::Fault(FaultReason::VersionMismatch { .. })
+    ));
+    assert!(lp
+        .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), 1.004)
+        .is_err());
+    for i in 0..200 {
+        lp.tick(1.006 + i as f64 * 0.002);
+    }
+    hellos = 0;
+    let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
+    dec.feed(&buf[..n], |_, m| {
+        if matches!(m, dtras::link::Message::Hello { .. }) {
+            hellos += 1;
+        }
+    });
+    assert_eq!(hellos, 0, "no more handshakes once answered");
+}

@@ -1,36 +1,47 @@
 //! The app's side of the real rig: a [`HardwareLoop`] on its own thread on a serial port (or
 //! on an in-process rig emulator behind a pseudo-terminal, for trying the hardware path without
-//! a rig), with channels both ways and a shared snapshot of link statistics.
+//! a rig), with channels both ways and a shared snapshot of link statistics. The emulated rig
+//! can be unplugged and plugged back in to try the loop's fault and reconnection path.
 //!
-//! Must not: block the GUI (every call here returns at once).
+//! Must not: block the GUI (every call here returns at once, except unplugging or plugging in
+//! the emulated rig, which joins or starts its thread).
 
 use crate::hardware::supervisor::SupervisorState;
-use crate::hardware::{
-    EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, RigEmulator, Transport,
-};
+use crate::hardware::{EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, PtyRig, Transport};
 use crate::link::LinkStats;
 use crate::scenario::Scenario;
 use crate::sim::LoopRecord;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// The port choice meaning "start an emulated rig on a pseudo-terminal".
 pub const EMULATED_PORT: &str = "emulated rig (pseudo-terminal)";
+
+/// How often the loop thread refreshes the link statistics of the snapshot (the round-trip
+/// percentiles sort a window; the state is refreshed every tick).
+const STATS_REFRESH: Duration = Duration::from_millis(50);
 
 /// What the GUI shows about the link.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LinkSnapshot {
     /// Supervisor state.
     pub state: Option<SupervisorState>,
-    /// Telemetry-direction counters.
+    /// Telemetry-direction counters and the round-trip latency.
     pub stats: LinkStats,
     /// Telemetry frames per second over the last second.
     pub rx_rate_hz: f64,
-    /// Last port error, if any.
+    /// The error that lost the port, while it is lost.
     pub port_error: Option<String>,
+    /// Whether the port is lost (the loop is reopening it).
+    pub port_lost: bool,
+    /// Why the last reopen attempt failed, while the port is lost.
+    pub reopen_error: Option<String>,
+    /// Times the port was lost and reopened.
+    pub reconnects: u64,
+    /// What lost the port the last time, once it is back.
+    pub last_disconnect: Option<String>,
     /// MCU handshake (version, ceiling [0.01 %], telemetry rate [Hz]).
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Whether the loop thread is still running.
@@ -45,8 +56,8 @@ pub struct HardwareLink {
     records: Receiver<LoopRecord>,
     snapshot: Arc<Mutex<LinkSnapshot>>,
     thread: Option<JoinHandle<()>>,
-    emulator_stop: Option<Arc<AtomicBool>>,
-    emulator_thread: Option<JoinHandle<()>>,
+    /// The emulated rig, when the port is [`EMULATED_PORT`].
+    rig: Option<PtyRig>,
 }
 
 fn spawn_loop<T: Transport + 'static>(
@@ -71,20 +82,36 @@ fn spawn_loop<T: Transport + 'static>(
         .spawn(move || {
             let mut window_start = Instant::now();
             let mut frames_at_start = 0u64;
+            let mut stats_at: Option<Instant> = None;
             let s3 = s2.clone();
             let res = lp.run(cmd_rx, rec_tx, move |_, lp| {
                 // try_lock: the loop never waits for the GUI.
                 if let Ok(mut s) = s3.try_lock() {
-                    let st = lp.link_stats();
+                    if stats_at.is_none_or(|t| t.elapsed() >= STATS_REFRESH) {
+                        stats_at = Some(Instant::now());
+                        s.stats = lp.link_stats();
+                    }
                     let el = window_start.elapsed().as_secs_f64();
                     if el >= 1.0 {
-                        s.rx_rate_hz = (st.frames_ok - frames_at_start) as f64 / el;
-                        frames_at_start = st.frames_ok;
+                        let ok = lp.link_stats().frames_ok;
+                        s.rx_rate_hz = (ok - frames_at_start) as f64 / el;
+                        frames_at_start = ok;
                         window_start = Instant::now();
                     }
-                    s.stats = st;
-                    s.state = Some(lp.state().clone());
-                    s.port_error.clone_from(&lp.port_error);
+                    if s.state.as_ref() != Some(lp.state()) {
+                        s.state = Some(lp.state().clone());
+                    }
+                    s.port_lost = lp.port_lost();
+                    s.reconnects = lp.reconnects();
+                    if s.port_error != lp.port_error {
+                        s.port_error.clone_from(&lp.port_error);
+                    }
+                    if s.reopen_error != lp.reopen_error {
+                        s.reopen_error.clone_from(&lp.reopen_error);
+                    }
+                    if s.last_disconnect != lp.last_disconnect {
+                        s.last_disconnect.clone_from(&lp.last_disconnect);
+                    }
                     s.hello_ack = lp.hello_ack;
                 }
             });
@@ -102,44 +129,59 @@ impl HardwareLink {
     /// Connect to `port` at `baud` (or start an emulated rig for [`EMULATED_PORT`]) and run the
     /// scenario's estimator and controller on it. Starts disarmed.
     pub fn connect(port: &str, baud: u32, scenario: &Scenario) -> anyhow::Result<Self> {
-        if port == EMULATED_PORT {
-            let (master, slave, path) = crate::hardware::transport::pty_pair()?;
-            let stop = Arc::new(AtomicBool::new(false));
-            let s2 = stop.clone();
-            let emu = RigEmulator::new(
+        let (rig, path) = if port == EMULATED_PORT {
+            let rig = PtyRig::new(
                 scenario,
                 EmulatorConfig {
                     seed: scenario.file.seed,
                     ..Default::default()
                 },
-            );
-            let et = std::thread::Builder::new()
-                .name("dtras-rig-emulator".into())
-                .spawn(move || {
-                    let _ = emu.run(master, &s2);
-                })?;
-            let (commands, records, snapshot, thread) = spawn_loop(slave, scenario)?;
-            return Ok(Self {
-                port: format!("{path} (emulated)"),
-                commands,
-                records,
-                snapshot,
-                thread: Some(thread),
-                emulator_stop: Some(stop),
-                emulator_thread: Some(et),
-            });
-        }
-        let t = crate::hardware::transport::open_port(port, baud)?;
+            )?;
+            let path = rig.path().display().to_string();
+            (Some(rig), path)
+        } else {
+            (None, port.to_string())
+        };
+        // The emulated rig too is opened by path, so that the loop reopens it as a real port.
+        let t = crate::hardware::transport::open_port(&path, baud)?;
         let (commands, records, snapshot, thread) = spawn_loop(t, scenario)?;
         Ok(Self {
-            port: port.to_string(),
+            port: if rig.is_some() {
+                format!("{path} (emulated)")
+            } else {
+                path
+            },
             commands,
             records,
             snapshot,
             thread: Some(thread),
-            emulator_stop: None,
-            emulator_thread: None,
+            rig,
         })
+    }
+
+    /// Whether the port is the emulated rig.
+    pub fn is_emulated(&self) -> bool {
+        self.rig.is_some()
+    }
+
+    /// Whether the emulated rig is plugged in (`false` for a real port).
+    pub fn emulator_plugged(&self) -> bool {
+        self.rig.as_ref().is_some_and(PtyRig::plugged)
+    }
+
+    /// Emulated rig only: pull its cable (the loop sees the port vanish). False for a real port.
+    pub fn unplug_emulator(&mut self) -> bool {
+        self.rig.as_mut().is_some_and(|r| r.unplug().is_some())
+    }
+
+    /// Emulated rig only: plug a freshly powered-up rig in at the same path (the loop reopens
+    /// it within its reconnect interval). An error for a real port.
+    pub fn plug_emulator(&mut self) -> anyhow::Result<()> {
+        let Some(rig) = self.rig.as_mut() else {
+            anyhow::bail!("{} is not the emulated rig", self.port);
+        };
+        rig.plug()?;
+        Ok(())
     }
 
     /// Send a command to the loop (applied before its next tick).
@@ -179,11 +221,9 @@ impl HardwareLink {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        if let Some(s) = &self.emulator_stop {
-            s.store(true, Ordering::Relaxed);
-        }
-        if let Some(t) = self.emulator_thread.take() {
-            let _ = t.join();
+        // After the loop, so that its last frames (zero, disarm) reach the rig.
+        if let Some(r) = self.rig.as_mut() {
+            r.unplug();
         }
     }
 }

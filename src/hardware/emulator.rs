@@ -1,7 +1,8 @@
 //! Rig emulator: the simulated plant behind the link protocol, behaving as the rig's MCU
 //! does (docs/link-protocol.md): disarmed at start, arming with magic and an idle rig,
-//! 100 ms command watchdog, duty ceiling, fault bits, telemetry at a fixed rate, and optional
-//! injected faults (dropped and corrupted frames, latency, disconnect).
+//! 100 ms command watchdog, duty ceiling, fault bits, telemetry at a fixed rate from the first
+//! `Hello` on (echoing the `seq` of the last frame received), and optional injected faults
+//! (dropped and corrupted frames, latency, disconnect).
 //!
 //! The logic is driven by an explicit clock (`now_s`), so tests run it without threads; `run`
 //! wraps it in a real-time loop on a [`Transport`].
@@ -132,6 +133,10 @@ pub struct RigEmulator {
     /// Plant time at which the watchdog last cut the motors [s].
     pub last_watchdog_cut_s: Option<f64>,
     silent: bool,
+    /// Telemetry streams once a `Hello` has arrived.
+    streaming: bool,
+    /// `seq` of the last valid frame from the PC (echoed in telemetry).
+    last_rx_seq: u8,
 }
 
 fn to_i16(v: f64) -> i16 {
@@ -164,6 +169,8 @@ impl RigEmulator {
             stats: EmulatorStats::default(),
             last_watchdog_cut_s: None,
             silent: false,
+            streaming: false,
+            last_rx_seq: 0,
         }
     }
 
@@ -229,7 +236,14 @@ impl RigEmulator {
         }
         let mut msgs: Vec<Message> = Vec::new();
         let before = self.decoder.stats();
-        self.decoder.feed(bytes, |_, m| msgs.push(m));
+        let mut last_seq = None;
+        self.decoder.feed(bytes, |seq, m| {
+            last_seq = Some(seq);
+            msgs.push(m)
+        });
+        if let Some(seq) = last_seq {
+            self.last_rx_seq = seq;
+        }
         let after = self.decoder.stats();
         if after.crc_errors + after.malformed > before.crc_errors + before.malformed {
             self.fault_bits |= faults::BAD_FRAME;
@@ -237,6 +251,7 @@ impl RigEmulator {
         for m in msgs {
             match m {
                 Message::Hello { .. } => {
+                    self.streaming = true;
                     let ack = Message::HelloAck {
                         version: link::PROTOCOL_VERSION,
                         duty_ceiling: link::duty_to_wire(self.cfg.duty_ceiling_pct),
@@ -310,7 +325,9 @@ impl RigEmulator {
             let due = (self.plant.time_s() * self.cfg.telemetry_hz + 1e-9).floor() as u64;
             if due > self.telem_ticks {
                 self.telem_ticks = due;
-                self.emit_telemetry();
+                if self.streaming {
+                    self.emit_telemetry(now_s);
+                }
             }
             if let Some(d) = self.cfg.faults.disconnect_after_s {
                 if self.plant.time_s() >= d {
@@ -322,7 +339,10 @@ impl RigEmulator {
         }
     }
 
-    fn emit_telemetry(&mut self) {
+    /// Telemetry of the plant's present state, put on the wire at `now_s`: a frame of a step
+    /// that catches up on late wall time still leaves now, carrying the latest echo, so an
+    /// injected latency is never undercut.
+    fn emit_telemetry(&mut self, now_s: f64) {
         let t = self.plant.time_s();
         let enc = self.plant.encoders();
         let imu = self.last_imu;
@@ -341,6 +361,7 @@ impl RigEmulator {
             duty_echo: echo,
             status: st,
             faults: self.fault_bits,
+            cmd_echo: self.last_rx_seq,
         });
         self.imu_fresh = false;
         self.fault_bits &= !faults::BAD_FRAME;
@@ -351,7 +372,7 @@ impl RigEmulator {
             return;
         }
         let corrupt = f.corrupt > 0.0 && self.rng.random::<f64>() < f.corrupt;
-        self.queue(t, &msg);
+        self.queue(now_s, &msg);
         self.stats.telemetry_sent += 1;
         if corrupt {
             if let Some((_, frame)) = self.outbox.back_mut() {

@@ -1,6 +1,13 @@
 //! The hardware control loop: telemetry in → the same estimator and controller as the
 //! simulation → supervisor gate → duties out, at a fixed rate on its own thread. Emits the
 //! same [`LoopRecord`] as the simulation (the "true" state is the encoder state).
+//!
+//! The link: `Hello` repeats every 200 ms until answered; every frame sent is stamped for the
+//! round-trip latency (closed by the telemetry's echo of its `seq`). When the port fails (read
+//! or write error, end of file, device gone) the loop faults at once — motors commanded zero,
+//! disarmed — sends nothing more, and tries [`Transport::reopen`] every
+//! [`HwLoopConfig::reconnect_interval_s`]; once reopened it zeroes and disarms the rig, shakes
+//! hands again and waits for telemetry: it comes back disarmed and never re-arms by itself.
 
 use super::supervisor::{ArmError, FaultReason, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
@@ -9,7 +16,7 @@ use crate::estimation::{
     self, Estimate, Estimator, EstimatorContext, EstimatorSection, Measurement,
 };
 use crate::link::{
-    self, encode_frame, status, FrameDecoder, LinkStats, Message, Telemetry, MAX_FRAME,
+    self, encode_frame, status, FrameDecoder, LinkStats, Message, RttTracker, Telemetry, MAX_FRAME,
 };
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
@@ -31,6 +38,8 @@ pub struct HwLoopConfig {
     /// period on machines whose sleeps wake late (virtual machines have been seen oversleeping
     /// a 2 ms sleep by 100 ms, enough to trip the rig's 100 ms watchdog).
     pub spin_wait: bool,
+    /// After the port is lost, try to reopen it this often [s].
+    pub reconnect_interval_s: f64,
 }
 
 impl Default for HwLoopConfig {
@@ -39,9 +48,13 @@ impl Default for HwLoopConfig {
             rate_hz: 500.0,
             duty_ceiling_pct: 74.0,
             spin_wait: false,
+            reconnect_interval_s: 0.5,
         }
     }
 }
+
+/// `Hello` is repeated this often until the rig answers [s] (docs/link-protocol.md).
+pub const HELLO_RETRY_S: f64 = 0.200;
 
 /// Commands from the app to the loop.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,9 +96,26 @@ pub struct HardwareLoop<T: Transport> {
     pending_gains: Option<Box<ControllerSection>>,
     tick: u64,
     armed_at_s: Option<f64>,
-    /// Last error reported by the port, if it failed.
+    rtt: RttTracker,
+    /// Real-time origin when run by [`HardwareLoop::run`] (send and receive stamps read the
+    /// clock at the moment); `None` when ticked on an explicit clock (tests).
+    clock: Option<Instant>,
+    /// Time of the current tick or command [s].
+    now_s: f64,
+    last_hello_s: Option<f64>,
+    /// Since when the port is lost [s]; `None` while it works.
+    lost_since_s: Option<f64>,
+    last_reopen_try_s: f64,
+    reconnects: u64,
+    /// Re-initialise the estimator on the first telemetry of a new connection.
+    reset_estimator: bool,
+    /// The error that lost the port, while it is lost.
     pub port_error: Option<String>,
-    /// Handshake answer (MCU version, ceiling, telemetry rate).
+    /// Why the last reopen attempt failed, while the port is lost.
+    pub reopen_error: Option<String>,
+    /// The error that lost the port the last time, after it was reopened.
+    pub last_disconnect: Option<String>,
+    /// Handshake answer (MCU version, ceiling, telemetry rate) of the current connection.
     pub hello_ack: Option<(u8, u16, u16)>,
 }
 
@@ -121,7 +151,17 @@ impl<T: Transport> HardwareLoop<T> {
             pending_gains: None,
             tick: 0,
             armed_at_s: None,
+            rtt: RttTracker::new(),
+            clock: None,
+            now_s: 0.0,
+            last_hello_s: None,
+            lost_since_s: None,
+            last_reopen_try_s: 0.0,
+            reconnects: 0,
+            reset_estimator: false,
             port_error: None,
+            reopen_error: None,
+            last_disconnect: None,
             hello_ack: None,
         })
     }
@@ -130,34 +170,112 @@ impl<T: Transport> HardwareLoop<T> {
     pub fn state(&self) -> &SupervisorState {
         self.sup.state()
     }
-    /// Telemetry-direction link counters.
+    /// Telemetry-direction link counters (cumulative over reconnections) with the round-trip
+    /// latency (sorts a 512-entry window: fine at display rate).
     pub fn link_stats(&self) -> LinkStats {
-        self.decoder.stats()
+        LinkStats {
+            rtt: self.rtt.summary(),
+            ..self.decoder.stats()
+        }
+    }
+    /// Whether the port is lost (the loop is trying to reopen it).
+    pub fn port_lost(&self) -> bool {
+        self.lost_since_s.is_some()
+    }
+    /// Times the port was lost and reopened.
+    pub fn reconnects(&self) -> u64 {
+        self.reconnects
     }
     /// The model (for the app's displays).
     pub fn model(&self) -> &Model {
         &self.model
     }
 
+    /// Now [s]: the clock when running in real time (a stamp taken at the moment of a send or
+    /// a read), else the explicit time of the current tick.
+    fn stamp(&self) -> f64 {
+        self.clock.map_or(self.now_s, |c| c.elapsed().as_secs_f64())
+    }
+
     fn send(&mut self, m: &Message) {
+        // Nothing reaches a lost port; reopening it sends the stop and the handshake again.
+        if self.lost_since_s.is_some() {
+            return;
+        }
         let mut f = [0u8; MAX_FRAME];
         let n = encode_frame(m, self.seq, &mut f);
+        let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
-        if let Err(e) = self.port.write_all(&f[..n]) {
-            self.port_error = Some(e.to_string());
-            self.sup.fault(FaultReason::Disconnected(e.to_string()));
+        // Stamped before the write: the rig cannot have the frame earlier, so a measured round
+        // trip is never shorter than the true one.
+        let t = self.stamp();
+        match self.port.write_all(&f[..n]) {
+            Ok(()) => self.rtt.on_sent(seq, t),
+            Err(e) => self.on_port_error(&e),
+        }
+    }
+
+    /// The port failed: fault now (motors zero, disarmed) and start reopening it.
+    fn on_port_error(&mut self, e: &TransportError) {
+        if self.lost_since_s.is_some() {
+            return;
+        }
+        let why = e.to_string();
+        self.lost_since_s = Some(self.now_s);
+        self.last_reopen_try_s = self.now_s;
+        self.sup.port_lost(why.clone());
+        self.port_error = Some(why);
+        self.reopen_error = None;
+        self.last_duties = MotorDuties::zero();
+        self.latest = None;
+        self.fresh_imu = None;
+        self.hello_ack = None;
+    }
+
+    /// While the port is lost, try to reopen it every `reconnect_interval_s`.
+    fn try_reopen(&mut self, now_s: f64) {
+        if self.lost_since_s.is_none()
+            || now_s - self.last_reopen_try_s < self.cfg.reconnect_interval_s
+        {
+            return;
+        }
+        self.last_reopen_try_s = now_s;
+        match self.port.reopen() {
+            Ok(()) => {
+                self.lost_since_s = None;
+                self.reopen_error = None;
+                self.reconnects += 1;
+                self.last_disconnect = self.port_error.take();
+                self.decoder.resync();
+                self.rtt.new_connection();
+                self.sup.port_reopened();
+                self.prev_enc = None;
+                self.reset_estimator = true;
+                // A rig that stayed powered cut its motors 100 ms into our silence (watchdog);
+                // say it anyway before anything else: zero, disarm, then the handshake.
+                self.stop_motors();
+                self.hello();
+            }
+            Err(e) => self.reopen_error = Some(e.to_string()),
         }
     }
 
     /// Send `Hello` (the MCU answers with `HelloAck` and starts telemetry).
     pub fn hello(&mut self) {
+        self.last_hello_s = Some(self.now_s);
         self.send(&Message::Hello {
             version: link::PROTOCOL_VERSION,
         });
     }
 
+    fn version_mismatch(&self) -> bool {
+        self.hello_ack
+            .is_some_and(|(v, _, _)| v != link::PROTOCOL_VERSION)
+    }
+
     /// Apply an app command (between ticks).
     pub fn handle(&mut self, cmd: HwCommand, now_s: f64) -> Result<(), ArmError> {
+        self.now_s = now_s;
         match cmd {
             HwCommand::Arm(ack) => {
                 let still = self.enc_state.theta_rate_rad_s.abs() < 0.05
@@ -175,6 +293,8 @@ impl<T: Transport> HardwareLoop<T> {
                 self.stop_motors();
             }
             HwCommand::EmergencyStop => self.emergency_stop(),
+            // A lost port or a rig of another protocol version is not cleared by asking.
+            HwCommand::ClearFault if self.port_lost() || self.version_mismatch() => {}
             HwCommand::ClearFault => self.sup.clear_fault(now_s),
             HwCommand::SetController(c) => {
                 if self.sup.may_apply_gains() {
@@ -230,15 +350,24 @@ impl<T: Transport> HardwareLoop<T> {
 
     fn poll_port(&mut self, now_s: f64) {
         let mut buf = [0u8; 2048];
-        loop {
+        while self.lost_since_s.is_none() {
             match self.port.read(&mut buf, Duration::ZERO) {
                 Ok(0) => break,
                 Ok(n) => {
-                    let mut got = Vec::new();
-                    self.decoder.feed(&buf[..n], |_, m| got.push(m));
-                    for m in got {
-                        match m {
+                    let t_rx = self.stamp();
+                    let mut got: [Option<Message>; 64] = [None; 64];
+                    let mut k = 0;
+                    // 2048 bytes hold at most 44 frames of the smallest size (4 + 2 bytes).
+                    self.decoder.feed(&buf[..n], |_, m| {
+                        if let Some(slot) = got.get_mut(k) {
+                            *slot = Some(m);
+                            k += 1;
+                        }
+                    });
+                    for m in got.iter().take(k).flatten() {
+                        match *m {
                             Message::Telemetry(t) => {
+                                self.rtt.on_echo(t.cmd_echo, t_rx);
                                 self.on_telemetry(&t);
                                 self.sup.on_telemetry(now_s);
                             }
@@ -246,16 +375,22 @@ impl<T: Transport> HardwareLoop<T> {
                                 version,
                                 duty_ceiling,
                                 telemetry_hz,
-                            } => self.hello_ack = Some((version, duty_ceiling, telemetry_hz)),
+                            } => {
+                                self.hello_ack = Some((version, duty_ceiling, telemetry_hz));
+                                if version != link::PROTOCOL_VERSION {
+                                    self.sup.fault(FaultReason::VersionMismatch {
+                                        pc: link::PROTOCOL_VERSION,
+                                        rig: version,
+                                    });
+                                    self.stop_motors();
+                                }
+                            }
                             _ => {}
                         }
                     }
                 }
                 Err(e) => {
-                    if self.port_error.is_none() {
-                        self.port_error = Some(e.to_string());
-                        self.sup.fault(FaultReason::Disconnected(e.to_string()));
-                    }
+                    self.on_port_error(&e);
                     break;
                 }
             }
@@ -283,6 +418,10 @@ impl<T: Transport> HardwareLoop<T> {
         }
         self.prev_enc = Some((ts, x));
         self.enc_state = x;
+        if std::mem::take(&mut self.reset_estimator) {
+            // A new connection: the rig may have been power-cycled (encoders zero again).
+            self.estimator.reset(&x);
+        }
         if t.status & status::IMU_FRESH != 0 {
             self.fresh_imu = Some(ImuSample {
                 gyro_dps: t.gyro.map(|v| v as f64 / 16.0),
@@ -311,7 +450,13 @@ impl<T: Transport> HardwareLoop<T> {
     /// send. The reference time is the time since arming.
     pub fn tick(&mut self, now_s: f64) -> LoopRecord {
         let dt = 1.0 / self.cfg.rate_hz;
+        self.now_s = now_s;
+        self.try_reopen(now_s);
         self.poll_port(now_s);
+        if self.hello_ack.is_none() && self.last_hello_s.is_none_or(|t| now_s - t >= HELLO_RETRY_S)
+        {
+            self.hello();
+        }
         if self.sup.check_timeout(now_s) {
             self.stop_motors();
         }
@@ -388,6 +533,7 @@ impl<T: Transport> HardwareLoop<T> {
         mut on_tick: impl FnMut(&LoopRecord, &Self),
     ) -> Result<u64, TransportError> {
         let start = Instant::now();
+        self.clock = Some(start);
         let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let mut next = start + period;
         let mut skipped = 0u64;

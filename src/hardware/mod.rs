@@ -6,10 +6,14 @@
 
 pub mod emulator;
 pub mod hw_loop;
+#[cfg(all(unix, feature = "hardware"))]
+pub mod pty_rig;
 pub mod supervisor;
 pub mod transport;
 
 pub use emulator::{EmulatorConfig, FaultInjection, RigEmulator};
 pub use hw_loop::{HardwareLoop, HwCommand, HwLoopConfig};
+#[cfg(all(unix, feature = "hardware"))]
+pub use pty_rig::PtyRig;
 pub use supervisor::{ArmError, Supervisor, SupervisorState};
 pub use transport::{MemoryTransport, Transport, TransportError};

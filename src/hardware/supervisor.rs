@@ -6,8 +6,12 @@
 //!        ▲                       ▲  ▲                                  │
 //!        │                       │  └──────────── disarm ──────────────┤
 //!        │                       └── clear_fault ── Fault(reason) ◄────┘ E-stop, telemetry lost
-//!        └──────────── port lost ───────────────────────┘              200 ms, port lost
+//!        └──────── port reopened ───────────────────────┘              200 ms, port lost
 //! ```
+//!
+//! A lost port is a fault from any state; when the port is reopened the state goes back to
+//! Disconnected, so the rig comes back disarmed and must be armed again by the user. An
+//! emergency stop stays latched through a reconnect (it needs clearing).
 
 use crate::link::TELEMETRY_TIMEOUT_S;
 use crate::propulsion::MotorDuties;
@@ -27,6 +31,31 @@ pub enum FaultReason {
     Disconnected(String),
     /// The rig reported that its watchdog cut the motors.
     RigWatchdog,
+    /// The rig speaks another protocol version (the PC refuses to go on).
+    VersionMismatch {
+        /// The PC's version.
+        pc: u8,
+        /// The rig's version.
+        rig: u8,
+    },
+}
+
+impl std::fmt::Display for FaultReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FaultReason::EmergencyStop => write!(f, "emergency stop"),
+            FaultReason::TelemetryLost => write!(
+                f,
+                "telemetry lost (none for {:.0} ms)",
+                TELEMETRY_TIMEOUT_S * 1000.0
+            ),
+            FaultReason::Disconnected(why) => write!(f, "port lost ({why})"),
+            FaultReason::RigWatchdog => write!(f, "the rig's watchdog cut the motors"),
+            FaultReason::VersionMismatch { pc, rig } => {
+                write!(f, "protocol version mismatch: PC v{pc}, rig v{rig}")
+            }
+        }
+    }
 }
 
 /// Supervisor state.
@@ -134,6 +163,24 @@ impl Supervisor {
     pub fn fault(&mut self, reason: FaultReason) {
         self.state = SupervisorState::Fault(reason);
     }
+    /// The port went away: a fault from any state (a latched emergency stop stays as it is).
+    pub fn port_lost(&mut self, why: String) {
+        if self.state != SupervisorState::Fault(FaultReason::EmergencyStop) {
+            self.state = SupervisorState::Fault(FaultReason::Disconnected(why));
+        }
+        self.last_telemetry_s = None;
+    }
+    /// The port was reopened: a port-lost fault becomes Disconnected (waiting for telemetry,
+    /// then Disarmed; never Armed); any other fault stays until cleared.
+    pub fn port_reopened(&mut self) {
+        self.last_telemetry_s = None;
+        if matches!(
+            self.state,
+            SupervisorState::Fault(FaultReason::Disconnected(_))
+        ) {
+            self.state = SupervisorState::Disconnected;
+        }
+    }
     /// Clear a fault (back to disarmed if telemetry is fresh, else disconnected).
     pub fn clear_fault(&mut self, now_s: f64) {
         if matches!(self.state, SupervisorState::Fault(_)) {
@@ -220,6 +267,56 @@ mod tests {
         assert!(s.request_arm(ARM_RISK_STATEMENT, true).is_err());
         s.clear_fault(0.1);
         assert_eq!(*s.state(), SupervisorState::Disarmed);
+    }
+
+    #[test]
+    fn a_lost_port_faults_even_when_armed_and_a_reopened_one_comes_back_disarmed() {
+        let mut s = connected();
+        s.request_arm(ARM_RISK_STATEMENT, true).expect("arm");
+        s.port_lost("gone".into());
+        assert_eq!(
+            *s.state(),
+            SupervisorState::Fault(FaultReason::Disconnected("gone".into()))
+        );
+        assert_eq!(s.gate(&MotorDuties::splat(60.0)), MotorDuties::zero());
+        // Stale telemetry time must not trip (or satisfy) anything after the reopen.
+        assert!(!s.check_timeout(10.0));
+        s.port_reopened();
+        assert_eq!(*s.state(), SupervisorState::Disconnected);
+        assert!(s.request_arm(ARM_RISK_STATEMENT, true).is_err());
+        s.on_telemetry(11.0);
+        assert_eq!(*s.state(), SupervisorState::Disarmed, "disarmed, not armed");
+    }
+
+    #[test]
+    fn an_emergency_stop_stays_latched_through_a_reconnect() {
+        let mut s = connected();
+        s.emergency_stop();
+        s.port_lost("gone".into());
+        s.port_reopened();
+        s.on_telemetry(1.0);
+        assert_eq!(
+            *s.state(),
+            SupervisorState::Fault(FaultReason::EmergencyStop)
+        );
+        s.clear_fault(1.0);
+        assert_eq!(*s.state(), SupervisorState::Disarmed);
+    }
+
+    #[test]
+    fn fault_reasons_read_as_sentences() {
+        assert_eq!(
+            FaultReason::Disconnected("disconnected: /dev/ttyUSB0".into()).to_string(),
+            "port lost (disconnected: /dev/ttyUSB0)"
+        );
+        assert_eq!(
+            FaultReason::VersionMismatch { pc: 2, rig: 1 }.to_string(),
+            "protocol version mismatch: PC v2, rig v1"
+        );
+        assert_eq!(
+            FaultReason::TelemetryLost.to_string(),
+            "telemetry lost (none for 200 ms)"
+        );
     }
 
     #[test]

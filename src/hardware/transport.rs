@@ -1,5 +1,6 @@
 //! Byte pipes: `write` sends all bytes or fails, `read` returns what arrived within a
-//! timeout (maybe nothing). No protocol or safety state here.
+//! timeout (maybe nothing), `reopen` opens the same port again after it was lost (a replugged
+//! cable). No protocol or safety state here.
 
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::Duration;
@@ -26,8 +27,17 @@ pub trait Transport: Send {
     fn name(&self) -> String;
     /// Send all of `bytes`.
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), TransportError>;
-    /// Read what arrives within `timeout` into `buf`; 0 means nothing arrived.
+    /// Read what arrives within `timeout` into `buf`; 0 means nothing arrived. A zero
+    /// `timeout` never waits.
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, TransportError>;
+    /// Open the same port again after an error (unplugged and plugged back in); an error
+    /// while it is still absent. Transports that cannot be reopened keep this default.
+    fn reopen(&mut self) -> Result<(), TransportError> {
+        Err(TransportError::Disconnected(format!(
+            "{} cannot be reopened",
+            self.name()
+        )))
+    }
 }
 
 /// One end of an in-memory pipe pair (tests, in-process emulator).
@@ -98,10 +108,18 @@ mod serial {
     use std::io::{ErrorKind, Read, Write};
     use std::time::Duration;
 
+    /// How long a write may wait for room in the output buffer.
+    const WRITE_TIMEOUT: Duration = Duration::from_millis(5);
+
     /// A serial port (real, USB adapter, or pseudo-terminal).
     pub struct SerialTransport {
-        port: Box<dyn serialport::SerialPort>,
+        /// `None` after the port was lost: the descriptor is closed at once, so that a device
+        /// plugged back in gets its old name again (Linux gives a new name while the old one is
+        /// still open).
+        port: Option<Box<dyn serialport::SerialPort>>,
         name: String,
+        /// Path and baud rate to reopen; `None` for a pty end made by [`pty_pair`].
+        reopen: Option<(String, u32)>,
     }
 
     /// Serial ports the OS lists (pseudo-terminals are not listed).
@@ -111,18 +129,22 @@ mod serial {
             .unwrap_or_default()
     }
 
-    /// Open a port at a baud rate.
-    pub fn open_port(path: &str, baud: u32) -> Result<SerialTransport, TransportError> {
-        let port = serialport::new(path, baud)
-            .timeout(Duration::from_millis(5))
+    fn open_raw(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>, TransportError> {
+        serialport::new(path, baud)
+            .timeout(WRITE_TIMEOUT)
             .open()
             .map_err(|e| TransportError::Io {
                 port: path.into(),
                 source: std::io::Error::other(e.to_string()),
-            })?;
+            })
+    }
+
+    /// Open a port at a baud rate (it can be reopened by the same path after it is lost).
+    pub fn open_port(path: &str, baud: u32) -> Result<SerialTransport, TransportError> {
         Ok(SerialTransport {
-            port,
+            port: Some(open_raw(path, baud)?),
             name: path.into(),
+            reopen: Some((path.into(), baud)),
         })
     }
 
@@ -135,14 +157,24 @@ mod serial {
         })?;
         let path = serialport::SerialPort::name(&slave).unwrap_or_else(|| "pty".into());
         let m = SerialTransport {
-            port: Box::new(master),
+            port: Some(Box::new(master)),
             name: format!("{path} (master)"),
+            reopen: None,
         };
         let s = SerialTransport {
-            port: Box::new(slave),
+            port: Some(Box::new(slave)),
             name: path.clone(),
+            reopen: None,
         };
         Ok((m, s, path))
+    }
+
+    impl SerialTransport {
+        /// Close the descriptor and report the port as lost.
+        fn lost(&mut self, why: &std::io::Error) -> TransportError {
+            self.port = None;
+            TransportError::Disconnected(format!("{}: {why}", self.name))
+        }
     }
 
     impl Transport for SerialTransport {
@@ -150,22 +182,37 @@ mod serial {
             self.name.clone()
         }
         fn write_all(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
-            self.port.write_all(bytes).map_err(|e| match e.kind() {
-                ErrorKind::BrokenPipe | ErrorKind::NotConnected | ErrorKind::UnexpectedEof => {
-                    TransportError::Disconnected(self.name.clone())
-                }
-                _ => TransportError::Io {
+            let Some(port) = self.port.as_mut() else {
+                return Err(TransportError::Disconnected(format!(
+                    "{}: closed",
+                    self.name
+                )));
+            };
+            // Reads set their own timeout on the same descriptor.
+            let _ = port.set_timeout(WRITE_TIMEOUT);
+            match port.write_all(bytes) {
+                Ok(()) => Ok(()),
+                // A full output buffer: the other end is not reading, the port is still there.
+                Err(e) if e.kind() == ErrorKind::TimedOut => Err(TransportError::Io {
                     port: self.name.clone(),
                     source: e,
-                },
-            })
+                }),
+                Err(e) => Err(self.lost(&e)),
+            }
         }
         fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, TransportError> {
-            let _ = self
-                .port
-                .set_timeout(timeout.max(Duration::from_micros(100)));
-            match self.port.read(buf) {
-                Ok(0) => Err(TransportError::Disconnected(self.name.clone())),
+            let Some(port) = self.port.as_mut() else {
+                return Err(TransportError::Disconnected(format!(
+                    "{}: closed",
+                    self.name
+                )));
+            };
+            // A zero timeout polls without sleeping: the control loop reads every tick and a
+            // sleep, however short, is where a busy virtual machine wakes the thread late.
+            let _ = port.set_timeout(timeout);
+            match port.read(buf) {
+                // End of file: the other end closed.
+                Ok(0) => Err(self.lost(&std::io::Error::from(ErrorKind::UnexpectedEof))),
                 Ok(n) => Ok(n),
                 Err(e)
                     if e.kind() == ErrorKind::TimedOut
@@ -174,14 +221,21 @@ mod serial {
                 {
                     Ok(0)
                 }
-                Err(e) if e.kind() == ErrorKind::BrokenPipe => {
-                    Err(TransportError::Disconnected(self.name.clone()))
-                }
-                Err(e) => Err(TransportError::Io {
-                    port: self.name.clone(),
-                    source: e,
-                }),
+                // Hang-up (pty master closed, USB adapter unplugged: BrokenPipe from poll) or
+                // EIO and the like from read: the device is gone.
+                Err(e) => Err(self.lost(&e)),
             }
+        }
+        fn reopen(&mut self) -> Result<(), TransportError> {
+            let Some((path, baud)) = self.reopen.clone() else {
+                return Err(TransportError::Disconnected(format!(
+                    "{} cannot be reopened (no path)",
+                    self.name
+                )));
+            };
+            self.port = None;
+            self.port = Some(open_raw(&path, baud)?);
+            Ok(())
         }
     }
 }

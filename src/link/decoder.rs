@@ -14,6 +14,9 @@ use super::message::{Message, MAX_BODY, MAX_FRAME};
 /// Link counters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct LinkStats {
+    /// Round-trip latency (filled in by the hardware loop, which stamps what it sends; a bare
+    /// decoder leaves it empty).
+    pub rtt: super::rtt::RttSummary,
     /// Valid frames.
     pub frames_ok: u64,
     /// Frames whose CRC failed.
@@ -55,6 +58,14 @@ impl FrameDecoder {
     /// Counters so far.
     pub fn stats(&self) -> LinkStats {
         self.stats
+    }
+
+    /// A new connection: drop a partial frame and forget the last `seq` (the first frame of the
+    /// new connection is no gap); the counters stay.
+    pub fn resync(&mut self) {
+        self.len = 0;
+        self.overflow = false;
+        self.last_seq = None;
     }
 
     /// Feed bytes; `on_msg(seq, message)` for every valid frame they complete.
@@ -131,6 +142,7 @@ mod tests {
             duty_echo: [5000, 5150, 0, 0],
             status: 1,
             faults: 0,
+            cmd_echo: i as u8,
         })
     }
 
@@ -210,6 +222,26 @@ mod tests {
         assert_eq!(st.crc_errors + st.malformed, 1);
         // Gap 2→5 is two drops; the corrupted frame 7 shows as one more gap (6→8).
         assert_eq!(st.dropped, 3);
+    }
+
+    #[test]
+    fn resync_forgets_the_sequence_and_a_partial_frame_but_keeps_the_counters() {
+        let s = stream(5);
+        let mut d = FrameDecoder::new();
+        let mut n = 0;
+        d.feed(&s, |_, _| n += 1);
+        // Half a frame from the old connection, then frames numbered from 100.
+        d.feed(&s[..10], |_, _| n += 1);
+        d.resync();
+        let mut f = [0u8; MAX_FRAME];
+        for i in 100..103u8 {
+            let k = encode_frame(&telem(i as u32), i, &mut f);
+            d.feed(&f[..k], |_, _| n += 1);
+        }
+        let st = d.stats();
+        assert_eq!(n, 8);
+        assert_eq!(st.frames_ok, 8);
+        assert_eq!((st.dropped, st.malformed, st.crc_errors), (0, 0, 0));
     }
 
     proptest! {

@@ -2,7 +2,7 @@
 
 use super::{cobs, crc::crc16};
 
-/// Largest body: type + seq + 40-byte telemetry + CRC, with room to spare.
+/// Largest body: type + seq + 41-byte telemetry + CRC, with room to spare.
 pub const MAX_BODY: usize = 64;
 /// Largest encoded frame: COBS overhead + delimiter.
 pub const MAX_FRAME: usize = MAX_BODY + 2;
@@ -28,6 +28,8 @@ pub struct Telemetry {
     pub status: u8,
     /// Fault bits ([`super::faults`]).
     pub faults: u8,
+    /// `seq` of the last valid frame the MCU received from the PC (v2; round-trip latency).
+    pub cmd_echo: u8,
 }
 
 /// A link message.
@@ -101,7 +103,7 @@ impl Message {
             0x04 => 0,
             0x05 => 2,
             0x81 => 5,
-            0x82 => 40,
+            0x82 => 41,
             0x83 => 3,
             _ => return None,
         })
@@ -135,6 +137,7 @@ impl Message {
                 t.duty_echo.iter().for_each(|d| w.u16(*d));
                 w.u8(t.status);
                 w.u8(t.faults);
+                w.u8(t.cmd_echo);
             }
             Message::Status {
                 status,
@@ -188,6 +191,7 @@ impl Message {
                     duty_echo,
                     status: r.u8()?,
                     faults: r.u8()?,
+                    cmd_echo: r.u8()?,
                 })
             }
             0x83 => Message::Status {

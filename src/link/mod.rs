@@ -1,4 +1,4 @@
-//! The DTRAS link protocol v1 (docs/link-protocol.md): COBS framing, CRC-16/CCITT-FALSE,
+//! The DTRAS link protocol v2 (docs/link-protocol.md): COBS framing, CRC-16/CCITT-FALSE,
 //! sequence numbers, fixed-size little-endian messages. Bytes in, typed messages out, and back.
 //!
 //! Must not: open ports, spawn threads, read clocks, allocate per frame, or panic on any input.
@@ -7,12 +7,14 @@ pub mod cobs;
 pub mod crc;
 pub mod decoder;
 pub mod message;
+pub mod rtt;
 
 pub use decoder::{FrameDecoder, LinkStats};
 pub use message::{encode_frame, Message, Telemetry, MAX_BODY, MAX_FRAME};
+pub use rtt::{RttSummary, RttTracker};
 
-/// Protocol version carried in `Hello`/`HelloAck`.
-pub const PROTOCOL_VERSION: u8 = 1;
+/// Protocol version carried in `Hello`/`HelloAck` (2: `Telemetry` echoes the PC's `seq`).
+pub const PROTOCOL_VERSION: u8 = 2;
 /// Magic of the `Arm` message.
 pub const ARM_MAGIC: u16 = 0xA55A;
 /// MCU watchdog: outputs cut when no valid command arrives for this long [s].

@@ -1,6 +1,8 @@
 //! Source panel: where the loop's data come from — the simulation, or the real rig over a
-//! serial port (or the emulated rig behind a pseudo-terminal) — with the link statistics,
-//! arming (with a stated risk to acknowledge), disarm and the emergency stop.
+//! serial port (or the emulated rig behind a pseudo-terminal) — with the link statistics
+//! (round-trip latency included), the port's loss and reconnection, arming (with a stated risk
+//! to acknowledge), disarm and the emergency stop. The emulated rig can be unplugged and
+//! plugged back in, to see the fault and the reconnection without a rig.
 
 use crate::app::panel::Panel;
 use crate::app::session::Session;
@@ -161,6 +163,8 @@ impl SourcePanel {
         }
         let Some(hw) = &session.hardware else { return };
         let snap = hw.snapshot();
+        let emulated = hw.is_emulated();
+        let plugged = hw.emulator_plugged();
         let armed = matches!(snap.state, Some(SupervisorState::Armed));
         egui::Grid::new("link_stats")
             .num_columns(2)
@@ -178,12 +182,29 @@ impl SourcePanel {
                     Some(SupervisorState::Armed) => {
                         ("ARMED".into(), Color32::from_rgb(255, 120, 60))
                     }
-                    Some(SupervisorState::Fault(r)) => {
-                        (format!("FAULT: {r:?}"), Color32::LIGHT_RED)
-                    }
+                    Some(SupervisorState::Fault(r)) => (format!("FAULT: {r}"), Color32::LIGHT_RED),
                 };
                 ui.colored_label(color, text);
                 ui.end_row();
+                if snap.port_lost {
+                    ui.label("reconnecting");
+                    ui.colored_label(
+                        Color32::YELLOW,
+                        match &snap.reopen_error {
+                            Some(e) => format!("reopening the port every 0.5 s; last try: {e}"),
+                            None => "reopening the port every 0.5 s".to_string(),
+                        },
+                    );
+                    ui.end_row();
+                }
+                if snap.reconnects > 0 {
+                    ui.label("reconnections");
+                    ui.label(match &snap.last_disconnect {
+                        Some(e) => format!("{} (last lost: {e})", snap.reconnects),
+                        None => snap.reconnects.to_string(),
+                    });
+                    ui.end_row();
+                }
                 ui.label("telemetry [Hz]");
                 ui.label(format!("{:.0}", snap.rx_rate_hz));
                 ui.end_row();
@@ -195,6 +216,10 @@ impl SourcePanel {
                     "{} · {} · {}",
                     snap.stats.crc_errors, snap.stats.malformed, snap.stats.dropped
                 ));
+                ui.end_row();
+                ui.label("round trip [ms]")
+                    .on_hover_text("PC sends a frame → the rig's next telemetry echoes it, over the last 512 round trips; includes up to one telemetry period of waiting for the rig's next slot.");
+                ui.label(rtt_text(&snap.stats.rtt));
                 ui.end_row();
                 if let Some((v, ceil, hz)) = snap.hello_ack {
                     ui.label("rig");
@@ -210,6 +235,35 @@ impl SourcePanel {
                     ui.end_row();
                 }
             });
+        if emulated {
+            // Pulling the cable of the emulated rig tries the loop's safety and reconnection
+            // path without a rig.
+            ui.horizontal(|ui| {
+                if plugged {
+                    if ui
+                        .button("Unplug emulated rig")
+                        .on_hover_text("Close the emulator's end of the port, as pulling the cable does.")
+                        .clicked()
+                    {
+                        if let Some(hw) = session.hardware.as_mut() {
+                            hw.unplug_emulator();
+                        }
+                        session.info("emulated rig unplugged");
+                    }
+                } else if ui
+                    .button("Plug emulated rig in")
+                    .on_hover_text("A freshly powered-up rig at the same path; the link reopens it and comes back disarmed.")
+                    .clicked()
+                {
+                    let res = session.hardware.as_mut().map(|hw| hw.plug_emulator());
+                    match res {
+                        Some(Err(e)) => session.error(format!("plugging the emulated rig in failed: {e:#}")),
+                        _ => session.info("emulated rig plugged in"),
+                    }
+                }
+            });
+        }
+        let Some(hw) = &session.hardware else { return };
         let estop = egui::Button::new(
             RichText::new("EMERGENCY STOP")
                 .strong()
@@ -257,4 +311,20 @@ impl SourcePanel {
             session.disconnect_hardware();
         }
     }
+}
+
+/// "last · mean · p99 · max" of the round trips [ms], or a dash before the first one.
+#[cfg(feature = "hardware")]
+fn rtt_text(r: &crate::link::RttSummary) -> String {
+    if r.window == 0 {
+        return "—".into();
+    }
+    let ms = |us: u32| us as f64 / 1000.0;
+    format!(
+        "last {:.2} · mean {:.2} · p99 {:.2} · max {:.2}",
+        ms(r.last_us),
+        ms(r.mean_us),
+        ms(r.p99_us),
+        ms(r.max_us)
+    )
 }
