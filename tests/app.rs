@@ -407,3 +407,111 @@ fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
     assert!(h.query_by_label("Identification report").is_some());
     assert!(h.query_by_label_contains("identification failed").is_none());
 }
+
+/// Draw frames (the hardware loop runs in real time on its own thread) until a label for
+/// which `shown` holds appears, for at most `limit_s` of wall time.
+#[cfg(feature = "hardware")]
+fn frames_until(
+    h: &mut Harness<'static, DtrasApp>,
+    limit_s: f64,
+    shown: impl Fn(&Harness<'static, DtrasApp>) -> bool,
+) -> bool {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < limit_s {
+        h.run_steps(1);
+        if shown(h) {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    false
+}
+
+/// The Source panel's state row reads exactly `disarmed` (the status bar's "(disarmed)" after
+/// connecting does not count).
+#[cfg(feature = "hardware")]
+fn state_disarmed(h: &Harness<'static, DtrasApp>) -> bool {
+    h.query_by_label("disarmed").is_some()
+}
+
+/// Some label contains `text`.
+#[cfg(feature = "hardware")]
+fn shows(text: &'static str) -> impl Fn(&Harness<'static, DtrasApp>) -> bool {
+    move |h| h.query_all_by_label_contains(text).count() > 0
+}
+
+#[cfg(feature = "hardware")]
+#[test]
+fn unplugging_the_emulated_rig_shows_the_fault_and_the_app_keeps_running() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_some(), "connected");
+    assert!(
+        frames_until(&mut h, 5.0, state_disarmed),
+        "the emulated rig reports"
+    );
+    assert!(
+        frames_until(&mut h, 3.0, shows("· p99 ")),
+        "round trip shown"
+    );
+
+    // Pull the (emulated) cable: the fault shows, motors are off, the GUI goes on.
+    h.get_by_label("Unplug emulated rig").click();
+    assert!(
+        frames_until(&mut h, 3.0, shows("FAULT: port lost")),
+        "the fault is shown"
+    );
+    assert!(h.query_by_label("disarmed").is_none());
+    assert!(frames_until(&mut h, 1.0, shows("retrying every")));
+    assert!(
+        h.query_by_label("Clear fault").is_none(),
+        "a lost port is not cleared by asking"
+    );
+    let hw = h
+        .state()
+        .session()
+        .hardware
+        .as_ref()
+        .expect("still connected");
+    assert!(!hw.armed());
+    assert!(hw.snapshot().running, "the loop keeps running");
+    let before = h.state().session().history.records().len();
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    h.run_steps(3);
+    assert!(
+        h.state().session().history.records().len() > before,
+        "frames keep running and take the loop's records"
+    );
+
+    // Plug it back in: the link comes back by itself, disarmed.
+    h.get_by_label("Plug emulated rig in").click();
+    assert!(
+        frames_until(&mut h, 5.0, |h| h.query_by_label("reconnections").is_some()),
+        "the reconnection is shown"
+    );
+    assert!(frames_until(&mut h, 3.0, state_disarmed), "back disarmed");
+    assert!(h.query_by_label("ARMED").is_none());
+
+    // And back to the simulation, which runs again.
+    h.get_by_label("Disconnect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_none());
+    h.get_by_label("Simulation").click();
+    h.run_steps(2);
+    h.state_mut().set_paused(false);
+    advance(&mut h, 0.1);
+    let t0 = sim_time(&h);
+    advance(&mut h, 0.5);
+    assert!(
+        sim_time(&h) > t0 + 0.45,
+        "the simulation runs: {t0} → {}",
+        sim_time(&h)
+    );
+}

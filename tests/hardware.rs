@@ -717,3 +717,233 @@ fn hello_repeats_until_answered_and_a_rig_of_another_version_is_refused() {
     });
     assert_eq!(hellos, 0, "no more handshakes once answered");
 }
+
+/// What a loop thread on a real port reports, sampled by its `on_tick`.
+#[cfg(all(unix, feature = "hardware"))]
+#[derive(Debug, Clone, Default)]
+struct Seen {
+    state: Option<SupervisorState>,
+    stats: dtras::link::LinkStats,
+    port_lost: bool,
+    reconnects: u64,
+    hello_ack: bool,
+    /// First fault seen, with its tick time.
+    first_fault: Option<(f64, SupervisorState)>,
+}
+
+/// A [`HardwareLoop`] running in real time on `port` in its own thread.
+#[cfg(all(unix, feature = "hardware"))]
+struct LiveLoop {
+    commands: std::sync::mpsc::Sender<HwCommand>,
+    records: std::sync::mpsc::Receiver<dtras::sim::LoopRecord>,
+    seen: std::sync::Arc<std::sync::Mutex<Seen>>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+impl LiveLoop {
+    fn start<T: Transport + 'static>(port: T, sc: &Scenario, cfg: HwLoopConfig) -> Self {
+        let lp = HardwareLoop::new(port, sc, cfg).expect("loop");
+        let (commands, cmd_rx) = std::sync::mpsc::channel();
+        let (rec_tx, records) = std::sync::mpsc::sync_channel(100_000);
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Seen::default()));
+        let s2 = seen.clone();
+        let mut n = 0u64;
+        let thread = std::thread::spawn(move || {
+            lp.run(cmd_rx, rec_tx, move |r, l| {
+                n += 1;
+                if let Ok(mut s) = s2.lock() {
+                    s.state = Some(l.state().clone());
+                    // The statistics sort a window: every 25th tick is plenty.
+                    if n % 25 == 0 {
+                        s.stats = l.link_stats();
+                    }
+                    s.port_lost = l.port_lost();
+                    s.reconnects = l.reconnects();
+                    s.hello_ack = l.hello_ack.is_some();
+                    if s.first_fault.is_none() && matches!(l.state(), SupervisorState::Fault(_)) {
+                        s.first_fault = Some((r.t_s, l.state().clone()));
+                    }
+                }
+            })
+            .expect("loop ran")
+        });
+        Self {
+            commands,
+            records,
+            seen,
+            thread: Some(thread),
+        }
+    }
+    fn seen(&self) -> Seen {
+        self.seen.lock().expect("lock").clone()
+    }
+    /// Wait up to `limit` for `cond`; false on time-out.
+    fn wait_for(&self, limit: Duration, cond: impl Fn(&Seen) -> bool) -> bool {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < limit {
+            if cond(&self.seen()) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+    fn stop(mut self) -> Vec<dtras::sim::LoopRecord> {
+        let _ = self.commands.send(HwCommand::Stop);
+        if let Some(t) = self.thread.take() {
+            t.join().expect("join");
+        }
+        self.records.try_iter().collect()
+    }
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn round_trip_latency_through_a_real_pty_is_never_below_the_injected_delay() {
+    // Latency 20 ms on every frame the rig sends. The round trip is causal (stamped before the
+    // write, read after the delayed frame left), so no sample may be shorter than 20 ms; the
+    // mean should add little to it (the rig's next 2 ms telemetry slot, the loop's 2 ms poll).
+    // A late-waking virtual machine can inflate the mean: retried up to 3 times.
+    let sc = open_loop(0.0, 0.0);
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        let rig = dtras::hardware::PtyRig::new(
+            &sc,
+            EmulatorConfig {
+                faults: "latency_ms=20".parse().expect("faults"),
+                ..Default::default()
+            },
+        )
+        .expect("pty rig");
+        let port =
+            dtras::hardware::transport::open_port(&rig.path().display().to_string(), 500_000)
+                .expect("open the rig's path");
+        let lp = LiveLoop::start(port, &sc, HwLoopConfig::default());
+        let enough = lp.wait_for(Duration::from_secs(6), |s| s.stats.rtt.window >= 300);
+        let r = lp.seen().stats.rtt;
+        lp.stop();
+        drop(rig);
+        assert!(enough, "only {} round trips in 6 s: {r:?}", r.window);
+        assert!(
+            r.min_us >= 20_000,
+            "a round trip shorter than the injected delay: {r:?}"
+        );
+        if r.mean_us <= 20_000 + 8_000 {
+            eprintln!("attempt {attempt}: {r:?}");
+            return;
+        }
+        last = format!("{r:?}");
+        eprintln!("attempt {attempt}: mean too long: {last}");
+    }
+    panic!("round trips through the pty far above the injected 20 ms in 3 attempts: {last}");
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn a_pty_rig_that_goes_away_faults_the_loop_and_a_replugged_one_comes_back_disarmed() {
+    // The rig disconnects by itself 1.5 s after power-up (it closes its end of the pty); a new
+    // one is plugged in at the same symlink; the loop reopens the path. A spurious fault before
+    // the disconnect (a thread of this virtual machine descheduled past a watchdog) proves only
+    // the safety path: retried up to 3 times.
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        match pty_replug_run() {
+            Ok(()) => return,
+            Err(e) => {
+                eprintln!("attempt {attempt}: {e}");
+                last = e;
+            }
+        }
+    }
+    panic!("no clean unplug/replug run in 3 attempts; last: {last}");
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+fn pty_replug_run() -> Result<(), String> {
+    let sc = open_loop(0.0, 0.0);
+    let mut rig = dtras::hardware::PtyRig::new(
+        &sc,
+        EmulatorConfig {
+            faults: "disconnect_after_s=1.5".parse().expect("faults"),
+            spin_wait: true,
+            ..Default::default()
+        },
+    )
+    .expect("pty rig");
+    let path = rig.path().display().to_string();
+    let port = dtras::hardware::transport::open_port(&path, 500_000).expect("open");
+    let lp = LiveLoop::start(
+        port,
+        &sc,
+        HwLoopConfig {
+            spin_wait: true,
+            ..Default::default()
+        },
+    );
+    let disarmed = |s: &Seen| s.state == Some(SupervisorState::Disarmed);
+    assert!(
+        lp.wait_for(Duration::from_secs(2), disarmed),
+        "no telemetry: {:?}",
+        lp.seen()
+    );
+    lp.commands
+        .send(HwCommand::Arm(ARM_RISK_STATEMENT.into()))
+        .expect("send");
+    assert!(
+        lp.wait_for(Duration::from_secs(1), |s| s.state
+            == Some(SupervisorState::Armed)
+            || s.first_fault.is_some()),
+        "did not arm: {:?}",
+        lp.seen()
+    );
+    // The rig goes away at 1.5 s of its clock.
+    let lost = lp.wait_for(Duration::from_secs(4), |s| s.port_lost);
+    let seen = lp.seen();
+    if !lost {
+        lp.stop();
+        panic!("the loop did not notice the rig going away: {seen:?}");
+    }
+    match &seen.first_fault {
+        Some((_, SupervisorState::Fault(FaultReason::Disconnected(_)))) => {}
+        other => {
+            lp.stop();
+            return Err(format!("a fault before the disconnect: {other:?}"));
+        }
+    }
+    assert!(!rig.plugged(), "the emulator ended by itself");
+    assert!(
+        std::fs::symlink_metadata(&path).is_err(),
+        "the path went with the device"
+    );
+    // Plug a rig in (a new pty, so a new device name, at the same path).
+    rig.config_mut().faults = FaultInjection::default();
+    rig.plug().expect("plug");
+    let back = lp.wait_for(Duration::from_secs(4), |s| {
+        s.reconnects == 1 && s.hello_ack && disarmed(s)
+    });
+    let seen = lp.seen();
+    let frames_back = seen.stats.frames_ok;
+    std::thread::sleep(Duration::from_millis(300));
+    let later = lp.seen();
+    let recs = lp.stop();
+    drop(rig);
+    if !back {
+        return Err(format!("not back disarmed within 4 s: {seen:?}"));
+    }
+    if later.state != Some(SupervisorState::Disarmed) {
+        return Err(format!("a fault after the reconnection: {later:?}"));
+    }
+    assert!(later.stats.frames_ok > frames_back, "telemetry flows again");
+    // From the fault on, no record is armed and every duty is zero.
+    let (t_fault, _) = seen.first_fault.clone().expect("fault");
+    assert!(
+        recs.iter().any(|r| r.armed && r.t_s < t_fault),
+        "was armed before"
+    );
+    for r in recs.iter().filter(|r| r.t_s >= t_fault) {
+        assert!(!r.armed, "armed at {:.3} s after the fault", r.t_s);
+        assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+    }
+    Ok(())
+}

@@ -274,4 +274,69 @@ mod tests {
         assert!(!link.armed());
         link.disconnect();
     }
+
+    /// Poll `link`'s snapshot every 10 ms for up to `limit` until `cond` holds.
+    fn wait_for(
+        link: &HardwareLink,
+        limit: Duration,
+        cond: impl Fn(&LinkSnapshot) -> bool,
+    ) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if cond(&link.snapshot()) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        false
+    }
+
+    #[test]
+    fn unplugging_the_emulated_rig_shows_the_fault_and_plugging_it_in_reconnects_disarmed() {
+        use crate::hardware::supervisor::FaultReason;
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenarios/default.toml");
+        let sc = Scenario::load(&path).expect("default scenario");
+        let mut link = HardwareLink::connect(EMULATED_PORT, 500_000, &sc).expect("connect");
+        assert!(link.is_emulated() && link.emulator_plugged());
+        assert!(wait_for(&link, Duration::from_secs(3), |s| s.state
+            == Some(SupervisorState::Disarmed)
+            && s.stats.rtt.window > 20));
+        let rtt = link.snapshot().stats.rtt;
+        // The emulated rig answers within a few telemetry periods (2 ms each).
+        assert!(rtt.min_us > 0 && rtt.min_us < 20_000, "{rtt:?}");
+        assert!(link.unplug_emulator());
+        assert!(!link.emulator_plugged());
+        assert!(
+            wait_for(&link, Duration::from_secs(2), |s| s.port_lost
+                && matches!(
+                    s.state,
+                    Some(SupervisorState::Fault(FaultReason::Disconnected(_)))
+                )),
+            "{:?}",
+            link.snapshot()
+        );
+        // While unplugged the reopen attempts fail (the path went with the device).
+        assert!(
+            wait_for(&link, Duration::from_secs(2), |s| s.reopen_error.is_some()),
+            "{:?}",
+            link.snapshot()
+        );
+        assert!(link.snapshot().running, "the loop keeps running");
+        link.plug_emulator().expect("plug");
+        assert!(
+            wait_for(&link, Duration::from_secs(3), |s| s.reconnects == 1
+                && !s.port_lost
+                && s.state == Some(SupervisorState::Disarmed)),
+            "{:?}",
+            link.snapshot()
+        );
+        let s = link.snapshot();
+        assert!(
+            s.last_disconnect.is_some() && s.port_error.is_none(),
+            "{s:?}"
+        );
+        assert!(!link.armed());
+        link.disconnect();
+    }
 }

@@ -118,8 +118,8 @@ impl Panel for SourcePanel {
 impl SourcePanel {
     fn hardware_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         use crate::app::hardware_link::{available_ports, EMULATED_PORT};
-        use crate::hardware::supervisor::{SupervisorState, ARM_RISK_STATEMENT};
-        use crate::hardware::HwCommand;
+        use crate::hardware::supervisor::{FaultReason, SupervisorState, ARM_RISK_STATEMENT};
+        use crate::hardware::{HwCommand, HwLoopConfig};
         use egui::{Color32, RichText};
         if session.hardware.is_none() {
             if self.port.is_empty() {
@@ -182,27 +182,30 @@ impl SourcePanel {
                     Some(SupervisorState::Armed) => {
                         ("ARMED".into(), Color32::from_rgb(255, 120, 60))
                     }
+                    // The port row and the port error row say which port and why: the
+                    // state stays short (the panel grows to its widest line).
+                    Some(SupervisorState::Fault(FaultReason::Disconnected(_))) => {
+                        ("FAULT: port lost".into(), Color32::LIGHT_RED)
+                    }
                     Some(SupervisorState::Fault(r)) => (format!("FAULT: {r}"), Color32::LIGHT_RED),
                 };
                 ui.colored_label(color, text);
                 ui.end_row();
                 if snap.port_lost {
                     ui.label("reconnecting");
-                    ui.colored_label(
-                        Color32::YELLOW,
-                        match &snap.reopen_error {
-                            Some(e) => format!("reopening the port every 0.5 s; last try: {e}"),
-                            None => "reopening the port every 0.5 s".to_string(),
-                        },
-                    );
+                    let every = HwLoopConfig::default().reconnect_interval_s;
+                    let r = ui.colored_label(Color32::YELLOW, format!("retrying every {every} s"));
+                    if let Some(e) = &snap.reopen_error {
+                        r.on_hover_text(format!("last try: {e}"));
+                    }
                     ui.end_row();
                 }
                 if snap.reconnects > 0 {
                     ui.label("reconnections");
-                    ui.label(match &snap.last_disconnect {
-                        Some(e) => format!("{} (last lost: {e})", snap.reconnects),
-                        None => snap.reconnects.to_string(),
-                    });
+                    let r = ui.label(snap.reconnects.to_string());
+                    if let Some(e) = &snap.last_disconnect {
+                        r.on_hover_text(format!("last lost: {e}"));
+                    }
                     ui.end_row();
                 }
                 ui.label("telemetry [Hz]");
@@ -295,7 +298,9 @@ impl SourcePanel {
                 hw.send(HwCommand::Arm(ARM_RISK_STATEMENT.to_string()));
                 self.risk_acknowledged = false;
             }
+            // A lost port clears itself when reopened (the loop ignores a clear meanwhile).
             if matches!(snap.state, Some(SupervisorState::Fault(_)))
+                && !snap.port_lost
                 && ui.button("Clear fault").clicked()
             {
                 hw.send(HwCommand::ClearFault);
