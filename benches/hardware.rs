@@ -65,18 +65,62 @@ fn scenario() -> Scenario {
     Scenario::load(&p).expect("scenario")
 }
 
-/// MCU side writes a telemetry frame; the PC side (a HardwareLoop tick) reads it, estimates,
-/// controls and sends a command; the MCU side times until that command arrives.
+/// The PC end of the latency bench: after each write, the next read blocks until data arrive
+/// (the thread sleeps in `poll` and is woken by the kernel), so that every `tick` answers
+/// exactly one telemetry frame as soon as it can read it. The tick's own reads are what the
+/// loop does every period. (A tick loop that never waited would flood the pty with
+/// heartbeats, and a flood frame already in flight would pass for an answer.)
+struct AnswerEach<T: Transport> {
+    inner: T,
+    wrote: bool,
+    stop: Arc<AtomicBool>,
+}
+
+impl<T: Transport> Transport for AnswerEach<T> {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), dtras::hardware::TransportError> {
+        self.wrote = true;
+        self.inner.write_all(bytes)
+    }
+    fn read(
+        &mut self,
+        buf: &mut [u8],
+        timeout: Duration,
+    ) -> Result<usize, dtras::hardware::TransportError> {
+        if !self.wrote {
+            return self.inner.read(buf, timeout);
+        }
+        loop {
+            let n = self.inner.read(buf, Duration::from_millis(5))?;
+            if n > 0 {
+                self.wrote = false;
+                return Ok(n);
+            }
+            if self.stop.load(Ordering::Relaxed) {
+                return Ok(0);
+            }
+        }
+    }
+}
+
+/// MCU side writes a telemetry frame; the PC side (a HardwareLoop tick: poll, EKF, controller,
+/// send) answers it as soon as it has read it; the MCU side times until that command arrives.
 fn pty_latency() {
     let sc = scenario();
     let (mut mcu, pc, _) = dtras::hardware::transport::pty_pair().expect("pty");
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     let pc_thread = std::thread::spawn(move || {
-        let mut lp = HardwareLoop::new(pc, &sc, HwLoopConfig::default()).expect("loop");
+        let port = AnswerEach {
+            inner: pc,
+            wrote: true,
+            stop: s2.clone(),
+        };
+        let mut lp = HardwareLoop::new(port, &sc, HwLoopConfig::default()).expect("loop");
         let t0 = Instant::now();
         while !s2.load(Ordering::Relaxed) {
-            // Busy loop: each tick polls, and sends a command (heartbeat while disarmed).
             lp.tick(t0.elapsed().as_secs_f64());
         }
     });
@@ -115,8 +159,16 @@ fn pty_latency() {
     );
 }
 
-/// The hardware loop at 500 Hz against the emulator on a pty for 5 s: period jitter.
-fn loop_jitter(spin_wait: bool) {
+/// Make the calling thread SCHED_FIFO (priority 10); false where not permitted.
+fn try_realtime() -> bool {
+    let p = libc::sched_param { sched_priority: 10 };
+    // SAFETY: pid 0 is the calling thread; `p` is a valid parameter block for the call.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0 }
+}
+
+/// The hardware loop at 500 Hz against the emulator on a pty for 5 s: period jitter. With
+/// `realtime`, the loop thread runs SCHED_FIFO (if this process may).
+fn loop_jitter(spin_wait: bool, realtime: bool) {
     let sc = scenario();
     let (master, slave, _) = dtras::hardware::transport::pty_pair().expect("pty");
     let stop = Arc::new(AtomicBool::new(false));
@@ -136,7 +188,9 @@ fn loop_jitter(spin_wait: bool) {
     .expect("loop");
     let ticks = Arc::new(std::sync::Mutex::new(Vec::with_capacity(3000)));
     let t2 = ticks.clone();
+    let (rt_tx, rt_rx) = std::sync::mpsc::channel();
     let h = std::thread::spawn(move || {
+        let _ = rt_tx.send(realtime && try_realtime());
         lp.run(cmd_rx, rec_tx, move |_, _| {
             if let Ok(mut v) = t2.lock() {
                 v.push(Instant::now());
@@ -156,8 +210,13 @@ fn loop_jitter(spin_wait: bool) {
         .map(|w| ((w[1] - w[0]).as_secs_f64() * 1e6 - 2000.0).abs())
         .collect();
     let n = jit.len();
+    let rt = match (realtime, rt_rx.try_recv().unwrap_or(false)) {
+        (false, _) => "",
+        (true, true) => ", SCHED_FIFO",
+        (true, false) => ", SCHED_FIFO refused (not permitted): normal priority",
+    };
     println!(
-        "hardware loop at 500 Hz (spin_wait = {spin_wait}), {n} periods: |period − 2 ms| p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs (target p99 ≤ 200 µs)",
+        "hardware loop at 500 Hz (spin_wait = {spin_wait}{rt}), {n} periods: |period − 2 ms| p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs (target p99 ≤ 200 µs)",
         pct(&mut jit, 0.5),
         pct(&mut jit, 0.99),
         pct(&mut jit, 1.0)
@@ -173,6 +232,10 @@ fn main() {
         return;
     }
     pty_latency();
-    loop_jitter(false);
-    loop_jitter(true);
+    loop_jitter(false, false);
+    loop_jitter(true, false);
+    // Sleep-then-spin only: a thread at real-time priority that spins the whole period would
+    // take a core from everything else.
+    #[cfg(target_os = "linux")]
+    loop_jitter(false, true);
 }
