@@ -189,11 +189,22 @@ fn loop_jitter(spin_wait: bool, realtime: bool) {
     let ticks = Arc::new(std::sync::Mutex::new(Vec::with_capacity(3000)));
     let t2 = ticks.clone();
     let (rt_tx, rt_rx) = std::sync::mpsc::channel();
+    let rtt = Arc::new(std::sync::Mutex::new(dtras::link::RttSummary::default()));
+    let r2 = rtt.clone();
     let h = std::thread::spawn(move || {
         let _ = rt_tx.send(realtime && try_realtime());
-        lp.run(cmd_rx, rec_tx, move |_, _| {
+        let mut n = 0u64;
+        lp.run(cmd_rx, rec_tx, move |_, l| {
+            let now = Instant::now();
             if let Ok(mut v) = t2.lock() {
-                v.push(Instant::now());
+                v.push(now);
+            }
+            n += 1;
+            // The round trips of the last 512 (≈ 1 s): taken every 250 ticks, after the stamp.
+            if n % 250 == 0 {
+                if let Ok(mut r) = r2.lock() {
+                    *r = l.link_stats().rtt;
+                }
             }
         })
     });
@@ -220,6 +231,11 @@ fn loop_jitter(spin_wait: bool, realtime: bool) {
         pct(&mut jit, 0.5),
         pct(&mut jit, 0.99),
         pct(&mut jit, 1.0)
+    );
+    let r = rtt.lock().map(|r| *r).unwrap_or_default();
+    println!(
+        "  round trip PC → rig → PC over the last {} (of {}): min {} µs, mean {} µs, p99 {} µs, max {} µs",
+        r.window, r.samples, r.min_us, r.mean_us, r.p99_us, r.max_us
     );
 }
 
