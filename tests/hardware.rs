@@ -314,9 +314,21 @@ kind = "ekf"
     )
 }
 
+/// The real-time pty tests spin threads (the rig's MCU does not sleep): run one at a time, so
+/// that on a 2-core machine they do not take each other's cores and trip the watchdogs.
+#[cfg(all(unix, feature = "hardware"))]
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Hold while a real-time test runs (a panicking test poisons the lock; the next one goes on).
+#[cfg(all(unix, feature = "hardware"))]
+fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
 fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_reference() {
+    let _slot = real_time_slot();
     // This machine is a virtual machine whose threads are sometimes descheduled for ~100 ms;
     // then the rig's watchdog (correctly) cuts the motors and the run proves only the safety
     // path. Such a run is retried (up to 3 attempts); a run without a fault must track.
@@ -801,6 +813,7 @@ impl LiveLoop {
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
 fn round_trip_latency_through_a_real_pty_is_never_below_the_injected_delay() {
+    let _slot = real_time_slot();
     // Latency 20 ms on every frame the rig sends. The round trip is causal (stamped before the
     // write, read after the delayed frame left), so no sample may be shorter than 20 ms; the
     // mean should add little to it (the rig's next 2 ms telemetry slot, the loop's 2 ms poll).
@@ -842,6 +855,7 @@ fn round_trip_latency_through_a_real_pty_is_never_below_the_injected_delay() {
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
 fn a_pty_rig_that_goes_away_faults_the_loop_and_a_replugged_one_comes_back_disarmed() {
+    let _slot = real_time_slot();
     // The rig disconnects by itself 1.5 s after power-up (it closes its end of the pty); a new
     // one is plugged in at the same symlink; the loop reopens the path. A spurious fault before
     // the disconnect (a thread of this virtual machine descheduled past a watchdog) proves only
