@@ -961,3 +961,35 @@ fn pty_replug_run() -> Result<(), String> {
     }
     Ok(())
 }
+
+#[test]
+fn a_burst_of_small_frames_in_one_read_is_handled_to_the_last_frame() {
+    let sc = open_loop(0.0, 0.0);
+    let (a, mut mcu) = MemoryTransport::pair();
+    let mut lp = HardwareLoop::new(a, &sc, HwLoopConfig::default()).expect("loop");
+    lp.tick(0.002);
+    // 200 status frames (9 bytes each on the wire) and one telemetry frame: one 1.8 kB read.
+    let mut burst = Vec::new();
+    let mut f = [0u8; dtras::link::MAX_FRAME];
+    for i in 0..200u32 {
+        let m = dtras::link::Message::Status {
+            status: 0,
+            faults: 0,
+            echo_type: 0x05,
+        };
+        let k = dtras::link::encode_frame(&m, i as u8, &mut f);
+        burst.extend_from_slice(&f[..k]);
+    }
+    let t = dtras::link::Message::Telemetry(dtras::link::Telemetry::default());
+    let k = dtras::link::encode_frame(&t, 200, &mut f);
+    burst.extend_from_slice(&f[..k]);
+    assert!(burst.len() < 2048, "one read");
+    mcu.write_all(&burst).expect("write");
+    lp.tick(0.004);
+    assert_eq!(lp.link_stats().frames_ok, 201);
+    assert_eq!(
+        *lp.state(),
+        SupervisorState::Disarmed,
+        "the last frame, telemetry, was handled"
+    );
+}

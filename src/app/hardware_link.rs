@@ -60,15 +60,15 @@ pub struct HardwareLink {
     rig: Option<PtyRig>,
 }
 
-fn spawn_loop<T: Transport + 'static>(
-    port: T,
-    scenario: &Scenario,
-) -> anyhow::Result<(
+/// A running loop: commands in, records out, the shared snapshot, its thread.
+type LoopParts = (
     Sender<HwCommand>,
     Receiver<LoopRecord>,
     Arc<Mutex<LinkSnapshot>>,
     JoinHandle<()>,
-)> {
+);
+
+fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::Result<LoopParts> {
     let lp = HardwareLoop::new(port, scenario, HwLoopConfig::default())?;
     let (cmd_tx, cmd_rx) = mpsc::channel();
     let (rec_tx, rec_rx) = mpsc::sync_channel(8192);

@@ -428,7 +428,10 @@ impl RigEmulator {
                     Ok(()) => {}
                     // Nobody is reading the other end: a UART just sends; the bytes are lost.
                     Err(TransportError::Io { source, .. })
-                        if source.kind() == std::io::ErrorKind::TimedOut =>
+                        if matches!(
+                            source.kind(),
+                            std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                        ) =>
                     {
                         self.stats.tx_overflow_bytes += out.len() as u64;
                     }

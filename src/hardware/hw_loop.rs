@@ -38,7 +38,8 @@ pub struct HwLoopConfig {
     /// period on machines whose sleeps wake late (virtual machines have been seen oversleeping
     /// a 2 ms sleep by 100 ms, enough to trip the rig's 100 ms watchdog).
     pub spin_wait: bool,
-    /// After the port is lost, try to reopen it this often [s].
+    /// After the port is lost, try to reopen it this often [s] (at least 0.05 s; 0.5 s if not
+    /// finite).
     pub reconnect_interval_s: f64,
 }
 
@@ -234,9 +235,14 @@ impl<T: Transport> HardwareLoop<T> {
 
     /// While the port is lost, try to reopen it every `reconnect_interval_s`.
     fn try_reopen(&mut self, now_s: f64) {
-        if self.lost_since_s.is_none()
-            || now_s - self.last_reopen_try_s < self.cfg.reconnect_interval_s
-        {
+        // A bad setting (NaN, negative, tiny) must not turn into an open() every tick.
+        let every = self.cfg.reconnect_interval_s;
+        let every = if every.is_finite() {
+            every.max(0.05)
+        } else {
+            0.5
+        };
+        if self.lost_since_s.is_none() || now_s - self.last_reopen_try_s < every {
             return;
         }
         self.last_reopen_try_s = now_s;
@@ -355,45 +361,44 @@ impl<T: Transport> HardwareLoop<T> {
                 Ok(0) => break,
                 Ok(n) => {
                     let t_rx = self.stamp();
-                    let mut got: [Option<Message>; 64] = [None; 64];
-                    let mut k = 0;
-                    // 2048 bytes hold at most 44 frames of the smallest size (4 + 2 bytes).
-                    self.decoder.feed(&buf[..n], |_, m| {
-                        if let Some(slot) = got.get_mut(k) {
-                            *slot = Some(m);
-                            k += 1;
-                        }
-                    });
-                    for m in got.iter().take(k).flatten() {
-                        match *m {
-                            Message::Telemetry(t) => {
-                                self.rtt.on_echo(t.cmd_echo, t_rx);
-                                self.on_telemetry(&t);
-                                self.sup.on_telemetry(now_s);
-                            }
-                            Message::HelloAck {
-                                version,
-                                duty_ceiling,
-                                telemetry_hz,
-                            } => {
-                                self.hello_ack = Some((version, duty_ceiling, telemetry_hz));
-                                if version != link::PROTOCOL_VERSION {
-                                    self.sup.fault(FaultReason::VersionMismatch {
-                                        pc: link::PROTOCOL_VERSION,
-                                        rig: version,
-                                    });
-                                    self.stop_motors();
-                                }
-                            }
-                            _ => {}
-                        }
-                    }
+                    // The decoder is taken out for the feed, so that every message is handled
+                    // as it is decoded, without a buffer (or a limit) in between.
+                    let mut dec = std::mem::take(&mut self.decoder);
+                    dec.feed(&buf[..n], |_, m| self.on_message(m, t_rx, now_s));
+                    self.decoder = dec;
                 }
                 Err(e) => {
                     self.on_port_error(&e);
                     break;
                 }
             }
+        }
+    }
+
+    /// A message from the rig, read at `t_rx` (the round-trip stamp) during the tick `now_s`.
+    fn on_message(&mut self, m: Message, t_rx: f64, now_s: f64) {
+        match m {
+            Message::Telemetry(t) => {
+                self.rtt.on_echo(t.cmd_echo, t_rx);
+                self.on_telemetry(&t);
+                self.sup.on_telemetry(now_s);
+            }
+            Message::HelloAck {
+                version,
+                duty_ceiling,
+                telemetry_hz,
+            } => {
+                self.hello_ack = Some((version, duty_ceiling, telemetry_hz));
+                if version != link::PROTOCOL_VERSION {
+                    self.sup.fault(FaultReason::VersionMismatch {
+                        pc: link::PROTOCOL_VERSION,
+                        rig: version,
+                    });
+                    self.stop_motors();
+                }
+            }
+            // Status answers and PC→MCU types (a looped-back port) change nothing here.
+            _ => {}
         }
     }
 

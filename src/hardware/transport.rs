@@ -193,10 +193,12 @@ mod serial {
             match port.write_all(bytes) {
                 Ok(()) => Ok(()),
                 // A full output buffer: the other end is not reading, the port is still there.
-                Err(e) if e.kind() == ErrorKind::TimedOut => Err(TransportError::Io {
-                    port: self.name.clone(),
-                    source: e,
-                }),
+                Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::WouldBlock => {
+                    Err(TransportError::Io {
+                        port: self.name.clone(),
+                        source: e,
+                    })
+                }
                 Err(e) => Err(self.lost(&e)),
             }
         }
