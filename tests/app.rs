@@ -3,6 +3,8 @@
 //! widgets). The loop runs on a manual clock: nothing moves until a test lets virtual wall
 //! time pass with `Session::run_for`, so every test is deterministic.
 
+mod common;
+
 use dtras::app::loop_handle::Clock;
 use dtras::app::{AppOptions, DtrasApp};
 use dtras::trajectory::Trajectory;
@@ -229,6 +231,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Parameters",
         "Metrics",
         "Fuzzy",
+        "Recording",
         "Controller",
     ] {
         h.get_by_label(tab).click();
@@ -514,4 +517,286 @@ fn unplugging_the_emulated_rig_shows_the_fault_and_the_app_keeps_running() {
         "the simulation runs: {t0} → {}",
         sim_time(&h)
     );
+}
+
+/// Set the Record tab's folder to `dir`.
+fn set_record_folder(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
+    h.get_by_label("Recording").click();
+    h.run_steps(2);
+    h.get_by_label("recording folder").click();
+    h.run_steps(1);
+    // Replace the generated default with the typed path.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_label("recording folder")
+        .type_text(&dir.display().to_string());
+    h.run_steps(2);
+}
+
+#[test]
+fn recording_in_the_app_writes_every_row_and_the_gain_change_with_its_sim_time() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("session");
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    set_record_folder(&mut h, &sd);
+    assert_eq!(h.state().session().record_dir, sd.display().to_string());
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    assert!(h.state().session().is_recording());
+    assert!(h.query_by_label("Stop").is_some());
+    advance(&mut h, 0.4);
+    h.get_by_label("Controller").click();
+    h.run_steps(2);
+    let t_change = sim_time(&h);
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
+    advance(&mut h, 0.4);
+    h.get_by_label("Stop").click();
+    h.run_steps(2);
+    let report = h
+        .state_mut()
+        .session_mut()
+        .finish_recording(std::time::Duration::from_secs(10))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert!(!h.state().session().is_recording());
+
+    // Every row of the run, from t = 0, one control period apart: no gaps.
+    let s = dtras::record::Session::open(&sd).expect("the folder is a session");
+    let data = s.read_data().expect("telemetry reads");
+    let dt = 1.0 / s.scenario.file.rates.control_hz;
+    assert_eq!(data.records.len() as u64, report.rows);
+    assert!(report.rows >= 220, "{} rows", report.rows);
+    for (k, r) in data.records.iter().enumerate() {
+        assert!(
+            (r.t_s - k as f64 * dt).abs() < 1e-9,
+            "row {k} at t = {}",
+            r.t_s
+        );
+    }
+    let store = h.state().session().handle.store().lock().expect("store");
+    assert!(store.records.len() >= data.records.len());
+    drop(store);
+    // The gain change, at the sim time it took effect, with old and new value.
+    let e = s
+        .events
+        .iter()
+        .find(|e| e.kind == "set_controller")
+        .expect("the gain change is an event");
+    assert_eq!(e.t_s, t_change);
+    assert_eq!(data.records[e.row as usize].t_s, t_change);
+    assert_eq!(
+        e.detail["changes"],
+        serde_json::json!([{"field": "controller.cfsf.pitch_down.k_p_per_s", "old": 4.0, "new": 5.5}])
+    );
+    assert!(s.events.iter().any(|e| e.kind == "recording_stopped"));
+    // Recording again into the same folder is refused with the reason.
+    let err = h
+        .state_mut()
+        .session_mut()
+        .start_recording(&sd)
+        .unwrap_err();
+    assert!(err.contains("already holds a recording"), "{err}");
+}
+
+/// The rerun toggle: the recording also writes `session.rrd`, which rerun's decoder reads
+/// back with one row per telemetry row and every event.
+#[cfg(feature = "rerun")]
+#[test]
+fn the_rerun_toggle_logs_the_recording_to_an_rrd_in_the_session_folder() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("session");
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    set_record_folder(&mut h, &sd);
+    h.get_by_label("also log to rerun").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().session().rerun,
+        dtras::app::session::RerunChoice::SessionFile
+    );
+    h.get_by_label("Record").click();
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    h.get_by_label("Controller").click();
+    h.run_steps(2);
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
+    advance(&mut h, 0.3);
+    let report = h
+        .state_mut()
+        .session_mut()
+        .finish_recording(std::time::Duration::from_secs(20))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert_eq!(report.rerun_error, None);
+    let s = dtras::record::Session::open(&sd).expect("the folder is a session");
+    let c = common::rrd::read_rrd(&sd.join(dtras::rerun_log::SESSION_RRD_FILE));
+    assert_eq!(
+        c.rows.get("/telemetry/pitch/theta_deg").copied(),
+        Some(report.rows as usize)
+    );
+    assert_eq!(
+        c.rows.get("/rig/yaw/pitch").copied(),
+        Some(report.rows as usize)
+    );
+    assert_eq!(c.rows.get("/events").copied(), Some(s.events.len()));
+    assert!(s.events.iter().any(|e| e.kind == "set_controller"));
+}
+
+/// A session recorded by the simulation (`Recorder`, as `dtras sim --record` writes it).
+fn fixture_session(dir: &Path) -> PathBuf {
+    let sd = dir.join("fixture");
+    let mut sc = dtras::app::default_scenario().expect("default scenario");
+    sc.file.duration_s = 3.0;
+    let mut rec = dtras::record::Recorder::create(&sd, &sc).expect("recorder");
+    let mut sim = dtras::sim::Simulation::new(&sc).expect("sim");
+    sim.run(|r| rec.record(r).expect("row"));
+    rec.finish().expect("finish");
+    sd
+}
+
+#[test]
+fn a_recorded_session_replays_in_the_app_with_a_cursor_and_a_re_estimated_overlay() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = fixture_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Recording").click();
+    h.run_steps(2);
+    h.get_by_label("session folder").click();
+    h.run_steps(1);
+    h.get_by_label("session folder")
+        .type_text(&sd.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Open session").click();
+    h.run_steps(1);
+    let wait = |h: &mut Harness<'static, DtrasApp>| {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while h.state().session().replay_busy() {
+            assert!(std::time::Instant::now() < until, "replay job finishes");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            h.run_steps(1);
+        }
+        h.run_steps(2);
+    };
+    wait(&mut h);
+    {
+        let s = h.state().session();
+        let rp = s
+            .replay
+            .as_ref()
+            .unwrap_or_else(|| panic!("not open: {:?}", s.status));
+        assert_eq!(rp.history.records().len(), 601);
+    }
+    assert!(h.query_by_label_contains("REPLAY").is_some());
+
+    // Scrub: the 3D view's record follows the cursor.
+    type_into(&mut h, "replay_time_s", "1.5");
+    {
+        let s = h.state().session();
+        assert_eq!(s.replay.as_ref().map(|r| r.cursor_s), Some(1.5));
+        let shown = s.display_record().expect("a record at the cursor");
+        assert!(
+            (shown.t_s - 1.5).abs() < 1e-9,
+            "3D view at t = {}",
+            shown.t_s
+        );
+    }
+
+    // Re-estimate with another estimator chosen in the UI.
+    h.get_by_label("replay estimator").click();
+    h.run_steps(2);
+    h.get_by_label("kf").click();
+    h.run_steps(2);
+    h.get_by_label("Re-estimate").click();
+    h.run_steps(1);
+    wait(&mut h);
+    assert!(
+        h.query_by_label("θ replay (kf)").is_some(),
+        "the overlay is in the pitch plot's legend"
+    );
+    let s = h.state().session();
+    let rp = s.replay.as_ref().expect("replay");
+    assert_eq!(rp.overlays.len(), 1);
+    let o = &rp.overlays[0];
+    assert_eq!(o.kind, dtras::estimation::EstimatorKind::Kf);
+    // The overlay is exactly the core replay of the recording.
+    let core = dtras::record::Session::open(&sd).expect("opens");
+    let data = core.read_data().expect("reads");
+    let want = core
+        .reestimate(&data.log, dtras::estimation::EstimatorKind::Kf)
+        .expect("core replay");
+    assert_eq!(o.output, want);
+    let theta = o
+        .lines
+        .iter()
+        .find(|l| l.name == "θ replay (kf)")
+        .expect("θ line");
+    assert_eq!(theta.t, want.t_s);
+    for (v, e) in theta.v.iter().zip(&want.estimates) {
+        assert_eq!(*v, e.state.theta_rad.to_degrees() as f32);
+    }
+}
+
+#[test]
+fn opening_a_folder_that_is_not_a_session_shows_why() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Recording").click();
+    h.run_steps(2);
+    h.state_mut().session_mut().open_replay(dir.path());
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while h.state().session().replay_busy() {
+        assert!(std::time::Instant::now() < until);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    assert!(h.state().session().replay.is_none());
+    assert!(h
+        .query_by_label_contains("is not a recorded session: it has no scenario.toml")
+        .is_some());
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn recording_with_the_emulated_rig_connected_goes_through_the_hardware_loop() {
+    use dtras::app::hardware_link::EMULATED_PORT;
+    use std::time::Duration;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("rig");
+    let scenario = dtras::app::default_scenario().expect("default scenario");
+    let mut s = dtras::app::session::Session::start(scenario, Clock::Manual, false)
+        .expect("session starts");
+    s.connect_hardware(EMULATED_PORT, 500_000)
+        .expect("the emulated rig connects");
+    std::thread::sleep(Duration::from_millis(300));
+    s.start_recording(&sd).expect("recording starts");
+    std::thread::sleep(Duration::from_millis(400));
+    s.hardware.as_ref().expect("connected").emergency_stop();
+    std::thread::sleep(Duration::from_millis(100));
+    let report = s
+        .finish_recording(Duration::from_secs(10))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    assert!(report.rows > 50, "{} rows from the rig", report.rows);
+    s.disconnect_hardware();
+
+    let rec = dtras::record::Session::open(&sd).expect("a session");
+    assert_eq!(rec.meta.source, dtras::record::Source::Hardware);
+    assert!(!rec.meta.from_run_start, "started on a running loop");
+    let kinds: Vec<&str> = rec.events.iter().map(|e| e.kind.as_str()).collect();
+    for k in [
+        "recording_started",
+        "emergency_stop",
+        "supervisor",
+        "recording_stopped",
+    ] {
+        assert!(kinds.contains(&k), "{k} in {kinds:?}");
+    }
+    let data = rec.read_data().expect("telemetry reads");
+    assert_eq!(data.records.len() as u64, report.rows);
 }

@@ -8,6 +8,10 @@
 //! disarmed — sends nothing more, and tries [`Transport::reopen`] every
 //! [`HwLoopConfig::reconnect_interval_s`]; once reopened it zeroes and disarms the rig, shakes
 //! hands again and waits for telemetry: it comes back disarmed and never re-arms by itself.
+//!
+//! Recording hook: with a [`RecordSink`] set ([`HardwareLoop::set_recording`] or
+//! [`HwCommand::StartRecording`]) every tick's record and every command, supervisor change
+//! and motor stop goes to the recorder's writer thread, without waiting.
 
 use super::supervisor::{ArmError, FaultReason, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
@@ -20,10 +24,12 @@ use crate::link::{
 };
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
+use crate::record::{events::change_detail, Begin, RecordSink, SessionMeta, SinkHandoff, Source};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderReading, ImuSample};
 use crate::sim::{LoopRecord, SimError};
 use crate::trajectory::Reference;
+use serde_json::json;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::time::{Duration, Instant};
 
@@ -74,6 +80,10 @@ pub enum HwCommand {
     SetEstimator(Box<EstimatorSection>),
     /// Allow gain changes while armed.
     SetLiveApply(bool),
+    /// Record from the next tick on into the sink's writer (see the module doc).
+    StartRecording(SinkHandoff),
+    /// End the recording.
+    StopRecording,
     /// End the loop.
     Stop,
 }
@@ -110,6 +120,9 @@ pub struct HardwareLoop<T: Transport> {
     reconnects: u64,
     /// Re-initialise the estimator on the first telemetry of a new connection.
     reset_estimator: bool,
+    recording: Option<RecordSink>,
+    /// Supervisor state at the end of the last tick (changes are recorded as events).
+    last_state: SupervisorState,
     /// The error that lost the port, while it is lost.
     pub port_error: Option<String>,
     /// Why the last reopen attempt failed, while the port is lost.
@@ -160,6 +173,8 @@ impl<T: Transport> HardwareLoop<T> {
             last_reopen_try_s: 0.0,
             reconnects: 0,
             reset_estimator: false,
+            recording: None,
+            last_state: SupervisorState::Disarmed,
             port_error: None,
             reopen_error: None,
             last_disconnect: None,
@@ -222,6 +237,11 @@ impl<T: Transport> HardwareLoop<T> {
             return;
         }
         let why = e.to_string();
+        self.log(
+            self.now_s,
+            "port_lost",
+            json!({"error": why, "duties_zeroed": true}),
+        );
         self.lost_since_s = Some(self.now_s);
         self.last_reopen_try_s = self.now_s;
         self.sup.port_lost(why.clone());
@@ -251,6 +271,11 @@ impl<T: Transport> HardwareLoop<T> {
                 self.lost_since_s = None;
                 self.reopen_error = None;
                 self.reconnects += 1;
+                self.log(
+                    now_s,
+                    "port_reopened",
+                    json!({"reconnects": self.reconnects}),
+                );
                 self.last_disconnect = self.port_error.take();
                 self.decoder.resync();
                 self.rtt.new_connection();
@@ -263,6 +288,37 @@ impl<T: Transport> HardwareLoop<T> {
                 self.hello();
             }
             Err(e) => self.reopen_error = Some(e.to_string()),
+        }
+    }
+
+    /// Start (Some) or end (None) recording at loop time `now_s`: the scenario as run, how
+    /// the estimator is stepped, then every record and event from the next tick on.
+    pub fn set_recording(&mut self, sink: Option<RecordSink>, now_s: f64) {
+        self.log(now_s, "recording_stopped", json!({}));
+        self.recording = None;
+        let Some(mut sink) = sink else { return };
+        sink.begin(Begin {
+            scenario: self.scenario.clone(),
+            meta: SessionMeta {
+                format: crate::record::SESSION_FORMAT,
+                source: Source::Hardware,
+                control_hz: self.cfg.rate_hz,
+                // `new` builds the estimator at the zero state and never resets it.
+                estimator_x0_si: RigState::default().to_array(),
+                from_run_start: self.tick == 0,
+                feeds_truth: false,
+            },
+            events: Vec::new(),
+            backlog: None,
+        });
+        sink.log(now_s, "recording_started", json!({"source": "hardware"}));
+        self.recording = Some(sink);
+    }
+
+    /// Record an event (when recording).
+    fn log(&mut self, t_s: f64, kind: &str, detail: serde_json::Value) {
+        if let Some(s) = &mut self.recording {
+            s.log(t_s, kind, detail);
         }
     }
 
@@ -287,7 +343,11 @@ impl<T: Transport> HardwareLoop<T> {
                 let still = self.enc_state.theta_rate_rad_s.abs() < 0.05
                     && self.enc_state.psi_rate_rad_s.abs() < 0.05;
                 let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
-                self.sup.request_arm(&ack, idle)?;
+                if let Err(e) = self.sup.request_arm(&ack, idle) {
+                    self.log(now_s, "arm_refused", json!({"reason": e.to_string()}));
+                    return Err(e);
+                }
+                self.log(now_s, "arm", json!({}));
                 self.controller.reset();
                 self.armed_at_s = Some(now_s);
                 self.send(&Message::Arm {
@@ -295,22 +355,32 @@ impl<T: Transport> HardwareLoop<T> {
                 });
             }
             HwCommand::Disarm => {
+                self.log(now_s, "disarm", json!({"duties_zeroed": true}));
                 self.sup.disarm();
                 self.stop_motors();
             }
-            HwCommand::EmergencyStop => self.emergency_stop(),
+            HwCommand::EmergencyStop => {
+                self.log(now_s, "emergency_stop", json!({"duties_zeroed": true}));
+                self.emergency_stop();
+            }
             // A lost port or a rig of another protocol version is not cleared by asking.
-            HwCommand::ClearFault if self.port_lost() || self.version_mismatch() => {}
-            HwCommand::ClearFault => self.sup.clear_fault(now_s),
+            HwCommand::ClearFault if self.port_lost() || self.version_mismatch() => {
+                self.log(now_s, "clear_fault_refused", json!({}));
+            }
+            HwCommand::ClearFault => {
+                self.log(now_s, "clear_fault", json!({}));
+                self.sup.clear_fault(now_s);
+            }
             HwCommand::SetController(c) => {
                 if self.sup.may_apply_gains() {
-                    self.apply_gains(&c);
+                    self.apply_gains(&c, now_s);
                 } else {
                     self.pending_gains = Some(c);
                 }
             }
             HwCommand::SetEstimator(e) => {
-                if self.estimator.set_config(&e).is_err() {
+                let mut applied = self.estimator.set_config(&e).is_ok();
+                if !applied {
                     let ctx = EstimatorContext {
                         model: self.model.clone(),
                         imu: self.scenario.file.sensors.imu.clone(),
@@ -320,11 +390,30 @@ impl<T: Transport> HardwareLoop<T> {
                     if let Ok(mut est) = estimation::build(&e, &ctx) {
                         est.reset(&self.enc_state);
                         self.estimator = est;
+                        applied = true;
                     }
                 }
+                if applied {
+                    if let Some(d) = change_detail("estimator", &self.scenario.file.estimator, &*e)
+                    {
+                        self.log(now_s, "set_estimator", d);
+                    }
+                    // Kept so a recording started later writes the estimator as it runs.
+                    self.scenario.file.estimator = *e;
+                }
             }
-            HwCommand::SetLiveApply(on) => self.sup.live_apply = on,
+            HwCommand::SetLiveApply(on) => {
+                self.log(now_s, "set_live_apply", json!({ "on": on }));
+                self.sup.live_apply = on;
+            }
+            HwCommand::StartRecording(h) => {
+                if let Some(sink) = h.take() {
+                    self.set_recording(Some(sink), now_s);
+                }
+            }
+            HwCommand::StopRecording => self.set_recording(None, now_s),
             HwCommand::Stop => {
+                self.log(now_s, "stop", json!({"duties_zeroed": true}));
                 self.sup.disarm();
                 self.stop_motors();
             }
@@ -332,7 +421,10 @@ impl<T: Transport> HardwareLoop<T> {
         Ok(())
     }
 
-    fn apply_gains(&mut self, c: &ControllerSection) {
+    fn apply_gains(&mut self, c: &ControllerSection, now_s: f64) {
+        if let Some(d) = change_detail("controller", &self.scenario.file.controller, c) {
+            self.log(now_s, "set_controller", d);
+        }
         let ok = c.kind.as_str() == self.controller.name() && self.controller.set_config(c).is_ok();
         if !ok {
             if let Ok(new) = control::build(c, &self.scenario.params) {
@@ -390,6 +482,11 @@ impl<T: Transport> HardwareLoop<T> {
             } => {
                 self.hello_ack = Some((version, duty_ceiling, telemetry_hz));
                 if version != link::PROTOCOL_VERSION {
+                    self.log(
+                        now_s,
+                        "version_mismatch",
+                        json!({"pc": link::PROTOCOL_VERSION, "rig": version}),
+                    );
                     self.sup.fault(FaultReason::VersionMismatch {
                         pc: link::PROTOCOL_VERSION,
                         rig: version,
@@ -463,11 +560,16 @@ impl<T: Transport> HardwareLoop<T> {
             self.hello();
         }
         if self.sup.check_timeout(now_s) {
+            self.log(
+                now_s,
+                "motors_stopped",
+                json!({"reason": "telemetry lost", "duties_zeroed": true}),
+            );
             self.stop_motors();
         }
         if self.sup.may_apply_gains() {
             if let Some(g) = self.pending_gains.take() {
-                self.apply_gains(&g);
+                self.apply_gains(&g, now_s);
             }
         }
         let imu = self.fresh_imu.take();
@@ -501,7 +603,7 @@ impl<T: Transport> HardwareLoop<T> {
         }
         self.last_duties = duties;
         self.tick += 1;
-        LoopRecord {
+        let rec = LoopRecord {
             t_s: now_s,
             reference,
             truth: self.enc_state,
@@ -526,7 +628,27 @@ impl<T: Transport> HardwareLoop<T> {
                 .propulsion
                 .currents_a(&self.model.propulsion.steady_speeds_rad_s(&duties)),
             armed: self.sup.armed(),
+        };
+        if self.recording.is_some() {
+            let state = self.sup.state().clone();
+            if state != self.last_state {
+                let old = format!("{:?}", self.last_state);
+                self.log(
+                    now_s,
+                    "supervisor",
+                    json!({"old": old, "new": format!("{state:?}")}),
+                );
+            }
+            if let Some(s) = &mut self.recording {
+                s.row(&rec);
+                if s.broken() {
+                    // The writer stopped on a file error (its status says which).
+                    self.recording = None;
+                }
+            }
         }
+        self.last_state = self.sup.state().clone();
+        rec
     }
 
     /// Run at the fixed rate until `Stop` or the command channel closes. Records go to
