@@ -993,3 +993,66 @@ fn a_burst_of_small_frames_in_one_read_is_handled_to_the_last_frame() {
         "the last frame, telemetry, was handled"
     );
 }
+
+#[test]
+fn a_recording_through_an_unplug_and_replug_logs_the_port_events_and_replays_to_the_reconnection() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let session_dir = dir.path().join("replug");
+    let sc = open_loop(56.0, 51.5);
+    let mut b = ReplugBench::new(&sc);
+    let (sink, writer) = dtras::record::start_writer(&session_dir).expect("writer");
+    b.lp.set_recording(Some(sink), 0.0);
+    let mut recs = Vec::new();
+    for _ in 0..50 {
+        recs.push(b.tick());
+    }
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm");
+    for _ in 0..100 {
+        recs.push(b.tick());
+    }
+    b.unplug();
+    let unplug_row = recs.len();
+    for _ in 0..300 {
+        recs.push(b.tick());
+    }
+    b.plug_new_rig();
+    for _ in 0..400 {
+        recs.push(b.tick());
+    }
+    assert_eq!(b.lp.reconnects(), 1);
+    b.lp.set_recording(None, b.t);
+    let st = writer.finish();
+    assert_eq!(st.error, None);
+    assert_eq!(st.rows, recs.len() as u64);
+
+    let s = dtras::record::Session::open(&session_dir).expect("session opens");
+    let find = |k: &str| {
+        s.events
+            .iter()
+            .find(|e| e.kind == k)
+            .unwrap_or_else(|| panic!("no {k} event in {:?}", s.events))
+    };
+    let lost = find("port_lost");
+    assert_eq!(lost.row as usize, unplug_row, "acted on the unplug tick");
+    assert!(
+        lost.zeroes_duties(),
+        "the replay must zero that tick's duties"
+    );
+    let back = find("port_reopened");
+    let reset = find("reset_estimator");
+    assert!(back.row > lost.row && reset.row >= back.row);
+    // Bit for bit up to the estimator's reset on the new connection (the replay does not
+    // apply mid-run resets): the zeroed duties of the unplug tick included.
+    let data = s.read_data().expect("telemetry reads");
+    let out = s
+        .reestimate(&data.log, sc.file.estimator.kind)
+        .expect("replay");
+    for k in 0..reset.row as usize {
+        assert_eq!(
+            out.estimates[k].state.to_array().map(f64::to_bits),
+            recs[k].estimate.state.to_array().map(f64::to_bits),
+            "row {k} (unplugged at {unplug_row})"
+        );
+    }
+}

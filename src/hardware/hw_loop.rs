@@ -485,7 +485,7 @@ impl<T: Transport> HardwareLoop<T> {
                     self.log(
                         now_s,
                         "version_mismatch",
-                        json!({"pc": link::PROTOCOL_VERSION, "rig": version}),
+                        json!({"pc": link::PROTOCOL_VERSION, "rig": version, "duties_zeroed": true}),
                     );
                     self.sup.fault(FaultReason::VersionMismatch {
                         pc: link::PROTOCOL_VERSION,
@@ -521,7 +521,13 @@ impl<T: Transport> HardwareLoop<T> {
         self.prev_enc = Some((ts, x));
         self.enc_state = x;
         if std::mem::take(&mut self.reset_estimator) {
-            // A new connection: the rig may have been power-cycled (encoders zero again).
+            // A new connection: the rig may have been power-cycled (encoders zero again), and
+            // the estimator only predicted while the port was gone.
+            self.log(
+                self.now_s,
+                "reset_estimator",
+                json!({"reason": "new connection", "state_si": x.to_array()}),
+            );
             self.estimator.reset(&x);
         }
         if t.status & status::IMU_FRESH != 0 {
