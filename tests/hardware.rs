@@ -314,9 +314,21 @@ kind = "ekf"
     )
 }
 
+/// The real-time pty tests spin threads (the rig's MCU does not sleep): run one at a time, so
+/// that on a 2-core machine they do not take each other's cores and trip the watchdogs.
+#[cfg(all(unix, feature = "hardware"))]
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Hold while a real-time test runs (a panicking test poisons the lock; the next one goes on).
+#[cfg(all(unix, feature = "hardware"))]
+fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 #[cfg(all(unix, feature = "hardware"))]
 #[test]
 fn end_to_end_through_a_real_pseudo_terminal_a_cfsf_pitch_step_reaches_the_reference() {
+    let _slot = real_time_slot();
     // This machine is a virtual machine whose threads are sometimes descheduled for ~100 ms;
     // then the rig's watchdog (correctly) cuts the motors and the run proves only the safety
     // path. Such a run is retried (up to 3 attempts); a run without a fault must track.
@@ -409,4 +421,638 @@ fn pty_cfsf_step_run() -> Result<(), String> {
         );
     }
     Ok(())
+}
+
+#[test]
+fn round_trip_latency_through_the_emulator_is_the_injected_delay_plus_at_most_two_periods() {
+    let faults: FaultInjection = "latency_ms=10".parse().expect("faults");
+    let mut b = Bench::new(&open_loop(53.0, 51.5), faults);
+    b.connect_and_arm();
+    for _ in 0..500 {
+        b.tick();
+    }
+    let r = b.lp.link_stats().rtt;
+    assert!(r.samples > 400, "{r:?}");
+    // On this simulated clock a command reaches the rig at the next 2 ms pump, the rig's
+    // telemetry slot comes with it, leaves 10 ms later, and the loop reads it on that tick:
+    // 12 ms. Never less than the injected 10 ms; at most one telemetry period and one loop
+    // period more.
+    assert!(r.min_us >= 10_000, "{r:?}");
+    assert!(r.max_us <= 14_000, "{r:?}");
+    assert!((11_500..=12_500).contains(&r.mean_us), "{r:?}");
+    // Without the injected delay the same path is the two periods alone.
+    let mut b = Bench::new(&open_loop(53.0, 51.5), FaultInjection::default());
+    b.connect_and_arm();
+    for _ in 0..200 {
+        b.tick();
+    }
+    let r0 = b.lp.link_stats().rtt;
+    assert!(r0.min_us >= 1_000 && r0.max_us <= 4_000, "{r0:?}");
+    assert!(r.mean_us - r0.mean_us >= 9_500, "{r:?} vs {r0:?}");
+}
+
+/// A memory pipe that can be unplugged and plugged back in: `reopen` takes the end that the
+/// test put into `next`.
+struct Replug {
+    cur: Option<MemoryTransport>,
+    next: std::sync::Arc<std::sync::Mutex<Option<MemoryTransport>>>,
+}
+
+impl Transport for Replug {
+    fn name(&self) -> String {
+        "replug".into()
+    }
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), dtras::hardware::TransportError> {
+        match self.cur.as_mut() {
+            Some(p) => p.write_all(bytes),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "closed".into(),
+            )),
+        }
+    }
+    fn read(
+        &mut self,
+        buf: &mut [u8],
+        timeout: Duration,
+    ) -> Result<usize, dtras::hardware::TransportError> {
+        let r = match self.cur.as_mut() {
+            Some(p) => p.read(buf, timeout),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "closed".into(),
+            )),
+        };
+        if r.is_err() {
+            self.cur = None;
+        }
+        r
+    }
+    fn reopen(&mut self) -> Result<(), dtras::hardware::TransportError> {
+        let p = self.next.lock().expect("lock").take().ok_or_else(|| {
+            dtras::hardware::TransportError::Disconnected("replug: not plugged in".into())
+        })?;
+        self.cur = Some(p);
+        Ok(())
+    }
+}
+
+/// The loop on a [`Replug`] pipe and a rig that can be unplugged (`emu_port = None`) and
+/// replaced by a freshly powered-up one, on one simulated clock.
+struct ReplugBench {
+    lp: HardwareLoop<Replug>,
+    next: std::sync::Arc<std::sync::Mutex<Option<MemoryTransport>>>,
+    sc: Scenario,
+    emu: RigEmulator,
+    emu_port: Option<MemoryTransport>,
+    /// Loop time of the rig's power-up (the emulator's clock starts there).
+    emu_t0: f64,
+    t: f64,
+}
+
+impl ReplugBench {
+    fn new(sc: &Scenario) -> Self {
+        let (a, b) = MemoryTransport::pair();
+        let next = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let lp = HardwareLoop::new(
+            Replug {
+                cur: Some(a),
+                next: next.clone(),
+            },
+            sc,
+            HwLoopConfig::default(),
+        )
+        .expect("loop");
+        Self {
+            lp,
+            next,
+            sc: sc.clone(),
+            emu: RigEmulator::new(sc, EmulatorConfig::default()),
+            emu_port: Some(b),
+            emu_t0: 0.0,
+            t: 0.0,
+        }
+    }
+    /// One 2 ms tick: the rig (if plugged in) answers, then the loop ticks.
+    fn tick(&mut self) -> dtras::sim::LoopRecord {
+        self.t += 0.002;
+        let te = self.t - self.emu_t0;
+        if let Some(p) = self.emu_port.as_mut() {
+            let mut buf = [0u8; 4096];
+            while let Ok(n @ 1..) = p.read(&mut buf, Duration::ZERO) {
+                self.emu.receive(te, &buf[..n]);
+            }
+            self.emu.advance(te);
+            let out = self.emu.take_output(te);
+            if !out.is_empty() {
+                let _ = p.write_all(&out);
+            }
+        }
+        self.lp.tick(self.t)
+    }
+    fn unplug(&mut self) {
+        self.emu_port = None;
+    }
+    fn plug_new_rig(&mut self) {
+        let (a, b) = MemoryTransport::pair();
+        *self.next.lock().expect("lock") = Some(a);
+        self.emu = RigEmulator::new(&self.sc, EmulatorConfig::default());
+        self.emu_port = Some(b);
+        self.emu_t0 = self.t;
+    }
+}
+
+#[test]
+fn unplugging_faults_at_once_and_the_reopened_port_comes_back_disarmed_never_armed() {
+    let mut b = ReplugBench::new(&open_loop(56.0, 51.5));
+    for _ in 0..50 {
+        b.tick();
+    }
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm");
+    for _ in 0..100 {
+        assert!(b.tick().armed);
+    }
+    assert!(b.emu.armed() && b.emu.plant().duties().down > 50.0);
+
+    // Unplug: the rig's end goes away. The very next tick faults, commands zero, disarms.
+    b.unplug();
+    let r = b.tick();
+    assert!(
+        matches!(
+            b.lp.state(),
+            SupervisorState::Fault(FaultReason::Disconnected(_))
+        ),
+        "{:?}",
+        b.lp.state()
+    );
+    assert!(b.lp.port_lost());
+    assert!(!r.armed);
+    assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+    // Clearing the fault does not pretend the port is back; arming is refused.
+    b.lp.handle(HwCommand::ClearFault, b.t).expect("clear");
+    assert!(b.lp.port_lost());
+    assert!(b
+        .lp
+        .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .is_err());
+    // Unplugged for 1.2 s: reopen attempts (every 0.5 s) fail, the loop keeps ticking.
+    for _ in 0..600 {
+        let r = b.tick();
+        assert!(!r.armed && r.duties == dtras::propulsion::MotorDuties::zero());
+    }
+    assert!(b.lp.port_lost());
+    assert!(
+        b.lp.reopen_error
+            .as_deref()
+            .is_some_and(|e| e.contains("not plugged in")),
+        "{:?}",
+        b.lp.reopen_error
+    );
+    assert_eq!(b.lp.reconnects(), 0);
+
+    // Plug a freshly powered-up rig in.
+    b.plug_new_rig();
+    let mut back_at = None;
+    for _ in 0..400 {
+        let r = b.tick();
+        assert!(!r.armed, "never re-armed by itself");
+        assert!(!b.emu.armed());
+        if back_at.is_none() && *b.lp.state() == SupervisorState::Disarmed {
+            back_at = Some(b.t);
+        }
+    }
+    let back = back_at.expect("came back disarmed");
+    assert_eq!(b.lp.reconnects(), 1);
+    assert!(!b.lp.port_lost() && b.lp.port_error.is_none());
+    assert!(b.lp.last_disconnect.is_some());
+    assert!(b.lp.hello_ack.is_some(), "handshake again");
+    // The first reopen attempt falls at most 0.5 s after the plug, plus the handshake.
+    assert!(
+        back - b.emu_t0 <= 0.5 + 0.02,
+        "back {:.3} s after the plug",
+        back - b.emu_t0
+    );
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+    assert!(
+        b.emu.stats().commands_ok > 100,
+        "the new rig hears the loop"
+    );
+    // And it can be armed again, by the user.
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm again");
+    for _ in 0..5 {
+        b.tick();
+    }
+    assert!(b.emu.armed());
+}
+
+#[test]
+fn an_emergency_stop_stays_latched_through_an_unplug_and_replug() {
+    let mut b = ReplugBench::new(&open_loop(0.0, 0.0));
+    for _ in 0..50 {
+        b.tick();
+    }
+    b.lp.handle(HwCommand::EmergencyStop, b.t).expect("estop");
+    b.unplug();
+    for _ in 0..10 {
+        b.tick();
+    }
+    b.plug_new_rig();
+    for _ in 0..400 {
+        b.tick();
+    }
+    assert_eq!(b.lp.reconnects(), 1);
+    assert_eq!(
+        *b.lp.state(),
+        SupervisorState::Fault(FaultReason::EmergencyStop)
+    );
+    b.lp.handle(HwCommand::ClearFault, b.t).expect("clear");
+    assert_eq!(*b.lp.state(), SupervisorState::Disarmed);
+}
+
+#[test]
+fn hello_repeats_until_answered_and_a_rig_of_another_version_is_refused() {
+    let sc = open_loop(0.0, 0.0);
+    let (a, mut mcu) = MemoryTransport::pair();
+    let mut lp = HardwareLoop::new(a, &sc, HwLoopConfig::default()).expect("loop");
+    let mut dec = dtras::link::FrameDecoder::new();
+    let mut buf = [0u8; 4096];
+    let mut hellos = 0;
+    for i in 1..=500 {
+        lp.tick(i as f64 * 0.002);
+        let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
+        dec.feed(&buf[..n], |_, m| {
+            if matches!(m, dtras::link::Message::Hello { .. }) {
+                hellos += 1;
+            }
+        });
+    }
+    // 1 s unanswered: a Hello every 200 ms.
+    assert!((5..=6).contains(&hellos), "{hellos} hellos");
+    // A version-1 rig answers.
+    let mut f = [0u8; dtras::link::MAX_FRAME];
+    let k = dtras::link::encode_frame(
+        &dtras::link::Message::HelloAck {
+            version: 1,
+            duty_ceiling: 7400,
+            telemetry_hz: 500,
+        },
+        0,
+        &mut f,
+    );
+    mcu.write_all(&f[..k]).expect("write");
+    lp.tick(1.002);
+    assert_eq!(
+        *lp.state(),
+        SupervisorState::Fault(FaultReason::VersionMismatch {
+            pc: dtras::link::PROTOCOL_VERSION,
+            rig: 1
+        })
+    );
+    lp.handle(HwCommand::ClearFault, 1.004).expect("clear");
+    assert!(matches!(
+        lp.state(),
+        SupervisorState::Fault(FaultReason::VersionMismatch { .. })
+    ));
+    assert!(lp
+        .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), 1.004)
+        .is_err());
+    for i in 0..200 {
+        lp.tick(1.006 + i as f64 * 0.002);
+    }
+    hellos = 0;
+    let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
+    dec.feed(&buf[..n], |_, m| {
+        if matches!(m, dtras::link::Message::Hello { .. }) {
+            hellos += 1;
+        }
+    });
+    assert_eq!(hellos, 0, "no more handshakes once answered");
+}
+
+/// What a loop thread on a real port reports, sampled by its `on_tick`.
+#[cfg(all(unix, feature = "hardware"))]
+#[derive(Debug, Clone, Default)]
+struct Seen {
+    state: Option<SupervisorState>,
+    stats: dtras::link::LinkStats,
+    port_lost: bool,
+    reconnects: u64,
+    hello_ack: bool,
+    /// First fault seen, with its tick time.
+    first_fault: Option<(f64, SupervisorState)>,
+}
+
+/// A [`HardwareLoop`] running in real time on `port` in its own thread.
+#[cfg(all(unix, feature = "hardware"))]
+struct LiveLoop {
+    commands: std::sync::mpsc::Sender<HwCommand>,
+    records: std::sync::mpsc::Receiver<dtras::sim::LoopRecord>,
+    seen: std::sync::Arc<std::sync::Mutex<Seen>>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+impl LiveLoop {
+    fn start<T: Transport + 'static>(port: T, sc: &Scenario, cfg: HwLoopConfig) -> Self {
+        let lp = HardwareLoop::new(port, sc, cfg).expect("loop");
+        let (commands, cmd_rx) = std::sync::mpsc::channel();
+        let (rec_tx, records) = std::sync::mpsc::sync_channel(100_000);
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Seen::default()));
+        let s2 = seen.clone();
+        let mut n = 0u64;
+        let thread = std::thread::spawn(move || {
+            lp.run(cmd_rx, rec_tx, move |r, l| {
+                n += 1;
+                if let Ok(mut s) = s2.lock() {
+                    s.state = Some(l.state().clone());
+                    // The statistics sort a window: every 25th tick is plenty.
+                    if n % 25 == 0 {
+                        s.stats = l.link_stats();
+                    }
+                    s.port_lost = l.port_lost();
+                    s.reconnects = l.reconnects();
+                    s.hello_ack = l.hello_ack.is_some();
+                    if s.first_fault.is_none() && matches!(l.state(), SupervisorState::Fault(_)) {
+                        s.first_fault = Some((r.t_s, l.state().clone()));
+                    }
+                }
+            })
+            .expect("loop ran")
+        });
+        Self {
+            commands,
+            records,
+            seen,
+            thread: Some(thread),
+        }
+    }
+    fn seen(&self) -> Seen {
+        self.seen.lock().expect("lock").clone()
+    }
+    /// Wait up to `limit` for `cond`; false on time-out.
+    fn wait_for(&self, limit: Duration, cond: impl Fn(&Seen) -> bool) -> bool {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < limit {
+            if cond(&self.seen()) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+    fn stop(mut self) -> Vec<dtras::sim::LoopRecord> {
+        let _ = self.commands.send(HwCommand::Stop);
+        if let Some(t) = self.thread.take() {
+            t.join().expect("join");
+        }
+        self.records.try_iter().collect()
+    }
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn round_trip_latency_through_a_real_pty_is_never_below_the_injected_delay() {
+    let _slot = real_time_slot();
+    // Latency 20 ms on every frame the rig sends. The round trip is causal (stamped before the
+    // write, read after the delayed frame left), so no sample may be shorter than 20 ms; the
+    // mean should add little to it (the rig's next 2 ms telemetry slot, the loop's 2 ms poll).
+    // A late-waking virtual machine can inflate the mean: retried up to 3 times.
+    let sc = open_loop(0.0, 0.0);
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        let rig = dtras::hardware::PtyRig::new(
+            &sc,
+            EmulatorConfig {
+                faults: "latency_ms=20".parse().expect("faults"),
+                ..Default::default()
+            },
+        )
+        .expect("pty rig");
+        let port =
+            dtras::hardware::transport::open_port(&rig.path().display().to_string(), 500_000)
+                .expect("open the rig's path");
+        let lp = LiveLoop::start(port, &sc, HwLoopConfig::default());
+        let enough = lp.wait_for(Duration::from_secs(6), |s| s.stats.rtt.window >= 300);
+        let r = lp.seen().stats.rtt;
+        lp.stop();
+        drop(rig);
+        assert!(enough, "only {} round trips in 6 s: {r:?}", r.window);
+        assert!(
+            r.min_us >= 20_000,
+            "a round trip shorter than the injected delay: {r:?}"
+        );
+        if r.mean_us <= 20_000 + 8_000 {
+            eprintln!("attempt {attempt}: {r:?}");
+            return;
+        }
+        last = format!("{r:?}");
+        eprintln!("attempt {attempt}: mean too long: {last}");
+    }
+    panic!("round trips through the pty far above the injected 20 ms in 3 attempts: {last}");
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn a_pty_rig_that_goes_away_faults_the_loop_and_a_replugged_one_comes_back_disarmed() {
+    let _slot = real_time_slot();
+    // The rig disconnects by itself 1.5 s after power-up (it closes its end of the pty); a new
+    // one is plugged in at the same symlink; the loop reopens the path. A spurious fault before
+    // the disconnect (a thread of this virtual machine descheduled past a watchdog) proves only
+    // the safety path: retried up to 3 times.
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        match pty_replug_run() {
+            Ok(()) => return,
+            Err(e) => {
+                eprintln!("attempt {attempt}: {e}");
+                last = e;
+            }
+        }
+    }
+    panic!("no clean unplug/replug run in 3 attempts; last: {last}");
+}
+
+#[cfg(all(unix, feature = "hardware"))]
+fn pty_replug_run() -> Result<(), String> {
+    let sc = open_loop(0.0, 0.0);
+    let mut rig = dtras::hardware::PtyRig::new(
+        &sc,
+        EmulatorConfig {
+            faults: "disconnect_after_s=1.5".parse().expect("faults"),
+            spin_wait: true,
+            ..Default::default()
+        },
+    )
+    .expect("pty rig");
+    let path = rig.path().display().to_string();
+    let port = dtras::hardware::transport::open_port(&path, 500_000).expect("open");
+    let lp = LiveLoop::start(
+        port,
+        &sc,
+        HwLoopConfig {
+            spin_wait: true,
+            ..Default::default()
+        },
+    );
+    let disarmed = |s: &Seen| s.state == Some(SupervisorState::Disarmed);
+    assert!(
+        lp.wait_for(Duration::from_secs(2), disarmed),
+        "no telemetry: {:?}",
+        lp.seen()
+    );
+    lp.commands
+        .send(HwCommand::Arm(ARM_RISK_STATEMENT.into()))
+        .expect("send");
+    assert!(
+        lp.wait_for(Duration::from_secs(1), |s| s.state
+            == Some(SupervisorState::Armed)
+            || s.first_fault.is_some()),
+        "did not arm: {:?}",
+        lp.seen()
+    );
+    // The rig goes away at 1.5 s of its clock.
+    let lost = lp.wait_for(Duration::from_secs(4), |s| s.port_lost);
+    let seen = lp.seen();
+    if !lost {
+        lp.stop();
+        panic!("the loop did not notice the rig going away: {seen:?}");
+    }
+    match &seen.first_fault {
+        Some((_, SupervisorState::Fault(FaultReason::Disconnected(_)))) => {}
+        other => {
+            lp.stop();
+            return Err(format!("a fault before the disconnect: {other:?}"));
+        }
+    }
+    assert!(!rig.plugged(), "the emulator ended by itself");
+    assert!(
+        std::fs::symlink_metadata(&path).is_err(),
+        "the path went with the device"
+    );
+    // Plug a rig in (a new pty, so a new device name, at the same path).
+    rig.config_mut().faults = FaultInjection::default();
+    rig.plug().expect("plug");
+    let back = lp.wait_for(Duration::from_secs(4), |s| {
+        s.reconnects == 1 && s.hello_ack && disarmed(s)
+    });
+    let seen = lp.seen();
+    let frames_back = seen.stats.frames_ok;
+    std::thread::sleep(Duration::from_millis(300));
+    let later = lp.seen();
+    let recs = lp.stop();
+    drop(rig);
+    if !back {
+        return Err(format!("not back disarmed within 4 s: {seen:?}"));
+    }
+    if later.state != Some(SupervisorState::Disarmed) {
+        return Err(format!("a fault after the reconnection: {later:?}"));
+    }
+    assert!(later.stats.frames_ok > frames_back, "telemetry flows again");
+    // From the fault on, no record is armed and every duty is zero.
+    let (t_fault, _) = seen.first_fault.clone().expect("fault");
+    assert!(
+        recs.iter().any(|r| r.armed && r.t_s < t_fault),
+        "was armed before"
+    );
+    for r in recs.iter().filter(|r| r.t_s >= t_fault) {
+        assert!(!r.armed, "armed at {:.3} s after the fault", r.t_s);
+        assert_eq!(r.duties, dtras::propulsion::MotorDuties::zero());
+    }
+    Ok(())
+}
+
+#[test]
+fn a_burst_of_small_frames_in_one_read_is_handled_to_the_last_frame() {
+    let sc = open_loop(0.0, 0.0);
+    let (a, mut mcu) = MemoryTransport::pair();
+    let mut lp = HardwareLoop::new(a, &sc, HwLoopConfig::default()).expect("loop");
+    lp.tick(0.002);
+    // 200 status frames (9 bytes each on the wire) and one telemetry frame: one 1.8 kB read.
+    let mut burst = Vec::new();
+    let mut f = [0u8; dtras::link::MAX_FRAME];
+    for i in 0..200u32 {
+        let m = dtras::link::Message::Status {
+            status: 0,
+            faults: 0,
+            echo_type: 0x05,
+        };
+        let k = dtras::link::encode_frame(&m, i as u8, &mut f);
+        burst.extend_from_slice(&f[..k]);
+    }
+    let t = dtras::link::Message::Telemetry(dtras::link::Telemetry::default());
+    let k = dtras::link::encode_frame(&t, 200, &mut f);
+    burst.extend_from_slice(&f[..k]);
+    assert!(burst.len() < 2048, "one read");
+    mcu.write_all(&burst).expect("write");
+    lp.tick(0.004);
+    assert_eq!(lp.link_stats().frames_ok, 201);
+    assert_eq!(
+        *lp.state(),
+        SupervisorState::Disarmed,
+        "the last frame, telemetry, was handled"
+    );
+}
+
+#[test]
+fn a_recording_through_an_unplug_and_replug_logs_the_port_events_and_replays_to_the_reconnection() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let session_dir = dir.path().join("replug");
+    let sc = open_loop(56.0, 51.5);
+    let mut b = ReplugBench::new(&sc);
+    let (sink, writer) = dtras::record::start_writer(&session_dir).expect("writer");
+    b.lp.set_recording(Some(sink), 0.0);
+    let mut recs = Vec::new();
+    for _ in 0..50 {
+        recs.push(b.tick());
+    }
+    b.lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), b.t)
+        .expect("arm");
+    for _ in 0..100 {
+        recs.push(b.tick());
+    }
+    b.unplug();
+    let unplug_row = recs.len();
+    for _ in 0..300 {
+        recs.push(b.tick());
+    }
+    b.plug_new_rig();
+    for _ in 0..400 {
+        recs.push(b.tick());
+    }
+    assert_eq!(b.lp.reconnects(), 1);
+    b.lp.set_recording(None, b.t);
+    let st = writer.finish();
+    assert_eq!(st.error, None);
+    assert_eq!(st.rows, recs.len() as u64);
+
+    let s = dtras::record::Session::open(&session_dir).expect("session opens");
+    let find = |k: &str| {
+        s.events
+            .iter()
+            .find(|e| e.kind == k)
+            .unwrap_or_else(|| panic!("no {k} event in {:?}", s.events))
+    };
+    let lost = find("port_lost");
+    assert_eq!(lost.row as usize, unplug_row, "acted on the unplug tick");
+    assert!(
+        lost.zeroes_duties(),
+        "the replay must zero that tick's duties"
+    );
+    let back = find("port_reopened");
+    let reset = find("reset_estimator");
+    assert!(back.row > lost.row && reset.row >= back.row);
+    // Bit for bit up to the estimator's reset on the new connection (the replay does not
+    // apply mid-run resets): the zeroed duties of the unplug tick included.
+    let data = s.read_data().expect("telemetry reads");
+    let out = s
+        .reestimate(&data.log, sc.file.estimator.kind)
+        .expect("replay");
+    for k in 0..reset.row as usize {
+        assert_eq!(
+            out.estimates[k].state.to_array().map(f64::to_bits),
+            recs[k].estimate.state.to_array().map(f64::to_bits),
+            "row {k} (unplugged at {unplug_row})"
+        );
+    }
 }
