@@ -151,3 +151,48 @@ fn bad_rerun_targets_are_refused_with_what_is_accepted() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("spawn, connect[=ADDR] or save=FILE"), "{err}");
 }
+
+#[test]
+fn the_emulator_logs_its_plant_to_rerun_without_reference_or_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("rig.rrd");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            "emulate",
+            "--telemetry-hz",
+            "100",
+            "--duration-s",
+            "1.0",
+            "--rerun",
+        ])
+        .arg(format!("save={}", rrd.display()))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = read_rrd(&rrd);
+    let n = c
+        .rows
+        .get("/telemetry/pitch/theta_deg")
+        .copied()
+        .unwrap_or(0);
+    // One plant record per telemetry tick (100 Hz for about a second of wall time; no client
+    // needed: the plant runs either way).
+    assert!((80..=130).contains(&n), "{n} rows in about 1 s at 100 Hz");
+    assert_eq!(c.rows.get("/telemetry/motors/duty/duty_down_pct"), Some(&n));
+    assert_eq!(c.rows.get("/rig/yaw/pitch"), Some(&n));
+    assert!(c
+        .rows
+        .keys()
+        .all(|e| !e.contains("/est_") && !e.contains("/ref_")));
+    assert!(
+        !c.rows.contains_key("/reference/yaw"),
+        "no ghost without a reference"
+    );
+    assert_eq!(c.rows.get("/events"), Some(&1), "emulator_start");
+    let err = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(["emulate", "--duration-s=-1"])
+        .output()
+        .unwrap();
+    assert!(!err.status.success());
+    assert!(String::from_utf8_lossy(&err.stderr).contains("--duration-s"));
+}

@@ -129,6 +129,8 @@ pub struct RigEmulator {
     telem_ticks: u64,
     imu_fresh: bool,
     last_imu: crate::sensors::ImuSample,
+    /// Plant records of telemetry ticks not yet taken (only when observing, for logging).
+    plant_records: Option<Vec<crate::sim::LoopRecord>>,
     stats: EmulatorStats,
     /// Plant time at which the watchdog last cut the motors [s].
     pub last_watchdog_cut_s: Option<f64>,
@@ -166,6 +168,7 @@ impl RigEmulator {
             telem_ticks: 0,
             imu_fresh: false,
             last_imu: Default::default(),
+            plant_records: None,
             stats: EmulatorStats::default(),
             last_watchdog_cut_s: None,
             silent: false,
@@ -325,6 +328,8 @@ impl RigEmulator {
             let due = (self.plant.time_s() * self.cfg.telemetry_hz + 1e-9).floor() as u64;
             if due > self.telem_ticks {
                 self.telem_ticks = due;
+                // Logged whether or not a client listens: the plant runs either way.
+                self.push_plant_record();
                 if self.streaming {
                     self.emit_telemetry(now_s);
                 }
@@ -342,6 +347,44 @@ impl RigEmulator {
     /// Telemetry of the plant's present state, put on the wire at `now_s`: a frame of a step
     /// that catches up on late wall time still leaves now, carrying the latest echo, so an
     /// injected latency is never undercut.
+    /// Keep a plant record (true state, sensors, duties, motors; no reference or estimate:
+    /// the MCU has none) of every telemetry tick for [`RigEmulator::take_plant_records`].
+    pub fn observe_plant(&mut self) {
+        self.plant_records.get_or_insert_with(Vec::new);
+    }
+
+    /// The plant records of the telemetry ticks since the last call (empty unless
+    /// [`RigEmulator::observe_plant`] was called). Taken before fault injection, and whether or
+    /// not a client listens: what the rig did, not what reached the PC.
+    pub fn take_plant_records(&mut self) -> Vec<crate::sim::LoopRecord> {
+        self.plant_records
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
+    }
+
+    /// A plant record of this telemetry tick, when observing.
+    fn push_plant_record(&mut self) {
+        let Some(buf) = &mut self.plant_records else {
+            return;
+        };
+        buf.push(crate::sim::LoopRecord {
+            t_s: self.plant.time_s(),
+            reference: Default::default(),
+            truth: self.plant.state(),
+            truth_accel_rad_s2: self.plant.accel_rad_s2(),
+            imu: self.last_imu,
+            imu_fresh: self.imu_fresh,
+            encoders: self.plant.encoders(),
+            estimate: Default::default(),
+            duties: self.plant.duties(),
+            thrust_n: self.plant.thrusts_n(),
+            motor_rpm: self.plant.motor_rad_s().map(crate::units::rad_s_to_rpm),
+            current_a: self.plant.currents_a(),
+            armed: self.armed,
+        });
+    }
+
     fn emit_telemetry(&mut self, now_s: f64) {
         let t = self.plant.time_s();
         let enc = self.plant.encoders();
@@ -404,9 +447,20 @@ impl RigEmulator {
 
     /// Real-time loop on a transport until `stop` is set or an injected disconnect.
     pub fn run<T: Transport>(
+        self,
+        port: T,
+        stop: &AtomicBool,
+    ) -> Result<EmulatorStats, TransportError> {
+        self.run_observed(port, stop, |_| {})
+    }
+
+    /// [`RigEmulator::run`], calling `observe` after every pass of the loop (to take plant
+    /// records and watch arming for a log; it must not block: the rig's timing depends on it).
+    pub fn run_observed<T: Transport>(
         mut self,
         mut port: T,
         stop: &AtomicBool,
+        mut observe: impl FnMut(&mut Self),
     ) -> Result<EmulatorStats, TransportError> {
         let start = Instant::now();
         let mut buf = [0u8; 1024];
@@ -438,6 +492,7 @@ impl RigEmulator {
                     Err(e) => return Err(e),
                 }
             }
+            observe(&mut self);
             if self.silent {
                 break;
             }
