@@ -239,58 +239,6 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
     assert_eq!(s.handle.shared().skipped(), 0);
 }
 
-/// Renders the whole window on the software renderer (wgpu over GL/EGL or Vulkan) after 12 s
-/// of the default scenario. Writes `target/app_main_window.png`; with
-/// `DTRAS_WRITE_SCREENSHOTS=1` also `screenshots/app/main_window.png`.
-#[test]
-fn the_main_window_renders_headless() {
-    let mut h = Harness::builder()
-        .with_size([1600.0, 1000.0])
-        .wgpu()
-        .build_eframe(|cc| {
-            DtrasApp::new(
-                cc,
-                AppOptions {
-                    scenario: None,
-                    clock: Clock::Manual,
-                    start_paused: false,
-                    persist: false,
-                },
-            )
-            .expect("app starts")
-        });
-    h.run_steps(2);
-    h.state_mut().session_mut().run_for(12.0);
-    h.run_steps(4);
-    let image = h.render().expect("headless render");
-    assert_eq!((image.width(), image.height()), (1600, 1000));
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    image
-        .save(root.join("target/app_main_window.png"))
-        .expect("write png");
-    if std::env::var_os("DTRAS_WRITE_SCREENSHOTS").is_some() {
-        let dir = root.join("screenshots/app");
-        std::fs::create_dir_all(&dir).expect("screenshot dir");
-        image.save(dir.join("main_window.png")).expect("write png");
-    }
-    // Every tab renders too (written beside it for a look, not compared).
-    for tab in [
-        "Source",
-        "Estimator",
-        "Trajectory",
-        "Disturbances",
-        "Parameters",
-        "Metrics",
-        "Fuzzy",
-    ] {
-        h.get_by_label(tab).click();
-        h.run_steps(3);
-        let image = h.render().expect("headless render");
-        let name = format!("target/app_tab_{}.png", tab.to_lowercase());
-        image.save(root.join(name)).expect("write png");
-    }
-}
-
 #[test]
 fn the_real_time_loop_counts_what_a_slow_gui_skips_and_records_everything() {
     use dtras::app::loop_handle::{LoopCommand, LoopHandle};

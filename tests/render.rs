@@ -1,33 +1,51 @@
-//! Snapshot tests of the wgpu renderer (`src/render`): the rig at two attitudes and the pitch
-//! fuzzy surface (3D and heat map), drawn through the egui_wgpu paint callback by egui_kittest's
-//! wgpu renderer on the machine's software renderer. Baselines: `screenshots/render/*.png`;
-//! rewrite with `UPDATE_SNAPSHOTS=1 cargo test --test render` (see docs/rendering.md).
+//! Snapshot tests of the wgpu renderer (`src/render`) and of the app: the rig at two attitudes
+//! and at the app's panel size, the pitch fuzzy surface (3D and heat map), the whole app window
+//! at t = 3 s of the default scenario and each of its panels, drawn by egui_kittest's wgpu
+//! renderer (the 3D views through our egui_wgpu paint callback) on the machine's software
+//! renderer. Baselines: `screenshots/render/*.png`, `screenshots/app/*.png`; rewrite with
+//! `UPDATE_SNAPSHOTS=1 cargo test --test render` (see docs/rendering.md). Also the HUD layout
+//! and `dtras screenshot`.
 
+use dtras::app::loop_handle::Clock;
+use dtras::app::{AppOptions, DtrasApp};
+use dtras::render::hud::{self, HudSizes};
 use dtras::render::offscreen::create_render_state;
 use dtras::render::{
     rig_view_ui, surface_view_ui, FuzzySurface, OffscreenRenderer, OperatingPoint, RigPose,
     RigViewState, SurfaceMode, SurfaceViewState,
 };
+use egui_kittest::kittest::Queryable;
 use egui_kittest::wgpu::WgpuTestRenderer;
-use egui_kittest::{Harness, SnapshotError, SnapshotOptions, SnapshotResults};
+use egui_kittest::{
+    try_image_snapshot, try_image_snapshot_options, Harness, SnapshotError, SnapshotOptions,
+    SnapshotResults,
+};
+use std::path::Path;
 
 const SIZE: (f32, f32) = (800.0, 500.0);
 
 /// A harness on our own headless render state (with the renderer's resources registered),
 /// fixed size, scale 1, dark theme.
 fn harness<'a>(app: impl FnMut(&mut egui::Ui) + 'a) -> Harness<'a> {
-    let rs = create_render_state().expect(
-        "a wgpu adapter: install mesa-vulkan-drivers (lavapipe) or libegl1 libegl-mesa0 \
-         libgl1-mesa-dri (llvmpipe GL)",
-    );
+    harness_sized(SIZE, app)
+}
+
+fn harness_sized<'a>(size: (f32, f32), app: impl FnMut(&mut egui::Ui) + 'a) -> Harness<'a> {
     let mut h = Harness::builder()
-        .with_size(egui::vec2(SIZE.0, SIZE.1))
+        .with_size(egui::vec2(size.0, size.1))
         .with_pixels_per_point(1.0)
         .with_theme(egui::Theme::Dark)
-        .renderer(WgpuTestRenderer::from_render_state(rs))
+        .renderer(WgpuTestRenderer::from_render_state(render_state()))
         .build_ui(app);
     h.run_steps(2);
     h
+}
+
+fn render_state() -> eframe::egui_wgpu::RenderState {
+    create_render_state().expect(
+        "a wgpu adapter: install mesa-vulkan-drivers (lavapipe) or libegl1 libegl-mesa0 \
+         libgl1-mesa-dri (llvmpipe GL)",
+    )
 }
 
 /// The pose of the second rig snapshot: θ = 30°, ψ = 45°, the down motor fast (blurred disc),
@@ -144,30 +162,312 @@ fn offscreen_renderer_draws_the_rig_without_a_window() {
     assert!(orange > 5, "no pitch-unit pixels: the 3D pass is missing");
 }
 
+/// The rig at the size it has in the app's right panel (the HUD must lay out without
+/// overlaps there: attitude stacked, hint on two lines).
 #[test]
-fn screenshot_command_writes_a_png_and_refuses_unwired_views() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let out = dir.path().join("rig.png");
-    let run = |view: &str, out: &std::path::Path| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
-            .args(["screenshot", "--scenario", "assets/scenarios/default.toml"])
-            .args(["--at", "0.5", "--view", view, "--size", "320x200", "--out"])
-            .arg(out)
-            .output()
-            .expect("runs dtras")
-    };
-    let ok = run("rig", &out);
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
-    let img = image::open(&out).expect("a PNG").to_rgba8();
-    assert_eq!(img.dimensions(), (320, 200));
+fn rig_at_the_app_panel_size_matches_snapshot() {
+    let (pose, mut state) = pitched_pose(30.0);
+    let mut h = harness_sized((464.0, 371.0), move |ui| {
+        rig_view_ui(ui, &pose, &mut state);
+    });
+    h.snapshot("render/rig_small");
+}
 
-    let app = run("app", &dir.path().join("app.png"));
-    assert!(!app.status.success());
-    let msg = String::from_utf8_lossy(&app.stderr);
-    assert!(msg.contains("not wired"), "{msg}");
-    assert!(!dir.path().join("app.png").exists());
+/// The texts of the rig HUD at the sizes the app's rig panel can have, and smaller: inside
+/// the view, never overlapping, and the attitude always shown.
+#[test]
+fn the_rig_hud_never_overlaps_at_any_size() {
+    // About the sizes of the real texts (pitched pose with a reference).
+    let s = HudSizes {
+        head_line: egui::vec2(372.0, 17.0),
+        head_stacked: egui::vec2(150.0, 51.0),
+        motors: egui::vec2(187.0, 62.0),
+        legend: egui::vec2(218.0, 80.0),
+        hint_line: egui::vec2(374.0, 15.0),
+        hint_two_lines: egui::vec2(190.0, 30.0),
+    };
+    let mut shown = [0usize; 4];
+    for w in (120..=1700).step_by(10) {
+        for h in (80..=1100).step_by(10) {
+            let view =
+                egui::Rect::from_min_size(egui::pos2(30.0, 40.0), egui::vec2(w as f32, h as f32));
+            let lay = hud::layout(view, &s);
+            let rects = lay.rects();
+            for (i, a) in rects.iter().enumerate() {
+                if w as f32 >= s.head_stacked.x + 2.0 * hud::PAD
+                    && h as f32 >= s.head_stacked.y + 2.0 * hud::PAD
+                {
+                    assert!(view.contains_rect(*a), "{w}×{h}: {a:?} outside {view:?}");
+                }
+                for b in &rects[i + 1..] {
+                    assert!(!a.intersects(*b), "{w}×{h}: {a:?} overlaps {b:?}");
+                }
+            }
+            shown[0] += usize::from(lay.motors.is_some());
+            shown[1] += usize::from(lay.legend.is_some());
+            shown[2] += usize::from(lay.hint.is_some());
+            shown[3] += usize::from(lay.head.1);
+        }
+    }
+    assert!(
+        shown.iter().all(|n| *n > 0),
+        "every block shows somewhere: {shown:?}"
+    );
+    // Wide: everything on the original spots (one-line attitude, table at the top right,
+    // legend bottom left, one-line hint bottom right).
+    let view = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(800.0, 500.0));
+    let lay = hud::layout(view, &s);
+    assert!(!lay.head.1);
+    assert_eq!(
+        lay.motors.map(|r| r.right_top()),
+        Some(egui::pos2(792.0, 8.0))
+    );
+    assert_eq!(
+        lay.legend.map(|r| r.left_bottom()),
+        Some(egui::pos2(8.0, 492.0))
+    );
+    assert!(
+        matches!(lay.hint, Some((r, hud::HintForm::OneLine)) if r.right_bottom() == egui::pos2(792.0, 492.0))
+    );
+    // The app's panel: the motors stay, the attitude stacks, the hint folds.
+    let lay = hud::layout(
+        egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(464.0, 371.0)),
+        &s,
+    );
+    assert!(lay.head.1 && lay.motors.is_some() && lay.legend.is_some());
+    assert!(matches!(lay.hint, Some((_, hud::HintForm::TwoLines))));
+}
+
+const APP_SIZE: [f32; 2] = [1600.0, 1000.0];
+
+/// The app on a manual clock on our render state (3D resources registered by the app, as in
+/// the window), dark theme, scale 1: two frames, the default scenario run for `t_s`, two more.
+fn app_harness(
+    t_s: f64,
+    before_run: impl FnOnce(&mut Harness<'static, DtrasApp>),
+) -> Harness<'static, DtrasApp> {
+    let mut h = Harness::builder()
+        .with_size(APP_SIZE)
+        .with_pixels_per_point(1.0)
+        .with_theme(egui::Theme::Dark)
+        .renderer(WgpuTestRenderer::from_render_state(render_state()))
+        .build_eframe(|cc| {
+            DtrasApp::new(
+                cc,
+                AppOptions {
+                    scenario: None,
+                    clock: Clock::Manual,
+                    start_paused: false,
+                    persist: false,
+                },
+            )
+            .expect("the app starts on the default scenario")
+        });
+    h.run_steps(2);
+    before_run(&mut h);
+    h.state_mut().session_mut().run_for(t_s);
+    h.run_steps(2);
+    h
+}
+
+/// The part of a 1:1 render inside `rect` (points = pixels here).
+fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
+    let x0 = rect.left().floor().max(0.0) as u32;
+    let y0 = rect.top().floor().max(0.0) as u32;
+    let x1 = (rect.right().ceil() as u32).min(image.width());
+    let y1 = (rect.bottom().ceil() as u32).min(image.height());
+    assert!(x1 > x0 && y1 > y0, "empty region {rect:?}");
+    image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
+}
+
+const TABS: [&str; 8] = [
+    "Source",
+    "Controller",
+    "Estimator",
+    "Trajectory",
+    "Disturbances",
+    "Parameters",
+    "Metrics",
+    "Fuzzy",
+];
+
+/// The whole window at t = 3 s of the default scenario (also the README's picture), the plot
+/// area and the 3D rig panel cut from it, and the side bar with each tab selected.
+#[test]
+fn the_app_and_each_panel_match_snapshots() {
+    let mut h = app_harness(3.0, |_| {});
+    let t = h.state().session().handle.shared().sim_time_s();
+    assert!((t - 3.0).abs() < 0.011, "t = {t}");
+    let mut results = SnapshotResults::new();
+    let image = h.render().expect("headless render");
+    assert_eq!(image.dimensions(), (1600, 1000));
+    results.add(try_image_snapshot(&image, "app/main_window"));
+    let regions = h.state().regions();
+    results.add(try_image_snapshot(
+        &crop(&image, regions.plots),
+        "app/panel_plots",
+    ));
+    let rig = regions.rig.expect("the 3D rig panel is shown by default");
+    results.add(try_image_snapshot(&crop(&image, rig), "app/panel_rig"));
+    for tab in TABS {
+        h.get_by_label(tab).click();
+        h.run_steps(2);
+        assert_eq!(h.state().tab(), tab);
+        let image = h.render().expect("headless render");
+        let side = h.state().regions().side;
+        let name = format!("app/panel_{}", tab.to_lowercase());
+        results.add(try_image_snapshot(&crop(&image, side), name));
+    }
+    results.unwrap();
+}
+
+/// The tolerance must catch a visible change of the app: with the pitch gain k_p raised from
+/// 4.0 to 5.5 before the run, the plot area at 3 s differs from its baseline.
+#[test]
+fn a_changed_gain_fails_the_plots_snapshot() {
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        eprintln!("skipped while UPDATE_SNAPSHOTS is set (it would accept the change)");
+        return;
+    }
+    let mut h = app_harness(3.0, |h| {
+        h.get_by_label("cfsf.pitch_down.k_p_per_s").click();
+        h.run_steps(2);
+        h.event(egui::Event::Text("5.5".to_owned()));
+        h.run_steps(1);
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+    });
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(
+        sim.scenario().file.controller.cfsf.pitch_down.k_p_per_s,
+        5.5
+    );
+    let image = h.render().expect("headless render");
+    let plots = crop(&image, h.state().regions().plots);
+    let dir = tempfile::tempdir().expect("temp dir");
+    std::fs::create_dir_all(dir.path().join("app")).expect("temp dir");
+    std::fs::copy(
+        "screenshots/app/panel_plots.png",
+        dir.path().join("app/panel_plots.png"),
+    )
+    .expect("baseline screenshots/app/panel_plots.png exists");
+    let opts = SnapshotOptions::new().output_path(dir.path());
+    match try_image_snapshot_options(&plots, "app/panel_plots", &opts) {
+        Err(SnapshotError::Diff { diff, .. }) => {
+            assert!(diff > 200, "only {diff} pixels differ for a changed gain");
+            eprintln!("k_p 4.0 → 5.5: {diff} pixels of the plots differ");
+        }
+        other => panic!("expected a pixel diff, got {other:?}"),
+    }
+}
+
+fn dtras_screenshot(args: &[&str], out: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(["screenshot", "--scenario", "assets/scenarios/default.toml"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("runs dtras")
+}
+
+fn count(img: &image::RgbaImage, f: impl Fn(&image::Rgba<u8>) -> bool) -> usize {
+    img.pixels().filter(|p| f(p)).count()
+}
+
+/// `--view rig|app|plots` write PNGs of the asked size with what each view must show; the
+/// app view is the same picture as the snapshot test's window.
+#[test]
+fn screenshot_command_writes_every_view() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let shot = |view: &str, at: &str, size: &str| {
+        let out = dir.path().join(format!("{view}.png"));
+        let r = dtras_screenshot(&["--at", at, "--view", view, "--size", size], &out);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        image::open(&out).expect("a PNG").to_rgba8()
+    };
+    let orange = |p: &image::Rgba<u8>| p[0] > 150 && p[1] > 60 && p[1] < 140 && p[2] < 60;
+    // The "true" plot lines (0x4f, 0x9d, 0xff).
+    let blue = |p: &image::Rgba<u8>| {
+        (i32::from(p[0]) - 0x4f).abs() < 24 && (i32::from(p[1]) - 0x9d).abs() < 24 && p[2] > 220
+    };
+
+    let rig = shot("rig", "0.5", "320x200");
+    assert_eq!(rig.dimensions(), (320, 200));
+    assert!(count(&rig, orange) > 5, "no pitch unit in the rig view");
+
+    let plots = shot("plots", "3", "900x600");
+    assert_eq!(plots.dimensions(), (900, 600));
+    assert!(count(&plots, blue) > 100, "no plot lines in the plots view");
+    assert!(
+        count(&plots, orange) < count(&plots, blue),
+        "a 3D view in the plots view?"
+    );
+
+    let app = shot("app", "3", "1600x1000");
+    assert_eq!(app.dimensions(), (1600, 1000));
+    assert!(count(&app, blue) > 100, "no plot lines in the app view");
+    assert!(count(&app, orange) > 5, "no 3D rig in the app view");
+    // The same window as `the_app_and_each_panel_match_snapshots` draws (same thresholds).
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_none() {
+        let base = tempfile::tempdir().expect("temp dir");
+        std::fs::create_dir_all(base.path().join("app")).expect("temp dir");
+        std::fs::copy(
+            "screenshots/app/main_window.png",
+            base.path().join("app/main_window.png"),
+        )
+        .expect("baseline screenshots/app/main_window.png exists");
+        let opts = SnapshotOptions::new().output_path(base.path());
+        try_image_snapshot_options(&app, "app/main_window", &opts)
+            .expect("`dtras screenshot --view app` draws the snapshot test's window");
+    }
+}
+
+/// Bad input is refused with a message that says what is wrong, and writes nothing.
+#[test]
+fn screenshot_command_refuses_bad_input() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("x.png");
+    for (args, expected) in [
+        (
+            &["--at", "12", "--view", "app"][..],
+            "beyond the end of scenario",
+        ),
+        (&["--at", "10.5", "--view", "rig"][..], "duration_s = 10"),
+        (
+            &["--at", "-1", "--view", "plots"][..],
+            "--at must be a time ≥ 0 s",
+        ),
+        (
+            &["--view", "rig", "--axis", "yaw"][..],
+            "--axis applies to --view fuzzy only",
+        ),
+        (
+            &["--view", "plots", "--tab", "Fuzzy"][..],
+            "--tab applies to --view app only",
+        ),
+        (
+            &["--view", "app", "--tab", "Nope"][..],
+            "no tab `Nope`; the tabs are Source, Controller",
+        ),
+        (
+            &["--view", "table"][..],
+            "invalid value 'table' for '--view",
+        ),
+        (
+            &["--view", "app", "--size", "100"][..],
+            "is not WIDTHxHEIGHT",
+        ),
+    ] {
+        let r = dtras_screenshot(args, &out);
+        let msg = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} succeeded");
+        assert!(msg.contains(expected), "{args:?}: {msg}");
+        assert!(!out.exists(), "{args:?} wrote a file");
+    }
 }

@@ -113,6 +113,30 @@ pub struct DtrasApp {
     rig: crate::render::RigViewState,
     /// Show the 3D rig beside the plots.
     show_rig: bool,
+    /// Where the last frame put each part of the window.
+    regions: AppRegions,
+}
+
+/// Where the last frame drew each part of the window (points), e.g. to crop a screenshot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AppRegions {
+    /// The side bar with the tool tabs.
+    pub side: egui::Rect,
+    /// The plot area.
+    pub plots: egui::Rect,
+    /// The 3D rig panel (None while hidden).
+    pub rig: Option<egui::Rect>,
+}
+
+impl Default for AppRegions {
+    /// Nothing drawn yet.
+    fn default() -> Self {
+        Self {
+            side: egui::Rect::NOTHING,
+            plots: egui::Rect::NOTHING,
+            rig: None,
+        }
+    }
 }
 
 impl DtrasApp {
@@ -125,6 +149,21 @@ impl DtrasApp {
         } else {
             UiState::default()
         };
+        // The 3D rig view's GPU resources, once (without wgpu the view shows a notice).
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            crate::render::register(rs);
+        }
+        Self::with_state(state, options)
+    }
+
+    /// Build the app without eframe (nothing remembered is read), to draw it with
+    /// [`Self::frame_ui`] into any egui context, e.g. [`crate::render::OffscreenRenderer`]
+    /// (whose device has the 3D view's resources registered already).
+    pub fn headless(options: AppOptions) -> anyhow::Result<Self> {
+        Self::with_state(UiState::default(), options)
+    }
+
+    fn with_state(state: UiState, options: AppOptions) -> anyhow::Result<Self> {
         let scenario = match &options.scenario {
             Some(p) => crate::scenario::Scenario::load(p)
                 .with_context(|| format!("loading scenario {}", p.display()))?,
@@ -138,10 +177,6 @@ impl DtrasApp {
         }
         let speed = state.speed.clamp(*SPEED_RANGE.start(), *SPEED_RANGE.end());
         session.send(LoopCommand::SetSpeed(speed));
-        // The 3D rig view's GPU resources, once (without wgpu the view shows a notice).
-        if let Some(rs) = cc.wgpu_render_state.as_ref() {
-            crate::render::register(rs);
-        }
         Ok(Self {
             rig: crate::render::RigViewState::default(),
             show_rig: true,
@@ -153,7 +188,29 @@ impl DtrasApp {
             speed,
             prompt: None,
             persist: options.persist,
+            regions: AppRegions::default(),
         })
+    }
+
+    /// Where the last frame drew the side bar, the plots and the 3D rig.
+    pub fn regions(&self) -> AppRegions {
+        self.regions
+    }
+
+    /// The selected side-bar tab.
+    pub fn tab(&self) -> &str {
+        &self.tab
+    }
+
+    /// Select a side-bar tab by its label; an unknown label is an error listing the tabs.
+    pub fn select_tab(&mut self, name: &str) -> anyhow::Result<()> {
+        if self.panels.iter().any(|p| p.name() == name) {
+            self.tab = name.to_string();
+            Ok(())
+        } else {
+            let names: Vec<&str> = self.panels.iter().map(|p| p.name()).collect();
+            anyhow::bail!("no tab `{name}`; the tabs are {}", names.join(", "))
+        }
     }
 
     /// The session (tests and benches drive the loop through it).
@@ -463,30 +520,51 @@ impl DtrasApp {
     }
 }
 
-impl eframe::App for DtrasApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+impl DtrasApp {
+    /// One frame of the whole window into the root `ui` (what `eframe::App::ui` does; the
+    /// seam for drawing the app without eframe, e.g. off-screen).
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         self.session.poll();
         let ctx = ui.ctx().clone();
         self.keys(&ctx);
         egui::Panel::top("dtras_menu").show(ui, |ui| self.menu_ui(ui));
         egui::Panel::bottom("dtras_status").show(ui, |ui| self.status_ui(ui));
-        egui::Panel::left("dtras_tools")
+        self.regions.side = egui::Panel::left("dtras_tools")
             .resizable(true)
             .default_size(400.0)
             .size_range(280.0..=800.0)
-            .show(ui, |ui| self.side_ui(ui));
-        if self.show_rig {
+            .show(ui, |ui| self.side_ui(ui))
+            .response
+            .rect;
+        self.regions.rig = self.show_rig.then(|| {
             egui::Panel::right("dtras_rig")
                 .resizable(true)
                 .default_size(480.0)
                 .size_range(240.0..=1000.0)
-                .show(ui, |ui| self.rig_ui(ui));
-        }
-        egui::CentralPanel::default().show(ui, |ui| self.plots.ui(ui, &self.session));
+                .show(ui, |ui| self.rig_ui(ui))
+                .response
+                .rect
+        });
+        self.regions.plots = egui::CentralPanel::default()
+            .show(ui, |ui| self.plots.ui(ui, &self.session))
+            .response
+            .rect;
         self.windows_ui(&ctx);
         if !self.paused {
             ctx.request_repaint();
         }
+    }
+
+    /// One frame of the plot area alone, filling `ui` (takes the loop's new records first).
+    pub fn plots_ui(&mut self, ui: &mut egui::Ui) {
+        self.session.poll();
+        self.plots.ui(ui, &self.session);
+    }
+}
+
+impl eframe::App for DtrasApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

@@ -18,6 +18,7 @@
 
 pub mod camera;
 mod gpu;
+pub mod hud;
 pub mod mesh;
 pub mod offscreen;
 pub mod pose;

@@ -70,10 +70,19 @@ pub struct OffscreenRenderer {
 
 impl OffscreenRenderer {
     /// A renderer on a headless device (see [`create_render_state`]).
+    ///
+    /// The context draws the same picture for the same input every time: no animations, no
+    /// blinking text cursor, no smooth scrolling (as egui_kittest sets it up).
     pub fn new() -> Result<Self, RenderError> {
+        let ctx = egui::Context::default();
+        ctx.all_styles_mut(|style| {
+            style.visuals.text_cursor.blink = false;
+            style.scroll_animation = egui::style::ScrollAnimation::none();
+            style.animation_time = 0.0;
+        });
         Ok(Self {
             render_state: create_render_state()?,
-            ctx: egui::Context::default(),
+            ctx,
         })
     }
 
@@ -104,6 +113,23 @@ impl OffscreenRenderer {
         passes: usize,
         mut ui_fn: impl FnMut(&mut egui::Ui),
     ) -> Result<image::RgbaImage, RenderError> {
+        self.render_root(width, height, pixels_per_point, passes, |ui| {
+            egui::CentralPanel::default()
+                .frame(egui::Frame::NONE.fill(ui.visuals().panel_fill))
+                .show(ui, |ui| ui_fn(ui));
+        })
+    }
+
+    /// [`Self::render`] without the central panel: `ui_fn` gets the frame's root `Ui`, as
+    /// `eframe::App::ui` does (for a whole app with its own top, side and central panels).
+    pub fn render_root(
+        &mut self,
+        width: u32,
+        height: u32,
+        pixels_per_point: f32,
+        passes: usize,
+        mut ui_fn: impl FnMut(&mut egui::Ui),
+    ) -> Result<image::RgbaImage, RenderError> {
         let rs = &self.render_state;
         let max = rs.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
@@ -127,11 +153,7 @@ impl OffscreenRenderer {
             if let Some(v) = raw.viewports.get_mut(&egui::ViewportId::ROOT) {
                 v.native_pixels_per_point = Some(ppp);
             }
-            let mut out = self.ctx.run_ui(raw, |ui| {
-                egui::CentralPanel::default()
-                    .frame(egui::Frame::NONE.fill(ui.visuals().panel_fill))
-                    .show(ui, |ui| ui_fn(ui));
-            });
+            let mut out = self.ctx.run_ui(raw, |ui| ui_fn(ui));
             // Every texture delta must reach the renderer, or epaint panics later.
             let mut renderer = rs.renderer.write();
             for (id, deltas) in out.textures_delta.set.drain() {

@@ -98,6 +98,41 @@ pub fn rig_view_ui(ui: &mut egui::Ui, pose: &RigPose, state: &mut RigViewState) 
     response
 }
 
+/// Distance between two rows of the motor table and of the legend [points].
+const ROW_H: f32 = 16.0;
+
+const LEGEND: [(egui::Color32, &str); 5] = [
+    (
+        egui::Color32::from_rgb(51, 217, 77),
+        "thrust: +θ / +ψ motor (down, left)",
+    ),
+    (
+        egui::Color32::from_rgb(242, 64, 115),
+        "thrust: −θ / −ψ motor (up, right)",
+    ),
+    (
+        egui::Color32::from_rgb(89, 217, 255),
+        "ghost: reference attitude",
+    ),
+    (
+        egui::Color32::from_rgb(255, 128, 20),
+        "arc: pitch stops ±85°",
+    ),
+    (
+        egui::Color32::from_rgb(255, 255, 90),
+        "trail: main-beam tip",
+    ),
+];
+
+const HINT: &str = "drag: orbit · right-drag: pan · scroll: zoom · double-click: reset";
+const HINT_TWO_LINES: [&str; 2] = [
+    "drag: orbit · right-drag: pan",
+    "scroll: zoom · double-click: reset",
+];
+
+/// The attitude, motor table, legend and mouse hint, laid out by [`super::hud::layout`] so
+/// that nothing overlaps however small the view is; part labels that would run into a block
+/// are left out.
 fn overlay(
     painter: &egui::Painter,
     rect: egui::Rect,
@@ -105,6 +140,8 @@ fn overlay(
     st: &RigViewState,
     dark: bool,
 ) {
+    use super::hud::{self, HintForm, HudSizes};
+    use std::sync::Arc;
     let text = if dark {
         egui::Color32::from_gray(230)
     } else {
@@ -117,96 +154,141 @@ fn overlay(
     };
     let font = egui::FontId::proportional(14.0);
     let small = egui::FontId::proportional(12.0);
-    let pad = 8.0;
-    let mut head = format!(
+    let mono = egui::FontId::monospace(12.0);
+    let galley = |s: String, f: &egui::FontId, c| painter.layout_no_wrap(s, f.clone(), c);
+    let block = |rows: &[Arc<egui::Galley>], pitch: Option<f32>| {
+        let w = rows.iter().map(|g| g.size().x).fold(0.0, f32::max);
+        let h = match pitch {
+            Some(p) => p * rows.len() as f32,
+            None => rows.iter().map(|g| g.size().y).sum(),
+        };
+        egui::vec2(w, h)
+    };
+
+    // Attitude: one line, or one part per line.
+    let mut parts = vec![format!(
         "θ {:+.1}°   ψ {:+.1}°",
         pose.theta_rad.to_degrees() + 0.0,
         pose.psi_rad.to_degrees() + 0.0
-    );
+    )];
     if let Some((tr, pr)) = pose.reference_rad {
-        head.push_str(&format!(
-            "   ref θ {:+.1}°  ψ {:+.1}°",
+        parts.push(format!(
+            "ref θ {:+.1}°  ψ {:+.1}°",
             tr.to_degrees() + 0.0,
             pr.to_degrees() + 0.0
         ));
     }
-    head.push_str(&format!("   t {:.2} s", pose.t_s));
-    painter.text(
-        rect.left_top() + egui::vec2(pad, pad),
-        egui::Align2::LEFT_TOP,
-        head,
-        font,
-        text,
-    );
-    let motors = [
+    parts.push(format!("t {:.2} s", pose.t_s));
+    let head_line = galley(parts.join("   "), &font, text);
+    let head_rows: Vec<_> = parts
+        .iter()
+        .map(|p| galley(p.clone(), &font, text))
+        .collect();
+
+    let motor_rows: Vec<_> = [
         ("down", pose.motor_rpm.down, pose.thrust_n.down),
         ("up", pose.motor_rpm.up, pose.thrust_n.up),
         ("left", pose.motor_rpm.left, pose.thrust_n.left),
         ("right", pose.motor_rpm.right, pose.thrust_n.right),
-    ];
-    for (k, (name, rpm, t)) in motors.iter().enumerate() {
-        painter.text(
-            rect.right_top() + egui::vec2(-pad, pad + 16.0 * k as f32),
-            egui::Align2::RIGHT_TOP,
+    ]
+    .iter()
+    .map(|(name, rpm, t)| {
+        galley(
             format!("{name:>5}  {rpm:>6.0} rpm  {t:>5.2} N"),
-            egui::FontId::monospace(12.0),
+            &mono,
             text,
-        );
+        )
+    })
+    .collect();
+    let legend_rows: Vec<_> = LEGEND
+        .iter()
+        .map(|(_, label)| galley((*label).to_owned(), &small, weak))
+        .collect();
+    let hint_line = galley(HINT.to_owned(), &small, weak);
+    let hint_rows: Vec<_> = HINT_TWO_LINES
+        .iter()
+        .map(|l| galley((*l).to_owned(), &small, weak))
+        .collect();
+
+    let legend_size = block(&legend_rows, Some(ROW_H)) + egui::vec2(20.0, 0.0);
+    let motors_size = {
+        let b = block(&motor_rows, Some(ROW_H));
+        // The last row needs only its own height.
+        let last = motor_rows.last().map_or(0.0, |g| g.size().y);
+        egui::vec2(b.x, b.y - ROW_H + last)
+    };
+    let sizes = HudSizes {
+        head_line: head_line.size(),
+        head_stacked: block(&head_rows, None),
+        motors: motors_size,
+        legend: legend_size,
+        hint_line: hint_line.size(),
+        hint_two_lines: block(&hint_rows, None),
+    };
+    let lay = hud::layout(rect, &sizes);
+
+    // Attitude.
+    let (head_rect, stacked) = lay.head;
+    if stacked {
+        let mut y = head_rect.top();
+        for g in head_rows {
+            let h = g.size().y;
+            painter.galley(egui::pos2(head_rect.left(), y), g, text);
+            y += h;
+        }
+    } else {
+        painter.galley(head_rect.left_top(), head_line, text);
+    }
+    // Motor table, right-aligned.
+    if let Some(m) = lay.motors {
+        for (k, g) in motor_rows.into_iter().enumerate() {
+            let p = egui::pos2(m.right() - g.size().x, m.top() + ROW_H * k as f32);
+            painter.galley(p, g, text);
+        }
     }
     // Legend.
-    let legend = [
-        (
-            egui::Color32::from_rgb(51, 217, 77),
-            "thrust: +θ / +ψ motor (down, left)",
-        ),
-        (
-            egui::Color32::from_rgb(242, 64, 115),
-            "thrust: −θ / −ψ motor (up, right)",
-        ),
-        (
-            egui::Color32::from_rgb(89, 217, 255),
-            "ghost: reference attitude",
-        ),
-        (
-            egui::Color32::from_rgb(255, 128, 20),
-            "arc: pitch stops ±85°",
-        ),
-        (
-            egui::Color32::from_rgb(255, 255, 90),
-            "trail: main-beam tip",
-        ),
-    ];
-    for (k, (c, label)) in legend.iter().enumerate() {
-        let y = rect.bottom() - pad - 16.0 * (legend.len() - k) as f32;
-        let p = egui::pos2(rect.left() + pad, y);
-        painter.rect_filled(
-            egui::Rect::from_min_size(p + egui::vec2(0.0, 3.0), egui::vec2(14.0, 8.0)),
-            2.0,
-            *c,
-        );
-        painter.text(
-            p + egui::vec2(20.0, 0.0),
-            egui::Align2::LEFT_TOP,
-            *label,
-            small.clone(),
-            weak,
-        );
+    if let Some(l) = lay.legend {
+        for (k, ((c, _), g)) in LEGEND.iter().zip(legend_rows).enumerate() {
+            let p = egui::pos2(l.left(), l.top() + ROW_H * k as f32);
+            painter.rect_filled(
+                egui::Rect::from_min_size(p + egui::vec2(0.0, 3.0), egui::vec2(14.0, 8.0)),
+                2.0,
+                *c,
+            );
+            painter.galley(p + egui::vec2(20.0, 0.0), g, weak);
+        }
     }
-    painter.text(
-        rect.right_bottom() - egui::vec2(pad, pad),
-        egui::Align2::RIGHT_BOTTOM,
-        "drag: orbit · right-drag: pan · scroll: zoom · double-click: reset",
-        small.clone(),
-        weak,
-    );
-    // Part labels next to the two motor units.
+    // Mouse hint, right-aligned.
+    match lay.hint {
+        Some((r, HintForm::OneLine)) => {
+            painter.galley(
+                r.right_top() - egui::vec2(hint_line.size().x, 0.0),
+                hint_line,
+                weak,
+            );
+        }
+        Some((r, HintForm::TwoLines)) => {
+            let mut y = r.top();
+            for g in hint_rows {
+                let h = g.size().y;
+                painter.galley(egui::pos2(r.right() - g.size().x, y), g, weak);
+                y += h;
+            }
+        }
+        None => {}
+    }
+
+    // Part labels next to the two motor units, unless they would run into a text block.
+    let blocks = lay.rects();
     let g = &st.geometry;
     let tip = g.main_tip(pose.theta_rad, pose.psi_rad);
     let tail = g.tail_tip(pose.theta_rad, pose.psi_rad);
     for (p, label) in [(tip, "pitch unit"), (tail, "yaw unit")] {
         if let Some(s) = st.camera.project([p[0], p[1], p[2] + 0.075], rect) {
-            if rect.contains(s) {
-                painter.text(s, egui::Align2::CENTER_BOTTOM, label, small.clone(), text);
+            let g = galley(label.to_owned(), &small, text);
+            let r = egui::Align2::CENTER_BOTTOM.anchor_size(s, g.size());
+            if rect.contains_rect(r) && !blocks.iter().any(|b| b.intersects(r)) {
+                painter.galley(r.min, g, text);
             }
         }
     }
