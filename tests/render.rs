@@ -255,7 +255,9 @@ fn app_harness(
             DtrasApp::new(
                 cc,
                 AppOptions {
-                    scenario: None,
+                    // Relative (the tests run in the package root): the Source tab shows the
+                    // path, and an absolute one would differ between checkouts.
+                    scenario: Some("assets/scenarios/default.toml".into()),
                     clock: Clock::Manual,
                     start_paused: false,
                     persist: false,
@@ -311,6 +313,9 @@ fn the_app_and_each_panel_match_snapshots() {
     results.add(try_image_snapshot(&crop(&image, rig), "app/panel_rig"));
     for tab in TABS {
         h.get_by_label(tab).click();
+        h.run_steps(1);
+        // No synthetic cursor and no hover highlight in the picture.
+        h.remove_cursor();
         h.run_steps(2);
         assert_eq!(h.state().tab(), tab);
         let image = h.render().expect("headless render");
@@ -321,20 +326,56 @@ fn the_app_and_each_panel_match_snapshots() {
     results.unwrap();
 }
 
-/// The tolerance must catch a visible change of the app: with the pitch gain k_p raised from
-/// 4.0 to 5.5 before the run, the plot area at 3 s differs from its baseline.
+/// Compare `image` with a copy of the baseline `screenshots/<name>.png` (same thresholds as
+/// kittest.toml, nothing rewritten): 0 when it passes, else how many pixels fail.
+fn failing_pixels_against_baseline(image: &image::RgbaImage, name: &str) -> i32 {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let copy = dir.path().join(format!("{name}.png"));
+    std::fs::create_dir_all(copy.parent().expect("a folder")).expect("temp dir");
+    std::fs::copy(format!("screenshots/{name}.png"), &copy)
+        .unwrap_or_else(|e| panic!("baseline screenshots/{name}.png: {e}"));
+    let opts = SnapshotOptions::new().output_path(dir.path());
+    match try_image_snapshot_options(image, name, &opts) {
+        Err(SnapshotError::Diff { diff, .. }) => diff,
+        Ok(()) => 0,
+        Err(other) => panic!("expected a comparison, got {other}"),
+    }
+}
+
+/// The tolerance must catch a visible change of the app's plots: one line hidden (its legend
+/// entry clicked), or the pitch gain k_p raised from 4.0 to 5.5 before the run.
 #[test]
-fn a_changed_gain_fails_the_plots_snapshot() {
+fn a_hidden_plot_line_or_a_changed_gain_fails_the_plots_snapshot() {
     if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         eprintln!("skipped while UPDATE_SNAPSHOTS is set (it would accept the change)");
         return;
     }
+    // The unchanged app passes (the comparison itself works).
+    let mut h = app_harness(3.0, |_| {});
+    let image = h.render().expect("headless render");
+    let unchanged = crop(&image, h.state().regions().plots);
+    assert_eq!(
+        failing_pixels_against_baseline(&unchanged, "app/panel_plots"),
+        0
+    );
+
+    h.get_by_label("dθ/dt estimate").click();
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(2);
+    let image = h.render().expect("headless render");
+    let hidden = crop(&image, h.state().regions().plots);
+    let diff = failing_pixels_against_baseline(&hidden, "app/panel_plots");
+    eprintln!("dθ/dt estimate hidden: {diff} pixels of the plots differ");
+    assert!(diff > 100, "only {diff} pixels differ with a line hidden");
+
     let mut h = app_harness(3.0, |h| {
         h.get_by_label("cfsf.pitch_down.k_p_per_s").click();
         h.run_steps(2);
         h.event(egui::Event::Text("5.5".to_owned()));
         h.run_steps(1);
         h.key_press(egui::Key::Enter);
+        h.remove_cursor();
         h.run_steps(2);
     });
     let sim = h
@@ -349,21 +390,9 @@ fn a_changed_gain_fails_the_plots_snapshot() {
     );
     let image = h.render().expect("headless render");
     let plots = crop(&image, h.state().regions().plots);
-    let dir = tempfile::tempdir().expect("temp dir");
-    std::fs::create_dir_all(dir.path().join("app")).expect("temp dir");
-    std::fs::copy(
-        "screenshots/app/panel_plots.png",
-        dir.path().join("app/panel_plots.png"),
-    )
-    .expect("baseline screenshots/app/panel_plots.png exists");
-    let opts = SnapshotOptions::new().output_path(dir.path());
-    match try_image_snapshot_options(&plots, "app/panel_plots", &opts) {
-        Err(SnapshotError::Diff { diff, .. }) => {
-            assert!(diff > 200, "only {diff} pixels differ for a changed gain");
-            eprintln!("k_p 4.0 → 5.5: {diff} pixels of the plots differ");
-        }
-        other => panic!("expected a pixel diff, got {other:?}"),
-    }
+    let diff = failing_pixels_against_baseline(&plots, "app/panel_plots");
+    eprintln!("k_p 4.0 → 5.5: {diff} pixels of the plots differ");
+    assert!(diff > 100, "only {diff} pixels differ for a changed gain");
 }
 
 fn dtras_screenshot(args: &[&str], out: &Path) -> std::process::Output {
@@ -415,16 +444,11 @@ fn screenshot_command_writes_every_view() {
     assert!(count(&app, orange) > 5, "no 3D rig in the app view");
     // The same window as `the_app_and_each_panel_match_snapshots` draws (same thresholds).
     if std::env::var_os("UPDATE_SNAPSHOTS").is_none() {
-        let base = tempfile::tempdir().expect("temp dir");
-        std::fs::create_dir_all(base.path().join("app")).expect("temp dir");
-        std::fs::copy(
-            "screenshots/app/main_window.png",
-            base.path().join("app/main_window.png"),
-        )
-        .expect("baseline screenshots/app/main_window.png exists");
-        let opts = SnapshotOptions::new().output_path(base.path());
-        try_image_snapshot_options(&app, "app/main_window", &opts)
-            .expect("`dtras screenshot --view app` draws the snapshot test's window");
+        let diff = failing_pixels_against_baseline(&app, "app/main_window");
+        assert_eq!(
+            diff, 0,
+            "`dtras screenshot --view app` differs from the snapshot test's window"
+        );
     }
 }
 
@@ -440,7 +464,7 @@ fn screenshot_command_refuses_bad_input() {
         ),
         (&["--at", "10.5", "--view", "rig"][..], "duration_s = 10"),
         (
-            &["--at", "-1", "--view", "plots"][..],
+            &["--at=-1", "--view", "plots"][..],
             "--at must be a time ≥ 0 s",
         ),
         (

@@ -519,12 +519,18 @@ fn surface_3d(
             text,
         );
     }
-    put(
-        [zc[0], zc[1], BOX_HEIGHT + 0.07],
-        "DC [%]".into(),
-        &label_font,
-        text,
-    );
+    // The axis title above the top of the axis and its "100", whatever the scale.
+    let top = [zc[0], zc[1], BOX_HEIGHT];
+    let tick = [zc[0] + xf * 0.06 * 1.9, zc[1] - yf * 0.06 * 1.9, BOX_HEIGHT];
+    if let (Some(a), Some(b)) = (proj(top), proj(tick)) {
+        painter.text(
+            egui::pos2(a.x, a.y.min(b.y) - 9.0),
+            egui::Align2::CENTER_BOTTOM,
+            "DC [%]",
+            label_font.clone(),
+            text,
+        );
+    }
     painter.text(
         rect.center_top() + egui::vec2(0.0, 6.0),
         egui::Align2::CENTER_TOP,
@@ -538,13 +544,18 @@ fn surface_3d(
             egui::Align2::LEFT_BOTTOM,
             format!(
                 "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
-                o.e_deg + 0.0,
-                o.edot_deg_s + 0.0
+                tenths(o.e_deg),
+                tenths(o.edot_deg_s)
             ),
             small.clone(),
             text,
         );
     }
+}
+
+/// `v` rounded to tenths, never −0 (so a read-out shows "+0.0", not "-0.0").
+fn tenths(v: f64) -> f64 {
+    (v * 10.0).round() / 10.0 + 0.0
 }
 
 fn heat_map(
@@ -688,8 +699,8 @@ fn heat_map(
                 egui::Align2::LEFT_BOTTOM,
                 format!(
                     "operating point: e {:+.1}°, ė {:+.1}°/s, DC {dc:.1} %",
-                    o.e_deg + 0.0,
-                    o.edot_deg_s + 0.0
+                    tenths(o.e_deg),
+                    tenths(o.edot_deg_s)
                 ),
                 small.clone(),
                 text,

@@ -27,7 +27,15 @@ pub struct ParametersPanel {
 
 impl Default for ParametersPanel {
     fn default() -> Self {
-        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/data");
+        // The thesis tables of the source tree, relative to the working directory when they
+        // are under it (shorter to read, and the same in every checkout).
+        let mut data = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/data");
+        if let Some(rel) = std::env::current_dir()
+            .ok()
+            .and_then(|cwd| data.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        {
+            data = rel;
+        }
         Self {
             draft: None,
             base: None,
