@@ -10,7 +10,13 @@
 //! - `app_frame_kittest_cpu`: the live frame under egui_kittest (AccessKit tree built and
 //!   consumed every frame, as the tests run it).
 //!
-//! Run: `cargo bench --bench app_frame`.
+//! - `app_frame_offscreen_1600x1000`: wall time of one whole frame of the app drawn off-screen
+//!   on the adapter `OffscreenRenderer` picks (here the software renderer): egui pass,
+//!   tessellation, the 3D rig's pass into its MSAA targets, the plots, egui paint and the read-back
+//!   of the image (issue 6 target: ≤ 250 ms). 1/60 s of new data before each frame (not timed).
+//!   Also prints the median of the single frames.
+//!
+//! Run: `cargo bench --bench app_frame` (one: `cargo bench --bench app_frame -- offscreen`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::app::loop_handle::Clock;
@@ -139,6 +145,58 @@ fn benches(c: &mut Criterion) {
     });
 }
 
+fn offscreen(c: &mut Criterion) {
+    let mut renderer = match dtras::render::OffscreenRenderer::new() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("app_frame_offscreen skipped: {e}");
+            return;
+        }
+    };
+    println!("adapter: {}", renderer.adapter_summary());
+    let mut app = DtrasApp::headless(options()).expect("app starts");
+    let (w, h) = (SIZE[0] as u32, SIZE[1] as u32);
+    let mut frame = |app: &mut DtrasApp, r: &mut dtras::render::OffscreenRenderer| {
+        let img = r
+            .render_root(w, h, 1.0, 1, |ui| app.frame_ui(ui))
+            .expect("off-screen frame");
+        std::hint::black_box(img);
+    };
+    frame(&mut app, &mut renderer);
+    app.session_mut().run_for(60.5);
+    app.plots_mut().settings.window_s = 60.0;
+    for _ in 0..3 {
+        frame(&mut app, &mut renderer);
+    }
+    let n = app.session().history.records().len();
+    assert!(n >= 12_000, "60 s at 200 Hz in the history, got {n}");
+    let mut frames = Vec::new();
+    c.bench_function("app_frame_offscreen_1600x1000", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                app.session_mut().run_for(1.0 / 60.0);
+                let t0 = std::time::Instant::now();
+                frame(&mut app, &mut renderer);
+                let dt = t0.elapsed();
+                frames.push(dt);
+                total += dt;
+            }
+            total
+        })
+    });
+    frames.sort();
+    if let Some(m) = frames.get(frames.len() / 2) {
+        println!(
+            "app_frame_offscreen_1600x1000: median of {} single frames {:.1} ms (min {:.1}, max {:.1})",
+            frames.len(),
+            m.as_secs_f64() * 1e3,
+            frames[0].as_secs_f64() * 1e3,
+            frames[frames.len() - 1].as_secs_f64() * 1e3,
+        );
+    }
+}
+
 criterion_group! {
     name = app;
     config = Criterion::default()
@@ -146,4 +204,13 @@ criterion_group! {
         .measurement_time(Duration::from_secs(6));
     targets = benches
 }
-criterion_main!(app);
+criterion_group! {
+    name = app_offscreen;
+    // ~0.1–0.3 s a frame on a software renderer: few, equal-sized samples.
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(6));
+    targets = offscreen
+}
+criterion_main!(app, app_offscreen);
