@@ -156,7 +156,7 @@ fn offscreen(c: &mut Criterion) {
     println!("adapter: {}", renderer.adapter_summary());
     let mut app = DtrasApp::headless(options()).expect("app starts");
     let (w, h) = (SIZE[0] as u32, SIZE[1] as u32);
-    let mut frame = |app: &mut DtrasApp, r: &mut dtras::render::OffscreenRenderer| {
+    let frame = |app: &mut DtrasApp, r: &mut dtras::render::OffscreenRenderer| {
         let img = r
             .render_root(w, h, 1.0, 1, |ui| app.frame_ui(ui))
             .expect("off-screen frame");
