@@ -14,7 +14,8 @@
 //!   on the adapter `OffscreenRenderer` picks (here the software renderer): egui pass,
 //!   tessellation, the 3D rig's pass into its MSAA targets, the plots, egui paint and the read-back
 //!   of the image (issue 6 target: ≤ 250 ms). 1/60 s of new data before each frame (not timed).
-//!   Also prints the median of the single frames.
+//!   Also prints the median of the single frames, wall time and the CPU time of the whole
+//!   process (our thread plus the software renderer's threads; far less sensitive to other load).
 //!
 //! Run: `cargo bench --bench app_frame` (one: `cargo bench --bench app_frame -- offscreen`).
 
@@ -44,6 +45,18 @@ fn thread_cpu() -> Duration {
     // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// CPU time the whole process has used (every thread: ours and the software renderer's).
+fn process_cpu() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
@@ -171,29 +184,34 @@ fn offscreen(c: &mut Criterion) {
     let n = app.session().history.records().len();
     assert!(n >= 12_000, "60 s at 200 Hz in the history, got {n}");
     let mut frames = Vec::new();
+    let mut cpu = Vec::new();
     c.bench_function("app_frame_offscreen_1600x1000", |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 app.session_mut().run_for(1.0 / 60.0);
-                let t0 = std::time::Instant::now();
+                let (t0, c0) = (std::time::Instant::now(), process_cpu());
                 frame(&mut app, &mut renderer);
                 let dt = t0.elapsed();
+                cpu.push(process_cpu() - c0);
                 frames.push(dt);
                 total += dt;
             }
             total
         })
     });
-    frames.sort();
-    if let Some(m) = frames.get(frames.len() / 2) {
-        println!(
-            "app_frame_offscreen_1600x1000: median of {} single frames {:.1} ms (min {:.1}, max {:.1})",
-            frames.len(),
-            m.as_secs_f64() * 1e3,
-            frames[0].as_secs_f64() * 1e3,
-            frames[frames.len() - 1].as_secs_f64() * 1e3,
-        );
+    // The wall time depends on what else runs on the machine; the CPU time much less.
+    for (what, mut v) in [("wall", frames), ("process CPU", cpu)] {
+        v.sort();
+        if let Some(m) = v.get(v.len() / 2) {
+            println!(
+                "app_frame_offscreen_1600x1000 {what}: median of {} frames {:.1} ms (min {:.1}, max {:.1})",
+                v.len(),
+                m.as_secs_f64() * 1e3,
+                v[0].as_secs_f64() * 1e3,
+                v[v.len() - 1].as_secs_f64() * 1e3,
+            );
+        }
     }
 }
 
