@@ -414,12 +414,15 @@ fn count(img: &image::RgbaImage, f: impl Fn(&image::Rgba<u8>) -> bool) -> usize 
 #[test]
 fn screenshot_command_writes_every_view() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let shot = |view: &str, at: &str, size: &str| {
-        let out = dir.path().join(format!("{view}.png"));
-        let r = dtras_screenshot(&["--at", at, "--view", view, "--size", size], &out);
+    let shot_with = |view: &str, at: &str, size: &str, extra: &[&str]| {
+        let out = dir.path().join(format!("{view}{}.png", extra.join("_")));
+        let mut args = vec!["--at", at, "--view", view, "--size", size];
+        args.extend_from_slice(extra);
+        let r = dtras_screenshot(&args, &out);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         image::open(&out).expect("a PNG").to_rgba8()
     };
+    let shot = |view: &str, at: &str, size: &str| shot_with(view, at, size, &[]);
     let orange = |p: &image::Rgba<u8>| p[0] > 150 && p[1] > 60 && p[1] < 140 && p[2] < 60;
     // The "true" plot lines (0x4f, 0x9d, 0xff).
     let blue = |p: &image::Rgba<u8>| {
@@ -442,6 +445,17 @@ fn screenshot_command_writes_every_view() {
     assert_eq!(app.dimensions(), (1600, 1000));
     assert!(count(&app, blue) > 100, "no plot lines in the app view");
     assert!(count(&app, orange) > 5, "no 3D rig in the app view");
+    // Another tab: the side bar changes (the Fuzzy tab's rule table and surfaces), the rest not.
+    let fuzzy = shot_with("app", "3", "1600x1000", &["--tab", "Fuzzy"]);
+    let changed = app
+        .pixels()
+        .zip(fuzzy.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > 50_000,
+        "--tab Fuzzy changed only {changed} pixels"
+    );
     // The same window as `the_app_and_each_panel_match_snapshots` draws (same thresholds).
     if std::env::var_os("UPDATE_SNAPSHOTS").is_none() {
         let diff = failing_pixels_against_baseline(&app, "app/main_window");
