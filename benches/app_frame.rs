@@ -10,7 +10,14 @@
 //! - `app_frame_kittest_cpu`: the live frame under egui_kittest (AccessKit tree built and
 //!   consumed every frame, as the tests run it).
 //!
-//! Run: `cargo bench --bench app_frame`.
+//! - `app_frame_offscreen_1600x1000`: wall time of one whole frame of the app drawn off-screen
+//!   on the adapter `OffscreenRenderer` picks (here the software renderer): egui pass,
+//!   tessellation, the 3D rig's pass into its MSAA targets, the plots, egui paint and the read-back
+//!   of the image (issue 6 target: ≤ 250 ms). 1/60 s of new data before each frame (not timed).
+//!   Also prints the median of the single frames, wall time and the CPU time of the whole
+//!   process (our thread plus the software renderer's threads; far less sensitive to other load).
+//!
+//! Run: `cargo bench --bench app_frame` (one: `cargo bench --bench app_frame -- offscreen`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::app::loop_handle::Clock;
@@ -38,6 +45,18 @@ fn thread_cpu() -> Duration {
     // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// CPU time the whole process has used (every thread: ours and the software renderer's).
+fn process_cpu() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
@@ -139,6 +158,63 @@ fn benches(c: &mut Criterion) {
     });
 }
 
+fn offscreen(c: &mut Criterion) {
+    let mut renderer = match dtras::render::OffscreenRenderer::new() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("app_frame_offscreen skipped: {e}");
+            return;
+        }
+    };
+    println!("adapter: {}", renderer.adapter_summary());
+    let mut app = DtrasApp::headless(options()).expect("app starts");
+    let (w, h) = (SIZE[0] as u32, SIZE[1] as u32);
+    let frame = |app: &mut DtrasApp, r: &mut dtras::render::OffscreenRenderer| {
+        let img = r
+            .render_root(w, h, 1.0, 1, |ui| app.frame_ui(ui))
+            .expect("off-screen frame");
+        std::hint::black_box(img);
+    };
+    frame(&mut app, &mut renderer);
+    app.session_mut().run_for(60.5);
+    app.plots_mut().settings.window_s = 60.0;
+    for _ in 0..3 {
+        frame(&mut app, &mut renderer);
+    }
+    let n = app.session().history.records().len();
+    assert!(n >= 12_000, "60 s at 200 Hz in the history, got {n}");
+    let mut frames = Vec::new();
+    let mut cpu = Vec::new();
+    c.bench_function("app_frame_offscreen_1600x1000", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                app.session_mut().run_for(1.0 / 60.0);
+                let (t0, c0) = (std::time::Instant::now(), process_cpu());
+                frame(&mut app, &mut renderer);
+                let dt = t0.elapsed();
+                cpu.push(process_cpu() - c0);
+                frames.push(dt);
+                total += dt;
+            }
+            total
+        })
+    });
+    // The wall time depends on what else runs on the machine; the CPU time much less.
+    for (what, mut v) in [("wall", frames), ("process CPU", cpu)] {
+        v.sort();
+        if let Some(m) = v.get(v.len() / 2) {
+            println!(
+                "app_frame_offscreen_1600x1000 {what}: median of {} frames {:.1} ms (min {:.1}, max {:.1})",
+                v.len(),
+                m.as_secs_f64() * 1e3,
+                v[0].as_secs_f64() * 1e3,
+                v[v.len() - 1].as_secs_f64() * 1e3,
+            );
+        }
+    }
+}
+
 criterion_group! {
     name = app;
     config = Criterion::default()
@@ -146,4 +222,13 @@ criterion_group! {
         .measurement_time(Duration::from_secs(6));
     targets = benches
 }
-criterion_main!(app);
+criterion_group! {
+    name = app_offscreen;
+    // ~0.1–0.3 s a frame on a software renderer: few, equal-sized samples.
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(6));
+    targets = offscreen
+}
+criterion_main!(app, app_offscreen);
