@@ -266,6 +266,10 @@ fn app_harness(
             .expect("the app starts on the default scenario")
         });
     h.run_steps(2);
+    // The default recording folder is named after the wall-clock time: fix it for the picture.
+    h.state_mut()
+        .session_mut()
+        .set_record_dir("recordings/run-20261212-120000".into());
     before_run(&mut h);
     h.state_mut().session_mut().run_for(t_s);
     h.run_steps(2);
@@ -282,7 +286,7 @@ fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
     image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
 }
 
-const TABS: [&str; 8] = [
+const TABS: [&str; 9] = [
     "Source",
     "Controller",
     "Estimator",
@@ -291,6 +295,7 @@ const TABS: [&str; 8] = [
     "Parameters",
     "Metrics",
     "Fuzzy",
+    "Recording",
 ];
 
 /// The whole window at t = 3 s of the default scenario (also the README's picture), the plot
