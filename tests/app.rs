@@ -456,7 +456,8 @@ fn unplugging_the_emulated_rig_shows_the_fault_and_the_app_keeps_running() {
     assert!(h.state().session().hardware.is_none());
     h.get_by_label("Simulation").click();
     h.run_steps(2);
-    h.state_mut().set_paused(false);
+    // The GUI said "running" all along: the simulation runs again without pressing Run.
+    assert!(!h.state().paused());
     advance(&mut h, 0.1);
     let t0 = sim_time(&h);
     advance(&mut h, 0.5);

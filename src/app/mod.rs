@@ -528,6 +528,8 @@ impl DtrasApp {
     /// One frame of the whole window into the root `ui` (what `eframe::App::ui` does; the
     /// seam for drawing the app without eframe, e.g. off-screen).
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        #[cfg(feature = "hardware")]
+        let had_hardware = self.session.hardware.is_some();
         self.session.poll();
         let ctx = ui.ctx().clone();
         self.keys(&ctx);
@@ -540,6 +542,12 @@ impl DtrasApp {
             .show(ui, |ui| self.side_ui(ui))
             .response
             .rect;
+        // Connecting the rig pauses the simulation; once the rig is gone (Disconnect in the
+        // Source tab) the simulation goes back to the GUI's own Pause/Run state.
+        #[cfg(feature = "hardware")]
+        if had_hardware && self.session.hardware.is_none() {
+            self.session.send(LoopCommand::SetPaused(self.paused));
+        }
         self.regions.rig = self.show_rig.then(|| {
             egui::Panel::right("dtras_rig")
                 .resizable(true)

@@ -255,9 +255,7 @@ impl Session {
         if let Some(link) = self.hardware.take() {
             let port = link.port.clone();
             link.disconnect();
-            self.info(format!(
-                "disconnected from {port}; back to the simulation (paused)"
-            ));
+            self.info(format!("disconnected from {port}; back to the simulation"));
             self.restart();
         }
     }
