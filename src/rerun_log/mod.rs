@@ -92,7 +92,8 @@ pub enum RerunError {
     },
 }
 
-fn log_err(entity: &str) -> impl Fn(rerun::RecordingStreamError) -> RerunError + '_ {
+/// Map any rerun error (serialising or sending) to [`RerunError::Log`] naming the entity.
+fn log_err<E: std::fmt::Display>(entity: &str) -> impl Fn(E) -> RerunError + '_ {
     move |e| RerunError::Log {
         entity: entity.to_string(),
         message: e.to_string(),
@@ -314,10 +315,7 @@ impl RerunLogger {
         for (entity, buf) in self.entities.iter().zip(&self.columns) {
             let cols = rerun::Scalars::new(buf.iter().copied())
                 .columns_of_unit_batches()
-                .map_err(|e| RerunError::Log {
-                    entity: entity.clone(),
-                    message: e.to_string(),
-                })?;
+                .map_err(log_err(entity))?;
             self.rec
                 .send_columns(entity.as_str(), [time()], cols)
                 .map_err(log_err(entity))?;
@@ -338,10 +336,7 @@ impl RerunLogger {
     /// Send what is buffered and wait until the sink has it (the .rrd is complete after this).
     pub fn finish(mut self) -> Result<u64, RerunError> {
         self.flush_batch()?;
-        self.rec.flush_blocking().map_err(|e| RerunError::Log {
-            entity: "(flush)".into(),
-            message: e.to_string(),
-        })?;
+        self.rec.flush_blocking().map_err(log_err("(flush)"))?;
         Ok(self.rows)
     }
 }

@@ -198,10 +198,7 @@ pub fn send_attitudes(
                 )
             }))
             .columns_of_unit_batches()
-            .map_err(|e| RerunError::Log {
-                entity: yaw_entity.clone(),
-                message: e.to_string(),
-            })?;
+            .map_err(log_err(&yaw_entity))?;
         let time = || rerun::TimeColumn::new_duration_secs(TIMELINE, times.iter().copied());
         rec.send_columns(yaw_entity.as_str(), [time()], yaw)
             .map_err(log_err(&yaw_entity))?;
@@ -215,10 +212,7 @@ pub fn send_attitudes(
                 )
             }))
             .columns_of_unit_batches()
-            .map_err(|e| RerunError::Log {
-                entity: pitch_entity.clone(),
-                message: e.to_string(),
-            })?;
+            .map_err(log_err(&pitch_entity))?;
         rec.send_columns(pitch_entity.as_str(), [time()], pitch)
             .map_err(log_err(&pitch_entity))?;
     }
