@@ -82,7 +82,7 @@ fn bench(c: &mut Criterion) {
             FusionConfig::default(),
             FusionMethod::Kalman,
             &ctx.imu.calibration,
-            ctx.imu.rate_hz,
+            ctx.imu_rate_hz,
             &ctx.x0,
         )
         .expect("fusion");

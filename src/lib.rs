@@ -30,6 +30,7 @@ pub mod rerun_log;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
+pub mod stage;
 pub mod trajectory;
 pub mod um7;
 pub mod units;

@@ -66,7 +66,7 @@ fn changing_a_gain_in_the_panel_changes_the_running_controller() {
             .handle
             .simulation()
             .expect("manual clock");
-        assert_eq!(sim.controller_name(), "cfsf");
+        assert_eq!(sim.controller_kind(), dtras::control::ControllerKind::Cfsf);
         sim.scenario().file.controller.cfsf.clone()
     };
     assert_eq!(gains(&h).pitch_down.k_p_per_s, 4.0);
@@ -199,9 +199,9 @@ fn the_variable_step_rows_become_the_reference_the_simulation_follows() {
         }
     );
     advance(&mut h, 1.5);
-    let store = h.state().session().handle.store().lock().expect("store");
-    assert!(store.records.len() > 250);
-    for r in &store.records {
+    let records = h.state().session().handle.run_records().expect("run");
+    assert!(records.len() > 250);
+    for r in &records {
         let want = if r.t_s < 0.5 {
             0.0
         } else if r.t_s < 1.0 {
@@ -260,8 +260,8 @@ fn the_real_time_loop_counts_what_a_slow_gui_skips_and_records_everything() {
     let mut received = 0;
     handle.drain_telemetry(|_| received += 1);
     assert_eq!(received, 16, "the bounded channel holds 16");
-    let stored = handle.store().lock().expect("store").records.len() as u64;
-    assert_eq!(stored, sh.ticks(), "the run store has every record");
+    let stored = handle.run_records().expect("run").len() as u64;
+    assert_eq!(stored, sh.ticks(), "the run log reproduces every record");
     assert_eq!(
         sh.skipped(),
         stored - 16,
@@ -281,8 +281,8 @@ fn escape_is_an_emergency_stop_and_r_resets_the_run() {
     {
         let s = h.state().session();
         assert!(!s.handle.shared().armed());
-        let store = s.handle.store().lock().expect("store");
-        let last = store.records.last().expect("records");
+        let records = s.handle.run_records().expect("run");
+        let last = records.last().expect("records");
         assert_eq!(last.duties, dtras::propulsion::MotorDuties::zero());
         assert!(!last.armed);
     }
@@ -325,7 +325,7 @@ fn a_covariance_entry_typed_in_the_estimator_panel_reaches_the_running_filter() 
         .handle
         .simulation()
         .expect("manual clock");
-    assert_eq!(sim.estimator_name(), "ekf");
+    assert_eq!(sim.estimator_kind(), dtras::estimation::EstimatorKind::Ekf);
     assert_eq!(sim.scenario().file.estimator.ekf.r_diag_deg2[0], 0.25);
     type_into(&mut h, "ekf.r_diag_deg2[1]", "-1");
     assert!(h.query_by_label_contains("must be in [").is_some());
@@ -524,9 +524,8 @@ fn recording_in_the_app_writes_every_row_and_the_gain_change_with_its_sim_time()
             r.t_s
         );
     }
-    let store = h.state().session().handle.store().lock().expect("store");
-    assert!(store.records.len() >= data.records.len());
-    drop(store);
+    let records = h.state().session().handle.run_records().expect("run");
+    assert!(records.len() >= data.records.len());
     // The gain change, at the sim time it took effect, with old and new value.
     let e = s
         .events

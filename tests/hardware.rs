@@ -1056,3 +1056,53 @@ fn a_recording_through_an_unplug_and_replug_logs_the_port_events_and_replays_to_
         );
     }
 }
+
+/// Issue 12 regression: an estimator changed while the rig is connected is built from the
+/// scenario's context — the IMU rate of `[rates] imu_hz` — so it estimates exactly as the same
+/// estimator configured from the start. (It used to be rebuilt with the sensor section's
+/// 110 Hz: wrong Q scaling and fusion rate.)
+#[test]
+fn an_estimator_changed_on_the_rig_is_built_with_the_scenarios_imu_rate() {
+    use dtras::estimation::EstimatorKind;
+    use dtras::stage::Valid;
+    let with = |kind: &str| {
+        common::scenario_from(&format!(
+            r#"
+name = "hw imu rate"
+params = "../params/default.toml"
+duration_s = 60.0
+[rates]
+imu_hz = 50.0
+[controller]
+kind = "open_loop"
+[estimator]
+kind = "{kind}"
+"#
+        ))
+    };
+    let (sc_kf, sc_ekf) = (with("kf"), with("ekf"));
+    let mut from_start = Bench::new(&sc_ekf, FaultInjection::default());
+    let mut switched = Bench::new(&sc_kf, FaultInjection::default());
+    let mut e = sc_kf.file.estimator.clone();
+    e.kind = EstimatorKind::Ekf;
+    let e = Valid::<dtras::estimation::EstimatorSection>::new(e).expect("valid estimator");
+    switched
+        .lp
+        .handle(HwCommand::SetEstimator(Box::new(e)), 0.0)
+        .expect("accepted");
+    assert_eq!(switched.lp.setting_error, None);
+    assert_eq!(switched.lp.scenario().file.estimator.kind, EstimatorKind::Ekf);
+    from_start.lp.hello();
+    switched.lp.hello();
+    let mut fresh = 0;
+    let mut estimates = Vec::new();
+    for _ in 0..1000 {
+        let (a, b) = (from_start.tick(), switched.tick());
+        assert_eq!(a.estimate, b.estimate, "at t = {} s", a.t_s);
+        fresh += usize::from(a.imu_fresh);
+        estimates.push(a.estimate);
+    }
+    assert!(fresh > 50, "the IMU must have delivered samples ({fresh})");
+    let (first, last) = (estimates[0], estimates[estimates.len() - 1]);
+    assert_ne!(first.std_dev, last.std_dev, "the filter must have run");
+}

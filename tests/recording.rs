@@ -173,7 +173,7 @@ fn record_hw_session(dir: &Path, estimator: &str) -> Vec<LoopRecord> {
         .expect("live");
     let mut c = sc.file.controller.clone();
     c.cfsf.pitch_down.k_p_per_s += 0.5;
-    b.lp.handle(HwCommand::SetController(Box::new(c)), b.t)
+    b.lp.handle(HwCommand::SetController(Box::new(dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains"))), b.t)
         .expect("gains");
     for _ in 0..300 {
         recs.push(b.tick());
@@ -396,6 +396,46 @@ mod sim_loop {
         String::from_utf8(w.into_inner().expect("flush")).expect("utf8")
     }
 
+    /// The live loop keeps no records (bounded memory): its run log — start scenario and
+    /// every applied command — reproduces every record the loop produced, bit for bit.
+    #[test]
+    fn the_run_log_reproduces_every_record_of_a_run_with_live_changes() {
+        let sc = dtras::app::default_scenario().expect("default scenario");
+        let mut h = LoopHandle::start(&sc, Clock::Manual, false, 1 << 16).expect("loop");
+        let mut seen = Vec::new();
+        let mut take = |h: &LoopHandle| h.drain_telemetry(|t| seen.push(t.record));
+        run(&mut h, 0.4);
+        let mut c = sc.file.controller.clone();
+        c.cfsf.pitch_down.k_p_per_s *= 1.5;
+        let c = dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid");
+        h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
+        h.send(LoopCommand::Sim(SimCommand::Push {
+            axis: dtras::trajectory::Axis::Yaw,
+            torque_nm: 0.05,
+            duration_s: 0.2,
+        }));
+        run(&mut h, 0.3);
+        h.send(LoopCommand::Sim(SimCommand::SetNoiseScale(3.0)));
+        h.send(LoopCommand::Sim(SimCommand::EmergencyStop));
+        run(&mut h, 0.2);
+        h.send(LoopCommand::Sim(SimCommand::Arm));
+        h.send(LoopCommand::StepOnce);
+        run(&mut h, 0.3);
+        take(&h);
+        let log = h.run_log().expect("log");
+        assert_eq!(log.commands.len(), 5, "every applied command is in the log");
+        assert_eq!(log.rows, seen.len() as u64);
+        let again = log.records().expect("the log runs again");
+        assert_eq!(again.len(), seen.len());
+        for (a, b) in again.iter().zip(&seen) {
+            assert_eq!(a, b, "t = {} s", b.t_s);
+        }
+        // The changes made a difference (or this would prove nothing).
+        let plain = dtras::sim::run_scenario(&sc).expect("runs");
+        let k = seen.len() - 1;
+        assert_ne!(plain[k].duties, seen[k].duties);
+    }
+
     #[test]
     fn a_recording_started_mid_run_holds_the_whole_run_with_its_changes_and_replays_exactly() {
         let dir = tempfile::tempdir().expect("tmp");
@@ -407,7 +447,7 @@ mod sim_loop {
         let mut c = sc.file.controller.clone();
         c.cfsf.yaw.k_v_per_s = 12.0;
         let change_t = h.shared().sim_time_s();
-        h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(c))));
+        h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains")))));
         run(&mut h, 0.7);
         let (sink, writer) = start_writer(&sd).expect("writer");
         h.send(LoopCommand::StartRecording(SinkHandoff::new(sink)));
@@ -425,7 +465,7 @@ mod sim_loop {
             h.shared().skipped() > 300,
             "the GUI channel skipped records"
         );
-        let store = h.store().lock().expect("store").records.clone();
+        let store = h.run_records().expect("run");
         assert_eq!(st.rows, store.len() as u64);
         // The file is the run store, row for row, from t = 0.
         let text = std::fs::read_to_string(sd.join("telemetry.csv")).expect("telemetry");
@@ -479,7 +519,7 @@ mod sim_loop {
         let st = writer.finish();
         assert_eq!(st.error, None);
         assert!(h.shared().skipped() > 0, "the GUI channel skipped");
-        let store = h.store().lock().expect("store").records.clone();
+        let store = h.run_records().expect("run");
         assert!(store.len() > 40, "{} records", store.len());
         let text = std::fs::read_to_string(sd.join("telemetry.csv")).expect("telemetry");
         assert_eq!(text, csv_of(&store), "every record, none skipped");

@@ -46,6 +46,10 @@ pub struct LinkSnapshot {
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Whether the loop thread is still running.
     pub running: bool,
+    /// The scenario as the hardware loop runs it (its accepted settings), with its revision.
+    pub scenario: Option<(u64, Arc<Scenario>)>,
+    /// Why the hardware loop refused the last setting (nothing changed then).
+    pub setting_error: Option<String>,
 }
 
 /// A connected rig.
@@ -113,6 +117,13 @@ fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::R
                         s.last_disconnect.clone_from(&lp.last_disconnect);
                     }
                     s.hello_ack = lp.hello_ack;
+                    let rev = lp.scenario_revision();
+                    if s.scenario.as_ref().is_none_or(|(r, _)| *r != rev) {
+                        s.scenario = Some((rev, Arc::new(lp.scenario().clone())));
+                    }
+                    if s.setting_error != lp.setting_error {
+                        s.setting_error.clone_from(&lp.setting_error);
+                    }
                 }
             });
             if let Ok(mut s) = s2.lock() {

@@ -1,33 +1,102 @@
-//! What the GUI received of the current run (every record the telemetry channel delivered),
-//! with time lookup and min/max decimation for drawing.
+//! What the GUI received of the current run, bounded: a full-rate tier of the latest
+//! records and a decimated long tier over the whole run, with time lookup and min/max
+//! decimation for drawing.
 //!
-//! The full data stay here; only what is drawn is decimated. Must not: compute physics.
+//! ```text
+//! run start ─────────── long tier (every k-th record, ≤ LONG_CAP) ──────────▶ now
+//!                                           full tier (every record, ≤ FULL_CAP) ──▶ now
+//! ```
+//!
+//! However long a live run goes on, the history holds at most `FULL_CAP + FULL_SLACK` full
+//! records and `LONG_CAP` decimated ones (a few MB); the recording is the full record. The
+//! long tier's stride doubles whenever it fills (every other record is dropped), so it always
+//! spans the run from its start. A replay of a recording keeps every record
+//! ([`History::unbounded`]): the file is in memory anyway. Must not: compute physics.
 
 use super::loop_handle::Telemetry;
 use crate::sim::LoopRecord;
 
-/// The records of the current run as the GUI saw them.
-#[derive(Debug, Default)]
+/// Full-rate records kept (30 s at the simulation's 200 Hz, 12 s at the rig's 500 Hz).
+pub const FULL_CAP: usize = 6000;
+/// Extra full-rate records before the oldest are dropped in one go (amortises the move).
+pub const FULL_SLACK: usize = 600;
+/// Decimated records kept over the whole run.
+pub const LONG_CAP: usize = 1024;
+
+/// The records of the current run as the GUI saw them (see the module doc).
+#[derive(Debug)]
 pub struct History {
     run_id: u64,
+    /// The latest records, every one.
     records: Vec<LoopRecord>,
+    /// Records dropped from the front of `records` since the run started.
+    dropped: u64,
+    /// Every `stride`-th record of the run (by its index in the run).
+    long: Vec<LoopRecord>,
+    stride: u64,
+    /// Records pushed in this run.
+    pushed: u64,
+    /// Whether the tiers are bounded (live runs) or keep everything (replays).
+    bounded: bool,
     /// Bumped whenever the content changes (caches key on it).
     revision: u64,
 }
 
+impl Default for History {
+    fn default() -> Self {
+        Self {
+            run_id: 0,
+            records: Vec::new(),
+            dropped: 0,
+            long: Vec::new(),
+            stride: 1,
+            pushed: 0,
+            bounded: true,
+            revision: 0,
+        }
+    }
+}
+
 impl History {
+    /// A history that keeps every record (a replay of a recording already in memory).
+    pub fn unbounded() -> Self {
+        Self {
+            bounded: false,
+            ..Self::default()
+        }
+    }
+
     /// Take one telemetry message; a new run clears what was there.
     pub fn push(&mut self, t: Telemetry) {
         if t.run_id != self.run_id {
-            self.run_id = t.run_id;
-            self.records.clear();
+            self.clear(t.run_id);
         }
         // A record older than the last one can only come from a restart race: keep the
         // series monotonic so the time lookups stay valid.
         if self.records.last().is_some_and(|l| l.t_s >= t.record.t_s) {
             return;
         }
+        if self.bounded {
+            if self.pushed % self.stride == 0 {
+                self.long.push(t.record);
+                if self.long.len() > LONG_CAP {
+                    // Keep every other one: the tier still spans the run, at half the rate.
+                    let mut k = 0;
+                    self.long.retain(|_| {
+                        k += 1;
+                        k % 2 == 1
+                    });
+                    self.stride *= 2;
+                }
+            }
+            if self.records.len() >= FULL_CAP + FULL_SLACK {
+                let n = self.records.len() - FULL_CAP;
+                self.records.drain(..n);
+                self.dropped += n as u64;
+            }
+        }
         self.records.push(t.record);
+        self.pushed += 1;
         self.revision += 1;
     }
 
@@ -35,12 +104,33 @@ impl History {
     pub fn clear(&mut self, run_id: u64) {
         self.run_id = run_id;
         self.records.clear();
+        self.long.clear();
+        self.dropped = 0;
+        self.stride = 1;
+        self.pushed = 0;
         self.revision += 1;
     }
 
-    /// Every record received, in time order.
+    /// The full-rate records held, in time order (the latest [`FULL_CAP`] or more of a live
+    /// run; every record of a replay).
     pub fn records(&self) -> &[LoopRecord] {
         &self.records
+    }
+
+    /// The decimated tier: every [`History::stride`]-th record from the run's start (empty
+    /// for an unbounded history, whose full tier has everything).
+    pub fn long(&self) -> &[LoopRecord] {
+        &self.long
+    }
+
+    /// Run index of the first record of [`History::records`] (records dropped before it).
+    pub fn first_index(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Records received in this run (held or not).
+    pub fn received(&self) -> u64 {
+        self.pushed
     }
 
     /// The run these records belong to.
@@ -56,6 +146,19 @@ impl History {
     /// Time of the last record [s] (0 when empty).
     pub fn end_s(&self) -> f64 {
         self.records.last().map_or(0.0, |r| r.t_s)
+    }
+
+    /// Time of the first record of the run still represented (long tier or full) [s].
+    pub fn start_s(&self) -> f64 {
+        self.long
+            .first()
+            .or(self.records.first())
+            .map_or(0.0, |r| r.t_s)
+    }
+
+    /// Bytes held by the records (both tiers, capacity included): what bounds the memory.
+    pub fn heap_bytes(&self) -> usize {
+        (self.records.capacity() + self.long.capacity()) * std::mem::size_of::<LoopRecord>()
     }
 
     /// The records with `t0 ≤ t ≤ t1`, plus one on each side so lines reach the edges.
@@ -154,6 +257,46 @@ mod tests {
         assert_eq!(max, 100.0);
         assert_eq!(min, 0.0);
         assert!(out.windows(2).all(|w| w[0][0] <= w[1][0]));
+    }
+
+    #[test]
+    fn a_long_run_stays_bounded_and_the_long_tier_spans_it_from_the_start() {
+        let mut h = History::default();
+        let n = 200 * 3600; // one hour at 200 Hz
+        for r in recs(n) {
+            h.push(Telemetry {
+                run_id: 1,
+                record: r,
+            });
+        }
+        assert_eq!(h.received(), n as u64);
+        assert!(h.records().len() <= FULL_CAP + FULL_SLACK);
+        assert!(h.records().len() >= FULL_CAP);
+        assert_eq!(h.first_index() as usize + h.records().len(), n);
+        assert!(h.long().len() <= LONG_CAP && h.long().len() > LONG_CAP / 2);
+        assert_eq!(h.long()[0].t_s, 0.0, "the long tier starts at the run's start");
+        assert_eq!(h.start_s(), 0.0);
+        assert!(h.records().windows(2).all(|w| w[0].t_s < w[1].t_s));
+        assert!(h.long().windows(2).all(|w| w[0].t_s < w[1].t_s));
+        let cap = (FULL_CAP + FULL_SLACK) * 2 + LONG_CAP * 2;
+        assert!(
+            h.heap_bytes() <= cap * std::mem::size_of::<LoopRecord>(),
+            "{} bytes",
+            h.heap_bytes()
+        );
+    }
+
+    #[test]
+    fn an_unbounded_history_keeps_every_record() {
+        let mut h = History::unbounded();
+        for r in recs(FULL_CAP * 2) {
+            h.push(Telemetry {
+                run_id: 0,
+                record: r,
+            });
+        }
+        assert_eq!(h.records().len(), FULL_CAP * 2);
+        assert!(h.long().is_empty());
     }
 
     #[test]

@@ -5,28 +5,32 @@
 //!   GUI ──LoopCommand (unbounded, try_recv between ticks)──▶ loop thread
 //!   GUI ◀──Telemetry (bounded sync_channel, try_send; full ⇒ skipped += 1)── loop thread
 //!   GUI ◀──LoopEvent (restarts, refused commands)── loop thread
-//!   export ◀──RunStore (Mutex, loop only try_locks; every record of the run)── loop thread
+//!   export ◀──RunLog (Mutex, loop only try_locks; start scenario + applied commands)── loop
 //!   recorder ◀──RecordSink (unbounded; every record and live change)── loop thread
 //! ```
 //!
 //! Neither side ever waits for the other: the loop never blocks on a send or a lock (a
-//! record that cannot go to the GUI is counted as skipped; one that cannot go to the run
-//! store yet is kept and stored on a later tick), and the GUI only drains.
+//! record that cannot go to the GUI is counted as skipped; a run log that cannot be
+//! published yet is published on a later tick), and the GUI only drains.
+//!
+//! Memory stays bounded however long a run goes on: the loop keeps no records, only the
+//! run's [`RunLog`] (its start scenario and the live commands it applied). The rows of the
+//! run before a recording started are produced again from that log on the writer thread
+//! (same scenario, seed and commands ⇒ the same records, bit for bit), and so is an export.
 //!
 //! Recording happens here, not on the GUI's side of the telemetry channel, because that
 //! channel may skip records: the loop hands every record to the recorder's own unbounded
-//! channel, and the rows of the run before the recording started are read from the run
-//! store by the writer thread. Every applied live change is logged as an event at the sim
-//! time it took effect (kept for the whole run, so a later recording has them too).
+//! channel. Every applied live change is logged as an event at the sim time it took effect
+//! (kept for the whole run, so a later recording has them too).
 //!
 //! The same [`LoopCore`] runs on the thread ([`Clock::RealTime`]) or in the caller
 //! ([`Clock::Manual`], for tests and benches: nothing moves until [`LoopHandle::advance_wall`]).
 //!
 //! Must not: do physics (the [`Simulation`] does), draw, or block.
 
-use crate::record::{self, Backlog, Begin, Event, RecordSink, SessionMeta, SinkHandoff};
+use crate::record::{self, Begin, Event, RecordSink, SessionMeta, SinkHandoff};
 use crate::scenario::Scenario;
-use crate::sim::{LoopRecord, SimCommand, Simulation};
+use crate::sim::{LoopRecord, RunLog, SimCommand, Simulation};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex};
@@ -100,15 +104,6 @@ pub enum LoopEvent {
     },
 }
 
-/// Every record of the current run (the loop appends; export reads).
-#[derive(Debug, Default)]
-pub struct RunStore {
-    /// Run number the records belong to.
-    pub run_id: u64,
-    /// All records, in order.
-    pub records: Vec<LoopRecord>,
-}
-
 /// Loop state the GUI can read at any time without locking.
 #[derive(Debug, Default)]
 pub struct LoopShared {
@@ -121,6 +116,9 @@ pub struct LoopShared {
     ticks: AtomicU64,
     run_id: AtomicU64,
     stop: AtomicBool,
+    /// The scenario as the loop runs it (its accepted settings), and when it last changed.
+    scenario: Mutex<Option<Arc<Scenario>>>,
+    scenario_rev: AtomicU64,
 }
 
 impl LoopShared {
@@ -156,6 +154,16 @@ impl LoopShared {
     pub fn run_id(&self) -> u64 {
         self.run_id.load(Ordering::Relaxed)
     }
+    /// Changes whenever the loop publishes its scenario (an accepted or refused setting, a
+    /// restart).
+    pub fn scenario_revision(&self) -> u64 {
+        self.scenario_rev.load(Ordering::Acquire)
+    }
+    /// The scenario as the loop runs it: what the panels show (None before the first
+    /// publication).
+    pub fn scenario(&self) -> Option<Arc<Scenario>> {
+        self.scenario.lock().ok().and_then(|s| s.clone())
+    }
 }
 
 /// The loop itself: owns the simulation, applies commands, steps to a target time.
@@ -170,45 +178,19 @@ pub struct LoopCore {
     telemetry: SyncSender<Telemetry>,
     events: Sender<LoopEvent>,
     shared: Arc<LoopShared>,
-    store: Arc<Mutex<RunStore>>,
-    /// Records not yet in the run store (its lock was busy).
-    pending: Vec<LoopRecord>,
-    /// The scenario the current run started from (what a recording writes as run).
-    run_scenario: Scenario,
-    /// Records of the current run so far.
-    run_rows: u64,
-    /// Records of the current run already in the run store.
-    stored_rows: u64,
+    /// The current run: its start scenario (what a recording writes as run), every applied
+    /// command and its rows so far.
+    run_log: RunLog,
+    /// The run log as the GUI last got it (updated with `try_lock` every tick).
+    published: Arc<Mutex<RunLog>>,
+    /// Commands in `published` (to copy only what is new).
+    published_commands: usize,
     /// Every live change of the current run.
     run_events: Vec<Event>,
+    /// The scenario changed (or a setting was refused) since it was last published.
+    scenario_dirty: bool,
     /// The recording in progress.
     recording: Option<RecordSink>,
-}
-
-/// The rows of the current run in the run store, read by the writer thread.
-struct StoreBacklog {
-    store: Arc<Mutex<RunStore>>,
-    run_id: u64,
-    len: usize,
-}
-
-impl Backlog for StoreBacklog {
-    fn len(&self) -> usize {
-        self.len
-    }
-    fn read(&mut self, from: usize, max: usize, out: &mut Vec<LoopRecord>) -> Result<(), String> {
-        // Blocking here is fine: this is the writer thread, and the loop only try_locks.
-        let store = self
-            .store
-            .lock()
-            .map_err(|_| "the run store is unavailable (loop thread failed)".to_string())?;
-        if store.run_id != self.run_id {
-            return Err("the run restarted before its rows were recorded".into());
-        }
-        let end = (from + max).min(self.len).min(store.records.len());
-        out.extend_from_slice(store.records.get(from..end).unwrap_or(&[]));
-        Ok(())
-    }
 }
 
 impl LoopCore {
@@ -241,22 +223,14 @@ impl LoopCore {
 
     fn start_recording(&mut self, mut sink: RecordSink) {
         self.stop_recording("a new recording started");
-        // Rows already in the store come from it (read by the writer); the pending ones,
-        // not in the store yet, are sent as live rows right after.
-        let backlog = StoreBacklog {
-            store: self.store.clone(),
-            run_id: self.run_id,
-            len: self.stored_rows as usize,
-        };
+        // The rows so far are produced again from the run log by the writer thread; the
+        // live rows follow from the next tick on.
         sink.begin(Begin {
-            scenario: self.run_scenario.clone(),
-            meta: SessionMeta::simulation(&self.run_scenario),
+            scenario: self.run_log.scenario.clone(),
+            meta: SessionMeta::simulation(&self.run_log.scenario),
             events: self.run_events.clone(),
-            backlog: Some(Box::new(backlog)),
+            backlog: Some(Box::new(self.run_log.replay())),
         });
-        for r in &self.pending {
-            sink.row(r);
-        }
         sink.log(
             self.sim.time_s(),
             "recording_started",
@@ -279,10 +253,14 @@ impl LoopCore {
         match cmd {
             LoopCommand::Sim(c) => {
                 let pending = record::events::before_sim_command(&c, self.sim.scenario());
-                match self.sim.apply(c) {
+                // Refused or not, the panels should show what runs now.
+                self.scenario_dirty = true;
+                match self.sim.apply(c.clone()) {
                     Ok(()) => {
+                        self.run_log.applied(c);
                         let t = self.sim.time_s();
-                        if let Some(e) = pending.after(self.sim.scenario(), t, self.run_rows) {
+                        if let Some(e) = pending.after(self.sim.scenario(), t, self.run_log.rows)
+                        {
                             self.log_event(e);
                         }
                     }
@@ -305,18 +283,16 @@ impl LoopCore {
                         });
                     }
                     self.sim = sim;
-                    self.run_scenario = *sc;
-                    self.run_rows = 0;
-                    self.stored_rows = 0;
                     self.run_events.clear();
                     self.run_id += 1;
+                    self.run_log = RunLog::new(self.run_id, *sc);
+                    self.scenario_dirty = true;
                     self.target_s = self.sim.time_s();
-                    self.pending.clear();
                     self.shared.run_id.store(self.run_id, Ordering::Relaxed);
                     let _ = self.events.send(LoopEvent::Restarted {
                         run_id: self.run_id,
                     });
-                    self.flush_store();
+                    self.publish_log();
                 }
                 Err(e) => self.refuse(format!("restart refused: {e}")),
             },
@@ -336,6 +312,7 @@ impl LoopCore {
                 self.target_s = self.sim.time_s();
             }
         }
+        self.publish_log();
         self.publish_state();
     }
 
@@ -351,7 +328,7 @@ impl LoopCore {
             }
             Err(TrySendError::Disconnected(_)) => self.shared.stop.store(true, Ordering::Relaxed),
         }
-        self.run_rows += 1;
+        self.run_log.rows += 1;
         if let Some(s) = &mut self.recording {
             s.row(&record);
             if s.broken() {
@@ -359,23 +336,33 @@ impl LoopCore {
                 self.recording = None;
             }
         }
-        self.pending.push(record);
-        self.flush_store();
     }
 
-    /// Move pending records into the run store if its lock is free (never waits).
-    fn flush_store(&mut self) {
-        if let Ok(mut store) = self.store.try_lock() {
-            if store.run_id != self.run_id {
-                store.run_id = self.run_id;
-                store.records.clear();
-            }
-            self.stored_rows += self.pending.len() as u64;
-            store.records.append(&mut self.pending);
+    /// Bring the GUI's copy of the run log up to date if its lock is free (never waits;
+    /// copies only the commands it does not have yet).
+    fn publish_log(&mut self) {
+        let Ok(mut p) = self.published.try_lock() else {
+            return;
+        };
+        if p.run_id != self.run_log.run_id || self.published_commands > self.run_log.commands.len()
+        {
+            *p = self.run_log.clone();
+        } else {
+            let new = &self.run_log.commands[self.published_commands..];
+            p.commands.extend(new.iter().cloned());
+            p.rows = self.run_log.rows;
         }
+        self.published_commands = p.commands.len();
     }
 
-    fn publish_state(&self) {
+    fn publish_state(&mut self) {
+        if self.scenario_dirty {
+            if let Ok(mut p) = self.shared.scenario.try_lock() {
+                *p = Some(Arc::new(self.sim.scenario().clone()));
+                self.shared.scenario_rev.fetch_add(1, Ordering::Release);
+                self.scenario_dirty = false;
+            }
+        }
         let s = &self.shared;
         s.sim_time_bits
             .store(self.sim.time_s().to_bits(), Ordering::Relaxed);
@@ -404,9 +391,7 @@ impl LoopCore {
             self.step_once();
             self.drain_commands();
         }
-        if !self.pending.is_empty() {
-            self.flush_store();
-        }
+        self.publish_log();
         self.publish_state();
         if self.paused {
             None
@@ -432,7 +417,7 @@ pub struct LoopHandle {
     telemetry: Receiver<Telemetry>,
     events: Receiver<LoopEvent>,
     shared: Arc<LoopShared>,
-    store: Arc<Mutex<RunStore>>,
+    published: Arc<Mutex<RunLog>>,
     runner: Runner,
 }
 
@@ -450,12 +435,13 @@ impl LoopHandle {
         let (tel_tx, tel_rx) = mpsc::sync_channel(capacity.max(1));
         let (ev_tx, ev_rx) = mpsc::channel();
         let shared = Arc::new(LoopShared::default());
-        let store = Arc::new(Mutex::new(RunStore::default()));
+        let published = Arc::new(Mutex::new(RunLog::new(0, scenario.clone())));
         let core = LoopCore {
-            run_scenario: scenario.clone(),
-            run_rows: 0,
-            stored_rows: 0,
+            run_log: RunLog::new(0, scenario.clone()),
+            published: published.clone(),
+            published_commands: 0,
             run_events: Vec::new(),
+            scenario_dirty: true,
             recording: None,
             target_s: sim.time_s(),
             sim,
@@ -466,9 +452,8 @@ impl LoopHandle {
             telemetry: tel_tx,
             events: ev_tx,
             shared: shared.clone(),
-            store: store.clone(),
-            pending: Vec::new(),
         };
+        let mut core = core;
         core.publish_state();
         let runner = match clock {
             Clock::Manual => Runner::Manual(Box::new(core)),
@@ -492,7 +477,7 @@ impl LoopHandle {
             telemetry: tel_rx,
             events: ev_rx,
             shared,
-            store,
+            published,
             runner,
         })
     }
@@ -520,9 +505,22 @@ impl LoopHandle {
         &self.shared
     }
 
-    /// The full-run store (lock it only briefly: export, tests).
-    pub fn store(&self) -> &Arc<Mutex<RunStore>> {
-        &self.store
+    /// The current run's log as the loop last published it: run it again
+    /// ([`RunLog::replay`], [`RunLog::records`]) for every record from t = 0.
+    pub fn run_log(&self) -> Result<RunLog, crate::sim::SimError> {
+        self.published
+            .lock()
+            .map(|l| l.clone())
+            .map_err(|_| crate::sim::SimError::InvalidCommand {
+                field: "run log".into(),
+                reason: "unavailable (the loop thread failed)".into(),
+            })
+    }
+
+    /// Every record of the current run so far, produced again from its log (tests, short
+    /// runs; an export streams [`RunLog::replay`] instead).
+    pub fn run_records(&self) -> Result<Vec<LoopRecord>, crate::sim::SimError> {
+        self.run_log()?.records()
     }
 
     /// Manual clock only: let `dt_wall_s` of virtual wall time pass (steps the loop here).

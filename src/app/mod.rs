@@ -372,6 +372,18 @@ impl DtrasApp {
         let sh = self.session.handle.shared();
         ui.horizontal(|ui| {
             ui.monospace(format!("t = {:.2} s", sh.sim_time_s()));
+            // A live run does not stop at the scenario's duration: say so once past it.
+            let duration_s = self.session.scenario.file.duration_s;
+            if sh.sim_time_s() > duration_s + 1e-9 {
+                ui.colored_label(
+                    Color32::YELLOW,
+                    format!("past the scenario's end ({duration_s} s): running on"),
+                )
+                .on_hover_text(
+                    "The live loop keeps running after duration_s (Pause stops it); \
+                     the GUI keeps the latest 30 s at full rate and the whole run decimated",
+                );
+            }
             ui.separator();
             ui.label(if self.paused {
                 "paused".to_string()
@@ -386,7 +398,10 @@ impl DtrasApp {
             }
             ui.separator();
             ui.label(format!("records {}", self.session.history.records().len()))
-                .on_hover_text("Records the GUI holds of this run (the export holds every record)");
+                .on_hover_text(
+                    "Full-rate records the GUI holds of this run (bounded; the export and a \
+                     recording have every record)",
+                );
             let skipped = sh.skipped();
             let text = format!("skipped {skipped}");
             if skipped > 0 {

@@ -119,7 +119,7 @@ impl Replay {
                     .into(),
             );
         }
-        let mut history = History::default();
+        let mut history = History::unbounded();
         history.clear(run_id);
         for record in &data.records {
             history.push(Telemetry {

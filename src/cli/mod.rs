@@ -173,8 +173,8 @@ pub fn run_start_event(
         kind: "run_start".into(),
         detail: serde_json::json!({
             "scenario": sc.file.name,
-            "controller": sim.controller_name(),
-            "estimator": sim.estimator_name(),
+            "controller": sim.controller_kind().as_str(),
+            "estimator": sim.estimator_kind().as_str(),
             "seed": sc.file.seed,
         }),
     }

@@ -100,6 +100,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
             let ctx = EstimatorContext {
                 model: Model::from_params(&params, false),
                 imu: ImuConfig::default(),
+                imu_rate_hz: dtras::scenario::Rates::default().imu_hz,
                 encoders,
                 x0,
             };
@@ -114,7 +115,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     let mut est = estimation::build(&section, &ctx).context("building the estimator")?;
     est.reset(&ctx.x0);
     let out = replay::replay(&log, est.as_mut(), dt_s, &ctx.encoders);
-    report(&a, est.name(), &out)
+    report(&a, est.kind().as_str(), &out)
 }
 
 /// A session folder: set up from its own files (`--scenario` is not needed).

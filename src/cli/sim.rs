@@ -130,8 +130,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         );
         let json = serde_json::json!({
             "scenario": sc.file.name,
-            "controller": sim.controller_name(),
-            "estimator": sim.estimator_name(),
+            "controller": sim.controller_kind().as_str(),
+            "estimator": sim.estimator_kind().as_str(),
             "seed": sc.file.seed,
             "metrics": m,
         });

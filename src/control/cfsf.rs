@@ -180,8 +180,8 @@ impl CfsfController {
 }
 
 impl Controller for CfsfController {
-    fn name(&self) -> &'static str {
-        "cfsf"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Cfsf
     }
 
     fn update(&mut self, _t_s: f64, r: &Reference, e: &Estimate, _dt_s: f64) -> MotorDuties {

@@ -472,8 +472,8 @@ impl FuzzyController {
 }
 
 impl Controller for FuzzyController {
-    fn name(&self) -> &'static str {
-        "fuzzy"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Fuzzy
     }
 
     fn update(&mut self, _t_s: f64, r: &Reference, e: &Estimate, _dt_s: f64) -> MotorDuties {

@@ -316,8 +316,8 @@ fn axis_law(d: &AxisDesign, err: f64, rate_err: f64, z: &mut f64, dt: f64, limit
 }
 
 impl Controller for LqrController {
-    fn name(&self) -> &'static str {
-        "lqr"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Lqr
     }
 
     fn update(&mut self, _t_s: f64, r: &Reference, e: &Estimate, dt_s: f64) -> MotorDuties {

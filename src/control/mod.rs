@@ -43,8 +43,8 @@ pub enum ControlError {
 
 /// A feedback (or open-loop) controller.
 pub trait Controller: Send {
-    /// Short name (`cfsf`, `pid`, …).
-    fn name(&self) -> &'static str;
+    /// Which controller this is (its scenario name is `kind().as_str()`).
+    fn kind(&self) -> ControllerKind;
     /// Compute the four duties for this tick (already clamped by the allocator).
     fn update(
         &mut self,

@@ -120,8 +120,8 @@ impl OpenLoopController {
 }
 
 impl Controller for OpenLoopController {
-    fn name(&self) -> &'static str {
-        "open_loop"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::OpenLoop
     }
 
     fn update(&mut self, t_s: f64, _r: &Reference, _e: &Estimate, _dt_s: f64) -> MotorDuties {

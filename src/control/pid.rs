@@ -168,8 +168,8 @@ impl PidController {
 }
 
 impl Controller for PidController {
-    fn name(&self) -> &'static str {
-        "pid"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Pid
     }
 
     fn update(&mut self, _t_s: f64, r: &Reference, e: &Estimate, dt_s: f64) -> MotorDuties {

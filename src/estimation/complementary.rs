@@ -38,7 +38,7 @@ impl ComplementaryEstimator {
             cfg.fusion.clone(),
             FusionMethod::Complementary,
             &ctx.imu.calibration,
-            ctx.imu.rate_hz,
+            ctx.imu_rate_hz,
             &ctx.x0,
         )
         .ok_or_else(|| EstimationError::InvalidSetting {
@@ -55,8 +55,8 @@ impl ComplementaryEstimator {
 }
 
 impl Estimator for ComplementaryEstimator {
-    fn name(&self) -> &'static str {
-        "complementary"
+    fn kind(&self) -> EstimatorKind {
+        EstimatorKind::Complementary
     }
 
     fn step(&mut self, dt_s: f64, meas: &Measurement, _duties: &MotorDuties) -> Estimate {

@@ -104,7 +104,7 @@ impl KalmanEstimator {
             cfg.fusion.clone(),
             cfg.fusion.method,
             &ctx.imu.calibration,
-            ctx.imu.rate_hz,
+            ctx.imu_rate_hz,
             &ctx.x0,
         )
         .ok_or_else(|| {
@@ -121,7 +121,7 @@ impl KalmanEstimator {
             accel: AccelFilter::new(&cfg.accel, [0.0; 2]),
             q_per_imu: kc.q_si(),
             r: kc.r_si().diagonal(),
-            imu_rate_hz: ctx.imu.rate_hz,
+            imu_rate_hz: ctx.imu_rate_hz,
             cfg: kc,
             sc: StateAndCovariance::new(&ctx.x0, [0.0; 4]),
             rejected: 0,
@@ -204,8 +204,8 @@ fn measurement_in_range(z: &[f64; 4]) -> bool {
 }
 
 impl Estimator for KalmanEstimator {
-    fn name(&self) -> &'static str {
-        self.kind.as_str()
+    fn kind(&self) -> EstimatorKind {
+        self.kind
     }
 
     fn step(&mut self, dt_s: f64, meas: &Measurement, duties: &MotorDuties) -> Estimate {

@@ -39,7 +39,8 @@ pub struct Measurement {
     pub imu: Option<ImuSample>,
     /// Encoder counts (always present on the rig and in simulation).
     pub encoders: Option<EncoderReading>,
-    /// The true state: only the simulator fills it, only the `truth` oracle reads it.
+    /// The true state: the loop stage ([`crate::stage::LoopStage::step`]) fills it for the
+    /// `truth` oracle only (a filter always gets `None`), and only in simulation.
     pub truth: Option<RigState>,
 }
 
@@ -82,8 +83,8 @@ pub enum EstimationError {
 
 /// A state estimator (SPEC §5).
 pub trait Estimator: Send {
-    /// Short name (`truth`, `ekf`, …).
-    fn name(&self) -> &'static str;
+    /// Which estimator this is (its scenario name is `kind().as_str()`).
+    fn kind(&self) -> EstimatorKind;
     /// Advance by `dt_s` with this tick's measurement and the duties last applied.
     fn step(&mut self, dt_s: f64, meas: &Measurement, duties: &MotorDuties) -> Estimate;
     /// Restart from a known state (clears covariance, integrators and counters).
@@ -189,8 +190,10 @@ impl std::str::FromStr for EstimatorKind {
 pub struct EstimatorContext {
     /// The model (for model-based filters).
     pub model: Model,
-    /// IMU settings (rate, calibration the pipeline inverts).
+    /// IMU settings (calibration the pipeline inverts).
     pub imu: ImuConfig,
+    /// IMU sample rate [Hz]: the scenario's `rates.imu_hz` (Q scaling and fusion rate).
+    pub imu_rate_hz: f64,
     /// Encoder resolution.
     pub encoders: EncoderConfig,
     /// Initial state.

@@ -39,8 +39,8 @@ impl TruthEstimator {
 }
 
 impl Estimator for TruthEstimator {
-    fn name(&self) -> &'static str {
-        "truth"
+    fn kind(&self) -> EstimatorKind {
+        EstimatorKind::Truth
     }
 
     fn step(&mut self, dt_s: f64, meas: &Measurement, _duties: &MotorDuties) -> Estimate {

@@ -8,10 +8,12 @@ pub mod crc;
 pub mod decoder;
 pub mod message;
 pub mod rtt;
+pub mod wire;
 
 pub use decoder::{FrameDecoder, LinkStats};
 pub use message::{encode_frame, Message, Telemetry, MAX_BODY, MAX_FRAME};
 pub use rtt::{RttSummary, RttTracker};
+pub use wire::ImuWire;
 
 /// Protocol version carried in `Hello`/`HelloAck` (2: `Telemetry` echoes the PC's `seq`).
 pub const PROTOCOL_VERSION: u8 = 2;

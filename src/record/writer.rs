@@ -42,6 +42,28 @@ pub trait Backlog: Send {
     fn read(&mut self, from: usize, max: usize, out: &mut Vec<LoopRecord>) -> Result<(), String>;
 }
 
+/// A live run's rows, produced again from its log on the writer thread.
+impl Backlog for crate::sim::RunReplay {
+    fn len(&self) -> usize {
+        self.rows() as usize
+    }
+    fn read(&mut self, from: usize, max: usize, out: &mut Vec<LoopRecord>) -> Result<(), String> {
+        if from as u64 != self.produced() {
+            return Err(format!(
+                "rows are produced in order: asked for row {from}, next is row {}",
+                self.produced()
+            ));
+        }
+        for _ in 0..max {
+            match self.next_record().map_err(|e| format!("re-running the run: {e}"))? {
+                Some(r) => out.push(r),
+                None => break,
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The start of a recording.
 pub struct Begin {
     /// The scenario as run (written to `scenario.toml`).

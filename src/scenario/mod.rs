@@ -11,6 +11,8 @@ use crate::trajectory::{Disturbance, Trajectory};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+mod context;
+
 /// Errors loading a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
@@ -319,12 +321,15 @@ impl ScenarioFile {
             d.validate()
                 .map_err(|(f, r)| (format!("disturbance.{f}"), r))?;
         }
-        let mut imu = self.sensors.imu.clone();
-        imu.rate_hz = r.imu_hz.min(255.0);
-        imu.validate()
+        self.sensors
+            .imu
+            .validate()
             .map_err(|(f, r)| (format!("sensors.imu.{f}"), r))?;
-        if r.imu_hz > 255.0 {
-            return Err(("rates.imu_hz".into(), "the UM7 supports 1–255 Hz".into()));
+        if !(1.0..=255.0).contains(&r.imu_hz) {
+            return Err((
+                "rates.imu_hz".into(),
+                format!("must be in [1, 255] Hz (UM7), got {}", r.imu_hz),
+            ));
         }
         if self.sensors.encoders.pitch_lines == 0 || self.sensors.encoders.yaw_lines == 0 {
             return Err((

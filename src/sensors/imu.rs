@@ -129,8 +129,6 @@ impl Default for ImuCalibration {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImuConfig {
-    /// Sample rate [Hz] (UM7: 1–255, default 110).
-    pub rate_hz: f64,
     /// Multiplier on every noise source (0 = noiseless; the UI's "sensor noise scale").
     pub noise_scale: f64,
     /// Gyro white noise per sample [deg/s] (Table 3.5 total RMS 0.06).
@@ -158,7 +156,6 @@ pub struct ImuConfig {
 impl Default for ImuConfig {
     fn default() -> Self {
         Self {
-            rate_hz: 110.0,
             noise_scale: 1.0,
             gyro_noise_dps: 0.06,
             gyro_bias_walk_dps_sqrt_s: 0.002,
@@ -177,12 +174,6 @@ impl Default for ImuConfig {
 impl ImuConfig {
     /// Check rates and noise levels (returns field, reason).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        if !(self.rate_hz.is_finite() && self.rate_hz >= 1.0 && self.rate_hz <= 255.0) {
-            return Err((
-                "rate_hz".into(),
-                format!("must be in [1, 255] Hz (UM7), got {}", self.rate_hz),
-            ));
-        }
         for (n, v) in [
             ("noise_scale", self.noise_scale),
             ("gyro_noise_dps", self.gyro_noise_dps),
@@ -206,12 +197,13 @@ impl ImuConfig {
         Ok(())
     }
 
-    /// White accelerometer noise std per sample [m/s²] from the density and the rate.
-    pub fn accel_noise_mps2(&self) -> f64 {
+    /// White accelerometer noise std per sample [m/s²] from the density and the sample rate
+    /// [Hz] (`rates.imu_hz` of the scenario: the IMU rate's one home).
+    pub fn accel_noise_mps2(&self, rate_hz: f64) -> f64 {
         self.accel_noise_density_ug_sqrt_hz
             * 1e-6
             * crate::units::STANDARD_GRAVITY
-            * (self.rate_hz / 2.0).sqrt()
+            * (rate_hz / 2.0).sqrt()
     }
 }
 
@@ -267,14 +259,16 @@ pub fn ideal_readings(
 pub struct ImuModel {
     /// Settings.
     pub cfg: ImuConfig,
+    rate_hz: f64,
     gyro_bias_walk_dps: SensorAxes,
 }
 
 impl ImuModel {
-    /// New IMU with zero bias walk.
-    pub fn new(cfg: ImuConfig) -> Self {
+    /// New IMU sampling at `rate_hz` (the scenario's `rates.imu_hz`) with zero bias walk.
+    pub fn new(cfg: ImuConfig, rate_hz: f64) -> Self {
         Self {
             cfg,
+            rate_hz,
             gyro_bias_walk_dps: [0.0; 3],
         }
     }
@@ -295,7 +289,7 @@ impl ImuModel {
     ) -> ImuSample {
         let c = &self.cfg;
         let k = c.noise_scale;
-        let dt = 1.0 / c.rate_hz;
+        let dt = 1.0 / self.rate_hz;
         let (w, f, m) = ideal_readings(c, x, accel_rad_s2, g);
         let mean_w = motor_rad_s.to_array().iter().sum::<f64>() / 4.0;
         let vib = (mean_w / 1000.0).powi(2);
@@ -318,7 +312,7 @@ impl ImuModel {
                 + self.gyro_bias_walk_dps[i]
                 + k * (c.gyro_noise_dps + c.gyro_vibration_dps * vib) * n();
             out.accel_mps2[i] =
-                a_cal[i] + k * (c.accel_noise_mps2() + c.accel_vibration_mps2 * vib) * n();
+                a_cal[i] + k * (c.accel_noise_mps2(self.rate_hz) + c.accel_vibration_mps2 * vib) * n();
             out.mag_ut[i] = m_cal[i] + k * c.mag_noise_ut * n();
         }
         out
@@ -370,7 +364,7 @@ mod tests {
     #[test]
     fn same_seed_same_noise_other_seed_other_noise() {
         let mk = |seed| {
-            let mut imu = ImuModel::new(ImuConfig::default());
+            let mut imu = ImuModel::new(ImuConfig::default(), 110.0);
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             imu.sample(
                 &RigState::default(),

@@ -13,21 +13,22 @@
 
 pub mod plant;
 pub mod replay;
+pub mod run_log;
 pub mod telemetry;
 
 pub use plant::PlantSim;
+pub use run_log::{RunLog, RunReplay};
 
 pub use telemetry::{LoopRecord, TelemetryWriter, CSV_COLUMNS};
 
-use crate::control::{self, ControlError, Controller, ControllerSection};
-use crate::estimation::{
-    self, EstimationError, Estimator, EstimatorContext, EstimatorSection, Measurement,
-};
+use crate::control::{ControlError, ControllerKind, ControllerSection};
+use crate::estimation::{EstimationError, EstimatorKind, EstimatorSection, Measurement};
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
 use crate::scenario::Scenario;
 use crate::sensors::ImuSample;
-use crate::trajectory::{Axis, Reference, Trajectory};
+use crate::stage::{LoopStage, PlantReadout, Valid};
+use crate::trajectory::{Axis, Trajectory};
 
 /// Errors building a simulation.
 #[derive(Debug, thiserror::Error)]
@@ -48,13 +49,14 @@ pub enum SimError {
     },
 }
 
-/// A live change applied between control ticks (from the app or a script).
+/// A live change applied between control ticks (from the app or a script). Settings come
+/// checked ([`Valid`]): the loop applies them without parsing again.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimCommand {
     /// New controller settings (same kind keeps memory; another kind rebuilds it).
-    SetController(Box<ControllerSection>),
+    SetController(Box<Valid<ControllerSection>>),
     /// New estimator settings (same kind keeps the filter state; another kind rebuilds it).
-    SetEstimator(Box<EstimatorSection>),
+    SetEstimator(Box<Valid<EstimatorSection>>),
     /// Reset the estimator to the current true state.
     ResetEstimator,
     /// Apply a push (torque [N·m] on an axis for a duration [s]) from now.
@@ -81,23 +83,22 @@ pub enum SimCommand {
     EmergencyStop,
     /// Arm again after an emergency stop.
     Arm,
-    /// Replace one axis's reference trajectory (validated; angles in degrees as in files).
+    /// Replace one axis's reference trajectory (angles in degrees as in files).
     SetTrajectory {
         /// Axis.
         axis: Axis,
         /// The new trajectory.
-        trajectory: Box<Trajectory>,
+        trajectory: Box<Valid<Trajectory>>,
     },
 }
 
-/// The running simulation.
+/// The running simulation: the plant and sensors around the shared [`LoopStage`].
 pub struct Simulation {
-    scenario: Scenario,
+    stage: LoopStage,
     plant: PlantSim,
-    estimator: Box<dyn Estimator>,
-    controller: Box<dyn Controller>,
     control_ticks: u64,
     steps_per_tick: u64,
+    control_hz: f64,
     last_imu: ImuSample,
     armed: bool,
 }
@@ -107,24 +108,14 @@ impl Simulation {
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         let f = &scenario.file;
         let plant = PlantSim::new(scenario);
-        let x0 = plant.state();
-        let ctx = EstimatorContext {
-            model: plant.model().clone(),
-            imu: plant.imu_config().clone(),
-            encoders: f.sensors.encoders.clone(),
-            x0,
-        };
-        let mut estimator = estimation::build(&f.estimator, &ctx)?;
-        estimator.reset(&x0);
-        let controller = control::build(&f.controller, &scenario.params)?;
+        let stage = LoopStage::new(scenario, plant.state())?;
         let steps_per_tick = (f.rates.plant_hz / f.rates.control_hz).round() as u64;
         Ok(Self {
-            scenario: scenario.clone(),
+            stage,
             plant,
-            estimator,
-            controller,
             control_ticks: 0,
             steps_per_tick: steps_per_tick.max(1),
+            control_hz: f.rates.control_hz,
             last_imu: ImuSample::default(),
             armed: true,
         })
@@ -132,7 +123,7 @@ impl Simulation {
 
     /// The scenario being run (with live changes applied).
     pub fn scenario(&self) -> &Scenario {
-        &self.scenario
+        self.stage.scenario()
     }
     /// The model being integrated.
     pub fn model(&self) -> &Model {
@@ -144,7 +135,7 @@ impl Simulation {
     }
     /// Current simulation time [s] (time of the next control tick).
     pub fn time_s(&self) -> f64 {
-        self.control_ticks as f64 / self.scenario.file.rates.control_hz
+        self.control_ticks as f64 / self.control_hz
     }
     /// True state now.
     pub fn true_state(&self) -> RigState {
@@ -154,46 +145,25 @@ impl Simulation {
     pub fn armed(&self) -> bool {
         self.armed
     }
-    /// The running controller's name.
-    pub fn controller_name(&self) -> &'static str {
-        self.controller.name()
+    /// The running controller's kind.
+    pub fn controller_kind(&self) -> ControllerKind {
+        self.stage.controller_kind()
     }
-    /// The running estimator's name.
-    pub fn estimator_name(&self) -> &'static str {
-        self.estimator.name()
+    /// The running estimator's kind.
+    pub fn estimator_kind(&self) -> EstimatorKind {
+        self.stage.estimator_kind()
     }
     /// Whether the scenario's duration has been simulated.
     pub fn finished(&self) -> bool {
-        self.time_s() > self.scenario.file.duration_s + 1e-12
+        self.time_s() > self.scenario().file.duration_s + 1e-12
     }
 
-    /// Apply a live change (between ticks).
+    /// Apply a live change (between ticks). On error nothing changed.
     pub fn apply(&mut self, cmd: SimCommand) -> Result<(), SimError> {
         match cmd {
-            SimCommand::SetController(c) => {
-                if c.kind.as_str() == self.controller.name() {
-                    self.controller.set_config(&c)?;
-                } else {
-                    self.controller = control::build(&c, &self.scenario.params)?;
-                }
-                self.scenario.file.controller = *c;
-            }
-            SimCommand::SetEstimator(e) => {
-                if e.kind.as_str() == self.estimator.name() {
-                    self.estimator.set_config(&e)?;
-                } else {
-                    let ctx = EstimatorContext {
-                        model: self.plant.model().clone(),
-                        imu: self.plant.imu_config().clone(),
-                        encoders: self.plant.encoder_config().clone(),
-                        x0: self.plant.state(),
-                    };
-                    self.estimator = estimation::build(&e, &ctx)?;
-                    self.estimator.reset(&self.plant.state());
-                }
-                self.scenario.file.estimator = *e;
-            }
-            SimCommand::ResetEstimator => self.estimator.reset(&self.plant.state()),
+            SimCommand::SetController(c) => self.stage.set_controller(*c)?,
+            SimCommand::SetEstimator(e) => self.stage.set_estimator(*e, &self.plant.state())?,
+            SimCommand::ResetEstimator => self.stage.reset_estimator(&self.plant.state()),
             SimCommand::Push {
                 axis,
                 torque_nm,
@@ -204,7 +174,7 @@ impl Simulation {
             SimCommand::SetNoiseScale(k) => {
                 self.plant.set_noise_scale(k);
                 // Kept in the scenario too, so it shows the live value like every other edit.
-                self.scenario.file.sensors.imu.noise_scale = k;
+                self.stage.note_noise_scale(self.plant.imu_config().noise_scale);
             }
             SimCommand::EmergencyStop => {
                 self.armed = false;
@@ -212,42 +182,16 @@ impl Simulation {
             }
             SimCommand::Arm => self.armed = true,
             SimCommand::SetTrajectory { axis, trajectory } => {
-                let name = match axis {
-                    Axis::Pitch => "pitch",
-                    Axis::Yaw => "yaw",
-                };
-                trajectory
-                    .validate()
-                    .map_err(|(f, reason)| SimError::InvalidCommand {
-                        field: format!("trajectory.{name}.{f}"),
-                        reason,
-                    })?;
-                let slot = match axis {
-                    Axis::Pitch => &mut self.scenario.file.trajectory.pitch,
-                    Axis::Yaw => &mut self.scenario.file.trajectory.yaw,
-                };
-                *slot = *trajectory;
+                self.stage.set_trajectory(axis, *trajectory);
             }
         }
         Ok(())
     }
 
-    fn reference_at(&self, t: f64) -> Reference {
-        let (th, thd) = self.scenario.file.trajectory.pitch.eval(t);
-        let (ps, psd) = self.scenario.file.trajectory.yaw.eval(t);
-        Reference {
-            theta_rad: th,
-            theta_rate_rad_s: thd,
-            psi_rad: ps,
-            psi_rate_rad_s: psd,
-        }
-    }
-
     /// Run one control tick: sense, estimate, control, record, then integrate to the next tick.
     pub fn step(&mut self) -> LoopRecord {
-        let fc = self.scenario.file.rates.control_hz;
-        let t = self.control_ticks as f64 / fc;
-        let dt_c = 1.0 / fc;
+        let t = self.control_ticks as f64 / self.control_hz;
+        let dt_c = 1.0 / self.control_hz;
         self.plant.apply_hold();
         let enc = self.plant.encoders();
         let imu = self.plant.take_imu();
@@ -256,35 +200,32 @@ impl Simulation {
             t_s: t,
             imu,
             encoders: Some(enc),
-            truth: Some(truth),
+            truth: None,
         };
-        let estimate = self.estimator.step(dt_c, &meas, &self.plant.duties());
-        let reference = self.reference_at(t);
-        let ceiling = self.scenario.file.controller.duty_ceiling_pct;
-        let cmd = self.controller.update(t, &reference, &estimate, dt_c);
+        let out = self.stage.step(&meas, Some(truth), &self.plant.duties(), t, dt_c);
+        let ceiling = self.scenario().file.controller.duty_ceiling_pct;
         // Supervisor: clamp again before a motor sees the command; disarmed ⇒ zero.
         let duties = if self.armed {
-            cmd.clamped(ceiling)
+            out.command.clamped(ceiling)
         } else {
             MotorDuties::zero()
         };
         self.plant.set_duties(&duties);
         let w = self.plant.motor_rad_s();
-        let rec = LoopRecord {
-            t_s: t,
-            reference,
+        let readout = PlantReadout {
             truth,
             truth_accel_rad_s2: self.plant.accel_rad_s2(),
+            // A tick without a fresh sample records the last one (flagged not fresh).
             imu: imu.unwrap_or(self.last_imu),
             imu_fresh: imu.is_some(),
             encoders: enc,
-            estimate,
             duties,
             thrust_n: self.plant.thrusts_n(),
             motor_rpm: w.map(crate::units::rad_s_to_rpm),
             current_a: self.plant.currents_a(),
             armed: self.armed,
         };
+        let rec = LoopStage::record(t, &out, &readout);
         if let Some(s) = imu {
             self.last_imu = s;
         }
@@ -305,9 +246,8 @@ impl Simulation {
 
     /// Run to the end and collect every record.
     pub fn run_collect(&mut self) -> Vec<LoopRecord> {
-        let n = (self.scenario.file.duration_s * self.scenario.file.rates.control_hz).ceil()
-            as usize
-            + 1;
+        let f = &self.scenario().file;
+        let n = (f.duration_s * f.rates.control_hz).ceil() as usize + 1;
         let mut v = Vec::with_capacity(n);
         self.run(|r| v.push(*r));
         v

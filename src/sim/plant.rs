@@ -43,8 +43,6 @@ impl PlantSim {
     pub fn new(scenario: &Scenario) -> Self {
         let f = &scenario.file;
         let model = Model::from_params(&scenario.params, f.thesis_exact);
-        let mut imu_cfg = f.sensors.imu.clone();
-        imu_cfg.rate_hz = f.rates.imu_hz;
         let x0 = RigState {
             theta_rad: deg_to_rad(f.initial.theta_deg),
             theta_rate_rad_s: deg_to_rad(f.initial.theta_rate_dps),
@@ -59,7 +57,7 @@ impl PlantSim {
             },
             motor_cmd: MotorCommand::default(),
             duties: MotorDuties::zero(),
-            imu: ImuModel::new(imu_cfg),
+            imu: ImuModel::new(f.sensors.imu.clone(), f.rates.imu_hz),
             rng_imu: ChaCha8Rng::seed_from_u64(f.seed ^ IMU_STREAM),
             enc: f.sensors.encoders.clone(),
             plant_hz: f.rates.plant_hz,

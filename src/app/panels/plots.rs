@@ -296,15 +296,35 @@ impl Default for PlotSettings {
     }
 }
 
-/// Every plotted value of every record received, one column per series (f32 is plenty for
-/// drawing), appended as records arrive so a frame reads compact arrays instead of records.
+/// Every plotted value of the records the history holds, one column per series (f32 is
+/// plenty for drawing), kept in step with the history's tiers so a frame reads compact
+/// arrays instead of records: the full-rate tier slides with the history's (what it drops
+/// is dropped here), the decimated long tier is rebuilt when it changes (≤ `LONG_CAP` rows).
 #[derive(Debug, Default)]
 struct SeriesColumns {
     run_id: u64,
-    consumed: usize,
+    /// Run index of `t[0]`.
+    first: u64,
     ctx_bits: (u64, u64),
     t: Vec<f64>,
     cols: Vec<Vec<f32>>,
+    /// What the long tier was built from: (length, time of its last record).
+    long_key: (usize, u64),
+    long_t: Vec<f64>,
+    long_cols: Vec<Vec<f32>>,
+}
+
+fn fill_columns(recs: &[LoopRecord], ctx: &SeriesContext, t: &mut Vec<f64>, cols: &mut [Vec<f32>]) {
+    t.extend(recs.iter().map(|r| r.t_s));
+    let mut k = 0;
+    for def in PLOTS {
+        for s in def.series {
+            if let Some(col) = cols.get_mut(k) {
+                col.extend(recs.iter().map(|r| (s.value)(r, ctx) as f32));
+            }
+            k += 1;
+        }
+    }
 }
 
 impl SeriesColumns {
@@ -315,32 +335,41 @@ impl SeriesColumns {
             ctx.yaw_rad_per_count.to_bits(),
         );
         let n_series: usize = PLOTS.iter().map(|p| p.series.len()).sum();
+        let held_end = h.first_index() + recs.len() as u64;
         if h.run_id() != self.run_id
-            || recs.len() < self.consumed
+            || held_end < self.first + self.t.len() as u64
             || bits != self.ctx_bits
             || self.cols.len() != n_series
         {
             self.run_id = h.run_id();
-            self.consumed = 0;
+            self.first = h.first_index();
             self.ctx_bits = bits;
             self.t.clear();
             self.cols = vec![Vec::new(); n_series];
+            self.long_key = (usize::MAX, 0);
         }
-        let new = recs.get(self.consumed..).unwrap_or(&[]);
-        if new.is_empty() {
-            return;
-        }
-        self.t.extend(new.iter().map(|r| r.t_s));
-        let mut k = 0;
-        for def in PLOTS {
-            for s in def.series {
-                if let Some(col) = self.cols.get_mut(k) {
-                    col.extend(new.iter().map(|r| (s.value)(r, ctx) as f32));
-                }
-                k += 1;
+        // Drop what the history dropped.
+        if h.first_index() > self.first {
+            let n = ((h.first_index() - self.first) as usize).min(self.t.len());
+            self.t.drain(..n);
+            for c in &mut self.cols {
+                c.drain(..n.min(c.len()));
             }
+            self.first = h.first_index();
         }
-        self.consumed = recs.len();
+        let have = self.first + self.t.len() as u64;
+        let from = (have - h.first_index()) as usize;
+        if let Some(new) = recs.get(from..).filter(|n| !n.is_empty()) {
+            fill_columns(new, ctx, &mut self.t, &mut self.cols);
+        }
+        let long = h.long();
+        let key = (long.len(), long.last().map_or(0, |r| r.t_s.to_bits()));
+        if key != self.long_key {
+            self.long_key = key;
+            self.long_t.clear();
+            self.long_cols = vec![Vec::new(); n_series];
+            fill_columns(long, ctx, &mut self.long_t, &mut self.long_cols);
+        }
     }
 
     /// Index range of the samples with t in [t0, t1], one more on each side.
@@ -348,6 +377,21 @@ impl SeriesColumns {
         let a = self.t.partition_point(|t| *t < t0).saturating_sub(1);
         let b = (self.t.partition_point(|t| *t <= t1) + 1).min(self.t.len());
         a..b.max(a)
+    }
+
+    /// The long tier's points of series `k` in [t0, t1] that lie before the full-rate
+    /// tier (a view reaching back past what is held at full rate).
+    fn older_points(&self, k: usize, t0: f64, t1: f64) -> Vec<[f64; 2]> {
+        let end_t = self.t.first().copied().unwrap_or(f64::INFINITY).min(t1);
+        let Some(col) = self.long_cols.get(k) else {
+            return Vec::new();
+        };
+        self.long_t
+            .iter()
+            .zip(col)
+            .filter(|(t, v)| **t >= t0 && **t < end_t && v.is_finite())
+            .map(|(t, v)| [*t, f64::from(*v)])
+            .collect()
     }
 }
 
@@ -372,6 +416,7 @@ pub struct PlotsPanel {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct DecimationKey {
     run_id: u64,
+    first: u64,
     samples: usize,
     start: usize,
     end: usize,
@@ -505,6 +550,7 @@ impl PlotsPanel {
                                     .unwrap_or(&[]);
                                 let key = DecimationKey {
                                     run_id: cols.run_id,
+                                    first: cols.first,
                                     samples: cols.t.len(),
                                     start: range.start,
                                     end: range.end,
@@ -520,7 +566,9 @@ impl PlotsPanel {
                                     decimate_min_max(times, values, columns, y_eps, cached);
                                     *cached_key = key;
                                 }
-                                let points = cached.clone();
+                                // Older than the full-rate tier: the decimated long tier.
+                                let mut points = cols.older_points(slot, t0 - window_s * 0.1, t1);
+                                points.extend_from_slice(cached);
                                 let mut line = Line::new(s.name, points).color(s.color).width(1.5);
                                 if s.dashed {
                                     line = line.style(LineStyle::dashed_loose());

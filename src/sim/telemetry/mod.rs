@@ -1,6 +1,8 @@
 //! Telemetry: one [`LoopRecord`] per control tick, and its CSV form (the raw-sensor log
 //! format that `dtras sim` writes and `dtras replay` reads; see docs/telemetry-format.md).
 
+pub mod read;
+
 use crate::estimation::Estimate;
 use crate::model::RigState;
 use crate::propulsion::{MotorDuties, PerMotor};

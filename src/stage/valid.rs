@@ -1,0 +1,65 @@
+//! Live settings checked once. A [`Valid`] can only be made by its `new`, which runs the
+//! section's validation; whoever holds one (the loop applying it, the panel showing it) does
+//! not check again.
+//!
+//! Must not: build controllers or estimators (a check is not a construction).
+
+use crate::control::ControllerSection;
+use crate::estimation::EstimatorSection;
+use crate::sim::SimError;
+use crate::trajectory::{Axis, Trajectory};
+
+/// A setting that passed its validation (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid<T>(T);
+
+impl<T> Valid<T> {
+    /// The checked value.
+    pub fn get(&self) -> &T {
+        &self.0
+    }
+    /// Take the checked value out.
+    pub fn into_inner(self) -> T {
+        self.0
+    }
+}
+
+fn refused(prefix: &str, (field, reason): (String, String)) -> SimError {
+    SimError::InvalidCommand {
+        field: format!("{prefix}.{field}"),
+        reason,
+    }
+}
+
+impl Valid<ControllerSection> {
+    /// Check controller settings (error: `controller.<field>` and why).
+    pub fn new(c: ControllerSection) -> Result<Self, SimError> {
+        c.validate().map_err(|e| refused("controller", e))?;
+        Ok(Self(c))
+    }
+}
+
+impl Valid<EstimatorSection> {
+    /// Check estimator settings (error: `estimator.<field>` and why).
+    pub fn new(e: EstimatorSection) -> Result<Self, SimError> {
+        e.validate().map_err(|e| refused("estimator", e))?;
+        Ok(Self(e))
+    }
+}
+
+impl Valid<Trajectory> {
+    /// Check one axis's trajectory (error: `trajectory.<axis>.<field>` and why).
+    pub fn new(axis: Axis, t: Trajectory) -> Result<Self, SimError> {
+        t.validate()
+            .map_err(|e| refused(&format!("trajectory.{}", axis_name(axis)), e))?;
+        Ok(Self(t))
+    }
+}
+
+/// Scenario name of an axis (`pitch`, `yaw`).
+pub fn axis_name(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Pitch => "pitch",
+        Axis::Yaw => "yaw",
+    }
+}
