@@ -139,7 +139,15 @@ pub struct RigEmulator {
     streaming: bool,
     /// `seq` of the last valid frame from the PC (echoed in telemetry).
     last_rx_seq: u8,
+    /// Encoder reading at power-up: incremental encoders count from where the beam was when
+    /// the MCU started, so telemetry reports counts relative to this.
+    enc_at_power_up: crate::sensors::EncoderReading,
+    /// Plant time of the last IMU sample [s] (for fault bit 3).
+    last_imu_s: f64,
 }
+
+/// No IMU sample for this long sets fault bit 3 [s] (docs/link-protocol.md).
+pub const IMU_TIMEOUT_S: f64 = 0.100;
 
 fn to_i16(v: f64) -> i16 {
     if v.is_finite() {
@@ -153,8 +161,10 @@ impl RigEmulator {
     /// A disarmed rig running the scenario's plant.
     pub fn new(scenario: &Scenario, cfg: EmulatorConfig) -> Self {
         let rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x4641_554c);
+        let plant = PlantSim::new(scenario);
+        let enc_at_power_up = plant.encoders();
         Self {
-            plant: PlantSim::new(scenario),
+            plant,
             cfg,
             decoder: FrameDecoder::new(),
             armed: false,
@@ -174,6 +184,8 @@ impl RigEmulator {
             silent: false,
             streaming: false,
             last_rx_seq: 0,
+            enc_at_power_up,
+            last_imu_s: 0.0,
         }
     }
 
@@ -324,6 +336,11 @@ impl RigEmulator {
             if let Some(s) = self.plant.take_imu() {
                 self.last_imu = s;
                 self.imu_fresh = true;
+                self.last_imu_s = self.plant.time_s();
+                self.fault_bits &= !faults::IMU_TIMEOUT;
+            } else if self.plant.time_s() - self.last_imu_s > IMU_TIMEOUT_S {
+                // Level, not latched: set while no sample for 100 ms (docs/link-protocol.md).
+                self.fault_bits |= faults::IMU_TIMEOUT;
             }
             let due = (self.plant.time_s() * self.cfg.telemetry_hz + 1e-9).floor() as u64;
             if due > self.telem_ticks {
@@ -388,6 +405,7 @@ impl RigEmulator {
     fn emit_telemetry(&mut self, now_s: f64) {
         let t = self.plant.time_s();
         let enc = self.plant.encoders();
+        let enc0 = self.enc_at_power_up;
         let imu = self.last_imu;
         let echo = self.plant.duties().to_array().map(link::duty_to_wire);
         let mut st = self.status_bits();
@@ -396,8 +414,8 @@ impl RigEmulator {
         }
         let msg = Message::Telemetry(Telemetry {
             mcu_time_us: (t * 1e6) as u64 as u32,
-            enc_pitch: enc.pitch_counts as i32,
-            enc_yaw: enc.yaw_counts as i32,
+            enc_pitch: (enc.pitch_counts - enc0.pitch_counts) as i32,
+            enc_yaw: (enc.yaw_counts - enc0.yaw_counts) as i32,
             gyro: imu.gyro_dps.map(|v| to_i16(v * 16.0)),
             accel: imu.accel_mps2.map(|v| to_i16(v * 100.0)),
             mag: imu.mag_ut.map(|v| to_i16(v * 10.0)),

@@ -3,8 +3,8 @@
 //!
 //! ```text
 //!  bytes ──► accumulate until 0x00 ──► COBS decode ──► CRC ok? ──► known type/len? ──► Message
-//!              │ overflow: malformed,      │ bad: malformed  │ bad: crc_error │ bad: malformed
-//!              └ skip to next 0x00 ────────┴─────────────────┴────────────────┘
+//!              │ overflow: malformed,      │ bad: malformed  │ bad: crc_error │ bad length: malformed
+//!              └ skip to next 0x00 ────────┴─────────────────┴────────────────┘ unknown type: ignored
 //! ```
 
 use super::cobs;
@@ -21,7 +21,8 @@ pub struct LinkStats {
     pub frames_ok: u64,
     /// Frames whose CRC failed.
     pub crc_errors: u64,
-    /// Frames that were not valid COBS, too long, or of unknown type/length.
+    /// Frames that were not valid COBS, too long, shorter than type+seq+CRC, or of a known
+    /// type with the wrong payload length (an unknown type with a good CRC is ignored).
     pub malformed: u64,
     /// Frames lost, inferred from sequence gaps.
     pub dropped: u64,
@@ -108,10 +109,21 @@ impl FrameDecoder {
             self.stats.crc_errors += 1;
             return None;
         }
-        let Some((seq, m)) = Message::from_body(&body[..n]) else {
-            self.stats.malformed += 1;
-            return None;
+        // An unknown type with a good CRC is ignored (docs/link-protocol.md, Versioning): not
+        // malformed, no message; its seq still counts, so it shows as no gap.
+        let known = Message::payload_len(body[0]).is_some();
+        let parsed = if known {
+            match Message::from_body(&body[..n]) {
+                Some(p) => Some(p),
+                None => {
+                    self.stats.malformed += 1;
+                    return None;
+                }
+            }
+        } else {
+            None
         };
+        let seq = body[1];
         if let Some(last) = self.last_seq {
             let gap = seq.wrapping_sub(last).wrapping_sub(1);
             // A gap of 255 means a repeated frame, not 255 lost ones.
@@ -120,6 +132,7 @@ impl FrameDecoder {
             }
         }
         self.last_seq = Some(seq);
+        let (seq, m) = parsed?;
         self.stats.frames_ok += 1;
         Some((seq, m))
     }
@@ -242,6 +255,38 @@ mod tests {
         assert_eq!(n, 8);
         assert_eq!(st.frames_ok, 8);
         assert_eq!((st.dropped, st.malformed, st.crc_errors), (0, 0, 0));
+    }
+
+    #[test]
+    fn an_unknown_type_with_a_good_crc_is_ignored_not_malformed_and_is_no_gap() {
+        let mut f = [0u8; MAX_FRAME];
+        let mut s = Vec::new();
+        let k = encode_frame(&telem(0), 0, &mut f);
+        s.extend_from_slice(&f[..k]);
+        // Type 0x42 (unknown), seq 1, three payload bytes, good CRC.
+        let mut body = vec![0x42, 1, 9, 8, 7];
+        let crc = crc16(&body);
+        body.extend_from_slice(&crc.to_le_bytes());
+        let mut enc = [0u8; MAX_FRAME];
+        let n = cobs::encode(&body, &mut enc).expect("room");
+        s.extend_from_slice(&enc[..n]);
+        s.push(0);
+        let k = encode_frame(&telem(2), 2, &mut f);
+        s.extend_from_slice(&f[..k]);
+        let mut d = FrameDecoder::new();
+        let mut got = Vec::new();
+        d.feed(&s, |seq, _| got.push(seq));
+        assert_eq!(got, vec![0, 2]);
+        let st = d.stats();
+        assert_eq!((st.frames_ok, st.malformed, st.crc_errors, st.dropped), (2, 0, 0, 0));
+        // The same frame with a bad CRC is a CRC error.
+        let mut bad = body.clone();
+        bad[2] ^= 1;
+        let n = cobs::encode(&bad, &mut enc).expect("room");
+        let mut t = enc[..n].to_vec();
+        t.push(0);
+        d.feed(&t, |_, _| panic!("no message"));
+        assert_eq!(d.stats().crc_errors, 1);
     }
 
     proptest! {
