@@ -31,7 +31,7 @@ HOST_CFLAGS := -std=c11 -Wall -Wextra -Werror -O1 -g
 SANITIZE ?= -fsanitize=address,undefined -fno-sanitize-recover=undefined
 
 SIMAVR_CFLAGS := $(shell pkg-config --cflags simavr 2>/dev/null || echo -I/usr/include/simavr)
-SIMAVR_LIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -lutil
+SIMAVR_LIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lutil -lm
 
 .PHONY: all elf sizes test fuzz-replay fuzz hil-smoke clean
 all: elf sizes $(BUILD)/dtras-hil

@@ -56,10 +56,12 @@ static uint32_t now_us(void)
 
 /* ---- ESC outputs ---- */
 /* Duty in 0.01 % -> pulse width: pulse_us = duty / 5 (50.00 % = 1000 us = zero throttle,
- * 100 % = 2000 us); 0 = no pulse (output held low). ticks = 2 * pulse_us. */
+ * 100 % = 2000 us); 0 = no pulse (output held low). ticks = 2 * pulse_us (0.5 us each). */
 static void set_output(uint8_t ch, uint16_t duty)
 {
     uint16_t ticks = (uint16_t)((uint32_t)duty * 2u / 5u);
+    /* Fast PWM holds the pin high for OCR + 1 ticks. */
+    ticks = ticks ? (uint16_t)(ticks - 1u) : 0u;
     switch (ch) {
     case 0:
         if (duty) { OCR1A = ticks; TCCR1A |= _BV(COM1A1); } else { TCCR1A &= (uint8_t)~_BV(COM1A1); PORTB &= (uint8_t)~_BV(PB5); }

@@ -31,7 +31,7 @@ static int16_t scale(float v, float k)
     return (int16_t)(x >= 0 ? x + 0.5f : x - 0.5f);
 }
 
-static int finite(float v) { return v == v && v - v == 0.0f; }
+static int is_finite_f(float v) { return v == v && v - v == 0.0f; }
 
 /* One register of a valid packet; returns 1 if it completed a sample. */
 static int reg(um7_t *u, uint8_t addr, uint32_t w, um7_sample_t *out)
@@ -49,7 +49,7 @@ static int reg(um7_t *u, uint8_t addr, uint32_t w, um7_sample_t *out)
         return 0;
     u->have_g = u->have_a = u->have_m = 0;
     for (int i = 0; i < 3; i++)
-        if (!finite(u->g[i]) || !finite(u->a[i]) || !finite(u->m[i])) {
+        if (!is_finite_f(u->g[i]) || !is_finite_f(u->a[i]) || !is_finite_f(u->m[i])) {
             u->rejected_samples++;
             return 0;
         }

@@ -8,46 +8,10 @@ codec (tests/link_contract.rs) must both reproduce every line. Run from anywhere
 It must not depend on either codec.
 """
 import struct
-
-def crc16(data):
-    crc = 0xFFFF
-    for b in data:
-        crc ^= b << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
-
-def cobs(data):
-    out, block = bytearray(), bytearray()
-    for b in data:
-        if b == 0:
-            out += bytes([len(block) + 1]) + block
-            block = bytearray()
-        else:
-            block.append(b)
-            if len(block) == 254:
-                out += bytes([255]) + block
-                block = bytearray()
-    out += bytes([len(block) + 1]) + block
-    return bytes(out)
-
-LAYOUT = {  # name: (type, struct format of the payload, number of fields)
-    "Hello": (0x01, "<B"),
-    "SetDuties": (0x02, "<4H"),
-    "Arm": (0x03, "<H"),
-    "Disarm": (0x04, "<"),
-    "Heartbeat": (0x05, "<H"),
-    "HelloAck": (0x81, "<BHH"),
-    "Telemetry": (0x82, "<Iii3h3h3h4HBBB"),
-    "Status": (0x83, "<BBB"),
-}
-
-def body_of(t, seq, payload):
-    b = bytes([t, seq]) + payload
-    return b + struct.pack("<H", crc16(b))
-
-def frame_of(body):
-    return cobs(body) + b"\x00"
+import os
+import sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from dtras_link import LAYOUT, body_of, frame_of  # noqa: E402  (the Python codec)
 
 lines = []
 def ok(name, seq, fields):
