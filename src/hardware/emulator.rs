@@ -239,6 +239,9 @@ impl RigEmulator {
             self.clamped = c != self.commanded.clamped(100.0);
             c
         } else {
+            // Disarmed, nothing is clamped (status bit 2 is "armed and a duty above the
+            // ceiling", docs/link-protocol.md).
+            self.clamped = false;
             MotorDuties::zero()
         };
         self.plant.set_duties(&out);
@@ -292,6 +295,8 @@ impl RigEmulator {
                     } else {
                         self.fault_bits |= faults::ARM_REFUSED;
                     }
+                    // Status reports the outputs as they are after this message.
+                    self.apply_outputs();
                     let st = Message::Status {
                         status: self.status_bits(),
                         faults: self.fault_bits,
@@ -301,6 +306,7 @@ impl RigEmulator {
                 }
                 Message::Disarm => {
                     self.armed = false;
+                    self.apply_outputs();
                     let st = Message::Status {
                         status: self.status_bits(),
                         faults: self.fault_bits,
