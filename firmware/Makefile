@@ -15,8 +15,10 @@ AVR_SRC := $(PORTABLE) src/main_avr.c
 AVR_CC := avr-gcc
 AVR_OBJCOPY := avr-objcopy
 AVR_SIZE := avr-size
+# Build options, e.g. make EXTRA_DEFS="-DTELEMETRY_HZ=200 -DDUTY_CEILING=7000" (docs/hardware.md)
+EXTRA_DEFS ?=
 AVR_CFLAGS := -std=gnu11 -Os -Wall -Wextra -Werror -DF_CPU=16000000ul -ffunction-sections \
-	-fdata-sections -fshort-enums -Isrc
+	-fdata-sections -fshort-enums -Isrc $(EXTRA_DEFS)
 AVR_LDFLAGS := -Wl,--gc-sections
 
 # Budgets (bytes): flash = .text + .data, RAM = .data + .bss (static; the rest is stack,
