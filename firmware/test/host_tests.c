@@ -385,6 +385,18 @@ static void test_watchdog(uint32_t t0)
     pc(mk(LINK_ARM, LINK_ARM_MAGIC), last + 220000);
     CHECK_EQ(R.armed, 1);
     CHECK_EQ(R.faults & FLT_WATCHDOG, 0); /* only a successful Arm clears it */
+    /* Any Arm feeds it, a refused one too (wrong magic while armed: still armed). */
+    pc(mk_duties(5000, 0, 0, 0), last + 230000);
+    pc(mk(LINK_ARM, 0x0BAD), last + 320000);
+    CHECK_EQ(R.armed, 1);
+    rig_poll(&R, last + 410000, 0, 0); /* 180 ms after the SetDuties, 90 ms after the Arm */
+    CHECK_EQ(R.armed, 1);
+    rig_poll(&R, last + 420000, 0, 0);
+    CHECK_EQ(R.armed, 0);
+    CHECK(R.faults & FLT_WATCHDOG);
+    pc(mk(LINK_ARM, LINK_ARM_MAGIC), last + 230000 + 200000);
+    last += 200000;
+    CHECK_EQ(R.armed, 1);
     /* SetDuties alone also feeds it; an unknown frame or a bad frame does not. */
     pc(mk_duties(5000, 0, 0, 0), last + 250000);
     rig_poll(&R, last + 349000, 0, 0);
