@@ -110,7 +110,7 @@ static uint16_t esc_duty_reg(int ch)
 }
 
 /* ---- encoder pins ---- */
-typedef struct { avr_irq_t *a, *b; int32_t pos, target; } enc_t;
+typedef struct { avr_irq_t *a, *b; char port; uint8_t pa, pb; int32_t pos, target; } enc_t;
 static enc_t enc[2]; /* pitch, yaw */
 static unsigned long enc_steps;
 static void enc_levels(int32_t pos, int *a, int *b)
@@ -121,6 +121,29 @@ static void enc_levels(int32_t pos, int *a, int *b)
     *a = A[i];
     *b = B[i];
 }
+/* Tell simavr the encoder pins are driven from outside, so the firmware's pull-ups do not
+ * override the levels we drive (without this the first edges after the pull-ups are switched
+ * on were lost: 2 counts per axis, measured). */
+static void enc_external(void)
+{
+    const char ports[2] = {'D', 'E'};
+    for (int p = 0; p < 2; p++) {
+        uint8_t mask = 0, value = 0;
+        for (int k = 0; k < 2; k++) {
+            int a, b;
+            if (enc[k].port != ports[p])
+                continue;
+            enc_levels(enc[k].pos, &a, &b);
+            mask |= (uint8_t)((1u << enc[k].pa) | (1u << enc[k].pb));
+            value |= (uint8_t)((a ? 1u << enc[k].pa : 0u) | (b ? 1u << enc[k].pb : 0u));
+        }
+        if (!mask)
+            continue;
+        avr_ioport_external_t e = {.name = (unsigned long)ports[p], .mask = mask, .value = value};
+        avr_ioctl(avr, AVR_IOCTL_IOPORT_SET_EXTERNAL(ports[p]), &e);
+    }
+}
+
 static avr_cycle_count_t enc_timer(avr_t *a, avr_cycle_count_t when, void *p)
 {
     (void)a; (void)p;
@@ -132,6 +155,7 @@ static avr_cycle_count_t enc_timer(avr_t *a, avr_cycle_count_t when, void *p)
         enc_levels(e->pos, &oa, &ob);
         e->pos += e->target > e->pos ? 1 : -1;
         enc_levels(e->pos, &na, &nb);
+        enc_external();
         if (na != oa) avr_raise_irq(e->a, (uint32_t)na);
         if (nb != ob) avr_raise_irq(e->b, (uint32_t)nb);
         enc_steps++;
@@ -291,6 +315,8 @@ static void pty_io(void)
     }
 }
 
+static double slipped_s; /* real time lost to the host scheduler, not simulated */
+
 static double wall_s(void)
 {
     struct timespec ts;
@@ -370,16 +396,17 @@ int main(int argc, char **argv)
     for (int i = 0; i < 4; i++)
         avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(esc[i].port), esc[i].pin), esc_cb, &esc[i]);
     /* Encoder pins (docs/hardware.md): pitch PE4/PE5 on both; yaw PD0/PD1 (2560), PE6/PE7 (128). */
-    enc[0].a = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 4);
-    enc[0].b = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 5);
+    enc[0] = (enc_t){.port = 'E', .pa = 4, .pb = 5};
     esc_from_registers = !strcmp(mcu, "atmega128");
-    if (!strcmp(mcu, "atmega128")) {
-        enc[1].a = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 6);
-        enc[1].b = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 7);
-    } else {
-        enc[1].a = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 0);
-        enc[1].b = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 1);
+    if (!strcmp(mcu, "atmega128"))
+        enc[1] = (enc_t){.port = 'E', .pa = 6, .pb = 7};
+    else
+        enc[1] = (enc_t){.port = 'D', .pa = 0, .pb = 1};
+    for (int k = 0; k < 2; k++) {
+        enc[k].a = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(enc[k].port), enc[k].pa);
+        enc[k].b = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(enc[k].port), enc[k].pb);
     }
+    enc_external();
     for (int k = 0; k < 2; k++) {
         avr_raise_irq(enc[k].a, 0);
         avr_raise_irq(enc[k].b, 0);
@@ -393,6 +420,25 @@ int main(int argc, char **argv)
     if (!builtin && start_plant(plant)) {
         fprintf(stderr, "dtras-hil: cannot start the plant `%s`\n", plant);
         return 1;
+    }
+
+    /* Let the firmware start (C runtime init, UART enabled) before any client can write: a
+     * byte that reaches a UART before RXEN is lost, on a real MCU too (whose PC repeats Hello
+     * every 200 ms), but a client of `dtras emulate` may send a single Hello at once. */
+    const avr_cycle_count_t boot = (avr_cycle_count_t)freq / 50u; /* 20 ms */
+    uint64_t next_plant_us = 0;
+    while (avr->cycle < boot) {
+        int st = avr_run(avr);
+        if (st == cpu_Done || st == cpu_Crashed) {
+            fprintf(stderr, "dtras-hil: the firmware stopped during start-up (state %d)\n", st);
+            return 1;
+        }
+        uint64_t sim_us = (uint64_t)((double)avr->cycle * 1e6 / freq);
+        while (sim_us >= next_plant_us) {
+            if (plant_step(next_plant_us, builtin))
+                return 1;
+            next_plant_us += PLANT_STEP_US;
+        }
     }
 
     if (openpty(&pty_master, &pty_slave, NULL, NULL, NULL)) {
@@ -411,8 +457,7 @@ int main(int argc, char **argv)
             ttyname(pty_slave), mcu, elf, builtin ? "none: beam at rest" : plant);
 
     const avr_cycle_count_t slice = (avr_cycle_count_t)freq / (1000000u / SLICE_US);
-    uint64_t next_plant_us = 0;
-    double w0 = wall_s();
+    double w0 = wall_s() - (double)avr->cycle / freq;
     int rc = 0;
     for (;;) {
         avr_cycle_count_t end = avr->cycle + slice;
@@ -438,18 +483,24 @@ int main(int argc, char **argv)
             break;
         if (realtime) {
             double ahead = sim_s - (wall_s() - w0);
-            if (ahead > 0.0005) {
+            if (ahead < -0.005) {
+                /* This process was descheduled: slip instead of catching up, or the client's
+                 * bytes of that time would reach the firmware in one burst followed by a
+                 * (simulated) silence long enough to trip its watchdog. */
+                w0 += -ahead;
+                slipped_s += -ahead;
+            } else if (ahead > 0.0005) {
                 struct pollfd pfd = {pty_master, POLLIN, 0};
                 poll(&pfd, 1, (int)(ahead * 1000));
             }
         }
     }
 out:;
-    double wall = wall_s() - w0, sim = (double)avr->cycle / freq;
-    fprintf(stderr, "dtras-hil stopped: sim %.3f s in %.3f s wall (%.2fx real time), link in %lu B, out %lu B, "
-                    "dropped %lu B, UM7 %lu B (%lu samples), encoder edges %lu\n",
-            sim, wall, wall > 0 ? sim / wall : 0.0, link_bytes_in, link_bytes_out, link_bytes_dropped,
-            um7_bytes, imu_samples, enc_steps);
+    double sim = (double)avr->cycle / freq, wall = wall_s() - w0 + slipped_s; /* real wall time */
+    fprintf(stderr, "dtras-hil stopped: sim %.3f s in %.3f s wall (%.2fx real time; %.3f s of wall time slipped: host starved the simulation), link in %lu B, "
+                    "out %lu B, dropped %lu B, UM7 %lu B (%lu samples), encoder edges %lu\n",
+            sim, wall, wall > 0 ? sim / wall : 0.0, slipped_s, link_bytes_in, link_bytes_out,
+            link_bytes_dropped, um7_bytes, imu_samples, enc_steps);
     if (plant_in) {
         fclose(plant_in);
         int status;

@@ -78,6 +78,32 @@ class Link:
                     return m
         return None
 
+    def hello(self):
+        """Hello, repeated every 200 ms until answered (as the PC does), for up to 2 s."""
+        for _ in range(10):
+            self.send("Hello", 2)
+            ack = self.wait_for("HelloAck", 0.2)
+            if ack:
+                return ack
+        return None
+
+    def pump_mcu(self, seconds, wall_limit=10.0):
+        """Pump until `seconds` of MCU time (telemetry mcu_time_us) have passed: the simulation
+        pauses when the host starves it, so wall time is not the rig's time."""
+        def now_mcu():
+            tl = self.telemetry()
+            return tl[-1][3][0] if tl else None
+        self.pump(0.002)
+        t0 = now_mcu()
+        end = time.monotonic() + wall_limit
+        while time.monotonic() < end:
+            self.pump(0.005)
+            t = now_mcu()
+            if t0 is None:
+                t0 = t
+            elif t is not None and ((t - t0) & 0xFFFFFFFF) >= seconds * 1e6:
+                return
+
     def telemetry(self, since=0):
         return [m for m in self.msgs[since:] if m[1] == "Telemetry"]
 
@@ -142,21 +168,21 @@ def armed_phase(link, pins):
     bad = bytearray(L.encode("Heartbeat", 99, 1234))
     bad[2] ^= 0x01
     link.send_raw(bytes(bad))
-    link.pump(0.01)
+    link.pump_mcu(0.01)
     chk(any(T(m[3])["faults"] & 2 for m in link.telemetry(n0)), "bad frame -> fault bit 1")
     link.send("SetDuties", 5000, 5000, 5000, 5000)
-    link.pump(0.01)
+    link.pump_mcu(0.01)
     n0 = len(link.msgs)
     link.send_raw(L.frame_of(L.body_of(0x42, 200, b"\x01\x02\x03")))
     link.send("SetDuties", 5000, 5000, 5000, 5000)
-    link.pump(0.02)
+    link.pump_mcu(0.02)
     tl = [T(m[3]) for m in link.telemetry(n0)]
     chk(bool(tl) and not any(t["faults"] & 2 for t in tl[1:]) and all(t["echo"] != 200 for t in tl),
           "unknown type with a good CRC: ignored (no bit 1, not echoed)")
     # Watchdog: last command, then silence.
     last = link.send("SetDuties", 6000, 6000, 6000, 6000)
-    link.pump(0.3)
-    tl = [T(m[3]) for m in link.telemetry()]
+    link.pump_mcu(0.3)
+    tl = [T(m[3]) for m in link.telemetry(start)]  # seq wraps at 256: only this attempt
     got = [t for t in tl if t["echo"] == last]
     cut = [t for t in got if not t["status"] & 1]
     if chk(bool(got) and bool(cut), "watchdog disarmed the rig after the commands stopped"):
@@ -170,8 +196,10 @@ def armed_phase(link, pins):
             last_edge = max(z[-1][5:9])
             chk(last_edge - t_cut <= 3000, f"last pulse edge {last_edge - t_cut} us after the cut's telemetry (<= one 2.5 ms ESC frame)")
     feeding = [T(m[3]) for m in link.telemetry(start)]
-    # Before the final command's telemetry, any watchdog bit means we stalled.
-    upto = [t for t in feeding if t["echo"] != last]
+    # From the first armed frame (bit 0 of an earlier attempt is cleared by this Arm) to the
+    # final command's telemetry, any watchdog bit means we stalled.
+    armed_at = next((i for i, t in enumerate(feeding) if t["status"] & 1), len(feeding))
+    upto = [t for t in feeding[armed_at:] if t["echo"] != last]
     stalled = any(t["faults"] & 1 for t in upto)
     if stalled:
         # Only a real gap in what we sent excuses a trip: otherwise the firmware is wrong.
@@ -197,15 +225,17 @@ def main():
         link = Link(path)
         link.pump(0.2)
         check(not link.telemetry(), "no telemetry before the first Hello")
-        link.send("Hello", 2)
-        ack = link.wait_for("HelloAck", 1.0)
+        ack = link.hello()
         check(ack is not None and ack[3] == (2, 7400, 500), f"Hello -> HelloAck(2, 7400, 500): {ack and ack[3]}")
         n0 = len(link.msgs)
-        link.pump(0.5)
+        link.pump_mcu(0.5)
         tl = [T(m[3]) for m in link.telemetry(n0)]
-        check(200 <= len(tl) <= 300, f"telemetry streams at 500 Hz: {len(tl)} frames in 0.5 s")
+        span = (tl[-1]["t_us"] - tl[0]["t_us"]) * 1e-6 if len(tl) > 1 else 0
+        rate = (len(tl) - 1) / span if span else 0
+        check(490 <= rate <= 510 and len(tl) >= 200, f"telemetry streams at 500 Hz of MCU time: {rate:.1f} Hz, {len(tl)} frames")
         fresh = [t for t in tl if t["status"] & 2]
-        check(len(fresh) >= 40, f"IMU samples arrive (fresh bit in {len(fresh)} frames, UM7 at 110 Hz)")
+        check(abs(len(fresh) / max(len(tl), 1) - 110 / 500) < 0.03,
+              f"IMU samples arrive (fresh bit in {len(fresh)} of {len(tl)} frames, UM7 at 110 Hz)")
         check(bool(fresh) and abs(fresh[-1]["az"] - 981) <= 1 and fresh[-1]["gx"] == 0,
               f"IMU at rest: accel z = {fresh and fresh[-1]['az']} (0.01 m/s^2), gyro 0")
         check(bool(fresh) and abs(fresh[-1]["mx"] - 268) <= 1 and abs(fresh[-1]["mz"] + 398) <= 1,
@@ -259,5 +289,55 @@ def main():
     return 0
 
 
+def plant_channel(mcu):
+    """The plant channel with hil/fake_plant.py: encoders follow the plant's counts from their
+    power-up value, IMU values survive the UM7 round trip in rig axes, duties reach the plant."""
+    log = tempfile.NamedTemporaryFile(prefix="dtras-plant-", suffix=".txt", delete=False).name
+    cmd = f"python3 {os.path.join(HERE, 'fake_plant.py')} {log}"
+    proc = subprocess.Popen([os.path.join(HERE, "run"), mcu, "--duration-s", "30", "--plant", cmd],
+                            stdout=subprocess.PIPE, stderr=sys.stderr)
+    try:
+        path = proc.stdout.readline().decode().strip()
+        check(path.startswith("/dev/"), f"{mcu} with a plant process: pty path {path}")
+        link = Link(path)
+        check(link.hello() is not None, "HelloAck")
+        link.pump_mcu(0.5)
+        tl = [T(m[3]) for m in link.telemetry()]
+        # Expected counts at MCU time t: plant counts minus those at power-up (-4, 7).
+        errs = [abs(t["enc_p"] - (t["t_us"] // 1000) // 10) + abs(t["enc_y"] + (t["t_us"] // 1000) // 20) for t in tl]
+        bad = [(t["t_us"], t["enc_p"], t["enc_y"]) for t, e in zip(tl, errs) if e > 2][:5]
+        check(bool(tl) and max(errs) <= 2, f"encoders follow the plant from 0 at power-up (max error {max(errs) if errs else None} counts; first misses {bad})")
+        f = [t for t in tl if t["status"] & 2]
+        want = (24, -36, 48, 50, -25, 981, 200, -50, -400)
+        got = f and tuple(f[-1][k] for k in ("gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"))
+        check(bool(f) and got == want, f"IMU in rig axes through the UM7 packets: {got}")
+        link.send("SetDuties", 0, 0, 0, 0)
+        link.send("Arm", L.ARM_MAGIC)
+        for _ in range(40):
+            link.send("SetDuties", 5500, 6000, 5000, 7000)
+            link.pump(0.005)
+        rows = [line.split() for line in open(log)]
+        check(any(r[1:] == ["5500", "6000", "5000", "7000"] for r in rows),
+              f"the plant receives the measured duties: {rows[-1] if rows else None}")
+        steps = [int(r[0]) for r in rows]
+        check(steps[:3] == [0, 1000, 2000] and all(b - a == 1000 for a, b in zip(steps, steps[1:])),
+              f"one STEP per simulated ms ({len(steps)} steps)")
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        os.unlink(log)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    rc = main()
+    if rc == 0:
+        plant_channel(sys.argv[1] if len(sys.argv) > 1 else "atmega2560")
+        if FAILS:
+            print(f"plant channel: {len(FAILS)} check(s) failed", flush=True)
+            rc = 1
+        else:
+            print("plant channel: all checks passed", flush=True)
+    sys.exit(rc)
