@@ -1,6 +1,7 @@
 /* fuzz_replay.c — replay corpus files (directories given as arguments) through the C decoder
  * and the rig logic with the property of fuzz_one.h; prints the totals. `make fuzz-replay`.
- * Exits non-zero if a directory cannot be read; a property failure aborts (crash = fail). */
+ * Exits non-zero if a directory cannot be read; a property failure aborts (crash = fail).
+ * Must not modify the corpus or skip an input it could read. */
 #include "fuzz_one.h"
 #include <dirent.h>
 #include <stdio.h>
