@@ -277,11 +277,16 @@ fn emulator_unknown_types_are_ignored_and_bad_frames_set_bit_1_once() {
     r.run(0.01);
     let echo = r.last_telemetry().cmd_echo;
     // Unknown type 0x42 with a good CRC (from the frames file): no fault, not echoed.
+    let n0 = r.telemetry().len();
     r.raw(&hex("084203090807e4b800"));
     r.run(0.004);
-    let t = r.last_telemetry();
-    assert_eq!(t.faults & faults::BAD_FRAME, 0);
-    assert_eq!(t.cmd_echo, echo, "cmd_echo counts only known types");
+    let after = &r.telemetry()[n0..];
+    assert!(!after.is_empty());
+    assert!(after.iter().all(|t| t.faults & faults::BAD_FRAME == 0));
+    assert!(
+        after.iter().all(|t| t.cmd_echo == echo),
+        "cmd_echo counts only known types"
+    );
     // A CRC error: bit 1 in the next telemetry only.
     r.raw(&hex("0702018812881301010103d8eb00"));
     let n = r.telemetry().len();
