@@ -110,6 +110,11 @@ static uint16_t esc_duty_reg(int ch)
 }
 
 /* ---- encoder pins ---- */
+/* The pins rest at A = B = 1 (quadrature position 2), not 0: simavr polls a low external
+ * interrupt pin every few cycles (level-trigger emulation), which made a resting beam cost 10x
+ * the simulation time (measured: 0.2x instead of 2.4x real time). Counts are relative, so the
+ * firmware still starts at 0. */
+#define ENC_REST_POS 2
 typedef struct { avr_irq_t *a, *b; char port; uint8_t pa, pb; int32_t pos, target; } enc_t;
 static enc_t enc[2]; /* pitch, yaw */
 static unsigned long enc_steps;
@@ -281,6 +286,8 @@ static int plant_step(uint64_t t_us, int builtin)
     }
     enc[0].target = (int32_t)ep - enc0[0];
     enc[1].target = (int32_t)ey - enc0[1];
+    for (int k = 0; k < 2; k++)
+        enc[k].target += ENC_REST_POS;
     if (fresh)
         send_um7(v, v + 3, v + 6);
     return 0;
@@ -405,11 +412,12 @@ int main(int argc, char **argv)
     for (int k = 0; k < 2; k++) {
         enc[k].a = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(enc[k].port), enc[k].pa);
         enc[k].b = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(enc[k].port), enc[k].pb);
+        enc[k].pos = enc[k].target = ENC_REST_POS;
     }
     enc_external();
     for (int k = 0; k < 2; k++) {
-        avr_raise_irq(enc[k].a, 0);
-        avr_raise_irq(enc[k].b, 0);
+        avr_raise_irq(enc[k].a, 1);
+        avr_raise_irq(enc[k].b, 1);
     }
     avr_cycle_timer_register(avr, freq / 200000u, enc_timer, NULL);
 
