@@ -4,8 +4,11 @@
 //! decimated long tier; the loop keeps only its run log) and the recording has every record
 //! the loop produced.
 //!
-//! Its own test binary, and its tests one at a time, so the process's resident memory is
-//! theirs alone.
+//! Each soak runs in a process of its own (the test re-runs this binary with one ignored
+//! inner test), so the resident memory measured is that soak's alone. The loop is driven as
+//! fast as it runs, but never more than 2 000 rows ahead of the recording's writer thread:
+//! in real time the writer is far ahead of the loop, and a soak that outran it would only
+//! measure the writer's queue.
 
 mod common;
 
@@ -19,7 +22,6 @@ use dtras::hardware::{
 };
 
 use dtras::sim::LoopRecord;
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// One hour of simulated time [s].
@@ -27,7 +29,37 @@ const HOUR_S: f64 = 3600.0;
 /// Allowed growth of the resident memory over the hour [bytes].
 const GROWTH_LIMIT: u64 = 5 * 1024 * 1024;
 
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+/// How far the driven loop may run ahead of the recording's writer [rows].
+const WRITER_LEAD: u64 = 2000;
+
+/// Run the ignored inner test `name` in a process of its own and show what it printed.
+fn in_own_process(name: &str) {
+    let out = std::process::Command::new(std::env::current_exe().expect("test binary"))
+        .args(["--exact", name, "--ignored", "--nocapture", "--test-threads", "1"])
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    println!("{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{name} failed");
+    assert!(text.contains("1 passed"), "{name} did not run: {text}");
+}
+
+/// Wait until the writer is at most [`WRITER_LEAD`] rows behind `ticks`.
+fn pace(rows: impl Fn() -> u64, ticks: u64) {
+    while rows() + WRITER_LEAD < ticks {
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+#[test]
+fn one_hour_on_the_simulated_rig_stays_bounded_and_records_every_record() {
+    in_own_process("inner_soak_simulated_rig");
+}
+
+#[test]
+fn one_hour_on_the_emulated_rig_with_dropped_and_corrupted_frames_stays_bounded() {
+    in_own_process("inner_soak_emulated_rig");
+}
 
 /// Resident set size of this process [bytes] (Linux `/proc/self/statm`).
 fn rss_bytes() -> u64 {
@@ -70,8 +102,8 @@ fn report(what: &str, ticks: u64, start: u64, after_warmup: u64, end: u64, wall:
 }
 
 #[test]
-fn one_hour_on_the_simulated_rig_stays_bounded_and_records_every_record() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+#[ignore = "run in its own process by one_hour_on_the_simulated_rig_…"]
+fn inner_soak_simulated_rig() {
     let dir = tempfile::tempdir().expect("tmp");
     let rec_dir = dir.path().join("sim");
     let sc = dtras::app::default_scenario().expect("default scenario");
@@ -85,6 +117,9 @@ fn one_hour_on_the_simulated_rig_stays_bounded_and_records_every_record() {
         // 0.2 s of (virtual) wall time per call: under the loop's 0.25 s catch-up limit.
         s.run_for(0.2);
         t += 0.2;
+        if let Some(r) = &s.recording {
+            pace(|| r.writer.status().rows, s.handle.shared().ticks());
+        }
         if (t - 60.0).abs() < 0.1 {
             after_warmup = rss_bytes();
         }
@@ -111,8 +146,8 @@ fn one_hour_on_the_simulated_rig_stays_bounded_and_records_every_record() {
 }
 
 #[test]
-fn one_hour_on_the_emulated_rig_with_dropped_and_corrupted_frames_stays_bounded() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+#[ignore = "run in its own process by one_hour_on_the_emulated_rig_…"]
+fn inner_soak_emulated_rig() {
     let dir = tempfile::tempdir().expect("tmp");
     let rec_dir = dir.path().join("rig");
     let sc = dtras::app::default_scenario().expect("default scenario");
@@ -168,6 +203,9 @@ fn one_hour_on_the_emulated_rig_with_dropped_and_corrupted_frames_stays_bounded(
             record: r,
         });
         // Arm (again after a fault a lost frame may cause) so the motors run most of the hour.
+        if ticks % 500 == 0 {
+            pace(|| writer.status().rows, ticks);
+        }
         if !armed && t >= next_arm {
             let _ = lp.handle(HwCommand::ClearFault, t);
             let _ = lp.handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), t);

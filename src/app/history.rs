@@ -16,12 +16,12 @@
 use super::loop_handle::Telemetry;
 use crate::sim::LoopRecord;
 
-/// Full-rate records kept (30 s at the simulation's 200 Hz, 12 s at the rig's 500 Hz).
-pub const FULL_CAP: usize = 6000;
+/// Full-rate records kept (25 s at the simulation's 200 Hz, 10 s at the rig's 500 Hz).
+pub const FULL_CAP: usize = 5000;
 /// Extra full-rate records before the oldest are dropped in one go (amortises the move).
-pub const FULL_SLACK: usize = 600;
+pub const FULL_SLACK: usize = 250;
 /// Decimated records kept over the whole run.
-pub const LONG_CAP: usize = 1024;
+pub const LONG_CAP: usize = 768;
 
 /// The records of the current run as the GUI saw them (see the module doc).
 #[derive(Debug)]

@@ -381,7 +381,7 @@ impl DtrasApp {
                 )
                 .on_hover_text(
                     "The live loop keeps running after duration_s (Pause stops it); \
-                     the GUI keeps the latest 30 s at full rate and the whole run decimated",
+                     the GUI keeps the latest 25 s (at 200 Hz) at full rate and the whole run decimated",
                 );
             }
             ui.separator();

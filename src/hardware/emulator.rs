@@ -149,13 +149,6 @@ pub struct RigEmulator {
 /// No IMU sample for this long sets fault bit 3 [s] (docs/link-protocol.md).
 pub const IMU_TIMEOUT_S: f64 = 0.100;
 
-fn to_i16(v: f64) -> i16 {
-    if v.is_finite() {
-        v.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16
-    } else {
-        0
-    }
-}
 
 impl RigEmulator {
     /// A disarmed rig running the scenario's plant.
@@ -412,7 +405,7 @@ impl RigEmulator {
         let t = self.plant.time_s();
         let enc = self.plant.encoders();
         let enc0 = self.enc_at_power_up;
-        let imu = self.last_imu;
+        let wire = link::ImuWire::from_sample(&self.last_imu);
         let echo = self.plant.duties().to_array().map(link::duty_to_wire);
         let mut st = self.status_bits();
         if self.imu_fresh {
@@ -422,9 +415,9 @@ impl RigEmulator {
             mcu_time_us: (t * 1e6) as u64 as u32,
             enc_pitch: (enc.pitch_counts - enc0.pitch_counts) as i32,
             enc_yaw: (enc.yaw_counts - enc0.yaw_counts) as i32,
-            gyro: imu.gyro_dps.map(|v| to_i16(v * 16.0)),
-            accel: imu.accel_mps2.map(|v| to_i16(v * 100.0)),
-            mag: imu.mag_ut.map(|v| to_i16(v * 10.0)),
+            gyro: wire.gyro,
+            accel: wire.accel,
+            mag: wire.mag,
             duty_echo: echo,
             status: st,
             faults: self.fault_bits,

@@ -12,8 +12,10 @@
 //! what it publishes ([`LoopStage::scenario`]) is what runs. Must not: touch a plant or a
 //! port, read clocks, gate duties for safety (the runner's supervisor does), or allocate.
 
+pub mod record;
 pub mod valid;
 
+pub use record::LoopRecord;
 pub use valid::{axis_name, Valid};
 
 use crate::control::{self, Controller, ControllerKind, ControllerSection};
@@ -22,7 +24,7 @@ use crate::model::{Model, RigState};
 use crate::propulsion::{MotorDuties, PerMotor};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderReading, ImuSample};
-use crate::sim::{LoopRecord, SimError};
+use crate::sim::SimError;
 use crate::trajectory::{Axis, Reference, Trajectory};
 
 /// What one pass of the stage produced.

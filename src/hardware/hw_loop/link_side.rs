@@ -185,7 +185,12 @@ impl<T: Transport> HardwareLoop<T> {
             pitch_counts: t.enc_pitch as i64,
             yaw_counts: t.enc_yaw as i64,
         };
-        let (th, ps) = self.stage.scenario().file.sensors.encoders.angles_rad(&enc);
+        // The rig's encoders count from where the beam rested at power-up
+        // (docs/link-protocol.md): that pose is the scenario's `[initial]` angles.
+        let sc = self.stage.scenario();
+        let (th, ps) = sc.file.sensors.encoders.angles_rad(&enc);
+        let x0 = sc.initial_state();
+        let (th, ps) = (th + x0.theta_rad, ps + x0.psi_rad);
         let ts = t.mcu_time_us as f64 * 1e-6;
         let mut x = RigState {
             theta_rad: th,

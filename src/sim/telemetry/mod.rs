@@ -1,46 +1,11 @@
-//! Telemetry: one [`LoopRecord`] per control tick, and its CSV form (the raw-sensor log
+//! Telemetry: the CSV form of the [`LoopRecord`] every loop emits once per control tick (the raw-sensor log
 //! format that `dtras sim` writes and `dtras replay` reads; see docs/telemetry-format.md).
 
 pub mod read;
 
-use crate::estimation::Estimate;
-use crate::model::RigState;
-use crate::propulsion::{MotorDuties, PerMotor};
-use crate::sensors::{EncoderReading, ImuSample};
-use crate::trajectory::Reference;
+pub use crate::stage::LoopRecord;
 use crate::units::rad_to_deg;
 use std::io::Write;
-
-/// Everything that happened in one control tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LoopRecord {
-    /// Time [s].
-    pub t_s: f64,
-    /// Reference.
-    pub reference: Reference,
-    /// True state (simulation; on hardware the encoder-derived state).
-    pub truth: RigState,
-    /// True angular accelerations [rad/s²].
-    pub truth_accel_rad_s2: [f64; 2],
-    /// Latest raw IMU sample.
-    pub imu: ImuSample,
-    /// Whether `imu` arrived in this tick.
-    pub imu_fresh: bool,
-    /// Encoder counts.
-    pub encoders: EncoderReading,
-    /// Estimate.
-    pub estimate: Estimate,
-    /// Duties applied from this tick on [%].
-    pub duties: MotorDuties,
-    /// Thrusts [N].
-    pub thrust_n: PerMotor<f64>,
-    /// Motor speeds [rpm].
-    pub motor_rpm: PerMotor<f64>,
-    /// Motor currents [A].
-    pub current_a: PerMotor<f64>,
-    /// Motors armed.
-    pub armed: bool,
-}
 
 /// CSV column names, each with its unit.
 pub const CSV_COLUMNS: &[&str] = &[
