@@ -5,8 +5,9 @@
 //! Tiers (left never imports right):
 //!
 //! ```text
-//! units → propulsion → model → sensors → trajectory → estimation → control
-//!       → metrics → scenario → sim            (core, no GUI / serial / rerun crates)
+//! units → error → files → propulsion → model → sensors → trajectory → estimation
+//!       → control → metrics → scenario → sim → experiments → figures
+//!                                             (core, no GUI / serial / rerun crates)
 //! ```
 //!
 //! Data flows one way: plant → sensors → estimator → controller → allocator → plant, and
@@ -15,8 +16,11 @@
 #![warn(missing_docs)]
 
 pub mod control;
+pub mod error;
 pub mod estimation;
+pub mod experiments;
 pub mod figures;
+pub mod files;
 pub mod hardware;
 pub mod link;
 pub mod metrics;

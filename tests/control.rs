@@ -377,10 +377,13 @@ fn controller_settings_round_trip_through_toml_and_refuse_bad_gains() {
     assert_eq!(back, cfg);
     let mut bad = cfg.clone();
     bad.cfsf.pitch_up.k_v_per_s = f64::NAN;
-    assert_eq!(bad.validate().unwrap_err().0, "cfsf.pitch_up.k_v_per_s");
+    assert_eq!(bad.validate().unwrap_err().field, "cfsf.pitch_up.k_v_per_s");
     let mut bad = cfg;
     bad.pid.yaw.k_i_pct_per_deg_s = -1.0;
-    assert_eq!(bad.validate().unwrap_err().0, "pid.yaw.k_i_pct_per_deg_s");
+    assert_eq!(
+        bad.validate().unwrap_err().field,
+        "pid.yaw.k_i_pct_per_deg_s"
+    );
 }
 
 /// Run the `dtras` binary; returns (success, stdout, stderr).

@@ -133,7 +133,7 @@ fn every_table_3_4_row_settles_within_its_fit_residual() {
         .identification
         .clone()
         .expect("default params carry the identification report");
-    let t = identification::Table::read(
+    let t = dtras::files::Table::read(
         &asset("data/table_3_4_pitch_vs_pwm.csv"),
         &["pwm_up_pct", "pwm_down_pct", "pitch_deg"],
     )
@@ -388,4 +388,73 @@ fn identify_cli_rejects_a_bad_table_naming_file_line_and_column() {
         "{stderr}"
     );
     assert!(!out.exists());
+}
+
+// Whole messages, pinned (issue 12): each names file, line and field where known and says
+// its cause once.
+
+/// `dtras sim FILE`'s stderr.
+fn sim_stderr(scenario: &std::path::Path) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .arg("sim")
+        .arg(scenario)
+        .output()
+        .expect("run dtras");
+    assert!(!o.status.success());
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn issue_12_missing_scenario_file_is_one_line_with_its_cause_once() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let sc = dir.path().join("missing.toml");
+    let p = sc.display();
+    assert_eq!(
+        sim_stderr(&sc),
+        format!(
+            "error: loading scenario {p}: {p}: cannot read: No such file or directory (os error 2)\n"
+        )
+    );
+}
+
+#[test]
+fn issue_12_missing_parameter_file_names_it_and_the_scenario_key_once() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let sc = dir.path().join("s.toml");
+    std::fs::write(&sc, GOOD.replace("../params/default.toml", "nope.toml")).expect("write");
+    let (s, p) = (sc.display(), dir.path().join("nope.toml"));
+    let p = p.display();
+    assert_eq!(
+        sim_stderr(&sc),
+        format!(
+            "error: loading scenario {s}: {p}: cannot read: No such file or directory \
+             (os error 2) (named by `params` in {s}:2)\n"
+        )
+    );
+}
+
+#[test]
+fn issue_12_bad_field_message_names_file_line_field_and_value() {
+    let e = err_of(&GOOD.replace("plant_hz = 1000.0", "plant_hz = -1000.0"));
+    let p = asset("scenarios/broken.toml");
+    assert_eq!(
+        e,
+        format!(
+            "{}:5: field `rates.plant_hz`: must be a rate > 0 Hz, got -1000",
+            p.display()
+        )
+    );
+}
+
+#[test]
+fn issue_12_truncated_toml_reports_its_line_and_end_of_file_without_a_field() {
+    let e = err_of("name = \"ok\"\nparams = \"../params/default.toml\"\nduration_s =");
+    let p = asset("scenarios/broken.toml");
+    assert_eq!(
+        e,
+        format!(
+            "{}:3: not valid TOML: unexpected end of file (string values must be quoted, expected literal string)",
+            p.display()
+        )
+    );
 }

@@ -519,7 +519,7 @@ impl Session {
 
     /// Validate and apply new controller settings live. Err: why (nothing changed).
     pub fn apply_controller(&mut self, c: ControllerSection) -> Result<(), String> {
-        c.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        c.validate().map_err(|e| e.to_string())?;
         control::build(&c, &self.scenario.params).map_err(|e| e.to_string())?;
         self.scenario.file.controller = c.clone();
         #[cfg(feature = "hardware")]
@@ -535,7 +535,7 @@ impl Session {
 
     /// Validate and apply new estimator settings live. Err: why (nothing changed).
     pub fn apply_estimator(&mut self, e: EstimatorSection) -> Result<(), String> {
-        e.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        e.validate().map_err(|e| e.to_string())?;
         let f = &self.scenario.file;
         let mut imu = f.sensors.imu.clone();
         imu.rate_hz = f.rates.imu_hz;
@@ -559,7 +559,7 @@ impl Session {
 
     /// Validate and apply a new reference trajectory for one axis live.
     pub fn apply_trajectory(&mut self, axis: Axis, tr: Trajectory) -> Result<(), String> {
-        tr.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        tr.validate().map_err(|e| e.to_string())?;
         match axis {
             Axis::Pitch => self.scenario.file.trajectory.pitch = tr.clone(),
             Axis::Yaw => self.scenario.file.trajectory.yaw = tr.clone(),
@@ -584,7 +584,7 @@ impl Session {
     /// Replace the parameter set and restart the run with it (a model change cannot be
     /// applied between ticks). Err: why (nothing changed).
     pub fn apply_params(&mut self, p: ParamSet) -> Result<(), String> {
-        p.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        p.validate().map_err(|e| e.to_string())?;
         let mut next = self.scenario.clone();
         next.params = p;
         Simulation::new(&next).map_err(|e| e.to_string())?;
@@ -738,7 +738,7 @@ pub fn embedded_default_scenario() -> anyhow::Result<Scenario> {
         .context("built-in parameter set")?;
     let file: ScenarioFile = toml::from_str(text).context("built-in default scenario")?;
     file.validate()
-        .map_err(|(f, r)| anyhow::anyhow!("built-in default scenario: field `{f}`: {r}"))?;
+        .map_err(|e| anyhow::anyhow!("built-in default scenario: {e}"))?;
     Ok(Scenario {
         file,
         params,

@@ -113,7 +113,10 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.set_message("tables");
-    super::compare::write_tables(&a.out)?;
+    for (name, text) in dtras::experiments::thesis_tables::thesis_table_files()? {
+        let path = a.out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
     bar.inc(1);
     bar.finish_with_message(format!(
         "wrote {} figures and Tables 5.1/5.2 to {}",

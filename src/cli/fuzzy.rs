@@ -3,7 +3,6 @@
 //! 4.3/4.4, `assets/data` copies) evaluated on the [0, 100] DC universe, before the output
 //! gain and with unit input scaling (thesis Fig. 4.11/4.12).
 
-use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use dtras::control::fuzzy::{self, RuleTable};
 use std::io::Write;
@@ -32,7 +31,7 @@ enum FuzzyCmd {
         /// Axis.
         #[arg(long, value_enum)]
         axis: AxisArg,
-        /// Grid points per input (≥ 2).
+        /// Grid points per input (2 ..= 1001, `control::fuzzy::MAX_SURFACE_GRID`).
         #[arg(long, default_value_t = 101)]
         grid: usize,
         /// Output CSV (columns e_deg,edot_deg_s,positive_motor_dc,negative_motor_dc).
@@ -61,11 +60,7 @@ enum FuzzyCmd {
 
 fn table(axis: AxisArg, rules: &Option<PathBuf>) -> anyhow::Result<RuleTable> {
     match rules {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            RuleTable::from_csv(&text).with_context(|| format!("parsing rules {}", p.display()))
-        }
+        Some(p) => Ok(RuleTable::read(p)?),
         None => Ok(match axis {
             AxisArg::Pitch => RuleTable::thesis_pitch(),
             AxisArg::Yaw => RuleTable::thesis_yaw(),
@@ -89,7 +84,7 @@ pub fn run(a: FuzzyArgs) -> anyhow::Result<()> {
             out,
             rules,
         } => {
-            anyhow::ensure!(grid >= 2, "--grid must be at least 2, got {grid}");
+            fuzzy::check_surface_grid(grid).map_err(|e| anyhow::anyhow!("--grid: {}", e.reason))?;
             let t = table(axis, &rules)?;
             let pts = fuzzy::surface(&t, grid);
             super::write_atomic(&out, |w| {

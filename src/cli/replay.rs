@@ -110,7 +110,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     set_q_r(&mut section, &a)?;
     section
         .validate()
-        .map_err(|(f, r)| anyhow::anyhow!("estimator.{f}: {r}"))?;
+        .map_err(|e| anyhow::anyhow!("{}", e.within("estimator")))?;
     let mut est = estimation::build(&section, &ctx).context("building the estimator")?;
     est.reset(&ctx.x0);
     let out = replay::replay(&log, est.as_mut(), dt_s, &ctx.encoders);
@@ -135,7 +135,7 @@ fn run_session(a: &ReplayArgs) -> anyhow::Result<()> {
     setup
         .section
         .validate()
-        .map_err(|(f, r)| anyhow::anyhow!("estimator.{f}: {r}"))?;
+        .map_err(|e| anyhow::anyhow!("{}", e.within("estimator")))?;
     let out = replay::reestimate(&data.log, &setup).context("building the estimator")?;
     report(a, a.estimator.as_str(), &out)
 }

@@ -13,6 +13,7 @@
 use super::allocator::{self, AxisSignals, CfsfMotorGains};
 use super::gravity_comp::{GravityComp, GravityCompSource};
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
+use crate::error::SettingError;
 use crate::estimation::Estimate;
 use crate::model::Model;
 use crate::propulsion::{MotorDuties, PerMotor};
@@ -66,7 +67,7 @@ impl Default for CfsfGains {
 
 impl CfsfMotorGains {
     /// Check that every gain is finite and ≥ 0 (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in [
             ("k_p_per_s", self.k_p_per_s),
             ("k_v_per_s", self.k_v_per_s),
@@ -74,7 +75,10 @@ impl CfsfMotorGains {
             ("k_r_pct_per_dps2", self.k_r_pct_per_dps2),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err((n.into(), format!("must be a finite gain ≥ 0, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite gain ≥ 0, got {v}"),
+                ));
             }
         }
         Ok(())
@@ -83,13 +87,13 @@ impl CfsfMotorGains {
 
 impl CfsfGains {
     /// Validate all three gain sets (returns dotted field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (n, g) in [
             ("pitch_down", &self.pitch_down),
             ("pitch_up", &self.pitch_up),
             ("yaw", &self.yaw),
         ] {
-            g.validate().map_err(|(f, r)| (format!("{n}.{f}"), r))?;
+            g.validate().map_err(|e| e.within(n))?;
         }
         Ok(())
     }
@@ -195,13 +199,9 @@ impl Controller for CfsfController {
 
     fn set_config(&mut self, cfg: &ControllerSection) -> Result<(), ControlError> {
         if cfg.kind != ControllerKind::Cfsf {
-            return Err(ControlError::InvalidSetting {
-                field: "kind".into(),
-                reason: "not a cfsf configuration".into(),
-            });
+            return Err(SettingError::new("kind", "not a cfsf configuration").into());
         }
-        cfg.validate()
-            .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+        cfg.validate()?;
         if cfg.cfsf.gravity != self.gravity.source() {
             self.gravity = GravityComp::new(cfg.cfsf.gravity, self.gravity.model());
         }

@@ -21,6 +21,7 @@
 
 use super::allocator::{self, Allocator};
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
+use crate::error::SettingError;
 use crate::estimation::Estimate;
 use crate::model::Model;
 use crate::propulsion::MotorDuties;
@@ -45,7 +46,7 @@ pub struct LqrAxisWeights {
 }
 
 impl LqrAxisWeights {
-    fn validate(&self) -> Result<(), (String, String)> {
+    fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in [
             ("angle_deg", self.angle_deg),
             ("rate_dps", self.rate_dps),
@@ -54,7 +55,10 @@ impl LqrAxisWeights {
             ("integral_limit_n", self.integral_limit_n),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err((n.into(), format!("must be a finite number > 0, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite number > 0, got {v}"),
+                ));
             }
         }
         Ok(())
@@ -98,22 +102,18 @@ impl Default for LqrConfig {
 
 impl LqrConfig {
     /// Validate (returns dotted field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.operating_theta_deg.is_finite() && self.operating_theta_deg.abs() < 85.0) {
-            return Err((
-                "operating_theta_deg".into(),
+            return Err(SettingError::new(
+                "operating_theta_deg",
                 format!(
                     "must be inside the pitch stops (|θ| < 85°), got {}",
                     self.operating_theta_deg
                 ),
             ));
         }
-        self.pitch
-            .validate()
-            .map_err(|(f, r)| (format!("pitch.{f}"), r))?;
-        self.yaw
-            .validate()
-            .map_err(|(f, r)| (format!("yaw.{f}"), r))
+        self.pitch.validate().map_err(|e| e.within("pitch"))?;
+        self.yaw.validate().map_err(|e| e.within("yaw"))
     }
 }
 
@@ -237,10 +237,7 @@ fn axis_design(
 impl LqrDesign {
     /// Linearise the model at the configured operating point and solve both DAREs.
     pub fn new(model: &Model, cfg: &LqrConfig, dt_s: f64) -> Result<Self, ControlError> {
-        let bad = |reason: String| ControlError::InvalidSetting {
-            field: "lqr".into(),
-            reason,
-        };
+        let bad = |reason: String| ControlError::from(SettingError::new("lqr", reason));
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(bad(format!("control period must be > 0 s, got {dt_s}")));
         }
@@ -371,13 +368,9 @@ impl Controller for LqrController {
 
     fn set_config(&mut self, cfg: &ControllerSection) -> Result<(), ControlError> {
         if cfg.kind != ControllerKind::Lqr {
-            return Err(ControlError::InvalidSetting {
-                field: "kind".into(),
-                reason: "not an lqr configuration".into(),
-            });
+            return Err(SettingError::new("kind", "not an lqr configuration").into());
         }
-        cfg.validate()
-            .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+        cfg.validate()?;
         if cfg.lqr != self.cfg {
             self.cfg = cfg.lqr.clone();
             self.design = None;

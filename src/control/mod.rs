@@ -11,6 +11,7 @@ pub mod lqr;
 pub mod open_loop;
 pub mod pid;
 
+use crate::error::{FileError, SettingError};
 use crate::estimation::Estimate;
 use crate::model::{Model, ParamSet};
 use crate::propulsion::MotorDuties;
@@ -31,14 +32,9 @@ pub const DEFAULT_DUTY_CEILING_PCT: f64 = 74.0;
 /// Errors from controller configuration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
-    /// A gain or setting is invalid.
-    #[error("controller setting `{field}`: {reason}")]
-    InvalidSetting {
-        /// Which setting.
-        field: String,
-        /// Why.
-        reason: String,
-    },
+    /// A gain or setting is invalid (its field relative to the `[controller]` table).
+    #[error(transparent)]
+    InvalidSetting(#[from] SettingError),
 }
 
 /// A feedback (or open-loop) controller.
@@ -124,39 +120,34 @@ impl Default for ControllerSection {
 }
 
 impl ControllerSection {
-    /// Validate every setting (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Validate every setting (fields relative to the `[controller]` table).
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.duty_ceiling_pct.is_finite() && (0.0..=100.0).contains(&self.duty_ceiling_pct)) {
-            return Err((
-                "duty_ceiling_pct".into(),
+            return Err(SettingError::new(
+                "duty_ceiling_pct",
                 format!("must be in [0, 100] %, got {}", self.duty_ceiling_pct),
             ));
         }
         self.open_loop
             .validate()
-            .map_err(|(f, r)| (format!("open_loop.{f}"), r))?;
-        self.cfsf
-            .validate()
-            .map_err(|(f, r)| (format!("cfsf.{f}"), r))?;
-        self.pid
-            .validate()
-            .map_err(|(f, r)| (format!("pid.{f}"), r))?;
-        self.fuzzy
-            .validate()
-            .map_err(|(f, r)| (format!("fuzzy.{f}"), r))?;
-        self.lqr
-            .validate()
-            .map_err(|(f, r)| (format!("lqr.{f}"), r))?;
+            .map_err(|e| e.within("open_loop"))?;
+        self.cfsf.validate().map_err(|e| e.within("cfsf"))?;
+        self.pid.validate().map_err(|e| e.within("pid"))?;
+        self.fuzzy.validate().map_err(|e| e.within("fuzzy"))?;
+        self.lqr.validate().map_err(|e| e.within("lqr"))?;
         Ok(())
     }
 
     /// Resolve relative file paths (duty CSVs, fuzzy rule CSVs) against the scenario's
-    /// folder and load them.
-    pub fn load_files(&mut self, base: &Path) -> Result<(), (usize, String, String)> {
-        self.open_loop.load_files(base)?;
+    /// folder and load them. Errors: the key that named the file (relative to this table)
+    /// and the file's own error (its path, line and column).
+    pub fn load_files(&mut self, base: &Path) -> Result<(), (String, FileError)> {
+        self.open_loop
+            .load_files(base)
+            .map_err(|e| ("open_loop.csv".to_string(), e))?;
         self.fuzzy
             .load_files(base)
-            .map_err(|(l, f, r)| (l, format!("fuzzy.{f}"), r))
+            .map_err(|(key, e)| (format!("fuzzy.{key}"), e))
     }
 }
 
@@ -165,8 +156,7 @@ pub fn build(
     cfg: &ControllerSection,
     params: &ParamSet,
 ) -> Result<Box<dyn Controller>, ControlError> {
-    cfg.validate()
-        .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+    cfg.validate()?;
     let ceiling = cfg.duty_ceiling_pct;
     // The controllers' internal model is always the SPEC §2 form.
     let model = Model::from_params(params, false);

@@ -2,7 +2,9 @@
 //! (`t_s,down_pct,up_pct,left_pct,right_pct`). Makes the plant testable alone.
 
 use super::{allocator, ControlError, Controller, ControllerKind, ControllerSection};
+use crate::error::{FileError, SettingError};
 use crate::estimation::Estimate;
+use crate::files::Table;
 use crate::propulsion::MotorDuties;
 use crate::trajectory::Reference;
 use serde::{Deserialize, Serialize};
@@ -33,13 +35,13 @@ impl Default for OpenLoopConfig {
 
 impl OpenLoopConfig {
     /// Check the duties (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in crate::propulsion::MOTOR_NAMES
             .iter()
             .zip(self.duties_pct.to_array())
         {
             if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
-                return Err((
+                return Err(SettingError::new(
                     format!("duties_pct.{n}"),
                     format!("must be a duty in [0, 100] %, got {v}"),
                 ));
@@ -48,29 +50,13 @@ impl OpenLoopConfig {
         Ok(())
     }
 
-    /// Load the CSV schedule, if any. Errors: (line, column, reason).
-    pub fn load_files(&mut self, base: &Path) -> Result<(), (usize, String, String)> {
+    /// Load the CSV schedule, if any (relative to `base`); errors name the CSV's line and
+    /// column.
+    pub fn load_files(&mut self, base: &Path) -> Result<(), FileError> {
         let Some(rel) = &self.csv else { return Ok(()) };
         let path = base.join(rel);
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            (
-                0,
-                "csv".to_string(),
-                format!("cannot read {}: {e}", path.display()),
-            )
-        })?;
         let cols = ["t_s", "down_pct", "up_pct", "left_pct", "right_pct"];
-        let t = crate::model::identification::Table::parse(&text, &path, &cols).map_err(
-            |e| match e {
-                crate::model::identification::IdentifyError::Invalid {
-                    line,
-                    field,
-                    reason,
-                    ..
-                } => (line, field, format!("{}: {reason}", path.display())),
-                other => (0, "csv".into(), other.to_string()),
-            },
-        )?;
+        let t = Table::read(&path, &cols)?;
         let idx: Vec<usize> = cols.iter().map(|c| t.col(c)).collect();
         let mut sched = Vec::with_capacity(t.rows.len());
         for (r, line) in t.rows.iter().zip(&t.lines) {
@@ -82,19 +68,21 @@ impl OpenLoopConfig {
             };
             for (n, v) in cols[1..].iter().zip(d.to_array()) {
                 if !(0.0..=100.0).contains(&v) {
-                    return Err((
+                    return Err(FileError::at(
+                        &path,
                         *line,
-                        (*n).into(),
-                        format!("{}: duty must be in [0, 100] %, got {v}", path.display()),
+                        Some(n),
+                        format!("duty must be in [0, 100] %, got {v}"),
                     ));
                 }
             }
             if let Some((pt, _)) = sched.last() {
                 if r[idx[0]] <= *pt {
-                    return Err((
+                    return Err(FileError::at(
+                        &path,
                         *line,
-                        "t_s".into(),
-                        format!("{}: times must be strictly increasing", path.display()),
+                        Some("t_s"),
+                        "times must be strictly increasing",
                     ));
                 }
             }
@@ -145,14 +133,9 @@ impl Controller for OpenLoopController {
 
     fn set_config(&mut self, cfg: &ControllerSection) -> Result<(), ControlError> {
         if cfg.kind != ControllerKind::OpenLoop {
-            return Err(ControlError::InvalidSetting {
-                field: "kind".into(),
-                reason: "not an open-loop configuration".into(),
-            });
+            return Err(SettingError::new("kind", "not an open-loop configuration").into());
         }
-        cfg.open_loop
-            .validate()
-            .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+        cfg.open_loop.validate()?;
         self.cfg = cfg.open_loop.clone();
         self.ceiling_pct = cfg.duty_ceiling_pct;
         Ok(())

@@ -16,6 +16,7 @@
 use super::allocator;
 use super::cfsf::degree_signals;
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
+use crate::error::SettingError;
 use crate::estimation::Estimate;
 use crate::model::Model;
 use crate::propulsion::{MotorDuties, PerMotor};
@@ -41,7 +42,7 @@ pub struct PidMotorGains {
 
 impl PidMotorGains {
     /// Check that every gain is finite and ≥ 0 (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in [
             ("k_p_pct_per_deg", self.k_p_pct_per_deg),
             ("k_i_pct_per_deg_s", self.k_i_pct_per_deg_s),
@@ -50,7 +51,10 @@ impl PidMotorGains {
             ("integral_band_deg", self.integral_band_deg),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err((n.into(), format!("must be a finite gain ≥ 0, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite gain ≥ 0, got {v}"),
+                ));
             }
         }
         Ok(())
@@ -103,13 +107,13 @@ impl Default for PidGains {
 
 impl PidGains {
     /// Validate all gain sets (returns dotted field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (n, g) in [
             ("pitch_down", &self.pitch_down),
             ("pitch_up", &self.pitch_up),
             ("yaw", &self.yaw),
         ] {
-            g.validate().map_err(|(f, r)| (format!("{n}.{f}"), r))?;
+            g.validate().map_err(|e| e.within(n))?;
         }
         Ok(())
     }
@@ -204,13 +208,9 @@ impl Controller for PidController {
 
     fn set_config(&mut self, cfg: &ControllerSection) -> Result<(), ControlError> {
         if cfg.kind != ControllerKind::Pid {
-            return Err(ControlError::InvalidSetting {
-                field: "kind".into(),
-                reason: "not a pid configuration".into(),
-            });
+            return Err(SettingError::new("kind", "not a pid configuration").into());
         }
-        cfg.validate()
-            .map_err(|(field, reason)| ControlError::InvalidSetting { field, reason })?;
+        cfg.validate()?;
         self.gains = cfg.pid.clone();
         self.ceiling_pct = cfg.duty_ceiling_pct;
         Ok(())

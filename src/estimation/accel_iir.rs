@@ -5,6 +5,7 @@
 //!
 //! Must not: allocate per sample.
 
+use crate::error::SettingError;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
 
@@ -24,10 +25,10 @@ impl Default for AccelFilterConfig {
 
 impl AccelFilterConfig {
     /// Check the settings (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
-            return Err((
-                "cutoff_hz".into(),
+            return Err(SettingError::new(
+                "cutoff_hz",
                 format!("must be finite and > 0, got {}", self.cutoff_hz),
             ));
         }

@@ -32,8 +32,7 @@ pub struct ComplementaryEstimator {
 impl ComplementaryEstimator {
     /// Build from the scenario section and rig context.
     pub fn new(cfg: &EstimatorSection, ctx: &EstimatorContext) -> Result<Self, EstimationError> {
-        cfg.validate()
-            .map_err(|(field, reason)| EstimationError::InvalidSetting { field, reason })?;
+        cfg.validate()?;
         let fusion = ImuFusion::new(
             cfg.fusion.clone(),
             FusionMethod::Complementary,
@@ -41,9 +40,11 @@ impl ComplementaryEstimator {
             ctx.imu.rate_hz,
             &ctx.x0,
         )
-        .ok_or_else(|| EstimationError::InvalidSetting {
-            field: "sensors.imu.calibration".into(),
-            reason: "singular calibration or invalid IMU rate".into(),
+        .ok_or_else(|| {
+            EstimationError::InvalidSetting(crate::error::SettingError::new(
+                "sensors.imu.calibration",
+                "singular calibration or invalid IMU rate",
+            ))
         })?;
         Ok(Self {
             fusion,
@@ -97,8 +98,7 @@ impl Estimator for ComplementaryEstimator {
                 got: cfg.kind.as_str(),
             });
         }
-        cfg.validate()
-            .map_err(|(field, reason)| EstimationError::InvalidSetting { field, reason })?;
+        cfg.validate()?;
         self.fusion.set_config(cfg.fusion.clone());
         self.accel.set_config(&cfg.accel);
         Ok(())

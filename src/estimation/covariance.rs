@@ -5,6 +5,7 @@
 //! Must not: allocate, or change a covariance it has found not positive definite.
 
 use super::state::{diag_deg2_to_si, StateAndCovariance, StateMatrix, StateVector, N_STATES};
+use crate::error::SettingError;
 use nalgebra::Cholesky;
 use serde::{Deserialize, Serialize};
 
@@ -43,10 +44,10 @@ impl Default for KalmanConfig {
 
 impl KalmanConfig {
     /// Check the settings (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (i, v) in self.q_diag_deg2.iter().enumerate() {
             if !(v.is_finite() && *v >= 0.0) {
-                return Err((
+                return Err(SettingError::new(
                     format!("q_diag_deg2[{i}]"),
                     format!("must be finite and ≥ 0, got {v}"),
                 ));
@@ -54,27 +55,27 @@ impl KalmanConfig {
         }
         for (i, v) in self.r_diag_deg2.iter().enumerate() {
             if !(v.is_finite() && *v > 0.0) {
-                return Err((
+                return Err(SettingError::new(
                     format!("r_diag_deg2[{i}]"),
                     format!("must be finite and > 0, got {v}"),
                 ));
             }
         }
         if !(self.initial_std_deg.is_finite() && self.initial_std_deg > 0.0) {
-            return Err((
-                "initial_std_deg".into(),
+            return Err(SettingError::new(
+                "initial_std_deg",
                 format!("must be finite and > 0, got {}", self.initial_std_deg),
             ));
         }
         if !(self.gate_sigma.is_finite() && self.gate_sigma >= 0.0) {
-            return Err((
-                "gate_sigma".into(),
+            return Err(SettingError::new(
+                "gate_sigma",
                 format!("must be finite and ≥ 0, got {}", self.gate_sigma),
             ));
         }
         if !(self.equilibrium_theta_deg.is_finite() && self.equilibrium_theta_deg.abs() < 85.0) {
-            return Err((
-                "equilibrium_theta_deg".into(),
+            return Err(SettingError::new(
+                "equilibrium_theta_deg",
                 format!(
                     "must be inside the pitch stops (|θ⁰| < 85°), got {}",
                     self.equilibrium_theta_deg
@@ -455,6 +456,6 @@ mod tests {
             r_diag_deg2: [0.02, 0.0, 0.03, 0.6],
             ..Default::default()
         };
-        assert_eq!(bad.validate().unwrap_err().0, "r_diag_deg2[1]");
+        assert_eq!(bad.validate().unwrap_err().field, "r_diag_deg2[1]");
     }
 }

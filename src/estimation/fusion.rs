@@ -10,6 +10,7 @@ use super::attitude::{
 };
 use super::calibration::{raw_sample_in_range, ImuCalibrator};
 use super::complementary::blend;
+use crate::error::SettingError;
 use crate::model::RigState;
 use crate::sensors::imu::{ImuCalibration, ImuSample};
 use serde::{Deserialize, Serialize};
@@ -61,12 +62,12 @@ impl Default for FusionConfig {
 
 impl FusionConfig {
     /// Check the settings (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.complementary_alpha.is_finite()
             && (0.0..=1.0).contains(&self.complementary_alpha))
         {
-            return Err((
-                "complementary_alpha".into(),
+            return Err(SettingError::new(
+                "complementary_alpha",
                 format!("must be in [0, 1], got {}", self.complementary_alpha),
             ));
         }
@@ -76,12 +77,15 @@ impl FusionConfig {
             ("mag_heading_noise_deg", self.mag_heading_noise_deg),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err((n.into(), format!("must be finite and > 0, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be finite and > 0, got {v}"),
+                ));
             }
         }
         if !self.heading_offset_deg.is_finite() {
-            return Err((
-                "heading_offset_deg".into(),
+            return Err(SettingError::new(
+                "heading_offset_deg",
                 format!("must be finite, got {}", self.heading_offset_deg),
             ));
         }

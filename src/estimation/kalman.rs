@@ -73,16 +73,16 @@ pub struct KalmanEstimator {
     report: StepReport,
 }
 
-fn invalid(field: String, reason: String) -> EstimationError {
-    EstimationError::InvalidSetting { field, reason }
+fn invalid(field: &str, reason: &str) -> EstimationError {
+    EstimationError::InvalidSetting(crate::error::SettingError::new(field, reason))
 }
 
 impl KalmanEstimator {
     /// Build the `kf`, `ekf` or `ukf` estimator from the scenario section and the rig context.
     pub fn new(cfg: &EstimatorSection, ctx: &EstimatorContext) -> Result<Self, EstimationError> {
-        cfg.validate().map_err(|(f, r)| invalid(f, r))?;
+        cfg.validate()?;
         let kc = Self::config_of(cfg)
-            .ok_or_else(|| invalid("kind".into(), "not a Kalman filter".into()))?
+            .ok_or_else(|| invalid("kind", "not a Kalman filter"))?
             .clone();
         let process = ProcessModel::with_thrust_input(
             ctx.model.clone(),
@@ -109,8 +109,8 @@ impl KalmanEstimator {
         )
         .ok_or_else(|| {
             invalid(
-                "sensors.imu.calibration".into(),
-                "singular calibration or invalid IMU rate".into(),
+                "sensors.imu.calibration",
+                "singular calibration or invalid IMU rate",
             )
         })?;
         let mut e = Self {
@@ -152,8 +152,8 @@ impl KalmanEstimator {
     ) -> Result<(), EstimationError> {
         if !sc.is_finite() || !super::covariance::is_positive_definite(&sc.p) {
             return Err(invalid(
-                "state_and_covariance".into(),
-                "x̂ must be finite and P symmetric positive definite".into(),
+                "state_and_covariance",
+                "x̂ must be finite and P symmetric positive definite",
             ));
         }
         self.sc = sc;
@@ -275,9 +275,9 @@ impl Estimator for KalmanEstimator {
                 got: cfg.kind.as_str(),
             });
         }
-        cfg.validate().map_err(|(f, r)| invalid(f, r))?;
+        cfg.validate()?;
         let kc = Self::config_of(cfg)
-            .ok_or_else(|| invalid("kind".into(), "not a Kalman filter".into()))?
+            .ok_or_else(|| invalid("kind", "not a Kalman filter"))?
             .clone();
         if let KalmanVariant::Linear(lin) = &mut self.variant {
             if kc.equilibrium_theta_deg != self.cfg.equilibrium_theta_deg {

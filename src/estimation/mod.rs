@@ -18,6 +18,7 @@ pub mod state;
 pub mod truth;
 pub mod ukf;
 
+use crate::error::SettingError;
 use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
 use crate::sensors::{EncoderConfig, EncoderReading, ImuConfig, ImuSample};
@@ -62,14 +63,9 @@ pub struct Estimate {
 /// Errors from estimator configuration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EstimationError {
-    /// A setting is invalid.
-    #[error("estimator setting `{field}`: {reason}")]
-    InvalidSetting {
-        /// Which setting.
-        field: String,
-        /// Why.
-        reason: String,
-    },
+    /// A setting is invalid (its field relative to the `[estimator]` table).
+    #[error(transparent)]
+    InvalidSetting(#[from] SettingError),
     /// The configuration is for another estimator kind.
     #[error("configuration is for `{got}`, estimator is `{expected}`")]
     WrongKind {
@@ -144,10 +140,8 @@ pub struct EstimatorSection {
 
 impl EstimatorSection {
     /// Validate every setting (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let pre = |p: &str, r: Result<(), (String, String)>| {
-            r.map_err(|(f, why)| (format!("{p}.{f}"), why))
-        };
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let pre = |p: &str, r: Result<(), SettingError>| r.map_err(|e| e.within(p));
         pre("fusion", self.fusion.validate())?;
         pre("accel", self.accel.validate())?;
         pre("kf", self.kf.validate())?;

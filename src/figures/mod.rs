@@ -5,14 +5,16 @@
 //! Must not: draw.
 
 use crate::control::ControllerKind;
+use crate::error::FileError;
 use crate::estimation::EstimatorKind;
-use crate::model::identification::{self, Table};
+use crate::files::Table;
+use crate::model::identification;
 use crate::model::{Model, ParamSet};
 use crate::scenario::Scenario;
 use crate::sim::{run_scenario, LoopRecord};
 use crate::units::rpm_to_rad_s;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,18 +87,18 @@ impl Figure {
 /// Errors building a figure.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
-    /// A scenario failed to load.
+    /// A scenario, parameter file or table failed to load (or a table to fit).
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    File(#[from] FileError),
     /// A simulation failed to build.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
-    /// A table failed to load or fit.
-    #[error(transparent)]
-    Identify(#[from] identification::IdentifyError),
-    /// A parameter file failed to load.
-    #[error(transparent)]
-    Params(#[from] crate::model::ParamError),
+    /// No figure has this id.
+    #[error("unknown figure `{id}` (known: {})", FIGURE_IDS.join(", "))]
+    Unknown {
+        /// The id asked for.
+        id: String,
+    },
 }
 
 /// Every figure id, in thesis order.
@@ -665,14 +667,7 @@ pub fn build(id: &str, assets: &Assets) -> Result<Figure, FigureError> {
             ));
             Ok(fig("Figures 5.17–5.18: 2-D step and 2-D sine", panels))
         }
-        other => Err(FigureError::Scenario(
-            crate::scenario::ScenarioError::Invalid {
-                path: Path::new("figures").into(),
-                line: 0,
-                field: other.into(),
-                reason: format!("unknown figure (known: {})", FIGURE_IDS.join(", ")),
-            },
-        )),
+        other => Err(FigureError::Unknown { id: other.into() }),
     }
 }
 

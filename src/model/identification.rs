@@ -14,153 +14,18 @@
 //!   it doubtful. We exclude it from the fit (its true duty is unknown) and name it.
 
 use super::params::{IdentificationReport, MotorParams, Param, ParamSet, Provenance};
+use crate::error::FileError;
+use crate::files::Table;
 use crate::propulsion::{MotorCurve, PerMotor};
 use crate::units::{deg_to_rad, rad_to_deg, rpm_to_rad_s};
 use nalgebra::{Matrix3, Vector3};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Air density used for C_T [kg/m³] (SPEC §3).
 pub const RHO_KG_M3: f64 = 1.225;
 /// Propeller radius: 5" props [m] (SPEC §3).
 pub const PROP_RADIUS_M: f64 = 2.5 * 0.0254;
-
-/// Errors while reading tables or fitting.
-#[derive(Debug, thiserror::Error)]
-pub enum IdentifyError {
-    /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        /// File.
-        path: PathBuf,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// A CSV row or field is wrong.
-    #[error("{path}:{line}: field `{field}`: {reason}")]
-    Invalid {
-        /// File.
-        path: PathBuf,
-        /// 1-based line in the file (header is line 1).
-        line: usize,
-        /// Column name.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The data cannot determine the fit.
-    #[error("{path}: {reason}")]
-    Fit {
-        /// File.
-        path: PathBuf,
-        /// What went wrong.
-        reason: String,
-    },
-}
-
-/// A CSV table with named numeric columns; every value checked finite.
-#[derive(Debug, Clone)]
-pub struct Table {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Rows of values, in column order.
-    pub rows: Vec<Vec<f64>>,
-    /// File line of each row (header = line 1).
-    pub lines: Vec<usize>,
-}
-
-impl Table {
-    /// Read a numeric CSV, requiring the named columns; errors name file, line and column.
-    pub fn read(path: &Path, required: &[&str]) -> Result<Self, IdentifyError> {
-        let text = std::fs::read_to_string(path).map_err(|source| IdentifyError::Io {
-            path: path.into(),
-            source,
-        })?;
-        Self::parse(&text, path, required)
-    }
-
-    /// Parse CSV text (see [`Table::read`]).
-    pub fn parse(text: &str, path: &Path, required: &[&str]) -> Result<Self, IdentifyError> {
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let headers = rdr
-            .headers()
-            .map_err(|e| IdentifyError::Invalid {
-                path: path.into(),
-                line: 1,
-                field: "header".into(),
-                reason: e.to_string(),
-            })?
-            .clone();
-        let columns: Vec<String> = headers.iter().map(|s| s.to_string()).collect();
-        for r in required {
-            if !columns.iter().any(|c| c == r) {
-                return Err(IdentifyError::Invalid {
-                    path: path.into(),
-                    line: 1,
-                    field: (*r).into(),
-                    reason: format!("missing column (header has: {})", columns.join(",")),
-                });
-            }
-        }
-        let mut rows = Vec::new();
-        let mut lines = Vec::new();
-        for rec in rdr.records() {
-            let rec = rec.map_err(|e| {
-                let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
-                IdentifyError::Invalid {
-                    path: path.into(),
-                    line,
-                    field: "row".into(),
-                    reason: e.to_string(),
-                }
-            })?;
-            let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
-            let mut row = Vec::with_capacity(columns.len());
-            for (i, f) in rec.iter().enumerate() {
-                let name = columns
-                    .get(i)
-                    .cloned()
-                    .unwrap_or_else(|| format!("column {}", i + 1));
-                let v: f64 = f.parse().map_err(|_| IdentifyError::Invalid {
-                    path: path.into(),
-                    line,
-                    field: name.clone(),
-                    reason: format!("`{f}` is not a number"),
-                })?;
-                if !v.is_finite() {
-                    return Err(IdentifyError::Invalid {
-                        path: path.into(),
-                        line,
-                        field: name,
-                        reason: format!("non-finite value `{f}`"),
-                    });
-                }
-                row.push(v);
-            }
-            rows.push(row);
-            lines.push(line);
-        }
-        if rows.is_empty() {
-            return Err(IdentifyError::Fit {
-                path: path.into(),
-                reason: "table has no data rows".into(),
-            });
-        }
-        Ok(Self {
-            columns,
-            rows,
-            lines,
-        })
-    }
-
-    /// Index of a column (checked present by `read`).
-    pub fn col(&self, name: &str) -> usize {
-        self.columns.iter().position(|c| c == name).unwrap_or(0)
-    }
-}
 
 /// The fitted curve of one motor with its residuals.
 #[derive(Debug, Clone)]
@@ -192,7 +57,7 @@ struct Sweep {
     rows: Vec<usize>,
 }
 
-fn split_sweeps(t: &Table, path: &Path) -> Result<Vec<Sweep>, IdentifyError> {
+fn split_sweeps(t: &Table, path: &Path) -> Result<Vec<Sweep>, FileError> {
     let (cu, cd) = (t.col("pwm_up_pct"), t.col("pwm_down_pct"));
     let mut sweeps: Vec<Sweep> = Vec::new();
     let mut i = 0;
@@ -200,10 +65,12 @@ fn split_sweeps(t: &Table, path: &Path) -> Result<Vec<Sweep>, IdentifyError> {
     while i < n {
         // A sweep starts at row i; its direction is decided by the next row.
         if i + 1 >= n {
-            return Err(IdentifyError::Fit {
-                path: path.into(),
-                reason: format!("line {}: a sweep needs at least two rows", t.lines[i]),
-            });
+            return Err(FileError::at(
+                path,
+                t.lines[i],
+                None,
+                "a sweep needs at least two rows",
+            ));
         }
         let (u0, d0) = (t.rows[i][cu], t.rows[i][cd]);
         let (u1, d1) = (t.rows[i + 1][cu], t.rows[i + 1][cd]);
@@ -212,13 +79,12 @@ fn split_sweeps(t: &Table, path: &Path) -> Result<Vec<Sweep>, IdentifyError> {
         } else if u1 == u0 && d1 > d0 {
             false
         } else {
-            return Err(IdentifyError::Fit {
-                path: path.into(),
-                reason: format!(
-                    "line {}: rows must form sweeps in which one duty rises and the other stays fixed",
-                    t.lines[i + 1]
-                ),
-            });
+            return Err(FileError::at(
+                path,
+                t.lines[i + 1],
+                None,
+                "rows must form sweeps in which one duty rises and the other stays fixed",
+            ));
         };
         let mut rows = vec![i, i + 1];
         let mut j = i + 2;
@@ -247,7 +113,7 @@ fn fit_motor(
     sweep: &Sweep,
     other_idle_thrust: impl Fn(f64) -> f64,
     path: &Path,
-) -> Result<MotorFit, IdentifyError> {
+) -> Result<MotorFit, FileError> {
     let (cu, cd, cf, cr, ci) = (
         t.col("pwm_up_pct"),
         t.col("pwm_down_pct"),
@@ -283,10 +149,10 @@ fn fit_motor(
         lines.push(t.lines[r]);
     }
     if duty.len() < 2 {
-        return Err(IdentifyError::Fit {
-            path: path.into(),
-            reason: "a motor sweep needs two driven rows (duty > 50 %)".into(),
-        });
+        return Err(FileError::whole(
+            path,
+            "a motor sweep needs two driven rows (duty > 50 %)",
+        ));
     }
     // Least squares through the origin: T = k ω² (eq. 3.26).
     let (mut num, mut den) = (0.0, 0.0);
@@ -328,10 +194,9 @@ fn fit_motor(
         thrust_n: th_n,
         k_thrust_n_s2: k,
     };
-    curve.validate().map_err(|e| IdentifyError::Fit {
-        path: path.into(),
-        reason: e.to_string(),
-    })?;
+    curve
+        .validate()
+        .map_err(|e| FileError::whole(path, e.to_string()))?;
     Ok(MotorFit {
         curve,
         rms_n: (sq / thrust.len() as f64).sqrt(),
@@ -364,7 +229,7 @@ fn measured(name: &str) -> Param {
 pub const ASSUMED_M_MS_KG: f64 = 0.010;
 
 /// Run the identification on a thrust table and a static pitch table.
-pub fn identify(thrust_path: &Path, static_path: &Path) -> Result<Identification, IdentifyError> {
+pub fn identify(thrust_path: &Path, static_path: &Path) -> Result<Identification, FileError> {
     let thrust = Table::read(
         thrust_path,
         &["pwm_up_pct", "pwm_down_pct", "force_n", "rpm", "current_a"],
@@ -379,22 +244,20 @@ pub fn identify_tables(
     thrust_path: &Path,
     stat: &Table,
     static_path: &Path,
-) -> Result<Identification, IdentifyError> {
+) -> Result<Identification, FileError> {
     let sweeps = split_sweeps(thrust, thrust_path)?;
-    let up_sweep = sweeps
-        .iter()
-        .find(|s| s.up)
-        .ok_or_else(|| IdentifyError::Fit {
-            path: thrust_path.into(),
-            reason: "no up-motor sweep (rows with pwm_up_pct rising, pwm_down_pct fixed)".into(),
-        })?;
-    let down_sweep = sweeps
-        .iter()
-        .find(|s| !s.up)
-        .ok_or_else(|| IdentifyError::Fit {
-            path: thrust_path.into(),
-            reason: "no down-motor sweep (rows with pwm_down_pct rising, pwm_up_pct fixed)".into(),
-        })?;
+    let up_sweep = sweeps.iter().find(|s| s.up).ok_or_else(|| {
+        FileError::whole(
+            thrust_path,
+            "no up-motor sweep (rows with pwm_up_pct rising, pwm_down_pct fixed)",
+        )
+    })?;
+    let down_sweep = sweeps.iter().find(|s| !s.up).ok_or_else(|| {
+        FileError::whole(
+            thrust_path,
+            "no down-motor sweep (rows with pwm_down_pct rising, pwm_up_pct fixed)",
+        )
+    })?;
     // The down motor is off during the up sweep (its duty is ≤ 50 %); fit the up motor first,
     // then use its measured idle thrust to correct the down sweep.
     let up = fit_motor(thrust, up_sweep, |_| 0.0, thrust_path)?;
@@ -451,10 +314,7 @@ pub fn identify_tables(
         ata += phi * phi.transpose();
         atb += phi * (-l_m * net_u(row));
     }
-    let coef0 = ata.lu().solve(&atb).ok_or_else(|| IdentifyError::Fit {
-        path: static_path.into(),
-        reason: "static rows do not determine the gravity/cable coefficients (singular normal equations)".into(),
-    })?;
+    let coef0 = ata.lu().solve(&atb).ok_or_else(|| FileError::whole(static_path, "static rows do not determine the gravity/cable coefficients (singular normal equations)"))?;
     // Step 2: refine in angle space (what a user compares: the simulated angle of each row)
     // by Nelder–Mead from the linear solution. Each row's model angle is the stable
     // equilibrium nearest the measurement, or the stop when none exists.
@@ -527,10 +387,7 @@ pub fn identify_tables(
     let a_lump = (a / g + b_lump * l_m) / l_t;
     let m_ts = a_lump - measured("m_tb").value / 2.0 - measured("m_tm").value;
     if m_cm < 0.0 || m_ts < 0.0 {
-        return Err(IdentifyError::Fit {
-            path: static_path.into(),
-            reason: format!("fitted coefficients imply a negative mass (m_cm = {m_cm:.4} kg, m_ts = {m_ts:.4} kg)"),
-        });
+        return Err(FileError::whole(static_path, format!("fitted coefficients imply a negative mass (m_cm = {m_cm:.4} kg, m_ts = {m_ts:.4} kg)")));
     }
     let fitted = Provenance::Fitted;
     let assumed = Provenance::Assumed;

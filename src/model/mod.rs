@@ -10,4 +10,4 @@ pub mod params;
 
 pub use dynamics::{Model, PlantState, RigState};
 pub use geometry::RigGeometry;
-pub use params::{Param, ParamError, ParamSet, Provenance};
+pub use params::{Param, ParamSet, Provenance};

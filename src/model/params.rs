@@ -2,9 +2,11 @@
 //! assumed). The TOML layout is what `dtras identify` writes and `assets/params/default.toml`
 //! holds.
 
+use crate::error::{FileError, SettingError};
+use crate::files;
 use crate::propulsion::{MotorCurve, PerMotor, Propulsion};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Where a parameter value comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -163,59 +165,17 @@ pub struct ParamSet {
     pub identification: Option<IdentificationReport>,
 }
 
-/// Errors loading or validating a parameter file.
-#[derive(Debug, thiserror::Error)]
-pub enum ParamError {
-    /// The file could not be read.
-    #[error("cannot read parameter file {path}: {source}")]
-    Io {
-        /// File path.
-        path: PathBuf,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// The TOML is malformed or a field is missing, unknown or of the wrong type.
-    #[error("{path}:{line}: field `{field}`: {reason}")]
-    Invalid {
-        /// File path.
-        path: PathBuf,
-        /// 1-based line (0 when unknown).
-        line: usize,
-        /// Dotted field path.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-}
-
 impl ParamSet {
     /// Load and validate a parameter file.
-    pub fn load(path: &Path) -> Result<Self, ParamError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ParamError::Io {
-            path: path.into(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        Self::from_toml_str(&files::read_text(path)?, path)
     }
 
     /// Parse and validate TOML text (`path` is used in error messages).
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ParamError> {
-        let p: ParamSet = toml::from_str(text).map_err(|e| {
-            let (line, field) = crate::scenario::locate_toml_error(text, &e);
-            ParamError::Invalid {
-                path: path.into(),
-                line,
-                field,
-                reason: e.message().to_string(),
-            }
-        })?;
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, FileError> {
+        let p: ParamSet = files::parse_toml(text, path)?;
         p.validate()
-            .map_err(|(field, reason)| ParamError::Invalid {
-                path: path.into(),
-                line: crate::scenario::line_of_key(text, &field),
-                field,
-                reason,
-            })?;
+            .map_err(|e| FileError::setting(path, files::line_of_key(text, &e.field), e))?;
         Ok(p)
     }
 
@@ -281,18 +241,18 @@ impl ParamSet {
         })
     }
 
-    /// Check every value: finite, positive where physics needs it. Returns (field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Check every value: finite, positive where physics needs it.
+    pub fn validate(&self) -> Result<(), SettingError> {
         for (name, p) in self.scalars() {
             if !p.value.is_finite() {
-                return Err((
+                return Err(SettingError::new(
                     format!("{name}.value"),
                     format!("must be a finite number, got {}", p.value),
                 ));
             }
             let nonneg = !matches!(name, "theta_c0" | "yaw_reaction" | "k_c_theta" | "k_c_psi");
             if nonneg && p.value < 0.0 {
-                return Err((
+                return Err(SettingError::new(
                     format!("{name}.value"),
                     format!("must be ≥ 0, got {}", p.value),
                 ));
@@ -302,14 +262,17 @@ impl ParamSet {
                 "l_m" | "l_t" | "tau_m" | "theta_max" | "rho" | "prop_radius"
             );
             if positive && p.value <= 0.0 {
-                return Err((
+                return Err(SettingError::new(
                     format!("{name}.value"),
                     format!("must be > 0, got {}", p.value),
                 ));
             }
         }
         if self.theta_max.value > std::f64::consts::FRAC_PI_2 {
-            return Err(("theta_max.value".into(), "must be ≤ π/2 rad".into()));
+            return Err(SettingError::new(
+                "theta_max.value",
+                format!("must be ≤ π/2 rad, got {}", self.theta_max.value),
+            ));
         }
         for (name, m) in [
             ("down", &self.motors.down),
@@ -319,7 +282,7 @@ impl ParamSet {
         ] {
             m.curve()
                 .validate()
-                .map_err(|e| (format!("motors.{name}"), e.to_string()))?;
+                .map_err(|e| SettingError::new(format!("motors.{name}"), e.to_string()))?;
         }
         Ok(())
     }

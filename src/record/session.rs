@@ -5,9 +5,10 @@
 //! write to the folder.
 
 use super::{Event, SessionMeta, EVENTS_FILE, META_FILE, SCENARIO_FILE, TELEMETRY_FILE};
+use crate::error::FileError;
 use crate::estimation::EstimatorKind;
 use crate::model::RigState;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::Scenario;
 use crate::sim::replay::{
     self, context_from_scenario, ReplayError, ReplayOptions, ReplayOutput, ReplaySetup,
     TelemetryLog,
@@ -34,7 +35,7 @@ pub enum SessionError {
     },
     /// The scenario as run does not load.
     #[error(transparent)]
-    Scenario(#[from] ScenarioError),
+    Scenario(#[from] FileError),
     /// A file could not be read.
     #[error("cannot read {path}: {source}")]
     Io {
@@ -177,12 +178,10 @@ impl Session {
         let mut section = self.scenario.file.estimator.clone();
         section.kind = kind;
         let path = self.dir.join(SCENARIO_FILE);
-        section
-            .validate()
-            .map_err(|(f, r)| SessionError::Estimator {
-                path: path.clone(),
-                reason: format!("{f}: {r}"),
-            })?;
+        section.validate().map_err(|e| SessionError::Estimator {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
         let mut ctx = context_from_scenario(&self.scenario);
         ctx.x0 = RigState::from_array(self.meta.estimator_x0_si);
         let mut zero: Vec<usize> = self

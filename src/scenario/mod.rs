@@ -1,50 +1,23 @@
-//! Scenario files (TOML) → validated [`Scenario`]; the only user-file parser besides the
-//! parameter and table readers. Errors name the file, the line and the field.
+//! Scenario files (TOML) → validated [`Scenario`], and changes to a loaded scenario by
+//! dotted path ([`Scenario::with_override`], checked against the scenario's own fields).
+//! Reading and locating errors is [`crate::files`]'s; errors name the file, the line and the
+//! field.
 //!
 //! Must not: run physics.
 
+mod overrides;
+
+pub use overrides::OverrideValue;
+
 use crate::control::ControllerSection;
+use crate::error::{FileError, SettingError};
 use crate::estimation::EstimatorSection;
+use crate::files;
 use crate::model::ParamSet;
 use crate::sensors::{EncoderConfig, ImuConfig};
 use crate::trajectory::{Disturbance, Trajectory};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// Errors loading a scenario.
-#[derive(Debug, thiserror::Error)]
-pub enum ScenarioError {
-    /// The file could not be read.
-    #[error("cannot read scenario {path}: {source}")]
-    Io {
-        /// File.
-        path: PathBuf,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// A field is unknown, missing, of the wrong type or out of range.
-    #[error("{path}:{line}: field `{field}`: {reason}")]
-    Invalid {
-        /// File.
-        path: PathBuf,
-        /// 1-based line (0 when unknown).
-        line: usize,
-        /// Dotted field path.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The parameter file it names is missing or invalid.
-    #[error("{path}:{line}: field `params`: {source}")]
-    Params {
-        /// Scenario file.
-        path: PathBuf,
-        /// Line of the `params` key.
-        line: usize,
-        /// The parameter-file error.
-        source: crate::model::ParamError,
-    },
-}
 
 /// Loop rates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -176,70 +149,30 @@ pub struct Scenario {
 
 impl Scenario {
     /// Load and validate a scenario file and its parameter file.
-    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.into(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        Self::from_toml_str(&files::read_text(path)?, path)
     }
 
     /// Parse and validate TOML text; relative paths resolve against `path`'s folder.
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ScenarioError> {
-        let mut file: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let (line, field) = locate_toml_error(text, &e);
-            ScenarioError::Invalid {
-                path: path.into(),
-                line,
-                field,
-                reason: e.message().to_string(),
-            }
-        })?;
-        let invalid = |field: String, reason: String| ScenarioError::Invalid {
-            path: path.into(),
-            line: line_of_key(text, &field),
-            field,
-            reason,
-        };
-        file.validate().map_err(|(f, r)| invalid(f, r))?;
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, FileError> {
+        let mut file: ScenarioFile = files::parse_toml(text, path)?;
+        file.validate()
+            .map_err(|e| FileError::setting(path, files::line_of_key(text, &e.field), e))?;
         let base = path.parent().unwrap_or(Path::new("."));
-        for (axis, tr) in [
-            ("pitch", &mut file.trajectory.pitch),
-            ("yaw", &mut file.trajectory.yaw),
-        ] {
-            if let Trajectory::Csv {
-                file: f,
-                times_s,
-                values_deg,
-            } = tr
-            {
-                let p = base.join(&*f);
-                let (t, v) = Trajectory::load_csv(&p).map_err(|(line, col, reason)| {
-                    ScenarioError::Invalid {
-                        path: p.clone(),
-                        line,
-                        field: col,
-                        reason: format!("{reason} (trajectory.{axis}.file of {})", path.display()),
-                    }
-                })?;
-                *times_s = t;
-                *values_deg = v;
+        // A file the scenario names reports its own path, line and column, plus which key
+        // of this scenario named it.
+        let named_by = |key: &str| {
+            let line = files::line_of_key(text, key);
+            if line > 0 {
+                format!("named by `{key}` in {}:{line}", path.display())
+            } else {
+                format!("named by `{key}` in {}", path.display())
             }
-        }
-        file.controller
-            .load_files(base)
-            .map_err(|(line, col, reason)| ScenarioError::Invalid {
-                path: path.into(),
-                line,
-                field: format!("controller.open_loop.csv ({col})"),
-                reason,
-            })?;
-        let ppath = base.join(&file.params);
-        let params = ParamSet::load(&ppath).map_err(|source| ScenarioError::Params {
-            path: path.into(),
-            line: line_of_key(text, "params"),
-            source,
-        })?;
+        };
+        file.load_files(base)
+            .map_err(|(key, e)| e.noting(&named_by(&key)))?;
+        let params =
+            ParamSet::load(&base.join(&file.params)).map_err(|e| e.noting(&named_by("params")))?;
         Ok(Self {
             file,
             params,
@@ -262,8 +195,32 @@ impl Scenario {
 }
 
 impl ScenarioFile {
-    /// Validate numbers and ranges (returns dotted field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// Load the files the scenario names (CSV trajectories, duty schedules, rule tables),
+    /// relative to `base`. Errors: the scenario key that named the file, and the file's error.
+    pub fn load_files(&mut self, base: &Path) -> Result<(), (String, FileError)> {
+        for (axis, tr) in [
+            ("pitch", &mut self.trajectory.pitch),
+            ("yaw", &mut self.trajectory.yaw),
+        ] {
+            if let Trajectory::Csv {
+                file,
+                times_s,
+                values_deg,
+            } = tr
+            {
+                let (t, v) = Trajectory::load_csv(&base.join(&*file))
+                    .map_err(|e| (format!("trajectory.{axis}.file"), e))?;
+                *times_s = t;
+                *values_deg = v;
+            }
+        }
+        self.controller
+            .load_files(base)
+            .map_err(|(key, e)| (format!("controller.{key}"), e))
+    }
+
+    /// Validate numbers and ranges (fields dotted from the top of the file).
+    pub fn validate(&self) -> Result<(), SettingError> {
         let r = &self.rates;
         for (n, v) in [
             ("rates.plant_hz", r.plant_hz),
@@ -271,19 +228,22 @@ impl ScenarioFile {
             ("rates.control_hz", r.control_hz),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err((n.into(), format!("must be a rate > 0 Hz, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a rate > 0 Hz, got {v}"),
+                ));
             }
         }
         if r.control_hz > r.plant_hz || r.imu_hz > r.plant_hz {
-            return Err((
-                "rates.control_hz".into(),
-                "control and IMU rates must not exceed the plant rate".into(),
+            return Err(SettingError::new(
+                "rates.control_hz",
+                "control and IMU rates must not exceed the plant rate",
             ));
         }
         let ratio = r.plant_hz / r.control_hz;
         if (ratio - ratio.round()).abs() > 1e-9 {
-            return Err((
-                "rates.control_hz".into(),
+            return Err(SettingError::new(
+                "rates.control_hz",
                 format!(
                     "must divide the plant rate ({} / {} is not an integer)",
                     r.plant_hz, r.control_hz
@@ -291,8 +251,8 @@ impl ScenarioFile {
             ));
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
-            return Err((
-                "duration_s".into(),
+            return Err(SettingError::new(
+                "duration_s",
                 format!("must be a duration > 0 s, got {}", self.duration_s),
             ));
         }
@@ -304,163 +264,51 @@ impl ScenarioFile {
             ("initial.psi_rate_dps", i.psi_rate_dps),
         ] {
             if !v.is_finite() {
-                return Err((n.into(), format!("must be a finite number, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite number, got {v}"),
+                ));
             }
         }
         self.trajectory
             .pitch
             .validate()
-            .map_err(|(f, r)| (format!("trajectory.pitch.{f}"), r))?;
+            .map_err(|e| e.within("trajectory.pitch"))?;
         self.trajectory
             .yaw
             .validate()
-            .map_err(|(f, r)| (format!("trajectory.yaw.{f}"), r))?;
+            .map_err(|e| e.within("trajectory.yaw"))?;
         for d in &self.disturbance {
-            d.validate()
-                .map_err(|(f, r)| (format!("disturbance.{f}"), r))?;
+            d.validate().map_err(|e| e.within("disturbance"))?;
         }
         let mut imu = self.sensors.imu.clone();
         imu.rate_hz = r.imu_hz.min(255.0);
-        imu.validate()
-            .map_err(|(f, r)| (format!("sensors.imu.{f}"), r))?;
+        imu.validate().map_err(|e| e.within("sensors.imu"))?;
         if r.imu_hz > 255.0 {
-            return Err(("rates.imu_hz".into(), "the UM7 supports 1–255 Hz".into()));
+            return Err(SettingError::new(
+                "rates.imu_hz",
+                "the UM7 supports 1–255 Hz",
+            ));
         }
         if self.sensors.encoders.pitch_lines == 0 || self.sensors.encoders.yaw_lines == 0 {
-            return Err((
-                "sensors.encoders.pitch_lines".into(),
-                "encoder lines must be > 0".into(),
+            return Err(SettingError::new(
+                "sensors.encoders.pitch_lines",
+                "encoder lines must be > 0",
             ));
         }
         self.controller
             .validate()
-            .map_err(|(f, r)| (format!("controller.{f}"), r))?;
+            .map_err(|e| e.within("controller"))?;
         self.estimator
             .validate()
-            .map_err(|(f, r)| (format!("estimator.{f}"), r))?;
+            .map_err(|e| e.within("estimator"))?;
         let b = self.metrics.settle_band_pct;
         if !(b.is_finite() && b > 0.0 && b < 100.0) {
-            return Err((
-                "metrics.settle_band_pct".into(),
+            return Err(SettingError::new(
+                "metrics.settle_band_pct",
                 format!("must be in (0, 100) %, got {b}"),
             ));
         }
         Ok(())
-    }
-}
-
-/// 1-based line of a byte offset.
-fn line_of_offset(text: &str, off: usize) -> usize {
-    text[..off.min(text.len())]
-        .bytes()
-        .filter(|b| *b == b'\n')
-        .count()
-        + 1
-}
-
-/// The table header (`[a.b]` or `[[a]]`) in force at a line, without brackets.
-fn table_at(text: &str, line: usize) -> Option<String> {
-    text.lines()
-        .take(line)
-        .filter_map(|l| {
-            let t = l.trim();
-            if t.starts_with('[') {
-                Some(
-                    t.trim_start_matches('[')
-                        .split(']')
-                        .next()
-                        .unwrap_or("")
-                        .trim()
-                        .to_string(),
-                )
-            } else {
-                None
-            }
-        })
-        .last()
-}
-
-/// Line and dotted field of a TOML deserialisation error.
-pub fn locate_toml_error(text: &str, e: &toml::de::Error) -> (usize, String) {
-    let line = e.span().map(|s| line_of_offset(text, s.start)).unwrap_or(0);
-    let msg = e.message();
-    let quoted = msg.split('`').nth(1).map(str::to_string);
-    let key_on_line = if line > 0 {
-        text.lines()
-            .nth(line - 1)
-            .and_then(|l| l.split_once('=').map(|(k, _)| k.trim().to_string()))
-    } else {
-        None
-    };
-    let key = if msg.contains("unknown field") || msg.contains("missing field") {
-        quoted.or(key_on_line)
-    } else {
-        key_on_line.or(quoted)
-    };
-    let table = if line > 0 { table_at(text, line) } else { None };
-    let field = match (table, key) {
-        (Some(t), Some(k)) if !t.is_empty() => format!("{t}.{k}"),
-        (_, Some(k)) => k,
-        (Some(t), None) => t,
-        (None, None) => "(document)".into(),
-    };
-    (line, field)
-}
-
-/// Best-effort 1-based line of a dotted key (`rates.plant_hz`); 0 when not found.
-pub fn line_of_key(text: &str, dotted: &str) -> usize {
-    let parts: Vec<&str> = dotted.split('.').collect();
-    let key = parts
-        .last()
-        .copied()
-        .unwrap_or("")
-        .split('[')
-        .next()
-        .unwrap_or("");
-    let table = parts[..parts.len().saturating_sub(1)].join(".");
-    let mut current = String::new();
-    let mut fallback = 0;
-    for (i, l) in text.lines().enumerate() {
-        let t = l.trim();
-        if t.starts_with('[') {
-            current = t
-                .trim_start_matches('[')
-                .split(']')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_string();
-            continue;
-        }
-        if let Some((k, _)) = t.split_once('=') {
-            let k = k.trim();
-            let full = if current.is_empty() {
-                k.to_string()
-            } else {
-                format!("{current}.{k}")
-            };
-            if full == format!("{table}.{key}")
-                || (table.is_empty() && current.is_empty() && k == key)
-            {
-                return i + 1;
-            }
-            if fallback == 0 && (k == key || full.ends_with(&format!(".{key}"))) {
-                fallback = i + 1;
-            }
-        }
-    }
-    fallback
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn line_of_key_finds_key_in_its_table() {
-        let t = "name = \"x\"\n[rates]\nplant_hz = -1\n[controller]\nkind = \"cfsf\"\n";
-        assert_eq!(line_of_key(t, "rates.plant_hz"), 3);
-        assert_eq!(line_of_key(t, "controller.kind"), 5);
-        assert_eq!(line_of_key(t, "name"), 1);
     }
 }

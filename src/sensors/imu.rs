@@ -1,5 +1,6 @@
 //! IMU model: y = M S x + b + v per sensor (thesis eq. 3.36–3.41, SPEC §4).
 
+use crate::error::SettingError;
 use crate::model::RigState;
 use crate::propulsion::PerMotor;
 use rand::Rng;
@@ -176,10 +177,10 @@ impl Default for ImuConfig {
 
 impl ImuConfig {
     /// Check rates and noise levels (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.rate_hz.is_finite() && self.rate_hz >= 1.0 && self.rate_hz <= 255.0) {
-            return Err((
-                "rate_hz".into(),
+            return Err(SettingError::new(
+                "rate_hz",
                 format!("must be in [1, 255] Hz (UM7), got {}", self.rate_hz),
             ));
         }
@@ -197,11 +198,14 @@ impl ImuConfig {
             ("earth_field_ut", self.earth_field_ut),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err((n.into(), format!("must be a finite number ≥ 0, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite number ≥ 0, got {v}"),
+                ));
             }
         }
         if !self.earth_dip_deg.is_finite() || self.mount_offset_m.iter().any(|v| !v.is_finite()) {
-            return Err(("mount_offset_m".into(), "must be finite".into()));
+            return Err(SettingError::new("mount_offset_m", "must be finite"));
         }
         Ok(())
     }

@@ -216,12 +216,13 @@ impl Simulation {
                     Axis::Pitch => "pitch",
                     Axis::Yaw => "yaw",
                 };
-                trajectory
-                    .validate()
-                    .map_err(|(f, reason)| SimError::InvalidCommand {
-                        field: format!("trajectory.{name}.{f}"),
-                        reason,
-                    })?;
+                trajectory.validate().map_err(|e| {
+                    let e = e.within(&format!("trajectory.{name}"));
+                    SimError::InvalidCommand {
+                        field: e.field,
+                        reason: e.reason,
+                    }
+                })?;
                 let slot = match axis {
                     Axis::Pitch => &mut self.scenario.file.trajectory.pitch,
                     Axis::Yaw => &mut self.scenario.file.trajectory.yaw,

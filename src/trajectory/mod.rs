@@ -3,6 +3,8 @@
 //! Scenario files give angles in degrees (the thesis's units); everything here returns SI.
 //! Must not: feed back on the plant state (except hold-and-release, which the runner applies).
 
+use crate::error::{FileError, SettingError};
+use crate::files::Table;
 use crate::units::deg_to_rad;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -178,12 +180,15 @@ impl Trajectory {
     }
 
     /// Check numbers and shapes (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         let fin = |n: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err((n.to_string(), format!("must be a finite number, got {v}")))
+                Err(SettingError::new(
+                    n.to_string(),
+                    format!("must be a finite number, got {v}"),
+                ))
             }
         };
         match self {
@@ -197,7 +202,7 @@ impl Trajectory {
                 fin("final_deg", *final_deg)?;
                 fin("at_s", *at_s)?;
                 if *at_s < 0.0 {
-                    return Err(("at_s".into(), "must be ≥ 0".into()));
+                    return Err(SettingError::new("at_s", "must be ≥ 0"));
                 }
                 Ok(())
             }
@@ -250,42 +255,27 @@ impl Trajectory {
     }
 
     /// Read a `t_s,value_deg` CSV trajectory; errors name file, line and column.
-    pub fn load_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), (usize, String, String)> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            (
-                0,
-                "file".to_string(),
-                format!("cannot read {}: {e}", path.display()),
-            )
-        })?;
-        let t = crate::model::identification::Table::parse(&text, path, &["t_s", "value_deg"])
-            .map_err(|e| match e {
-                crate::model::identification::IdentifyError::Invalid {
-                    line,
-                    field,
-                    reason,
-                    ..
-                } => (line, field, reason),
-                other => (0, "file".into(), other.to_string()),
-            })?;
+    pub fn load_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), FileError> {
+        let t = Table::read(path, &["t_s", "value_deg"])?;
         let (ct, cv) = (t.col("t_s"), t.col("value_deg"));
         let times: Vec<f64> = t.rows.iter().map(|r| r[ct]).collect();
         let vals: Vec<f64> = t.rows.iter().map(|r| r[cv]).collect();
         if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
-            return Err((
+            return Err(FileError::at(
+                path,
                 t.lines[i],
-                "t_s".into(),
-                "times must be strictly increasing".into(),
+                Some("t_s"),
+                "times must be strictly increasing",
             ));
         }
         Ok((times, vals))
     }
 }
 
-fn check_series(times: &[f64], values: &[f64]) -> Result<(), (String, String)> {
+fn check_series(times: &[f64], values: &[f64]) -> Result<(), SettingError> {
     if times.len() != values.len() {
-        return Err((
-            "values_deg".into(),
+        return Err(SettingError::new(
+            "values_deg",
             format!(
                 "needs one value per time ({} times, {} values)",
                 times.len(),
@@ -294,15 +284,18 @@ fn check_series(times: &[f64], values: &[f64]) -> Result<(), (String, String)> {
         ));
     }
     if let Some(i) = times.iter().position(|v| !v.is_finite()) {
-        return Err((format!("times_s[{i}]"), "must be finite".into()));
+        return Err(SettingError::new(format!("times_s[{i}]"), "must be finite"));
     }
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err((format!("values_deg[{i}]"), "must be finite".into()));
+        return Err(SettingError::new(
+            format!("values_deg[{i}]"),
+            "must be finite",
+        ));
     }
     if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
-        return Err((
+        return Err(SettingError::new(
             format!("times_s[{i}]"),
-            "times must be strictly increasing".into(),
+            "times must be strictly increasing",
         ));
     }
     Ok(())
@@ -346,7 +339,7 @@ pub enum Axis {
 
 impl Disturbance {
     /// Check numbers (returns field, reason).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         let vals: Vec<(&str, f64)> = match self {
             Disturbance::Push {
                 start_s,
@@ -368,7 +361,10 @@ impl Disturbance {
         };
         for (n, v) in vals {
             if !v.is_finite() {
-                return Err((n.into(), format!("must be a finite number, got {v}")));
+                return Err(SettingError::new(
+                    n,
+                    format!("must be a finite number, got {v}"),
+                ));
             }
         }
         match self {
@@ -376,12 +372,12 @@ impl Disturbance {
                 start_s,
                 duration_s,
                 ..
-            } if *start_s < 0.0 || *duration_s <= 0.0 => Err((
-                "duration_s".into(),
-                "start must be ≥ 0 and duration > 0".into(),
+            } if *start_s < 0.0 || *duration_s <= 0.0 => Err(SettingError::new(
+                "duration_s",
+                "start must be ≥ 0 and duration > 0",
             )),
             Disturbance::HoldRelease { release_s, .. } if *release_s < 0.0 => {
-                Err(("release_s".into(), "must be ≥ 0".into()))
+                Err(SettingError::new("release_s", "must be ≥ 0"))
             }
             _ => Ok(()),
         }
@@ -444,6 +440,6 @@ mod tests {
             times_s: vec![2.0, 1.0],
             values_deg: vec![1.0, 2.0],
         };
-        assert_eq!(tr.validate().unwrap_err().0, "times_s[1]");
+        assert_eq!(tr.validate().unwrap_err().field, "times_s[1]");
     }
 }

@@ -1,0 +1,383 @@
+//! The thesis's step experiments (Table 5.1) and noise sweep (Table 5.2), run on the shipped
+//! step scenarios and printed beside the thesis's numbers.
+//!
+//! Each experiment is `step_<controller>.toml` with one axis stepping (its step from the
+//! file) and the other held at 0°, the chosen estimator in the loop, metrics on the true
+//! state (SPEC §8). Noise level R: the IMU's noise (every source) is scaled by √(R / 0.1), so
+//! R is a noise variance relative to the UM7 datasheet noise at R = 0.1 (docs/control.md).
+//!
+//! Must not: print or parse command lines.
+
+use super::{run, scenario_metrics, true_axis, ExperimentError};
+use crate::control::ControllerKind;
+use crate::error::FileError;
+use crate::estimation::EstimatorKind;
+use crate::metrics::StepMetrics;
+use crate::scenario::Scenario;
+use crate::trajectory::{Axis, Trajectory};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Noise levels of Table 5.2.
+pub const NOISE_LEVELS: [f64; 3] = [0.1, 0.3, 0.5];
+/// R at which the IMU runs at its nominal (datasheet) noise.
+pub const NOMINAL_R: f64 = 0.1;
+/// Controllers in the thesis tables, then ours.
+pub const CONTROLLERS: [ControllerKind; 4] = crate::control::FEEDBACK_KINDS;
+/// Seconds after the step from which the "late" ISE is counted (the issue-4 settling bound).
+pub const LATE_AFTER_STEP_S: f64 = 5.0;
+
+/// How a table is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableFormat {
+    /// Markdown with the thesis's numbers beside ours.
+    Markdown,
+    /// CSV in the thesis table's columns (our numbers only).
+    Csv,
+}
+
+/// One experiment: a controller, an estimator, the stepping axis, a noise level R.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Experiment {
+    /// Controller in the loop.
+    pub controller: ControllerKind,
+    /// Estimator in the loop.
+    pub estimator: EstimatorKind,
+    /// The axis that steps (the other is held at 0°).
+    pub axis: Axis,
+    /// Measurement noise level R (0.1 = datasheet noise).
+    pub noise_r: f64,
+}
+
+/// Result of an experiment: step metrics of the stepping axis, its whole-run ISE and the
+/// ISE after the transient (from [`LATE_AFTER_STEP_S`] after the step to the end) [rad²·s].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// Metrics of the first step (None: the axis never stepped).
+    pub step: Option<StepMetrics>,
+    /// ∫ e² dt over the whole run [rad²·s].
+    pub ise: f64,
+    /// ∫ e² dt from 5 s after the step [rad²·s].
+    pub ise_late: f64,
+}
+
+/// The shipped scenarios folder.
+pub fn shipped_scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios")
+}
+
+/// The shipped thesis-table folder.
+pub fn shipped_data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/data")
+}
+
+/// Scenario name of an axis.
+pub fn axis_name(a: Axis) -> &'static str {
+    match a {
+        Axis::Pitch => "pitch",
+        Axis::Yaw => "yaw",
+    }
+}
+
+/// Table 5.1's experiments: each axis, each controller, each estimator, at nominal noise.
+pub fn table_5_1_experiments(estimators: &[EstimatorKind]) -> Vec<Experiment> {
+    let mut xs = Vec::new();
+    for axis in [Axis::Pitch, Axis::Yaw] {
+        for controller in CONTROLLERS {
+            for estimator in estimators {
+                xs.push(Experiment {
+                    controller,
+                    estimator: *estimator,
+                    axis,
+                    noise_r: NOMINAL_R,
+                });
+            }
+        }
+    }
+    xs
+}
+
+/// Table 5.2's experiments: each axis, each controller, each noise level, one estimator.
+pub fn noise_sweep_experiments(estimator: EstimatorKind) -> Vec<Experiment> {
+    let mut xs = Vec::new();
+    for axis in [Axis::Pitch, Axis::Yaw] {
+        for controller in CONTROLLERS {
+            for noise_r in NOISE_LEVELS {
+                xs.push(Experiment {
+                    controller,
+                    estimator,
+                    axis,
+                    noise_r,
+                });
+            }
+        }
+    }
+    xs
+}
+
+/// The scenario of an experiment: `step_<controller>.toml` in `dir`, the other axis held at
+/// 0°, the estimator and the noise level set.
+pub fn experiment_scenario(dir: &Path, x: &Experiment) -> Result<Scenario, FileError> {
+    let mut sc = Scenario::load(&dir.join(format!("step_{}.toml", x.controller.as_str())))?;
+    sc.file.estimator.kind = x.estimator;
+    let hold = Trajectory::Constant { value_deg: 0.0 };
+    match x.axis {
+        Axis::Pitch => sc.file.trajectory.yaw = hold,
+        Axis::Yaw => sc.file.trajectory.pitch = hold,
+    }
+    sc.file.sensors.imu.noise_scale = (x.noise_r / NOMINAL_R).sqrt();
+    Ok(sc)
+}
+
+/// Run one experiment.
+pub fn run_experiment(dir: &Path, x: &Experiment) -> Result<Outcome, ExperimentError> {
+    let sc = experiment_scenario(dir, x)?;
+    let recs = run(&sc, || {
+        format!(
+            "controller {}, estimator {}",
+            x.controller.as_str(),
+            x.estimator.as_str()
+        )
+    })?;
+    let m = scenario_metrics(&sc, &recs);
+    let Some(am) = true_axis(&m, x.axis) else {
+        return Err(ExperimentError::Spec(format!(
+            "the run has no metrics for the {} axis",
+            axis_name(x.axis)
+        )));
+    };
+    let step = am.steps.first().copied();
+    let from = step.map(|s| s.step_time_s).unwrap_or(0.0) + LATE_AFTER_STEP_S;
+    let mut ise_late = 0.0;
+    for w in recs.windows(2) {
+        if w[0].t_s >= from {
+            let e = match x.axis {
+                Axis::Pitch => w[0].reference.theta_rad - w[0].truth.theta_rad,
+                Axis::Yaw => w[0].reference.psi_rad - w[0].truth.psi_rad,
+            };
+            ise_late += e * e * (w[1].t_s - w[0].t_s);
+        }
+    }
+    Ok(Outcome {
+        step,
+        ise: am.ise,
+        ise_late,
+    })
+}
+
+/// Run experiments in parallel (rayon), results in the same order.
+pub fn run_experiments(dir: &Path, xs: &[Experiment]) -> Result<Vec<Outcome>, ExperimentError> {
+    xs.par_iter().map(|x| run_experiment(dir, x)).collect()
+}
+
+/// A thesis table (CSV) as rows of cells, keyed by their first `key_cols` cells.
+#[derive(Debug, Clone)]
+pub struct ThesisTable {
+    rows: Vec<(Vec<String>, Vec<String>)>,
+}
+
+impl ThesisTable {
+    /// Read a thesis table whose first `key_cols` columns identify a row.
+    pub fn read(path: &Path, key_cols: usize) -> Result<Self, FileError> {
+        let t = crate::files::TextTable::read(path)?;
+        let rows = t
+            .rows
+            .into_iter()
+            .map(|(_, mut cells)| {
+                let rest = cells.split_off(key_cols.min(cells.len()));
+                (cells, rest)
+            })
+            .collect();
+        Ok(Self { rows })
+    }
+
+    /// The cells after the key of the row whose key is `key`.
+    pub fn row(&self, key: &[&str]) -> Option<&[String]> {
+        self.rows
+            .iter()
+            .find(|(k, _)| k.iter().map(String::as_str).eq(key.iter().copied()))
+            .map(|(_, v)| v.as_slice())
+    }
+}
+
+fn fmt_opt(v: Option<f64>, prec: usize) -> String {
+    v.map(|x| format!("{x:.prec$}")).unwrap_or_default()
+}
+
+/// Table 5.1: run the step experiments for `estimators` and write them in `format` (the
+/// Markdown form beside the thesis's numbers from `data/table_5_1_step_metrics.csv`).
+pub fn table_5_1(
+    scenarios: &Path,
+    data: &Path,
+    estimators: &[EstimatorKind],
+    format: TableFormat,
+) -> Result<String, ExperimentError> {
+    let xs = table_5_1_experiments(estimators);
+    let outs = run_experiments(scenarios, &xs)?;
+    let thesis = ThesisTable::read(&data.join("table_5_1_step_metrics.csv"), 3)?;
+    Ok(format_table_5_1(&xs, &outs, &thesis, format))
+}
+
+/// Write Table 5.1 rows (experiments and their outcomes, same order).
+pub fn format_table_5_1(
+    xs: &[Experiment],
+    outs: &[Outcome],
+    thesis: &ThesisTable,
+    format: TableFormat,
+) -> String {
+    let mut out = String::new();
+    match format {
+        TableFormat::Csv => {
+            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg");
+            for (x, o) in xs.iter().zip(outs) {
+                let s = o.step;
+                let _ = writeln!(
+                    out,
+                    "{},{},{},{},{},{},{}",
+                    axis_name(x.axis),
+                    x.controller.as_str(),
+                    x.estimator.as_str(),
+                    fmt_opt(s.map(|s| s.overshoot_pct), 2),
+                    fmt_opt(s.map(|s| s.peak_time_s), 3),
+                    fmt_opt(s.and_then(|s| s.settling_time_s), 3),
+                    fmt_opt(s.map(|s| s.steady_state_error_deg), 3),
+                );
+            }
+        }
+        TableFormat::Markdown => {
+            let _ = writeln!(out, "| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
+            let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+            for (x, o) in xs.iter().zip(outs) {
+                let s = o.step;
+                // The thesis has KF and EKF rows only (no LQR): other estimators are shown
+                // beside its EKF numbers.
+                let th_est = match x.estimator {
+                    EstimatorKind::Kf => "kf",
+                    _ => "ekf",
+                };
+                let th = thesis.row(&[axis_name(x.axis), x.controller.as_str(), th_est]);
+                let t = |i: usize| {
+                    th.and_then(|r| r.get(i))
+                        .cloned()
+                        .unwrap_or_else(|| "—".into())
+                };
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {} | {} / {} | {} / {} | {} / {} | {} / {} |",
+                    axis_name(x.axis),
+                    x.controller.as_str(),
+                    x.estimator.as_str(),
+                    fmt_opt(s.map(|s| s.overshoot_pct), 1),
+                    t(0),
+                    fmt_opt(s.map(|s| s.peak_time_s), 2),
+                    t(1),
+                    s.and_then(|s| s.settling_time_s)
+                        .map(|v| format!("{v:.2}"))
+                        .unwrap_or_else(|| "not settled".into()),
+                    t(2),
+                    fmt_opt(s.map(|s| s.steady_state_error_deg), 2),
+                    t(3),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The one estimator of Table 5.2 for a requested set: the thesis's EKF when more than one
+/// (or none) is asked for.
+pub fn noise_sweep_estimator(estimators: &[EstimatorKind]) -> EstimatorKind {
+    match estimators {
+        [one] => *one,
+        _ => EstimatorKind::Ekf,
+    }
+}
+
+/// Table 5.2: ISE against the noise level R for every controller with `estimator` in the
+/// loop, in `format` (Markdown: beside `data/table_5_2_ise_vs_r.csv`).
+pub fn noise_sweep(
+    scenarios: &Path,
+    data: &Path,
+    estimator: EstimatorKind,
+    format: TableFormat,
+) -> Result<String, ExperimentError> {
+    let xs = noise_sweep_experiments(estimator);
+    let outs = run_experiments(scenarios, &xs)?;
+    let thesis = ThesisTable::read(&data.join("table_5_2_ise_vs_r.csv"), 3)?;
+    let mut out = String::new();
+    match format {
+        TableFormat::Csv => {
+            let _ = writeln!(out, "axis,controller,r,ise");
+            for (x, o) in xs.iter().zip(&outs) {
+                let _ = writeln!(
+                    out,
+                    "{},{},{},{:.5}",
+                    axis_name(x.axis),
+                    x.controller.as_str(),
+                    x.noise_r,
+                    o.ise
+                );
+            }
+        }
+        TableFormat::Markdown => {
+            let _ = writeln!(out,
+                "| axis | controller | R | ISE rad²·s, whole run (ours, estimator {}) | ISE (thesis) | ISE from 5 s after the step (ours) |",
+                estimator.as_str()
+            );
+            let _ = writeln!(out, "|---|---|---|---|---|---|");
+            for (x, o) in xs.iter().zip(&outs) {
+                let r = format!("{}", x.noise_r);
+                let th = thesis
+                    .row(&[axis_name(x.axis), x.controller.as_str(), &r])
+                    .and_then(|v| v.first().cloned())
+                    .unwrap_or_else(|| "—".into());
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {} | {:.5} | {} | {:.3e} |",
+                    axis_name(x.axis),
+                    x.controller.as_str(),
+                    x.noise_r,
+                    o.ise,
+                    th,
+                    o.ise_late
+                );
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The files `dtras figures` writes beside the figures: Tables 5.1 (KF and EKF) and 5.2
+/// (EKF) as CSV and Markdown, as (file name, content), from the shipped assets.
+pub fn thesis_table_files() -> Result<Vec<(String, String)>, ExperimentError> {
+    let (dir, data) = (shipped_scenarios(), shipped_data());
+    let both = [EstimatorKind::Kf, EstimatorKind::Ekf];
+    let mut out = Vec::new();
+    for (ext, f) in [("csv", TableFormat::Csv), ("md", TableFormat::Markdown)] {
+        out.push((
+            format!("table_5_1_step_metrics.{ext}"),
+            table_5_1(&dir, &data, &both, f)?,
+        ));
+        out.push((
+            format!("table_5_2_ise_vs_r.{ext}"),
+            noise_sweep(&dir, &data, EstimatorKind::Ekf, f)?,
+        ));
+    }
+    Ok(out)
+}
+
+/// `sc` once per controller of the chapter-5 figures, the EKF in the loop, each named
+/// `<name> (<controller>)`.
+pub fn controller_variants(sc: &Scenario) -> Vec<(ControllerKind, Scenario)> {
+    CONTROLLERS
+        .iter()
+        .map(|k| {
+            let mut v = sc.clone();
+            v.file.controller.kind = *k;
+            v.file.estimator.kind = EstimatorKind::Ekf;
+            v.file.name = format!("{} ({})", sc.file.name, k.as_str());
+            (*k, v)
+        })
+        .collect()
+}

@@ -1,0 +1,131 @@
+//! Integration tests of the experiment library (issue 12): the thesis's Table 5.1 ordering
+//! reproduced by our simulation, and sweeps and fuzzy surfaces refusing bad input before
+//! doing any work.
+
+mod common;
+
+use common::asset;
+use dtras::control::ControllerKind;
+use dtras::estimation::EstimatorKind;
+use dtras::experiments::thesis_tables::{self, Experiment, ThesisTable};
+use dtras::trajectory::Axis;
+use std::process::Command;
+
+/// Controllers of the thesis's Table 5.1 (it has no LQR rows).
+const THESIS_CONTROLLERS: [ControllerKind; 3] = [
+    ControllerKind::Cfsf,
+    ControllerKind::Pid,
+    ControllerKind::Fuzzy,
+];
+
+/// The controllers sorted by increasing value of `key`.
+fn order_by(mut rows: Vec<(ControllerKind, f64)>) -> Vec<ControllerKind> {
+    rows.sort_by(|a, b| a.1.total_cmp(&b.1));
+    rows.into_iter().map(|(k, _)| k).collect()
+}
+
+/// Thesis claim checked (Table 5.1, docs/table_5_1.md): on each axis, with the KF and with
+/// the EKF in the loop, the controllers rank the same by step overshoot — pitch:
+/// PID < CFSF < fuzzy (8.2/7.7 < 14.5/12.8 < 50/46 %), yaw: CFSF < PID < fuzzy
+/// (1.4/1.3 < 13.2/12.3 < 19.3/20.1 %). The ranking is read from the thesis CSV, not typed
+/// in, and our simulation must reproduce it for all four (axis, estimator) pairs.
+#[test]
+fn table_5_1_overshoot_ranking_matches_the_thesis_on_both_axes_with_kf_and_ekf() {
+    let thesis = ThesisTable::read(&asset("data/table_5_1_step_metrics.csv"), 3).expect("table");
+    let dir = thesis_tables::shipped_scenarios();
+    for axis in [Axis::Pitch, Axis::Yaw] {
+        for est in [EstimatorKind::Kf, EstimatorKind::Ekf] {
+            let axis_s = thesis_tables::axis_name(axis);
+            let theirs = order_by(
+                THESIS_CONTROLLERS
+                    .iter()
+                    .map(|k| {
+                        let row = thesis
+                            .row(&[axis_s, k.as_str(), est.as_str()])
+                            .expect("thesis row");
+                        (*k, row[0].parse::<f64>().expect("overshoot number"))
+                    })
+                    .collect(),
+            );
+            let xs: Vec<Experiment> = THESIS_CONTROLLERS
+                .iter()
+                .map(|k| Experiment {
+                    controller: *k,
+                    estimator: est,
+                    axis,
+                    noise_r: thesis_tables::NOMINAL_R,
+                })
+                .collect();
+            let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
+            let ours = order_by(
+                xs.iter()
+                    .zip(&outs)
+                    .map(|(x, o)| (x.controller, o.step.expect("axis stepped").overshoot_pct))
+                    .collect(),
+            );
+            assert_eq!(ours, theirs, "{axis_s} with {}: {outs:?}", est.as_str());
+        }
+    }
+}
+
+/// Run `dtras` with `args`; (success, stderr).
+fn dtras(args: &[&str]) -> (bool, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(args)
+        .output()
+        .expect("run dtras");
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn sweep_with_an_unknown_key_fails_before_any_run_in_one_line() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("sweep.csv");
+    let sc = asset("scenarios/step_cfsf.toml");
+    let (ok, stderr) = dtras(&[
+        "sweep",
+        sc.to_str().expect("utf-8 path"),
+        "--random",
+        "4",
+        "--vary",
+        "controller.cfsf.pitch_down.k_q_per_s=1..2",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(!ok, "must exit non-zero");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("error: run 0 (controller.cfsf.pitch_down.k_q_per_s=")
+            && stderr.contains(
+                "field `controller.cfsf.pitch_down.k_q_per_s`: unknown setting: \
+                 `controller.cfsf.pitch_down` has no `k_q_per_s` (it has: "
+            ),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "no output for a sweep that never ran");
+}
+
+#[test]
+fn fuzzy_surface_refuses_a_huge_grid_with_one_clear_line() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("s.csv");
+    let (ok, stderr) = dtras(&[
+        "fuzzy",
+        "surface",
+        "--axis",
+        "pitch",
+        "--grid",
+        "100000",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(!ok);
+    assert_eq!(
+        stderr,
+        "error: --grid: must be 2 ..= 1001 points per input, got 100000\n"
+    );
+    assert!(!out.exists());
+}
