@@ -5,7 +5,8 @@ use dtras::control::cfsf::CfsfController;
 use dtras::control::lqr::LqrDesign;
 use dtras::control::{self, ControllerKind, ControllerSection, FEEDBACK_KINDS};
 use dtras::estimation::{Estimate, EstimatorKind, EstimatorSection};
-use dtras::metrics::{self, Signal, StepMetrics};
+use dtras::experiments;
+use dtras::metrics::StepMetrics;
 use dtras::model::{Model, RigState};
 use dtras::scenario::Scenario;
 use dtras::sim;
@@ -69,16 +70,8 @@ fn angle_deg(r: &LoopRecord, axis: Axis) -> f64 {
 }
 
 fn step_of(sc: &Scenario, recs: &[LoopRecord], axis: Axis) -> StepMetrics {
-    let enc = &sc.file.sensors.encoders;
-    let m = metrics::run_metrics(
-        recs,
-        [&sc.file.trajectory.pitch, &sc.file.trajectory.yaw],
-        sc.file.metrics.settle_band_pct,
-        [enc.pitch_rad_per_count(), enc.yaw_rad_per_count()],
-    );
-    *m.axes
-        .iter()
-        .find(|a| a.axis == axis && a.signal == Signal::True)
+    let m = experiments::scenario_metrics(sc, recs);
+    *experiments::true_axis(&m, axis)
         .and_then(|a| a.steps.first())
         .expect("step metrics")
 }

@@ -98,11 +98,10 @@ fn sweep_with_an_unknown_key_fails_before_any_run_in_one_line() {
     assert!(!ok, "must exit non-zero");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(
-        stderr.starts_with("error: run 0 (controller.cfsf.pitch_down.k_q_per_s=")
-            && stderr.contains(
-                "field `controller.cfsf.pitch_down.k_q_per_s`: unknown setting: \
-                 `controller.cfsf.pitch_down` has no `k_q_per_s` (it has: "
-            ),
+        stderr.starts_with(
+            "error: field `controller.cfsf.pitch_down.k_q_per_s`: unknown setting: \
+             `controller.cfsf.pitch_down` has no `k_q_per_s` (it has: "
+        ),
         "{stderr}"
     );
     assert!(!out.exists(), "no output for a sweep that never ran");

@@ -3,9 +3,9 @@
 //! (rayon) with a progress bar and writes one CSV row of metrics per run. Path syntax and
 //! semantics: `dtras::experiments::sweep` (docs/control.md).
 //!
-//! Every run's scenario is built before the first run, so an unknown path or a value out of
-//! range fails at once. A run that fails while running gets its error in the CSV's `error`
-//! column, and the command then exits non-zero.
+//! Every varied path is checked against the scenario before the first run: an unknown path
+//! fails at once (non-zero exit, one line). A run whose values are out of range, or that
+//! fails while running, gets its reason in the CSV's `error` column and the others go on.
 
 use anyhow::{bail, Context};
 use clap::Args;
@@ -58,7 +58,8 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     let base = Scenario::load(&a.scenario)
         .with_context(|| format!("loading scenario {}", a.scenario.display()))?;
     let plan = plan(&a)?;
-    let scenarios = sweep::variants(&base, &plan)?;
+    sweep::check_paths(&base, &plan)?;
+    let scenarios = sweep::variants(&base, &plan);
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(j) = a.jobs {
@@ -75,13 +76,10 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     pb.finish_and_clear();
     let failed = rows.iter().filter(|r| r.is_err()).count();
     super::write_atomic(&a.out, |w| Ok(sweep::write_csv(w, &plan, &rows)?))?;
-    if failed > 0 {
-        bail!(
-            "{failed} of {} runs failed (their `error` column in {})",
-            rows.len(),
-            a.out.display()
-        );
-    }
-    eprintln!("{} runs written to {}", rows.len(), a.out.display());
+    eprintln!(
+        "{} runs ({failed} failed) written to {}",
+        rows.len(),
+        a.out.display()
+    );
     Ok(())
 }

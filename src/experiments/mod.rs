@@ -60,10 +60,10 @@ pub fn true_axis(m: &RunMetrics, axis: Axis) -> Option<&AxisMetrics> {
         .find(|a| a.axis == axis && a.signal == Signal::True)
 }
 
-/// Run a scenario to its end and return its records; `run` names it in errors.
+/// Run a scenario to its end and return its records; `name` says which run in errors.
 pub fn run(
     sc: &Scenario,
-    run: impl FnOnce() -> String,
+    name: impl FnOnce() -> String,
 ) -> Result<Vec<LoopRecord>, ExperimentError> {
-    crate::sim::run_scenario(sc).map_err(|error| ExperimentError::Sim { run: run(), error })
+    crate::sim::run_scenario(sc).map_err(|error| ExperimentError::Sim { run: name(), error })
 }

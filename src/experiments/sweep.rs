@@ -9,8 +9,8 @@
 //!   `seed=1,2,3`). Values parse as integer, float, `true`/`false`, else string.
 //!
 //! Grid specs multiply (cartesian product); random plans draw each varied path uniformly
-//! from `lo..hi` or from a list, seeded. Every run's scenario is built (and so every path
-//! checked against the scenario's schema) before any run starts.
+//! from `lo..hi` or from a list, seeded. Every varied path is checked against the scenario's
+//! schema before any run starts ([`check_paths`]); a value out of range fails only its run.
 //!
 //! Must not: print, parse command lines.
 
@@ -172,18 +172,24 @@ pub fn variant(base: &Scenario, set: &RunSettings) -> Result<Scenario, Experimen
     Ok(sc)
 }
 
-/// Build every run's scenario before any runs, so an unknown path or a value out of range
-/// stops the sweep at once; the error names the run and its settings.
-pub fn variants(base: &Scenario, plan: &SweepPlan) -> Result<Vec<Scenario>, ExperimentError> {
+/// Check every varied path against the base scenario's schema before anything runs: a path
+/// that names no setting stops the sweep (values out of range are each run's own error).
+pub fn check_paths(base: &Scenario, plan: &SweepPlan) -> Result<(), ExperimentError> {
+    let Some(first) = plan.runs.first() else {
+        return Ok(());
+    };
+    for (path, sample) in first {
+        // `params.NAME` is a scale factor: any number checks the name.
+        base.check_override_path(path, sample)?;
+    }
+    Ok(())
+}
+
+/// Every run's scenario, or why its settings are invalid (one line naming the field).
+pub fn variants(base: &Scenario, plan: &SweepPlan) -> Vec<Result<Scenario, String>> {
     plan.runs
         .iter()
-        .enumerate()
-        .map(|(i, set)| {
-            variant(base, set).map_err(|e| {
-                let settings: Vec<String> = set.iter().map(|(p, v)| format!("{p}={v}")).collect();
-                ExperimentError::Spec(format!("run {i} ({}): {e}", settings.join(", ")))
-            })
-        })
+        .map(|set| variant(base, set).map_err(|e| e.to_string()))
         .collect()
 }
 
@@ -244,12 +250,16 @@ pub fn metrics_row(sc: &Scenario) -> Result<Vec<String>, ExperimentError> {
 /// One run's result: its metric cells, or why it failed (one line).
 pub type SweepRow = Result<Vec<String>, String>;
 
-/// Run every scenario in parallel on the current rayon pool; `on_done` is called after each.
-pub fn run_all(scenarios: &[Scenario], on_done: impl Fn() + Sync) -> Vec<SweepRow> {
+/// Run every valid scenario in parallel on the current rayon pool (an invalid one keeps its
+/// error as its row); `on_done` is called after each.
+pub fn run_all(scenarios: &[Result<Scenario, String>], on_done: impl Fn() + Sync) -> Vec<SweepRow> {
     scenarios
         .par_iter()
         .map(|sc| {
-            let r = metrics_row(sc).map_err(|e| e.to_string());
+            let r = match sc {
+                Ok(sc) => metrics_row(sc).map_err(|e| e.to_string()),
+                Err(e) => Err(e.clone()),
+            };
             on_done();
             r
         })
@@ -311,14 +321,25 @@ mod tests {
 
     #[test]
     fn an_unknown_path_stops_the_sweep_before_any_run() {
+        let b = base();
         let plan = SweepPlan::random(3, &["controller.cfsf.nope=1..2".into()], 0).unwrap();
-        let e = variants(&base(), &plan).expect_err("unknown path");
+        let e = check_paths(&b, &plan).expect_err("unknown path");
         let msg = e.to_string();
-        assert!(msg.starts_with("run 0 (controller.cfsf.nope="), "{msg}");
         assert!(
-            msg.contains("unknown setting: `controller.cfsf` has no `nope`"),
+            msg.starts_with(
+                "field `controller.cfsf.nope`: unknown setting: `controller.cfsf` has no `nope`"
+            ),
             "{msg}"
         );
+        let plan = SweepPlan::grid(&["params.nope=1,2".into()]).unwrap();
+        assert!(check_paths(&b, &plan).is_err());
+        // A value out of range is its run's error, not the sweep's.
+        let plan = SweepPlan::grid(&["controller.cfsf.pitch_down.k_p_per_s=2,-1".into()]).unwrap();
+        check_paths(&b, &plan).expect("known path");
+        let v = variants(&b, &plan);
+        assert!(v[0].is_ok());
+        let e = v[1].as_ref().expect_err("negative gain");
+        assert!(e.contains("controller.cfsf.pitch_down.k_p_per_s"), "{e}");
     }
 
     #[test]

@@ -76,6 +76,11 @@ impl fmt::Display for OverrideValue {
     }
 }
 
+/// How a reason about a path that names no field starts.
+const UNKNOWN: &str = "unknown setting";
+/// The reason for a path with an empty segment (`a..b`).
+const EMPTY_SEGMENT: &str = "empty path segment";
+
 /// The sorted keys of a table, for "known fields" lists.
 fn keys(t: &toml::Table) -> String {
     let mut k: Vec<&str> = t.keys().map(String::as_str).collect();
@@ -96,7 +101,7 @@ impl Scenario {
     ) -> Result<Scenario, SettingError> {
         let parts: Vec<&str> = path.split('.').map(str::trim).collect();
         if parts.iter().any(|p| p.is_empty()) {
-            return Err(SettingError::new(path, "empty path segment"));
+            return Err(SettingError::new(path, EMPTY_SEGMENT));
         }
         let mut next = self.clone();
         match parts.as_slice() {
@@ -122,7 +127,7 @@ impl Scenario {
                 let p = next.params.scalar_mut(name).ok_or_else(|| {
                     SettingError::new(
                         path,
-                        format!("unknown setting: no scalar parameter `{name}` (known: {known})"),
+                        format!("{UNKNOWN}: no scalar parameter `{name}` (known: {known})"),
                     )
                 })?;
                 p.value = v;
@@ -137,6 +142,20 @@ impl Scenario {
             }
         }
         Ok(next)
+    }
+
+    /// Check only that `path` names a setting of this scenario (with `sample`, a value of
+    /// the kind the caller will set, for settings the file may leave out); a value out of
+    /// range is not an error here.
+    pub fn check_override_path(
+        &self,
+        path: &str,
+        sample: &OverrideValue,
+    ) -> Result<(), SettingError> {
+        match self.with_override(path, sample) {
+            Err(e) if e.reason.starts_with(UNKNOWN) || e.reason == EMPTY_SEGMENT => Err(e),
+            _ => Ok(()),
+        }
     }
 
     /// The scenario file with `parts` set to `value`, checked against the serialised schema.
@@ -173,7 +192,7 @@ impl Scenario {
                 }
                 None => {
                     return Err(internal(format!(
-                        "unknown setting: {inside} has no `{p}` (it has: {known})"
+                        "{UNKNOWN}: {inside} has no `{p}` (it has: {known})"
                     )))
                 }
             };
@@ -187,23 +206,49 @@ impl Scenario {
         let known = keys(t);
         let new = value.to_toml(t.get(*last));
         t.insert((*last).to_string(), new);
-        toml::Value::Table(root)
+        let inside = if here.is_empty() {
+            "the scenario".to_string()
+        } else {
+            format!("`{here}`")
+        };
+        let unknown = || {
+            internal(format!(
+                "{UNKNOWN}: {inside} has no `{last}` (it has: {known})"
+            ))
+        };
+        let file = toml::Value::Table(root)
             .try_into::<ScenarioFile>()
             .map_err(|e: toml::de::Error| {
                 if existed {
                     internal(e.message().trim().to_string())
                 } else {
-                    let inside = if here.is_empty() {
-                        "the scenario".to_string()
-                    } else {
-                        format!("`{here}`")
-                    };
-                    internal(format!(
-                        "unknown setting: {inside} has no `{last}` (it has: {known})"
-                    ))
+                    unknown()
                 }
-            })
+            })?;
+        // A key the schema does not know but a section without `deny_unknown_fields` would
+        // ignore: it is not in the file written out again.
+        if !existed && !has_path(&file, parts) {
+            return Err(unknown());
+        }
+        Ok(file)
     }
+}
+
+/// Whether the written-out scenario has a value at `parts`.
+fn has_path(file: &ScenarioFile, parts: &[&str]) -> bool {
+    let Ok(mut v) = toml::Value::try_from(file) else {
+        return false;
+    };
+    for p in parts {
+        match v {
+            toml::Value::Table(mut t) => match t.remove(*p) {
+                Some(next) => v = next,
+                None => return false,
+            },
+            _ => return false,
+        }
+    }
+    true
 }
 
 #[cfg(test)]
