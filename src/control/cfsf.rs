@@ -66,7 +66,7 @@ impl Default for CfsfGains {
 }
 
 impl CfsfMotorGains {
-    /// Check that every gain is finite and ≥ 0 (returns field, reason).
+    /// Check that every gain is finite and ≥ 0; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in [
             ("k_p_per_s", self.k_p_per_s),
@@ -86,7 +86,7 @@ impl CfsfMotorGains {
 }
 
 impl CfsfGains {
-    /// Validate all three gain sets (returns dotted field, reason).
+    /// Validate all three gain sets; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (n, g) in [
             ("pitch_down", &self.pitch_down),

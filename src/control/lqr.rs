@@ -101,7 +101,7 @@ impl Default for LqrConfig {
 }
 
 impl LqrConfig {
-    /// Validate (returns dotted field, reason).
+    /// Validate; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.operating_theta_deg.is_finite() && self.operating_theta_deg.abs() < 85.0) {
             return Err(SettingError::new(

@@ -34,7 +34,7 @@ impl Default for OpenLoopConfig {
 }
 
 impl OpenLoopConfig {
-    /// Check the duties (returns field, reason).
+    /// Check the duties; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in crate::propulsion::MOTOR_NAMES
             .iter()

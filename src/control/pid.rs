@@ -41,7 +41,7 @@ pub struct PidMotorGains {
 }
 
 impl PidMotorGains {
-    /// Check that every gain is finite and ≥ 0 (returns field, reason).
+    /// Check that every gain is finite and ≥ 0; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (n, v) in [
             ("k_p_pct_per_deg", self.k_p_pct_per_deg),
@@ -106,7 +106,7 @@ impl Default for PidGains {
 }
 
 impl PidGains {
-    /// Validate all gain sets (returns dotted field, reason).
+    /// Validate all gain sets; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (n, g) in [
             ("pitch_down", &self.pitch_down),

@@ -24,7 +24,7 @@ impl Default for AccelFilterConfig {
 }
 
 impl AccelFilterConfig {
-    /// Check the settings (returns field, reason).
+    /// Check the settings; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
             return Err(SettingError::new(

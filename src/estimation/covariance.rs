@@ -43,7 +43,7 @@ impl Default for KalmanConfig {
 }
 
 impl KalmanConfig {
-    /// Check the settings (returns field, reason).
+    /// Check the settings; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         for (i, v) in self.q_diag_deg2.iter().enumerate() {
             if !(v.is_finite() && *v >= 0.0) {

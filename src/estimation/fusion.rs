@@ -61,7 +61,7 @@ impl Default for FusionConfig {
 }
 
 impl FusionConfig {
-    /// Check the settings (returns field, reason).
+    /// Check the settings; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.complementary_alpha.is_finite()
             && (0.0..=1.0).contains(&self.complementary_alpha))

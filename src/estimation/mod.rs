@@ -139,7 +139,7 @@ pub struct EstimatorSection {
 }
 
 impl EstimatorSection {
-    /// Validate every setting (returns field, reason).
+    /// Validate every setting; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         let pre = |p: &str, r: Result<(), SettingError>| r.map_err(|e| e.within(p));
         pre("fusion", self.fusion.validate())?;

@@ -176,7 +176,7 @@ impl Default for ImuConfig {
 }
 
 impl ImuConfig {
-    /// Check rates and noise levels (returns field, reason).
+    /// Check rates and noise levels; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         if !(self.rate_hz.is_finite() && self.rate_hz >= 1.0 && self.rate_hz <= 255.0) {
             return Err(SettingError::new(

@@ -179,7 +179,7 @@ impl Trajectory {
         }
     }
 
-    /// Check numbers and shapes (returns field, reason).
+    /// Check numbers and shapes; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         let fin = |n: &str, v: f64| {
             if v.is_finite() {
@@ -338,7 +338,7 @@ pub enum Axis {
 }
 
 impl Disturbance {
-    /// Check numbers (returns field, reason).
+    /// Check numbers; the error's field is relative to this value.
     pub fn validate(&self) -> Result<(), SettingError> {
         let vals: Vec<(&str, f64)> = match self {
             Disturbance::Push {
