@@ -311,6 +311,31 @@ mod tests {
     }
 
     #[test]
+    fn an_unset_optional_file_key_is_known_and_its_file_is_loaded() {
+        let b = base();
+        assert_eq!(b.file.controller.fuzzy.pitch_rules_csv, None);
+        let rules = "../data/table_4_4_fuzzy_rules_yaw.csv";
+        let s = b
+            .with_override(
+                "controller.fuzzy.pitch_rules_csv",
+                &OverrideValue::Str(rules.into()),
+            )
+            .expect("optional key");
+        assert_eq!(
+            s.file.controller.fuzzy.pitch_rules,
+            crate::control::fuzzy::RuleTable::thesis_yaw()
+        );
+        let e = b
+            .with_override(
+                "controller.fuzzy.pitch_rules_csv",
+                &OverrideValue::Str("nope.csv".into()),
+            )
+            .expect_err("missing file");
+        assert_eq!(e.field, "controller.fuzzy.pitch_rules_csv");
+        assert!(e.reason.contains("nope.csv: cannot read"), "{e}");
+    }
+
+    #[test]
     fn out_of_range_and_wrong_type_are_errors_naming_the_field() {
         let b = base();
         let e = b
