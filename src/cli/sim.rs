@@ -2,7 +2,6 @@
 
 use anyhow::Context;
 use clap::Args;
-use dtras::metrics;
 use dtras::scenario::Scenario;
 use dtras::sim::{Simulation, TelemetryWriter};
 use std::path::PathBuf;
@@ -121,13 +120,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         eprintln!("wrote {n_records} records to {}", out.display());
     }
     if a.metrics {
-        let enc = &sc.file.sensors.encoders;
-        let m = metrics::run_metrics(
-            &recs,
-            [&sc.file.trajectory.pitch, &sc.file.trajectory.yaw],
-            sc.file.metrics.settle_band_pct,
-            [enc.pitch_rad_per_count(), enc.yaw_rad_per_count()],
-        );
+        let m = dtras::experiments::scenario_metrics(&sc, &recs);
         let json = serde_json::json!({
             "scenario": sc.file.name,
             "controller": sim.controller_kind().as_str(),

@@ -5,8 +5,8 @@
 //! Must not: build controllers or estimators (a check is not a construction).
 
 use crate::control::ControllerSection;
+use crate::error::SettingError;
 use crate::estimation::EstimatorSection;
-use crate::sim::SimError;
 use crate::trajectory::{Axis, Trajectory};
 
 /// A setting that passed its validation (see the module doc).
@@ -24,34 +24,27 @@ impl<T> Valid<T> {
     }
 }
 
-fn refused(prefix: &str, (field, reason): (String, String)) -> SimError {
-    SimError::InvalidCommand {
-        field: format!("{prefix}.{field}"),
-        reason,
-    }
-}
-
 impl Valid<ControllerSection> {
     /// Check controller settings (error: `controller.<field>` and why).
-    pub fn new(c: ControllerSection) -> Result<Self, SimError> {
-        c.validate().map_err(|e| refused("controller", e))?;
+    pub fn new(c: ControllerSection) -> Result<Self, SettingError> {
+        c.validate().map_err(|e| e.within("controller"))?;
         Ok(Self(c))
     }
 }
 
 impl Valid<EstimatorSection> {
     /// Check estimator settings (error: `estimator.<field>` and why).
-    pub fn new(e: EstimatorSection) -> Result<Self, SimError> {
-        e.validate().map_err(|e| refused("estimator", e))?;
+    pub fn new(e: EstimatorSection) -> Result<Self, SettingError> {
+        e.validate().map_err(|e| e.within("estimator"))?;
         Ok(Self(e))
     }
 }
 
 impl Valid<Trajectory> {
     /// Check one axis's trajectory (error: `trajectory.<axis>.<field>` and why).
-    pub fn new(axis: Axis, t: Trajectory) -> Result<Self, SimError> {
+    pub fn new(axis: Axis, t: Trajectory) -> Result<Self, SettingError> {
         t.validate()
-            .map_err(|e| refused(&format!("trajectory.{}", axis_name(axis)), e))?;
+            .map_err(|e| e.within(&format!("trajectory.{}", axis_name(axis))))?;
         Ok(Self(t))
     }
 }

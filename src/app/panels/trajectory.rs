@@ -285,9 +285,7 @@ impl TrajectoryPanel {
                         };
                         changed = true;
                     }
-                    Err((line, col, reason)) => {
-                        ed.error = Some(format!("{}:{line}: `{col}`: {reason}", path.display()));
-                    }
+                    Err(e) => ed.error = Some(e.to_string()),
                 }
             }
         });

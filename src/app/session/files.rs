@@ -153,7 +153,7 @@ pub fn embedded_default_scenario() -> anyhow::Result<Scenario> {
         .context("built-in parameter set")?;
     let file: ScenarioFile = toml::from_str(text).context("built-in default scenario")?;
     file.validate()
-        .map_err(|(f, r)| anyhow::anyhow!("built-in default scenario: field `{f}`: {r}"))?;
+        .map_err(|e| anyhow::anyhow!("built-in default scenario: {e}"))?;
     Ok(Scenario {
         file,
         params,

@@ -419,7 +419,7 @@ impl Session {
     /// Replace the parameter set and restart the run with it (a model change cannot be
     /// applied between ticks). Err: why (nothing changed).
     pub fn apply_params(&mut self, p: ParamSet) -> Result<(), String> {
-        p.validate().map_err(|(f, r)| format!("{f}: {r}"))?;
+        p.validate().map_err(|e| e.to_string())?;
         let mut next = self.scenario.clone();
         next.params = p;
         Simulation::new(&next).map_err(|e| e.to_string())?;
