@@ -736,3 +736,43 @@ fn golden_estimates_on_the_sine_scenario_are_unchanged() {
         }
     }
 }
+
+/// Issue 12: the Kalman filter's update report (innovation, its variance, the gate) reaches
+/// the estimate and the telemetry columns; a tight gate shows refused updates as code 2.
+#[test]
+fn the_update_report_reaches_the_estimate_and_the_telemetry_columns() {
+    use dtras::sim::telemetry::{update_code, CSV_COLUMNS};
+    let col = |name: &str| CSV_COLUMNS.iter().position(|c| *c == name).expect(name);
+    let (upd, gate, innov) = (col("est_update"), col("est_gate_ratio"), col("est_innov_theta_deg"));
+    let mut sc = load("estimators_sine.toml");
+    sc.file.duration_s = 3.0;
+    sc.file.estimator.kind = EstimatorKind::Ekf;
+    let recs = run(&sc);
+    let updates: Vec<_> = recs.iter().filter_map(|r| r.estimate.update).collect();
+    let fresh = recs.iter().filter(|r| r.imu_fresh).count();
+    assert!(updates.len() > fresh / 2, "{} updates, {fresh} IMU samples", updates.len());
+    assert!(updates.iter().all(|u| u.accepted && u.innovation_var.iter().all(|v| *v > 0.0)));
+    for r in &recs {
+        let v = r.values();
+        match r.estimate.update {
+            Some(u) => {
+                assert_eq!(v[upd], update_code::APPLIED);
+                assert_eq!(v[gate], u.gate_ratio);
+                assert_eq!(v[innov], u.innovation[0].to_degrees());
+            }
+            None => assert_eq!((v[upd], v[gate]), (update_code::NONE, 0.0)),
+        }
+    }
+    // A gate tighter than the innovations it sees refuses some updates, and says so.
+    sc.file.estimator.ekf.gate_sigma = 0.5;
+    let gated = run(&sc);
+    let refused = gated
+        .iter()
+        .filter(|r| r.values()[upd] == update_code::REFUSED)
+        .count();
+    assert!(refused > 0, "no update refused by a 0.5 σ gate");
+    assert!(gated
+        .iter()
+        .filter(|r| r.values()[upd] == update_code::REFUSED)
+        .all(|r| r.estimate.update.is_some_and(|u| !u.accepted && u.gate_ratio > 0.5)));
+}

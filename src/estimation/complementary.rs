@@ -81,6 +81,7 @@ impl Estimator for ComplementaryEstimator {
             accel_rad_s2: accel,
             fused_measurement: fused,
             rejected_count: self.rejected,
+            update: None,
         }
     }
 

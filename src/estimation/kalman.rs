@@ -255,6 +255,7 @@ impl Estimator for KalmanEstimator {
             accel_rad_s2: accel,
             fused_measurement: fused_z,
             rejected_count: self.rejected,
+            update: report.update,
         }
     }
 

@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 
 pub use accel_iir::{snr_db, AccelFilter, AccelFilterConfig};
 pub use complementary::ComplementaryEstimator;
-pub use covariance::KalmanConfig;
+pub use covariance::{KalmanConfig, UpdateReport};
 pub use fusion::{FusedMeasurement, FusionConfig, FusionMethod, ImuFusion};
 pub use kalman::KalmanEstimator;
 pub use truth::{TruthConfig, TruthEstimator};
@@ -59,6 +59,10 @@ pub struct Estimate {
     pub fused_measurement: Option<[f64; 4]>,
     /// Measurements refused so far (non-finite or out of range).
     pub rejected_count: u64,
+    /// This tick's measurement update, when one was attempted (Kalman filters): innovation
+    /// y = z − H x̂⁻, the diagonal of its covariance S, the largest normalised innovation
+    /// (what the gate compares) and whether the update was applied.
+    pub update: Option<UpdateReport>,
 }
 
 /// Errors from estimator configuration.

@@ -74,6 +74,7 @@ impl Estimator for TruthEstimator {
             accel_rad_s2: accel,
             fused_measurement: None,
             rejected_count: self.rejected,
+            update: None,
         }
     }
 

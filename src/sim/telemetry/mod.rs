@@ -60,7 +60,28 @@ pub const CSV_COLUMNS: &[&str] = &[
     "current_left_a",
     "current_right_a",
     "armed",
+    // The estimator's measurement update of the tick (Kalman filters; 0 when none).
+    "est_innov_theta_deg",
+    "est_innov_theta_rate_dps",
+    "est_innov_psi_deg",
+    "est_innov_psi_rate_dps",
+    "est_innov_theta_std_deg",
+    "est_innov_theta_rate_std_dps",
+    "est_innov_psi_std_deg",
+    "est_innov_psi_rate_std_dps",
+    "est_gate_ratio",
+    "est_update",
 ];
+
+/// `est_update` values: no measurement update this tick, an applied one, a refused one.
+pub mod update_code {
+    /// No update was attempted.
+    pub const NONE: f64 = 0.0;
+    /// The update was applied.
+    pub const APPLIED: f64 = 1.0;
+    /// The update was refused (gated, or S or the result not positive definite).
+    pub const REFUSED: f64 = 2.0;
+}
 
 /// Number of telemetry columns.
 pub const N_COLUMNS: usize = CSV_COLUMNS.len();
@@ -121,13 +142,36 @@ impl LoopRecord {
             .chain(self.thrust_n.to_array())
             .chain(self.motor_rpm.to_array())
             .chain(self.current_a.to_array());
+        let update = match &e.update {
+            Some(u) => {
+                let std = |i: usize| d(u.innovation_var[i].max(0.0).sqrt());
+                [
+                    d(u.innovation[0]),
+                    d(u.innovation[1]),
+                    d(u.innovation[2]),
+                    d(u.innovation[3]),
+                    std(0),
+                    std(1),
+                    std(2),
+                    std(3),
+                    u.gate_ratio,
+                    if u.accepted {
+                        update_code::APPLIED
+                    } else {
+                        update_code::REFUSED
+                    },
+                ]
+            }
+            None => [0.0; 10],
+        };
         let all = head
             .into_iter()
             .chain(imu)
             .chain(enc)
             .chain(est)
             .chain(motors)
-            .chain([self.armed as u8 as f64]);
+            .chain([self.armed as u8 as f64])
+            .chain(update);
         let mut n = 0;
         for (slot, v) in out.iter_mut().zip(all) {
             *slot = v;

@@ -5,7 +5,7 @@
 //! Must not: accept a non-finite number from the file, or run anything.
 
 use super::{LoopRecord, CSV_COLUMNS};
-use crate::estimation::Estimate;
+use crate::estimation::{Estimate, UpdateReport};
 use crate::model::RigState;
 use crate::propulsion::{MotorDuties, PerMotor};
 use crate::sensors::{EncoderReading, ImuSample};
@@ -343,9 +343,13 @@ mod at {
     pub const SPEED: usize = 42;
     pub const CURRENT: usize = 46;
     pub const ARMED: usize = 50;
-    pub const N: usize = 51;
+    pub const INNOV: usize = 51;
+    pub const INNOV_STD: usize = 55;
+    pub const GATE: usize = 59;
+    pub const UPDATE: usize = 60;
+    pub const N: usize = 61;
     /// Columns holding integers (kept exact, not read through f64).
-    pub const INTEGER: [usize; 5] = [IMU_FRESH, ENC, ENC + 1, REJECTED, ARMED];
+    pub const INTEGER: [usize; 6] = [IMU_FRESH, ENC, ENC + 1, REJECTED, ARMED, UPDATE];
 }
 
 /// Parse every column of a telemetry CSV back into [`LoopRecord`]s (for plotting a recorded
@@ -420,6 +424,21 @@ pub fn parse_records(text: &str, path: &Path) -> Result<Vec<LoopRecord>, ReplayE
                 accel_rad_s2: [rad(at::EST_ACCEL), rad(at::EST_ACCEL + 1)],
                 fused_measurement: None,
                 rejected_count: i[at::REJECTED].max(0) as u64,
+                // An older file without the update columns reads as "no update".
+                update: (i[at::UPDATE] != 0).then(|| {
+                    let var = |k: usize| rad(at::INNOV_STD + k).powi(2);
+                    UpdateReport {
+                        innovation: [
+                            rad(at::INNOV),
+                            rad(at::INNOV + 1),
+                            rad(at::INNOV + 2),
+                            rad(at::INNOV + 3),
+                        ],
+                        innovation_var: [var(0), var(1), var(2), var(3)],
+                        gate_ratio: f[at::GATE],
+                        accepted: i[at::UPDATE] == 1,
+                    }
+                }),
             },
             duties: per(at::DUTY),
             thrust_n: per(at::THRUST),
@@ -547,6 +566,10 @@ mod tests {
             (at::SPEED, "speed_down_rpm"),
             (at::CURRENT, "current_down_a"),
             (at::ARMED, "armed"),
+            (at::INNOV, "est_innov_theta_deg"),
+            (at::INNOV_STD, "est_innov_theta_std_deg"),
+            (at::GATE, "est_gate_ratio"),
+            (at::UPDATE, "est_update"),
         ] {
             assert_eq!(CSV_COLUMNS[k], name);
         }
@@ -582,6 +605,12 @@ mod tests {
             estimate: Estimate {
                 rejected_count: 7,
                 std_dev: [0.01, 0.02, 0.03, 0.04],
+                update: Some(UpdateReport {
+                    innovation: [0.001, -0.02, 0.003, 0.04],
+                    innovation_var: [1e-4, 4e-4, 9e-4, 1.6e-3],
+                    gate_ratio: 2.5,
+                    accepted: false,
+                }),
                 ..Default::default()
             },
             ..Default::default()
@@ -605,6 +634,12 @@ mod tests {
         );
         assert!((b.truth.psi_rad - 1.1).abs() < 1e-15);
         assert!((b.estimate.std_dev[3] - 0.04).abs() < 1e-15);
+        let (u, w) = (r.estimate.update.expect("set"), b.estimate.update.expect("read back"));
+        assert_eq!((w.gate_ratio, w.accepted), (2.5, false), "a refused update stays refused");
+        for k in 0..4 {
+            assert!((w.innovation[k] - u.innovation[k]).abs() < 1e-15);
+            assert!((w.innovation_var[k] - u.innovation_var[k]).abs() < 1e-15);
+        }
     }
 
     #[test]
