@@ -743,7 +743,7 @@ fn golden_estimates_on_the_sine_scenario_are_unchanged() {
 fn the_update_report_reaches_the_estimate_and_the_telemetry_columns() {
     use dtras::sim::telemetry::{update_code, CSV_COLUMNS};
     let col = |name: &str| CSV_COLUMNS.iter().position(|c| *c == name).expect(name);
-    let (upd, gate, innov) = (col("est_update"), col("est_gate_ratio"), col("est_innov_theta_deg"));
+    let (upd, gate, innov) = (col("est_update_code"), col("est_gate_sigma"), col("est_innov_theta_deg"));
     let mut sc = load("estimators_sine.toml");
     sc.file.duration_s = 3.0;
     sc.file.estimator.kind = EstimatorKind::Ekf;

@@ -69,11 +69,11 @@ pub const CSV_COLUMNS: &[&str] = &[
     "est_innov_theta_rate_std_dps",
     "est_innov_psi_std_deg",
     "est_innov_psi_rate_std_dps",
-    "est_gate_ratio",
-    "est_update",
+    "est_gate_sigma",
+    "est_update_code",
 ];
 
-/// `est_update` values: no measurement update this tick, an applied one, a refused one.
+/// `est_update_code` values: no measurement update this tick, an applied one, a refused one.
 pub mod update_code {
     /// No update was attempted.
     pub const NONE: f64 = 0.0;

@@ -568,8 +568,8 @@ mod tests {
             (at::ARMED, "armed"),
             (at::INNOV, "est_innov_theta_deg"),
             (at::INNOV_STD, "est_innov_theta_std_deg"),
-            (at::GATE, "est_gate_ratio"),
-            (at::UPDATE, "est_update"),
+            (at::GATE, "est_gate_sigma"),
+            (at::UPDATE, "est_update_code"),
         ] {
             assert_eq!(CSV_COLUMNS[k], name);
         }
