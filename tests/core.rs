@@ -458,3 +458,31 @@ fn issue_12_truncated_toml_reports_its_line_and_end_of_file_without_a_field() {
         )
     );
 }
+
+/// Issue 12: the log and session readers say a missing file's cause once (they used to carry
+/// the OS error both in their message and as its source, so `{:#}` printed it twice).
+#[test]
+fn issue_12_a_missing_log_or_session_file_says_its_cause_once() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let log = dir.path().join("nope.csv");
+    let e = dtras::sim::replay::read_log(&log).expect_err("missing");
+    let whole = format!("{:#}", anyhow::Error::from(e));
+    assert_eq!(
+        whole,
+        format!("{}: cannot read: No such file or directory (os error 2)", log.display())
+    );
+    // A session folder whose session.json is unreadable JSON: file, line, why, once.
+    let s = dir.path().join("s");
+    std::fs::create_dir(&s).expect("dir");
+    let sc = std::fs::read_to_string(common::asset("scenarios/default.toml")).expect("scenario");
+    let params = common::asset("params/default.toml");
+    let sc = sc.replace("../params/default.toml", &params.display().to_string());
+    std::fs::write(s.join("scenario.toml"), sc).expect("write");
+    std::fs::write(s.join("telemetry.csv"), dtras::sim::CSV_COLUMNS.join(",")).expect("write");
+    std::fs::write(s.join("session.json"), "{\n  \"format\": oops\n}\n").expect("write");
+    let e = dtras::record::Session::open(&s).expect_err("bad json");
+    let whole = format!("{:#}", anyhow::Error::from(e));
+    let want = format!("{}:2: ", s.join("session.json").display());
+    assert!(whole.starts_with(&want), "{whole}");
+    assert_eq!(whole.matches("expected").count(), 1, "{whole}");
+}

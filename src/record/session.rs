@@ -33,27 +33,10 @@ pub enum SessionError {
         /// The missing file's name.
         missing: &'static str,
     },
-    /// The scenario as run does not load.
+    /// A file of the session could not be read, or a line of it (the scenario as run,
+    /// `session.json`, `events.jsonl`) is not what it should be.
     #[error(transparent)]
-    Scenario(#[from] FileError),
-    /// A file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        /// File.
-        path: PathBuf,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// A line of `session.json` or `events.jsonl` is not what it should be.
-    #[error("{path}:{line}: {reason}")]
-    Invalid {
-        /// File.
-        path: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong (with the field's name when one is at fault).
-        reason: String,
-    },
+    File(#[from] FileError),
     /// The telemetry does not parse (file, line and column in the message).
     #[error(transparent)]
     Telemetry(#[from] ReplayError),
@@ -112,11 +95,8 @@ impl Session {
         let mp = dir.join(META_FILE);
         let meta = if mp.is_file() {
             let text = read(&mp)?;
-            serde_json::from_str(&text).map_err(|e| SessionError::Invalid {
-                path: mp.clone(),
-                line: e.line(),
-                reason: e.to_string(),
-            })?
+            serde_json::from_str(&text)
+                .map_err(|e| FileError::at(&mp, e.line(), None, e.to_string()))?
         } else {
             SessionMeta::simulation(&scenario)
         };
@@ -128,11 +108,8 @@ impl Session {
                 if line.trim().is_empty() {
                     continue;
                 }
-                let e: Event = serde_json::from_str(line).map_err(|e| SessionError::Invalid {
-                    path: ep.clone(),
-                    line: i + 1,
-                    reason: e.to_string(),
-                })?;
+                let e: Event = serde_json::from_str(line)
+                    .map_err(|e| FileError::at(&ep, i + 1, None, e.to_string()))?;
                 events.push(e);
             }
         }
@@ -218,18 +195,11 @@ impl Session {
 }
 
 fn read(path: &Path) -> Result<String, SessionError> {
-    std::fs::read_to_string(path).map_err(|source| SessionError::Io {
-        path: path.into(),
-        source,
-    })
+    std::fs::read_to_string(path).map_err(|e| FileError::io(path, &e).into())
 }
 
 fn check_meta(m: &SessionMeta, path: &Path) -> Result<(), SessionError> {
-    let bad = |reason: String| SessionError::Invalid {
-        path: path.into(),
-        line: 1,
-        reason,
-    };
+    let bad = |reason: String| SessionError::File(FileError::at(path, 1, None, reason));
     if m.format > super::SESSION_FORMAT {
         return Err(bad(format!(
             "field `format`: {} is newer than this program reads ({})",

@@ -5,6 +5,7 @@
 //! Must not: accept a non-finite number from the file, or run anything.
 
 use super::{LoopRecord, CSV_COLUMNS};
+use crate::error::FileError;
 use crate::estimation::{Estimate, UpdateReport};
 use crate::model::RigState;
 use crate::propulsion::{MotorDuties, PerMotor};
@@ -17,13 +18,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
     /// The file could not be read.
-    #[error("cannot read log {path}: {source}")]
-    Io {
-        /// File.
-        path: PathBuf,
-        /// OS error.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     /// A required column is missing from the header.
     #[error("{path}:1: missing column `{column}`")]
     MissingColumn {
@@ -117,10 +113,7 @@ impl TelemetryLog {
 
 /// Read and parse a log file.
 pub fn read_log(path: &Path) -> Result<TelemetryLog, ReplayError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReplayError::Io {
-        path: path.into(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| FileError::io(path, &e))?;
     parse_log(&text, path)
 }
 
