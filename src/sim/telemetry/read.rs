@@ -48,36 +48,46 @@ pub enum ReplayError {
     },
 }
 
+/// The name of column `k` of [`CSV_COLUMNS`] (the one column table the writer uses too).
+const fn col(k: usize) -> &'static str {
+    CSV_COLUMNS[k]
+}
+
 /// Columns a log must have (the raw-sensor part of [`CSV_COLUMNS`]).
 pub const REQUIRED_COLUMNS: &[&str] = &[
-    "t_s",
-    "imu_fresh",
-    "gyro_x_dps",
-    "gyro_y_dps",
-    "gyro_z_dps",
-    "accel_x_mps2",
-    "accel_y_mps2",
-    "accel_z_mps2",
-    "mag_x_ut",
-    "mag_y_ut",
-    "mag_z_ut",
-    "enc_pitch_counts",
-    "enc_yaw_counts",
-    "duty_down_pct",
-    "duty_up_pct",
-    "duty_left_pct",
-    "duty_right_pct",
+    col(at::T),
+    col(at::IMU_FRESH),
+    col(at::GYRO),
+    col(at::GYRO + 1),
+    col(at::GYRO + 2),
+    col(at::ACCEL),
+    col(at::ACCEL + 1),
+    col(at::ACCEL + 2),
+    col(at::MAG),
+    col(at::MAG + 1),
+    col(at::MAG + 2),
+    col(at::ENC),
+    col(at::ENC + 1),
+    col(at::DUTY),
+    col(at::DUTY + 1),
+    col(at::DUTY + 2),
+    col(at::DUTY + 3),
 ];
 
 /// True-state columns (present in simulation logs only).
-pub const TRUTH_COLUMNS: [&str; 4] = ["theta_deg", "theta_rate_dps", "psi_deg", "psi_rate_dps"];
+pub const TRUTH_COLUMNS: [&str; 4] = [
+    col(at::TRUTH),
+    col(at::TRUTH + 1),
+    col(at::TRUTH + 2),
+    col(at::TRUTH + 3),
+];
 
 /// In-loop estimate columns (optional).
 pub const ESTIMATE_COLUMNS: [&str; 4] = [
-    "est_theta_deg",
-    "est_theta_rate_dps",
-    "est_psi_deg",
-    "est_psi_rate_dps",
+    col(at::EST),
+    col(at::EST + 1),
+    col(at::EST + 2),
+    col(at::EST + 3),
 ];
 
 /// One control tick of a log.
