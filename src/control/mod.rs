@@ -10,6 +10,7 @@ pub mod gravity_comp;
 pub mod lqr;
 pub mod open_loop;
 pub mod pid;
+mod signals;
 
 use crate::error::{FileError, SettingError};
 use crate::estimation::Estimate;

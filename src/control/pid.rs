@@ -14,7 +14,7 @@
 //! Must not: see the true state; allocate in `update`.
 
 use super::allocator;
-use super::cfsf::degree_signals;
+use super::signals::degree_signals;
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
 use crate::error::SettingError;
 use crate::estimation::Estimate;
