@@ -748,3 +748,22 @@ fn recording_with_the_emulated_rig_connected_goes_through_the_hardware_loop() {
     let data = rec.read_data().expect("telemetry reads");
     assert_eq!(data.records.len() as u64, report.rows);
 }
+
+/// Issue 12: a live run goes on past the scenario's duration and the status bar says so
+/// (and not before); the GUI's history stays within its bound.
+#[test]
+fn the_status_bar_says_when_the_live_run_is_past_the_scenarios_end() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 9.0);
+    assert!(h
+        .query_by_label_contains("past the scenario's end")
+        .is_none());
+    advance(&mut h, 2.0);
+    assert!(sim_time(&h) > 10.5, "the live run goes on: t = {}", sim_time(&h));
+    assert!(h
+        .query_by_label_contains("past the scenario's end (10 s): running on")
+        .is_some());
+    let s = h.state().session();
+    assert!(s.history.records().len() <= dtras::app::history::FULL_CAP + dtras::app::history::FULL_SLACK);
+}
