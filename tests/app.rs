@@ -760,10 +760,17 @@ fn the_status_bar_says_when_the_live_run_is_past_the_scenarios_end() {
         .query_by_label_contains("past the scenario's end")
         .is_none());
     advance(&mut h, 2.0);
-    assert!(sim_time(&h) > 10.5, "the live run goes on: t = {}", sim_time(&h));
+    assert!(
+        sim_time(&h) > 10.5,
+        "the live run goes on: t = {}",
+        sim_time(&h)
+    );
     assert!(h
         .query_by_label_contains("past the scenario's end (10 s): running on")
         .is_some());
     let s = h.state().session();
-    assert!(s.history.records().len() <= dtras::app::history::FULL_CAP + dtras::app::history::FULL_SLACK);
+    assert!(
+        s.history.records().len()
+            <= dtras::app::history::FULL_CAP + dtras::app::history::FULL_SLACK
+    );
 }

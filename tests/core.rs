@@ -469,7 +469,10 @@ fn issue_12_a_missing_log_or_session_file_says_its_cause_once() {
     let whole = format!("{:#}", anyhow::Error::from(e));
     assert_eq!(
         whole,
-        format!("{}: cannot read: No such file or directory (os error 2)", log.display())
+        format!(
+            "{}: cannot read: No such file or directory (os error 2)",
+            log.display()
+        )
     );
     // A session folder whose session.json is unreadable JSON: file, line, why, once.
     let s = dir.path().join("s");

@@ -743,15 +743,25 @@ fn golden_estimates_on_the_sine_scenario_are_unchanged() {
 fn the_update_report_reaches_the_estimate_and_the_telemetry_columns() {
     use dtras::sim::telemetry::{update_code, CSV_COLUMNS};
     let col = |name: &str| CSV_COLUMNS.iter().position(|c| *c == name).expect(name);
-    let (upd, gate, innov) = (col("est_update_code"), col("est_gate_sigma"), col("est_innov_theta_deg"));
+    let (upd, gate, innov) = (
+        col("est_update_code"),
+        col("est_gate_sigma"),
+        col("est_innov_theta_deg"),
+    );
     let mut sc = load("estimators_sine.toml");
     sc.file.duration_s = 3.0;
     sc.file.estimator.kind = EstimatorKind::Ekf;
     let recs = run(&sc);
     let updates: Vec<_> = recs.iter().filter_map(|r| r.estimate.update).collect();
     let fresh = recs.iter().filter(|r| r.imu_fresh).count();
-    assert!(updates.len() > fresh / 2, "{} updates, {fresh} IMU samples", updates.len());
-    assert!(updates.iter().all(|u| u.accepted && u.innovation_var.iter().all(|v| *v > 0.0)));
+    assert!(
+        updates.len() > fresh / 2,
+        "{} updates, {fresh} IMU samples",
+        updates.len()
+    );
+    assert!(updates
+        .iter()
+        .all(|u| u.accepted && u.innovation_var.iter().all(|v| *v > 0.0)));
     for r in &recs {
         let v = r.values();
         match r.estimate.update {
@@ -774,5 +784,8 @@ fn the_update_report_reaches_the_estimate_and_the_telemetry_columns() {
     assert!(gated
         .iter()
         .filter(|r| r.values()[upd] == update_code::REFUSED)
-        .all(|r| r.estimate.update.is_some_and(|u| !u.accepted && u.gate_ratio > 0.5)));
+        .all(|r| r
+            .estimate
+            .update
+            .is_some_and(|u| !u.accepted && u.gate_ratio > 0.5)));
 }

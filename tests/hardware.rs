@@ -1091,7 +1091,10 @@ kind = "{kind}"
         .handle(HwCommand::SetEstimator(Box::new(e)), 0.0)
         .expect("accepted");
     assert_eq!(switched.lp.setting_error, None);
-    assert_eq!(switched.lp.scenario().file.estimator.kind, EstimatorKind::Ekf);
+    assert_eq!(
+        switched.lp.scenario().file.estimator.kind,
+        EstimatorKind::Ekf
+    );
     from_start.lp.hello();
     switched.lp.hello();
     let mut fresh = 0;

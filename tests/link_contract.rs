@@ -33,7 +33,9 @@ fn message(name: &str, fields: &str) -> Message {
     };
     let u16s = |i: usize| v[i] as u16;
     match name {
-        "Hello" => Message::Hello { version: v[0] as u8 },
+        "Hello" => Message::Hello {
+            version: v[0] as u8,
+        },
         "SetDuties" => Message::SetDuties {
             duties: [u16s(0), u16s(1), u16s(2), u16s(3)],
         },
@@ -116,7 +118,9 @@ fn both_codecs_agree_with_the_shared_frames_file() {
                 assert_eq!(t.len(), 3, "line {ln}: {line}");
                 let bytes = hex(t[2]);
                 let mut d = FrameDecoder::new();
-                d.feed(&bytes, |s, m| panic!("line {ln}: no message expected, got {s} {m:?}"));
+                d.feed(&bytes, |s, m| {
+                    panic!("line {ln}: no message expected, got {s} {m:?}")
+                });
                 let st = d.stats();
                 let want = match t[1] {
                     "crc" => (0, 1, 0),
@@ -136,7 +140,10 @@ fn both_codecs_agree_with_the_shared_frames_file() {
             other => panic!("line {ln}: unknown kind `{other}`"),
         }
     }
-    assert!(n_ok >= 15 && n_bad >= 10, "{n_ok} valid, {n_bad} invalid lines");
+    assert!(
+        n_ok >= 15 && n_bad >= 10,
+        "{n_ok} valid, {n_bad} invalid lines"
+    );
 }
 
 // ---- The emulator follows docs/link-protocol.md "MCU behaviour in detail" ----
@@ -252,10 +259,16 @@ fn emulator_streams_only_after_hello_and_answers_any_version_with_its_own() {
         .filter(|m| matches!(m.1, Message::HelloAck { .. }))
         .count();
     assert_eq!(acks, 2);
-    assert!(r.statuses().is_empty(), "Status only answers Arm and Disarm");
+    assert!(
+        r.statuses().is_empty(),
+        "Status only answers Arm and Disarm"
+    );
     // IMU fresh: set in the frames after a new sample (110 Hz of 500 Hz), never a timeout.
     let tl = r.telemetry();
-    let fresh = tl.iter().filter(|t| t.status & status::IMU_FRESH != 0).count();
+    let fresh = tl
+        .iter()
+        .filter(|t| t.status & status::IMU_FRESH != 0)
+        .count();
     assert!((8..=15).contains(&fresh), "{fresh} fresh of {}", tl.len());
     assert!(tl.iter().all(|t| t.faults & faults::IMU_TIMEOUT == 0));
 }
@@ -336,7 +349,11 @@ fn emulator_arming_ceiling_watchdog_and_fault_bits_follow_the_contract() {
     assert!(r.emu.armed());
     assert_eq!(
         r.statuses().last(),
-        Some(&(status::ARMED | status::CEILING_CLAMPED, faults::ARM_REFUSED, 0x03))
+        Some(&(
+            status::ARMED | status::CEILING_CLAMPED,
+            faults::ARM_REFUSED,
+            0x03
+        ))
     );
     // Watchdog: armed, commands stop: cut 100 ms after the last one.
     let t_last = r.t;
@@ -346,7 +363,11 @@ fn emulator_arming_ceiling_watchdog_and_fault_bits_follow_the_contract() {
     r.run(0.002);
     assert!(!r.emu.armed(), "cut by 101 ms");
     let cut = r.emu.last_watchdog_cut_s.expect("cut");
-    assert!((cut - t_last - 0.1).abs() < 0.0015, "cut at {:.4} s", cut - t_last);
+    assert!(
+        (cut - t_last - 0.1).abs() < 0.0015,
+        "cut at {:.4} s",
+        cut - t_last
+    );
     r.run(0.004);
     let t = r.last_telemetry();
     assert_eq!(t.duty_echo, [0; 4]);

@@ -173,8 +173,13 @@ fn record_hw_session(dir: &Path, estimator: &str) -> Vec<LoopRecord> {
         .expect("live");
     let mut c = sc.file.controller.clone();
     c.cfsf.pitch_down.k_p_per_s += 0.5;
-    b.lp.handle(HwCommand::SetController(Box::new(dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains"))), b.t)
-        .expect("gains");
+    b.lp.handle(
+        HwCommand::SetController(Box::new(
+            dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains"),
+        )),
+        b.t,
+    )
+    .expect("gains");
     for _ in 0..300 {
         recs.push(b.tick());
     }
@@ -447,7 +452,9 @@ mod sim_loop {
         let mut c = sc.file.controller.clone();
         c.cfsf.yaw.k_v_per_s = 12.0;
         let change_t = h.shared().sim_time_s();
-        h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains")))));
+        h.send(LoopCommand::Sim(SimCommand::SetController(Box::new(
+            dtras::stage::Valid::<dtras::control::ControllerSection>::new(c).expect("valid gains"),
+        ))));
         run(&mut h, 0.7);
         let (sink, writer) = start_writer(&sd).expect("writer");
         h.send(LoopCommand::StartRecording(SinkHandoff::new(sink)));

@@ -35,7 +35,14 @@ const WRITER_LEAD: u64 = 2000;
 /// Run the ignored inner test `name` in a process of its own and show what it printed.
 fn in_own_process(name: &str) {
     let out = std::process::Command::new(std::env::current_exe().expect("test binary"))
-        .args(["--exact", name, "--ignored", "--nocapture", "--test-threads", "1"])
+        .args([
+            "--exact",
+            name,
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
         .output()
         .expect("runs");
     let text = String::from_utf8_lossy(&out.stdout);
@@ -126,11 +133,22 @@ fn inner_soak_simulated_rig() {
     }
     let end = rss_bytes();
     let ticks = s.handle.shared().ticks();
-    report("simulated rig", ticks, start, after_warmup, end, wall.elapsed());
+    report(
+        "simulated rig",
+        ticks,
+        start,
+        after_warmup,
+        end,
+        wall.elapsed(),
+    );
     assert!(ticks >= (HOUR_S * 200.0) as u64, "{ticks} ticks");
     assert!(s.history.records().len() <= FULL_CAP + FULL_SLACK);
     assert!(s.history.long().len() <= LONG_CAP);
-    assert_eq!(s.history.start_s(), 0.0, "the long tier reaches back to t = 0");
+    assert_eq!(
+        s.history.start_s(),
+        0.0,
+        "the long tier reaches back to t = 0"
+    );
     assert!(
         end.saturating_sub(start) < GROWTH_LIMIT,
         "resident memory grew {} bytes over the hour",
@@ -141,7 +159,10 @@ fn inner_soak_simulated_rig() {
         .finish_recording(Duration::from_secs(300))
         .expect("the recording finishes");
     assert_eq!(rep.error, None);
-    assert_eq!(rep.rows, ticks, "the recording has every record the loop produced");
+    assert_eq!(
+        rep.rows, ticks,
+        "the recording has every record the loop produced"
+    );
     assert_eq!(csv_rows(&rec_dir.join("telemetry.csv")), ticks);
 }
 
@@ -216,10 +237,23 @@ fn inner_soak_emulated_rig() {
         }
     }
     let end = rss_bytes();
-    report("emulated rig", ticks, start, after_warmup, end, wall.elapsed());
+    report(
+        "emulated rig",
+        ticks,
+        start,
+        after_warmup,
+        end,
+        wall.elapsed(),
+    );
     let stats = lp.link_stats();
-    assert!(stats.crc_errors > 0, "corruption must have been injected and counted");
-    assert!(armed_ticks > ticks / 2, "armed {armed_ticks} of {ticks} ticks");
+    assert!(
+        stats.crc_errors > 0,
+        "corruption must have been injected and counted"
+    );
+    assert!(
+        armed_ticks > ticks / 2,
+        "armed {armed_ticks} of {ticks} ticks"
+    );
     assert!(history.records().len() <= FULL_CAP + FULL_SLACK);
     assert!(
         end.saturating_sub(start) < GROWTH_LIMIT,
@@ -229,6 +263,9 @@ fn inner_soak_emulated_rig() {
     lp.set_recording(None, t);
     let st = writer.finish();
     assert_eq!(st.error, None);
-    assert_eq!(st.rows, ticks, "the recording has every record the loop produced");
+    assert_eq!(
+        st.rows, ticks,
+        "the recording has every record the loop produced"
+    );
     assert_eq!(csv_rows(&rec_dir.join("telemetry.csv")), ticks);
 }

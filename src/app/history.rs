@@ -274,7 +274,11 @@ mod tests {
         assert!(h.records().len() >= FULL_CAP);
         assert_eq!(h.first_index() as usize + h.records().len(), n);
         assert!(h.long().len() <= LONG_CAP && h.long().len() > LONG_CAP / 2);
-        assert_eq!(h.long()[0].t_s, 0.0, "the long tier starts at the run's start");
+        assert_eq!(
+            h.long()[0].t_s,
+            0.0,
+            "the long tier starts at the run's start"
+        );
         assert_eq!(h.start_s(), 0.0);
         assert!(h.records().windows(2).all(|w| w[0].t_s < w[1].t_s));
         assert!(h.long().windows(2).all(|w| w[0].t_s < w[1].t_s));

@@ -259,8 +259,7 @@ impl LoopCore {
                     Ok(()) => {
                         self.run_log.applied(c);
                         let t = self.sim.time_s();
-                        if let Some(e) = pending.after(self.sim.scenario(), t, self.run_log.rows)
-                        {
+                        if let Some(e) = pending.after(self.sim.scenario(), t, self.run_log.rows) {
                             self.log_event(e);
                         }
                     }

@@ -11,8 +11,8 @@
 //! Must not: see the true state; allocate in `update`.
 
 use super::allocator::{self, CfsfMotorGains};
-use super::signals::degree_signals;
 use super::gravity_comp::{GravityComp, GravityCompSource};
+use super::signals::degree_signals;
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
 use crate::error::SettingError;
 use crate::estimation::Estimate;

@@ -149,7 +149,6 @@ pub struct RigEmulator {
 /// No IMU sample for this long sets fault bit 3 [s] (docs/link-protocol.md).
 pub const IMU_TIMEOUT_S: f64 = 0.100;
 
-
 impl RigEmulator {
     /// A disarmed rig running the scenario's plant.
     pub fn new(scenario: &Scenario, cfg: EmulatorConfig) -> Self {

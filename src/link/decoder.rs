@@ -278,7 +278,10 @@ mod tests {
         d.feed(&s, |seq, _| got.push(seq));
         assert_eq!(got, vec![0, 2]);
         let st = d.stats();
-        assert_eq!((st.frames_ok, st.malformed, st.crc_errors, st.dropped), (2, 0, 0, 0));
+        assert_eq!(
+            (st.frames_ok, st.malformed, st.crc_errors, st.dropped),
+            (2, 0, 0, 0)
+        );
         // The same frame with a bad CRC is a CRC error.
         let mut bad = body.clone();
         bad[2] ^= 1;

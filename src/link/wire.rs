@@ -68,7 +68,11 @@ mod tests {
         assert_eq!(back.gyro_dps, [1.0, -250.5, 0.0]);
         assert_eq!(back.accel_mps2, [0.0, 9.81, -1.23]);
         assert_eq!(back.mag_ut[..2], [48.0, -12.3]);
-        assert_eq!(back.mag_ut[2], f64::from(i16::MAX) / MAG_PER_UT, "saturates");
+        assert_eq!(
+            back.mag_ut[2],
+            f64::from(i16::MAX) / MAG_PER_UT,
+            "saturates"
+        );
         let nan = ImuSample {
             gyro_dps: [f64::NAN, f64::INFINITY, f64::NEG_INFINITY],
             ..s

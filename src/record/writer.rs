@@ -55,7 +55,10 @@ impl Backlog for crate::sim::RunReplay {
             ));
         }
         for _ in 0..max {
-            match self.next_record().map_err(|e| format!("re-running the run: {e}"))? {
+            match self
+                .next_record()
+                .map_err(|e| format!("re-running the run: {e}"))?
+            {
                 Some(r) => out.push(r),
                 None => break,
             }

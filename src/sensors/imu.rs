@@ -316,8 +316,8 @@ impl ImuModel {
             out.gyro_dps[i] = g_cal[i]
                 + self.gyro_bias_walk_dps[i]
                 + k * (c.gyro_noise_dps + c.gyro_vibration_dps * vib) * n();
-            out.accel_mps2[i] =
-                a_cal[i] + k * (c.accel_noise_mps2(self.rate_hz) + c.accel_vibration_mps2 * vib) * n();
+            out.accel_mps2[i] = a_cal[i]
+                + k * (c.accel_noise_mps2(self.rate_hz) + c.accel_vibration_mps2 * vib) * n();
             out.mag_ut[i] = m_cal[i] + k * c.mag_noise_ut * n();
         }
         out

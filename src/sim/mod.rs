@@ -174,7 +174,8 @@ impl Simulation {
             SimCommand::SetNoiseScale(k) => {
                 self.plant.set_noise_scale(k);
                 // Kept in the scenario too, so it shows the live value like every other edit.
-                self.stage.note_noise_scale(self.plant.imu_config().noise_scale);
+                self.stage
+                    .note_noise_scale(self.plant.imu_config().noise_scale);
             }
             SimCommand::EmergencyStop => {
                 self.armed = false;
@@ -202,7 +203,9 @@ impl Simulation {
             encoders: Some(enc),
             truth: None,
         };
-        let out = self.stage.step(&meas, Some(truth), &self.plant.duties(), t, dt_c);
+        let out = self
+            .stage
+            .step(&meas, Some(truth), &self.plant.duties(), t, dt_c);
         let ceiling = self.scenario().file.controller.duty_ceiling_pct;
         // Supervisor: clamp again before a motor sees the command; disarmed ⇒ zero.
         let duties = if self.armed {

@@ -65,7 +65,10 @@ pub struct PlantReadout {
 
 impl PlantReadout {
     /// The motor side as the model's steady state at `duties` (the rig reports no speeds).
-    pub fn steady(model: &Model, duties: &MotorDuties) -> (PerMotor<f64>, PerMotor<f64>, PerMotor<f64>) {
+    pub fn steady(
+        model: &Model,
+        duties: &MotorDuties,
+    ) -> (PerMotor<f64>, PerMotor<f64>, PerMotor<f64>) {
         let p = &model.propulsion;
         let w = p.steady_speeds_rad_s(duties);
         (
@@ -222,7 +225,9 @@ impl LoopStage {
         if e.kind == self.estimator.kind() {
             self.estimator.set_config(&e)?;
         } else {
-            let ctx = self.scenario.estimator_context_with(self.model.clone(), *x_now);
+            let ctx = self
+                .scenario
+                .estimator_context_with(self.model.clone(), *x_now);
             let mut est = estimation::build(&e, &ctx)?;
             est.reset(x_now);
             self.estimator = est;

@@ -5,14 +5,13 @@
 
 use super::{Session, RECENT_MAX};
 use crate::model::ParamSet;
-use crate::trajectory::Trajectory;
 use crate::scenario::{Scenario, ScenarioFile};
 use crate::sim::{Simulation, TelemetryWriter};
+use crate::trajectory::Trajectory;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 impl Session {
-
     /// Load a scenario file. On failure the error (file, line, field) is kept in
     /// `scenario_error` and the running session is left exactly as it was.
     pub fn open_scenario(&mut self, path: &Path) -> bool {
@@ -42,7 +41,6 @@ impl Session {
             }
         }
     }
-
 
     /// Save the session's scenario (with its live edits) as TOML. Relative file references
     /// are rewritten so they still resolve from the new folder; an edited parameter set is
@@ -80,7 +78,6 @@ impl Session {
         Ok(())
     }
 
-
     /// Write every record of the current run as telemetry CSV: the run is produced again
     /// from its log (the loop keeps no records), streamed to the file, so this works however
     /// long the run has been going. Returns the number of records written.
@@ -102,7 +99,6 @@ impl Session {
         self.info(format!("exported {n} records to {}", path.display()));
         Ok(n)
     }
-
 
     pub(super) fn push_recent(&mut self, path: &Path) {
         let p = path.to_path_buf();

@@ -216,7 +216,6 @@ impl Session {
         })
     }
 
-
     /// Take what the loop sent: records into the history, events into the status bar; see
     /// whether the recording has finished and a replay job has arrived.
     pub fn poll(&mut self) {
@@ -255,7 +254,6 @@ impl Session {
         self.handle.drain_telemetry(|t| history.push(t));
     }
 
-
     /// Copy the scenario the running loop published (the rig's while it is connected).
     fn poll_scenario(&mut self) {
         #[cfg(feature = "hardware")]
@@ -279,7 +277,6 @@ impl Session {
         }
     }
 
-
     /// Connect the Hardware source (pauses the simulation; plots follow the rig).
     #[cfg(feature = "hardware")]
     pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
@@ -295,7 +292,6 @@ impl Session {
         Ok(())
     }
 
-
     /// Disconnect the Hardware source (the loop disarms and zeroes the motors first).
     #[cfg(feature = "hardware")]
     pub fn disconnect_hardware(&mut self) {
@@ -307,7 +303,6 @@ impl Session {
         }
     }
 
-
     /// The record the 3D view shows: the replay's at its cursor, else the newest live one.
     pub fn display_record(&self) -> Option<&LoopRecord> {
         match &self.replay {
@@ -315,7 +310,6 @@ impl Session {
             None => self.history.records().last(),
         }
     }
-
 
     /// Manual clock only: let `wall_s` of virtual wall time pass in 50 ms steps, taking the
     /// telemetry after each step as a GUI frame would (tests, benches). `0` applies queued
@@ -333,7 +327,6 @@ impl Session {
         }
     }
 
-
     /// Show an informational message.
     pub fn info(&mut self, text: impl Into<String>) {
         self.status = Some(Status {
@@ -341,7 +334,6 @@ impl Session {
             is_error: false,
         });
     }
-
 
     /// Show an error message.
     pub fn error(&mut self, text: impl Into<String>) {
@@ -351,12 +343,10 @@ impl Session {
         });
     }
 
-
     /// Queue a command for the loop.
     pub fn send(&self, cmd: LoopCommand) {
         self.handle.send(cmd);
     }
-
 
     /// Validate and apply new controller settings live. Err: why (nothing changed).
     pub fn apply_controller(&mut self, c: ControllerSection) -> Result<(), String> {
@@ -374,7 +364,6 @@ impl Session {
         Ok(())
     }
 
-
     /// Validate and apply new estimator settings live. Err: why (nothing changed).
     pub fn apply_estimator(&mut self, e: EstimatorSection) -> Result<(), String> {
         let e = Valid::<EstimatorSection>::new(e).map_err(|e| e.to_string())?;
@@ -388,7 +377,6 @@ impl Session {
         self.send(LoopCommand::Sim(SimCommand::SetEstimator(Box::new(e))));
         Ok(())
     }
-
 
     /// Validate and apply a new reference trajectory for one axis live.
     pub fn apply_trajectory(&mut self, axis: Axis, tr: Trajectory) -> Result<(), String> {
@@ -404,7 +392,6 @@ impl Session {
         Ok(())
     }
 
-
     /// Set the sensor noise scale live (≥ 0).
     pub fn apply_noise_scale(&mut self, k: f64) -> Result<(), String> {
         if !(k.is_finite() && k >= 0.0) {
@@ -414,7 +401,6 @@ impl Session {
         self.send(LoopCommand::Sim(SimCommand::SetNoiseScale(k)));
         Ok(())
     }
-
 
     /// Replace the parameter set and restart the run with it (a model change cannot be
     /// applied between ticks). Err: why (nothing changed).
@@ -428,7 +414,6 @@ impl Session {
         self.restart();
         Ok(())
     }
-
 
     /// Restart the run from t = 0 with the session's current settings.
     pub fn restart(&mut self) {

@@ -10,7 +10,6 @@ use std::path::Path;
 use std::time::Duration;
 
 impl Session {
-
     /// Start recording the current run into `dir` (created; it must not hold a recording
     /// already). The simulation records its run from t = 0 (earlier rows and live changes
     /// included); the hardware loop from its next tick. Err: why (nothing started).
@@ -62,7 +61,6 @@ impl Session {
         Ok(())
     }
 
-
     /// Stop the recording (the writer finishes its last rows on its own; [`Session::poll`]
     /// reports the result).
     pub fn stop_recording(&mut self) {
@@ -83,12 +81,10 @@ impl Session {
         }
     }
 
-
     /// Whether a recording is in progress (or finishing).
     pub fn is_recording(&self) -> bool {
         self.recording.is_some()
     }
-
 
     pub(super) fn poll_recording(&mut self) {
         if !self
@@ -142,13 +138,11 @@ impl Session {
         }
     }
 
-
     /// Set the folder of the next recording (typed by the user).
     pub fn set_record_dir(&mut self, dir: String) {
         self.record_dir = dir;
         self.record_dir_is_default = false;
     }
-
 
     /// Tests and benches: stop the recording and wait (at most `timeout`) until its writer has
     /// finished; returns how it ended. On a manual clock the loop is let apply the stop first.

@@ -9,7 +9,6 @@ use std::path::Path;
 use std::sync::mpsc::{self, TryRecvError};
 
 impl Session {
-
     /// Open a recorded session folder for replay (read on a worker thread; [`Session::poll`]
     /// takes the result). A replay already open stays until the new one has loaded.
     pub fn open_replay(&mut self, dir: &Path) {
@@ -32,18 +31,15 @@ impl Session {
         }
     }
 
-
     /// The folder being opened for replay, while it loads.
     pub fn replay_loading(&self) -> Option<&Path> {
         self.replay_loading.as_ref().map(|(p, _)| p.as_path())
     }
 
-
     /// Whether a replay is loading or re-estimating.
     pub fn replay_busy(&self) -> bool {
         self.replay_loading.is_some() || self.replay.as_ref().is_some_and(|r| r.busy())
     }
-
 
     /// Back to the live run in the plots and the 3D view.
     pub fn close_replay(&mut self) {
@@ -51,7 +47,6 @@ impl Session {
         self.replay_loading = None;
         self.info("back to the live run");
     }
-
 
     pub(super) fn poll_replay(&mut self) {
         if let Some((dir, rx)) = &self.replay_loading {

@@ -31,8 +31,8 @@ pub use membership::{input_memberships, INPUT_SETS, INPUT_STEP, OUTPUT_SETS, OUT
 pub use rules::{RuleTable, PITCH_RULES_CSV, PITCH_RULES_FILE, YAW_RULES_CSV, YAW_RULES_FILE};
 
 use super::allocator;
-use super::signals::degree_signals;
 use super::gravity_comp::{GravityComp, GravityCompSource};
+use super::signals::degree_signals;
 use super::{ControlError, Controller, ControllerKind, ControllerSection};
 use crate::error::{FileError, SettingError};
 use crate::estimation::Estimate;

@@ -16,7 +16,6 @@ use crate::stage::Valid;
 use serde_json::json;
 
 impl<T: Transport> HardwareLoop<T> {
-
     /// Start (Some) or end (None) recording at loop time `now_s`: the scenario as run, how
     /// the estimator is stepped, then every record and event from the next tick on.
     pub fn set_recording(&mut self, sink: Option<RecordSink>, now_s: f64) {
@@ -41,14 +40,12 @@ impl<T: Transport> HardwareLoop<T> {
         self.recording = Some(sink);
     }
 
-
     /// Record an event (when recording).
     pub(super) fn log(&mut self, t_s: f64, kind: &str, detail: serde_json::Value) {
         if let Some(s) = &mut self.recording {
             s.log(t_s, kind, detail);
         }
     }
-
 
     /// Apply an app command (between ticks).
     pub fn handle(&mut self, cmd: HwCommand, now_s: f64) -> Result<(), ArmError> {
@@ -127,9 +124,12 @@ impl<T: Transport> HardwareLoop<T> {
         Ok(())
     }
 
-
     pub(super) fn apply_gains(&mut self, c: Valid<ControllerSection>, now_s: f64) {
-        let detail = change_detail("controller", &self.stage.scenario().file.controller, c.get());
+        let detail = change_detail(
+            "controller",
+            &self.stage.scenario().file.controller,
+            c.get(),
+        );
         match self.stage.set_controller(c) {
             Ok(()) => {
                 self.setting_error = None;
@@ -141,14 +141,16 @@ impl<T: Transport> HardwareLoop<T> {
         }
     }
 
-
     /// A live setting was refused: say why (kept for the app, and in the recording).
     pub(super) fn refuse_setting(&mut self, now_s: f64, kind: &str, err: &SimError) {
         let why = err.to_string();
-        self.log(now_s, "setting_refused", json!({"command": kind, "reason": why}));
+        self.log(
+            now_s,
+            "setting_refused",
+            json!({"command": kind, "reason": why}),
+        );
         self.setting_error = Some(why);
     }
-
 
     /// Emergency stop: zero duties and disarm, sent at once (within this tick).
     pub fn emergency_stop(&mut self) {

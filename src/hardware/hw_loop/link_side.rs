@@ -14,13 +14,11 @@ use serde_json::json;
 use std::time::Duration;
 
 impl<T: Transport> HardwareLoop<T> {
-
     /// Now [s]: the clock when running in real time (a stamp taken at the moment of a send or
     /// a read), else the explicit time of the current tick.
     pub(super) fn stamp(&self) -> f64 {
         self.clock.map_or(self.now_s, |c| c.elapsed().as_secs_f64())
     }
-
 
     pub(super) fn send(&mut self, m: &Message) {
         // Nothing reaches a lost port; reopening it sends the stop and the handshake again.
@@ -39,7 +37,6 @@ impl<T: Transport> HardwareLoop<T> {
             Err(e) => self.on_port_error(&e),
         }
     }
-
 
     /// The port failed: fault now (motors zero, disarmed) and start reopening it.
     pub(super) fn on_port_error(&mut self, e: &TransportError) {
@@ -62,7 +59,6 @@ impl<T: Transport> HardwareLoop<T> {
         self.fresh_imu = None;
         self.hello_ack = None;
     }
-
 
     /// While the port is lost, try to reopen it every `reconnect_interval_s`.
     pub(super) fn try_reopen(&mut self, now_s: f64) {
@@ -102,7 +98,6 @@ impl<T: Transport> HardwareLoop<T> {
         }
     }
 
-
     /// Send `Hello` (the MCU answers with `HelloAck` and starts telemetry).
     pub fn hello(&mut self) {
         self.last_hello_s = Some(self.now_s);
@@ -111,19 +106,16 @@ impl<T: Transport> HardwareLoop<T> {
         });
     }
 
-
     pub(super) fn version_mismatch(&self) -> bool {
         self.hello_ack
             .is_some_and(|(v, _, _)| v != link::PROTOCOL_VERSION)
     }
-
 
     pub(super) fn stop_motors(&mut self) {
         self.last_duties = MotorDuties::zero();
         self.send(&Message::SetDuties { duties: [0; 4] });
         self.send(&Message::Disarm);
     }
-
 
     pub(super) fn poll_port(&mut self, now_s: f64) {
         let mut buf = [0u8; 2048];
@@ -145,7 +137,6 @@ impl<T: Transport> HardwareLoop<T> {
             }
         }
     }
-
 
     /// A message from the rig, read at `t_rx` (the round-trip stamp) during the tick `now_s`.
     pub(super) fn on_message(&mut self, m: Message, t_rx: f64, now_s: f64) {
@@ -178,7 +169,6 @@ impl<T: Transport> HardwareLoop<T> {
             _ => {}
         }
     }
-
 
     pub(super) fn on_telemetry(&mut self, t: &Telemetry) {
         let enc = EncoderReading {

@@ -173,11 +173,9 @@ impl<T: Transport> HardwareLoop<T> {
         })
     }
 
-
     /// Supervisor state.
     pub fn state(&self) -> &SupervisorState {
         self.sup.state()
-
     }
     /// Telemetry-direction link counters (cumulative over reconnections) with the round-trip
     /// latency (sorts a 512-entry window: fine at display rate).
@@ -186,33 +184,27 @@ impl<T: Transport> HardwareLoop<T> {
             rtt: self.rtt.summary(),
             ..self.decoder.stats()
         }
-
     }
     /// Whether the port is lost (the loop is trying to reopen it).
     pub fn port_lost(&self) -> bool {
         self.lost_since_s.is_some()
-
     }
     /// Times the port was lost and reopened.
     pub fn reconnects(&self) -> u64 {
         self.reconnects
-
     }
     /// The model (for the app's displays).
     pub fn model(&self) -> &Model {
         self.stage.model()
-
     }
     /// The scenario as the loop runs it (every accepted setting applied).
     pub fn scenario(&self) -> &Scenario {
         self.stage.scenario()
-
     }
     /// Changes whenever an accepted setting changed [`HardwareLoop::scenario`].
     pub fn scenario_revision(&self) -> u64 {
         self.stage.revision()
     }
-
 
     /// One loop tick at time `now_s` since start: read telemetry, estimate, control, gate,
     /// send. The reference time is the time since arming.
@@ -303,7 +295,6 @@ impl<T: Transport> HardwareLoop<T> {
         self.last_state = self.sup.state().clone();
         rec
     }
-
 
     /// Run at the fixed rate until `Stop` or the command channel closes. Records go to
     /// `records` without blocking (a full channel counts a skip); `on_tick` sees every record.

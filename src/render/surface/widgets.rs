@@ -6,7 +6,6 @@
 
 use super::*;
 
-
 /// Draw the surface view into the space `ui` has left; returns the response of the plot area.
 ///
 /// `op` is the live operating point (drawn as a marker on each surface) or `None`.

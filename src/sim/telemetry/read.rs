@@ -637,8 +637,15 @@ mod tests {
         );
         assert!((b.truth.psi_rad - 1.1).abs() < 1e-15);
         assert!((b.estimate.std_dev[3] - 0.04).abs() < 1e-15);
-        let (u, w) = (r.estimate.update.expect("set"), b.estimate.update.expect("read back"));
-        assert_eq!((w.gate_ratio, w.accepted), (2.5, false), "a refused update stays refused");
+        let (u, w) = (
+            r.estimate.update.expect("set"),
+            b.estimate.update.expect("read back"),
+        );
+        assert_eq!(
+            (w.gate_ratio, w.accepted),
+            (2.5, false),
+            "a refused update stays refused"
+        );
         for k in 0..4 {
             assert!((w.innovation[k] - u.innovation[k]).abs() < 1e-15);
             assert!((w.innovation_var[k] - u.innovation_var[k]).abs() < 1e-15);
