@@ -8,6 +8,7 @@ mod figures;
 mod fuzzy;
 mod identify;
 mod params;
+mod plant;
 mod replay;
 #[cfg(feature = "app")]
 mod screenshot;
@@ -38,6 +39,8 @@ enum Command {
     /// Run the simulated rig behind a pseudo-terminal (prints its device path).
     #[cfg(feature = "hardware")]
     Emulate(emulate::EmulateArgs),
+    /// The scenario's plant on stdin/stdout for the firmware-in-the-loop harness (docs/hardware.md).
+    Plant(plant::PlantArgs),
     /// UM7 IMU tools: decode a captured packet stream.
     Um7(um7::Um7Args),
     /// Re-run an estimator over a recorded telemetry log.
@@ -87,6 +90,7 @@ pub fn main() -> ExitCode {
         Some(Command::Identify(a)) => identify::run(a),
         Some(Command::Params(a)) => params::run(a),
         Some(Command::Um7(a)) => um7::run(a),
+        Some(Command::Plant(a)) => plant::run(a),
         #[cfg(feature = "hardware")]
         Some(Command::Emulate(a)) => emulate::run(a),
         Some(Command::Replay(a)) => replay::run(a),

@@ -6,6 +6,7 @@
 
 pub mod emulator;
 pub mod hw_loop;
+pub mod plant_channel;
 #[cfg(all(unix, feature = "hardware"))]
 pub mod pty_rig;
 pub mod supervisor;

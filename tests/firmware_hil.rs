@@ -1,0 +1,639 @@
+//! Firmware in the loop: the rig's C firmware running in simavr (`firmware/hil/run`), its plant
+//! the project's own `PlantSim` through `dtras plant`, driven over the harness's pty by DTRAS
+//! Studio's own `HardwareLoop` in real time (docs/hardware.md, "Firmware in the loop").
+//!
+//! Without avr-gcc/simavr (and no firmware built) the simavr tests print one line saying what to
+//! install and pass; CI installs them and builds the firmware first (.ci/run), so there they run.
+//! This machine is a virtual machine that sometimes oversleeps by 20–120 ms: the loop spin-waits,
+//! the tests run one at a time, and a run the firmware's watchdog cut because this process
+//! stalled (proved from the gaps in what it sent) is retried, at most 3 times.
+//!
+//! Must not: leave a harness running (a `Hil` kills its process group on drop), or pass a run
+//! that did not check what it names.
+
+mod common;
+
+use dtras::hardware::supervisor::{FaultReason, ARM_RISK_STATEMENT};
+use dtras::hardware::transport::{open_port, SerialTransport};
+use dtras::hardware::{HardwareLoop, HwCommand, HwLoopConfig, SupervisorState, Transport};
+use dtras::link::{self, faults, status, FrameDecoder, LinkStats, Message, Telemetry};
+use dtras::scenario::Scenario;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// One simavr run at a time: the harness needs a core, the spinning loop another (2-core VM).
+static REAL_TIME: Mutex<()> = Mutex::new(());
+
+/// Hold while a simavr test runs (a panicking test poisons the lock; the next one goes on).
+fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Attempts for a run that this process's stalls may spoil.
+const ATTEMPTS: usize = 3;
+
+fn firmware_dir() -> PathBuf {
+    common::root().join("firmware")
+}
+
+fn on_path(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Whether the firmware in the loop can run here, building it once. `false` (after one line
+/// on stderr) only when the AVR toolchain or simavr is missing and nothing is built; a build
+/// that fails with the tools present is a failure, not a skip.
+fn firmware_ready() -> bool {
+    static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    let r = READY.get_or_init(|| {
+        let fw = firmware_dir();
+        let built = ["build/dtras-hil", "build/dtras-atmega2560.elf", "build/dtras-atmega128.elf"]
+            .iter()
+            .all(|p| fw.join(p).is_file());
+        let tools = on_path("avr-gcc")
+            && on_path("make")
+            && Path::new("/usr/include/simavr/sim_avr.h").is_file();
+        if !tools {
+            return if built {
+                Ok(())
+            } else {
+                Err("firmware-in-the-loop tests skipped: avr-gcc, avr-libc or simavr is missing \
+                     and firmware/build is not built; install them with \
+                     `sudo apt-get install gcc-avr avr-libc simavr libsimavr-dev` \
+                     (then `make -C firmware`)"
+                    .into())
+            };
+        }
+        let o = Command::new("make")
+            .arg("-s")
+            .arg("-C")
+            .arg(&fw)
+            .output()
+            .expect("run make");
+        assert!(
+            o.status.success(),
+            "make -C firmware failed although the tools are installed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        Ok(())
+    });
+    match r {
+        Ok(()) => true,
+        Err(msg) => {
+            eprintln!("{msg}");
+            false
+        }
+    }
+}
+
+/// A scenario file in `dir` (parameters: the shipped default set), and the scenario loaded.
+fn scenario_file(dir: &Path, name: &str, body: &str) -> (PathBuf, Scenario) {
+    let params = common::asset("params/default.toml");
+    let text = format!(
+        "name = \"{name}\"\nparams = \"{}\"\nduration_s = 3600.0\nseed = 3\n{body}",
+        params.display()
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write scenario");
+    let sc = Scenario::load(&path).expect("scenario loads");
+    (path, sc)
+}
+
+/// Open loop at fixed duties, the beam starting at rest at its rest angle (rig_still.toml).
+fn open_loop(dir: &Path, down: f64, up: f64) -> (PathBuf, Scenario) {
+    scenario_file(
+        dir,
+        "hil_open_loop",
+        &format!(
+            r#"
+[rates]
+plant_hz = 1000.0
+imu_hz = 110.0
+control_hz = 500.0
+[initial]
+theta_deg = -1.3324
+[controller]
+kind = "open_loop"
+[controller.open_loop.duties_pct]
+down = {down}
+up = {up}
+left = 0.0
+right = 0.0
+[estimator]
+kind = "ekf"
+"#
+        ),
+    )
+}
+
+/// The CFSF pitch step of tests/hardware.rs (20° at 0.5 s after arming, EKF, 500 Hz).
+fn cfsf_step(dir: &Path) -> (PathBuf, Scenario) {
+    scenario_file(
+        dir,
+        "hil_cfsf_step",
+        r#"
+[rates]
+plant_hz = 1000.0
+imu_hz = 110.0
+control_hz = 500.0
+[initial]
+theta_deg = -1.3324
+[trajectory.pitch]
+type = "step"
+initial_deg = 0.0
+final_deg = 20.0
+at_s = 0.5
+[controller]
+kind = "cfsf"
+[estimator]
+kind = "ekf"
+"#,
+    )
+}
+
+/// The harness (`firmware/hil/run MCU --plant "dtras plant --scenario S"`) while it runs.
+struct Hil {
+    child: Child,
+    path: String,
+    stderr: Arc<Mutex<String>>,
+}
+
+impl Hil {
+    fn start(mcu: &str, scenario: &Path) -> Self {
+        let plant = format!(
+            "'{}' plant --scenario '{}'",
+            env!("CARGO_BIN_EXE_dtras"),
+            scenario.display()
+        );
+        let mut child = Command::new(firmware_dir().join("hil/run"))
+            .args([mcu, "--duration-s", "120", "--plant", &plant])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start firmware/hil/run");
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let mut err = child.stderr.take().expect("stderr piped");
+        let e2 = stderr.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n @ 1..) = err.read(&mut buf) {
+                if let Ok(mut s) = e2.lock() {
+                    s.push_str(&String::from_utf8_lossy(&buf[..n]));
+                }
+            }
+        });
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("stdout piped"))
+            .read_line(&mut line)
+            .expect("read the pty path");
+        let path = line.trim().to_string();
+        let hil = Self {
+            child,
+            path,
+            stderr,
+        };
+        assert!(
+            hil.path.starts_with("/dev/"),
+            "first stdout line of hil/run is not a pty path: {:?}; stderr: {}",
+            hil.path,
+            hil.stderr()
+        );
+        hil
+    }
+    fn stderr(&self) -> String {
+        std::thread::sleep(Duration::from_millis(50));
+        self.stderr.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
+impl Drop for Hil {
+    fn drop(&mut self) {
+        // SIGTERM lets the harness close the plant's stdin (the plant then exits 0 on EOF).
+        let pid = self.child.id() as libc::pid_t;
+        // SAFETY: kill(2) on our own child's pid; no memory is involved.
+        unsafe {
+            libc::kill(pid, libc::SIGTERM);
+        }
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(3) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// What crossed the port, with the wall time this process read or wrote it.
+#[derive(Default)]
+struct TapLog {
+    /// Messages from the MCU.
+    rx: Vec<(Instant, Message)>,
+    /// Frames the loop sent and the tap forwarded: (time, seq, message).
+    tx: Vec<(Instant, u8, Message)>,
+}
+
+/// The test's handles on a [`Tap`].
+#[derive(Clone, Default)]
+struct TapCtl {
+    log: Arc<Mutex<TapLog>>,
+    /// While set, the loop's writes are swallowed: the PC has gone silent.
+    mute: Arc<AtomicBool>,
+    /// Bytes to put on the wire before the loop's next frame.
+    inject: Arc<Mutex<Vec<u8>>>,
+}
+
+impl TapCtl {
+    fn telemetry(&self) -> Vec<(Instant, Telemetry)> {
+        let log = self.log.lock().expect("lock");
+        log.rx
+            .iter()
+            .filter_map(|(t, m)| match m {
+                Message::Telemetry(tl) => Some((*t, *tl)),
+                _ => None,
+            })
+            .collect()
+    }
+    fn sent(&self) -> Vec<(Instant, u8, Message)> {
+        self.log.lock().expect("lock").tx.clone()
+    }
+    fn mcu_now_us(&self) -> Option<u32> {
+        self.telemetry().last().map(|(_, t)| t.mcu_time_us)
+    }
+    /// Wait until `dt_us` of MCU time has passed (telemetry `mcu_time_us`): the harness slips
+    /// when the host starves it, so wall time is not the rig's time. False after `wall`.
+    fn wait_mcu(&self, dt_us: u32, wall: Duration) -> bool {
+        let t0 = Instant::now();
+        let mut start = None;
+        while t0.elapsed() < wall {
+            if let Some(now) = self.mcu_now_us() {
+                let s = *start.get_or_insert(now);
+                if now.wrapping_sub(s) >= dt_us {
+                    return true;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+    /// The largest gap between two frames this process sent at or after `since` [s].
+    fn largest_send_gap_s(&self, since: Instant, until: Instant) -> f64 {
+        let times: Vec<Instant> = self
+            .sent()
+            .iter()
+            .map(|(t, _, _)| *t)
+            .filter(|t| *t >= since && *t <= until)
+            .collect();
+        times
+            .windows(2)
+            .map(|w| (w[1] - w[0]).as_secs_f64())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The project's serial transport with both directions decoded into a [`TapLog`].
+struct Tap {
+    inner: SerialTransport,
+    ctl: TapCtl,
+    rx_dec: FrameDecoder,
+    tx_dec: FrameDecoder,
+}
+
+impl Transport for Tap {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), dtras::hardware::TransportError> {
+        if self.ctl.mute.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        let junk = std::mem::take(&mut *self.ctl.inject.lock().expect("lock"));
+        if !junk.is_empty() {
+            self.inner.write_all(&junk)?;
+        }
+        self.inner.write_all(bytes)?;
+        let t = Instant::now();
+        let mut log = self.ctl.log.lock().expect("lock");
+        self.tx_dec.feed(bytes, |seq, m| log.tx.push((t, seq, m)));
+        Ok(())
+    }
+    fn read(
+        &mut self,
+        buf: &mut [u8],
+        timeout: Duration,
+    ) -> Result<usize, dtras::hardware::TransportError> {
+        let n = self.inner.read(buf, timeout)?;
+        if n > 0 {
+            let t = Instant::now();
+            let mut log = self.ctl.log.lock().expect("lock");
+            self.rx_dec.feed(&buf[..n], |_, m| log.rx.push((t, m)));
+        }
+        Ok(n)
+    }
+}
+
+/// What the loop thread reports, sampled by its `on_tick`.
+#[derive(Debug, Clone, Default)]
+struct Seen {
+    state: Option<SupervisorState>,
+    stats: LinkStats,
+    hello_ack: Option<(u8, u16, u16)>,
+    first_fault: Option<(Instant, SupervisorState)>,
+}
+
+/// A `HardwareLoop` on the harness's pty, in real time on its own thread.
+struct LiveLoop {
+    commands: std::sync::mpsc::Sender<HwCommand>,
+    records: std::sync::mpsc::Receiver<dtras::sim::LoopRecord>,
+    seen: Arc<Mutex<Seen>>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+    tap: TapCtl,
+}
+
+impl LiveLoop {
+    fn start(hil: &Hil, sc: &Scenario) -> Self {
+        let inner = open_port(&hil.path, 500_000).expect("open the harness's pty");
+        let tap = TapCtl::default();
+        let port = Tap {
+            inner,
+            ctl: tap.clone(),
+            rx_dec: FrameDecoder::new(),
+            tx_dec: FrameDecoder::new(),
+        };
+        let cfg = HwLoopConfig {
+            spin_wait: true,
+            ..Default::default()
+        };
+        let lp = HardwareLoop::new(port, sc, cfg).expect("loop");
+        let (commands, cmd_rx) = std::sync::mpsc::channel();
+        let (rec_tx, records) = std::sync::mpsc::sync_channel(100_000);
+        let seen = Arc::new(Mutex::new(Seen::default()));
+        let s2 = seen.clone();
+        let mut n = 0u64;
+        let thread = std::thread::spawn(move || {
+            lp.run(cmd_rx, rec_tx, move |_, l| {
+                n += 1;
+                if let Ok(mut s) = s2.lock() {
+                    s.state = Some(l.state().clone());
+                    // The statistics sort a window: every 25th tick is plenty.
+                    if n % 25 == 0 {
+                        s.stats = l.link_stats();
+                    }
+                    s.hello_ack = l.hello_ack;
+                    if s.first_fault.is_none() && matches!(l.state(), SupervisorState::Fault(_)) {
+                        s.first_fault = Some((Instant::now(), l.state().clone()));
+                    }
+                }
+            })
+            .expect("loop ran")
+        });
+        Self {
+            commands,
+            records,
+            seen,
+            thread: Some(thread),
+            tap,
+        }
+    }
+    fn seen(&self) -> Seen {
+        self.seen.lock().expect("lock").clone()
+    }
+    fn wait_for(&self, limit: Duration, cond: impl Fn(&Seen) -> bool) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if cond(&self.seen()) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+    fn send(&self, c: HwCommand) {
+        self.commands.send(c).expect("loop thread alive");
+    }
+    /// Handshake, then arm and wait for the armed telemetry. `Err` if a fault came first.
+    fn connect_and_arm(&self, hil: &Hil) -> Result<(), String> {
+        assert!(
+            self.wait_for(Duration::from_secs(5), |s| s.hello_ack.is_some()
+                && s.state == Some(SupervisorState::Disarmed)),
+            "no HelloAck and telemetry within 5 s: {:?}; harness stderr: {}",
+            self.seen(),
+            hil.stderr()
+        );
+        self.send(HwCommand::Arm(ARM_RISK_STATEMENT.into()));
+        let armed = self.wait_for(Duration::from_secs(2), |s| {
+            s.state == Some(SupervisorState::Armed) || s.first_fault.is_some()
+        });
+        assert!(armed, "did not arm within 2 s: {:?}", self.seen());
+        if let Some((_, f)) = self.seen().first_fault {
+            return Err(format!("fault while arming: {f:?}"));
+        }
+        let t = self.tap.clone();
+        assert!(
+            wait_until(Duration::from_secs(2), || t
+                .telemetry()
+                .last()
+                .is_some_and(|(_, tl)| tl.status & status::ARMED != 0)),
+            "the firmware never reported armed"
+        );
+        Ok(())
+    }
+    fn stop(mut self) -> Vec<dtras::sim::LoopRecord> {
+        let _ = self.commands.send(HwCommand::Stop);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        self.records.try_iter().collect()
+    }
+}
+
+fn wait_until(limit: Duration, cond: impl Fn() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    false
+}
+
+/// Run `attempt` up to [`ATTEMPTS`] times while it returns `Err` (a stall of this process
+/// proved by a gap in what it sent), saying so; panic with the last reason.
+fn with_retries(what: &str, mut attempt: impl FnMut() -> Result<(), String>) {
+    let mut last = String::new();
+    for k in 1..=ATTEMPTS {
+        match attempt() {
+            Ok(()) => return,
+            Err(e) => {
+                eprintln!("{what}: attempt {k}: {e}");
+                last = e;
+            }
+        }
+    }
+    panic!("{what}: no run without a stall of this process in {ATTEMPTS} attempts; last: {last}");
+}
+
+/// A watchdog trip (or other fault) while commanding is excused only by a real gap > 90 ms in
+/// what this process sent; otherwise the firmware (or the loop) is wrong and the test fails.
+fn stall_or_fail(tap: &TapCtl, since: Instant, what: &str) -> String {
+    let gap = tap.largest_send_gap_s(since, Instant::now());
+    assert!(
+        gap > 0.090,
+        "{what} although this process never paused sending > 90 ms (largest gap {:.0} ms)",
+        gap * 1e3
+    );
+    format!(
+        "{what}: this process stalled {:.0} ms between two frames (the watchdog was right)",
+        gap * 1e3
+    )
+}
+
+fn wire(d: f64) -> u16 {
+    link::duty_to_wire(d)
+}
+
+#[test]
+fn dtras_plant_speaks_the_plant_channel_and_exits_2_with_one_line_on_a_bad_step() {
+    let sc = common::asset("scenarios/rig_still.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(["plant", "--scenario"])
+        .arg(&sc)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start dtras plant");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let mut out = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    out.read_line(&mut line).expect("greeting");
+    assert_eq!(line, "DTRAS-PLANT 1\n", "greeting before any input");
+    // Each answer arrives before the next STEP is written: flushed per line.
+    let mut fresh = 0;
+    for k in 0..50u64 {
+        writeln!(stdin, "STEP {} 0 0 0 0", k * 1000).expect("write");
+        stdin.flush().expect("flush");
+        line.clear();
+        out.read_line(&mut line).expect("state");
+        let f: Vec<&str> = line.trim_end().split(' ').collect();
+        assert_eq!((f[0], f.len()), ("STATE", 14), "{line}");
+        assert_eq!(f[1], (k * 1000).to_string());
+        fresh += usize::from(f[4] == "1");
+        if f[4] == "1" {
+            let az: f64 = f[10].parse().expect("az");
+            assert!((az - 9.81).abs() < 0.6, "accel z at rest {az}");
+        }
+    }
+    assert!((4..=7).contains(&fresh), "110 Hz IMU over 50 ms: {fresh}");
+    writeln!(stdin, "STEP 50000 0 0 nan 0").expect("write");
+    drop(stdin);
+    let o = child.wait_with_output().expect("wait");
+    assert_eq!(o.status.code(), Some(2), "a bad line exits with status 2");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "one line on stderr: {err}");
+    assert!(err.contains("line 51") && err.contains("duty left"), "{err}");
+    assert!(o.stdout.is_empty(), "no answer to the bad line");
+
+    // End of file: status 0.
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(["plant", "--scenario"])
+        .arg(&sc)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(String::from_utf8_lossy(&o.stdout), "DTRAS-PLANT 1\n");
+}
+
+#[test]
+fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_beam() {
+    if !firmware_ready() {
+        return;
+    }
+    let _slot = real_time_slot();
+    let dir = tempfile::tempdir().expect("tmp");
+    let (down, up) = (58.0, 50.0);
+    let (path, sc) = open_loop(dir.path(), down, up);
+    with_retries("atmega2560 duties", || {
+        let hil = Hil::start("atmega2560", &path);
+        let lp = LiveLoop::start(&hil, &sc);
+        assert!(
+            lp.wait_for(Duration::from_secs(5), |s| s.hello_ack.is_some()),
+            "no HelloAck within 5 s; harness stderr: {}",
+            hil.stderr()
+        );
+        assert_eq!(
+            lp.seen().hello_ack,
+            Some((2, 7400, 500)),
+            "HelloAck: version 2, ceiling 74 %, 500 Hz"
+        );
+        // Disarmed, 0.5 s of MCU time: the beam at rest, outputs off, the plant's IMU arriving.
+        let n0 = lp.tap.telemetry().len();
+        assert!(lp.tap.wait_mcu(500_000, Duration::from_secs(5)), "telemetry stalls");
+        let rest: Vec<Telemetry> = lp.tap.telemetry()[n0..].iter().map(|x| x.1).collect();
+        let span_s = rest.last().map_or(0, |t| t.mcu_time_us.wrapping_sub(rest[0].mcu_time_us))
+            as f64
+            * 1e-6;
+        let rate = (rest.len() - 1) as f64 / span_s;
+        assert!((480.0..=520.0).contains(&rate), "telemetry at {rate:.1} Hz of MCU time");
+        assert!(rest.iter().all(|t| t.status & status::ARMED == 0 && t.duty_echo == [0; 4]));
+        let fresh: Vec<&Telemetry> = rest.iter().filter(|t| t.status & status::IMU_FRESH != 0).collect();
+        let share = fresh.len() as f64 / rest.len() as f64;
+        assert!((share - 110.0 / 500.0).abs() < 0.04, "IMU fresh in {share:.3} of frames (110 Hz over 500 Hz)");
+        // Accel z at rest: g cos(−1.33°) with the scenario's noise and invented calibration
+        // errors (a few %): 9.81 ± 0.5 m/s², averaged over ~110 samples.
+        let az = fresh.iter().map(|t| f64::from(t.accel[2]) / 100.0).sum::<f64>() / fresh.len() as f64;
+        assert!((az - 9.81).abs() < 0.5, "accel z at rest {az:.3} m/s²");
+        let p0 = rest[0].enc_pitch;
+        assert!(
+            rest.iter().all(|t| (t.enc_pitch - p0).abs() <= 1 && t.enc_yaw.abs() <= 1),
+            "encoders still at rest: pitch {:?}",
+            rest.iter().map(|t| t.enc_pitch).collect::<Vec<_>>()
+        );
+        // Armed: the open-loop duties go out, the firmware echoes them (0.01 % resolution,
+        // exact), the pins carry them to the plant, and the beam moves.
+        if let Err(e) = lp.connect_and_arm(&hil) {
+            let since = lp.tap.sent().first().map_or_else(Instant::now, |x| x.0);
+            return Err(stall_or_fail(&lp.tap, since, &e));
+        }
+        let armed_at = Instant::now();
+        let n1 = lp.tap.telemetry().len();
+        assert!(lp.tap.wait_mcu(1_000_000, Duration::from_secs(5)), "telemetry stalls");
+        let seen = lp.seen();
+        let tl: Vec<Telemetry> = lp.tap.telemetry()[n1..].iter().map(|x| x.1).collect();
+        let stats = seen.stats;
+        let tap = lp.tap.clone();
+        lp.stop();
+        if seen.first_fault.is_some() {
+            return Err(stall_or_fail(&tap, armed_at, "a fault while armed"));
+        }
+        let want = [wire(down), wire(up), 0, 0];
+        let last = tl.last().expect("telemetry");
+        assert_eq!(last.duty_echo, want, "duty_echo of the commanded duties");
+        assert!(last.status & status::ARMED != 0 && last.faults & faults::WATCHDOG == 0);
+        let moved = last.enc_pitch - p0;
+        assert!(
+            moved.abs() > 100,
+            "1 s at {down}/{up} % moved the pitch encoder only {moved} counts: the duties did \
+             not reach the plant"
+        );
+        eprintln!(
+            "atmega2560 open loop {down}/{up} %: pitch moved {moved} counts in 1 s; round trip \
+             (telemetry → command, simavr) {:?}",
+            stats.rtt
+        );
+        Ok(())
+    });
+}
