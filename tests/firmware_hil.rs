@@ -55,9 +55,13 @@ fn firmware_ready() -> bool {
     static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     let r = READY.get_or_init(|| {
         let fw = firmware_dir();
-        let built = ["build/dtras-hil", "build/dtras-atmega2560.elf", "build/dtras-atmega128.elf"]
-            .iter()
-            .all(|p| fw.join(p).is_file());
+        let built = [
+            "build/dtras-hil",
+            "build/dtras-atmega2560.elf",
+            "build/dtras-atmega128.elf",
+        ]
+        .iter()
+        .all(|p| fw.join(p).is_file());
         let tools = on_path("avr-gcc")
             && on_path("make")
             && Path::new("/usr/include/simavr/sim_avr.h").is_file();
@@ -65,11 +69,13 @@ fn firmware_ready() -> bool {
             return if built {
                 Ok(())
             } else {
-                Err("firmware-in-the-loop tests skipped: avr-gcc, avr-libc or simavr is missing \
+                Err(
+                    "firmware-in-the-loop tests skipped: avr-gcc, avr-libc or simavr is missing \
                      and firmware/build is not built; install them with \
                      `sudo apt-get install gcc-avr avr-libc simavr libsimavr-dev` \
                      (then `make -C firmware`)"
-                    .into())
+                        .into(),
+                )
             };
         }
         let o = Command::new("make")
@@ -159,6 +165,14 @@ kind = "ekf"
     )
 }
 
+/// The `dtras` binary that serves as the plant: `DTRAS_PLANT_BIN` if set (a target directory
+/// shared by two worktrees relinks `target/debug/dtras` from either), else cargo's.
+fn dtras_bin() -> PathBuf {
+    std::env::var_os("DTRAS_PLANT_BIN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_dtras")))
+}
+
 /// The harness (`firmware/hil/run MCU --plant "dtras plant --scenario S"`) while it runs.
 struct Hil {
     child: Child,
@@ -170,7 +184,7 @@ impl Hil {
     fn start(mcu: &str, scenario: &Path) -> Self {
         let plant = format!(
             "'{}' plant --scenario '{}'",
-            env!("CARGO_BIN_EXE_dtras"),
+            dtras_bin().display(),
             scenario.display()
         );
         let mut child = Command::new(firmware_dir().join("hil/run"))
@@ -507,7 +521,7 @@ fn wire(d: f64) -> u16 {
 #[test]
 fn dtras_plant_speaks_the_plant_channel_and_exits_2_with_one_line_on_a_bad_step() {
     let sc = common::asset("scenarios/rig_still.toml");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dtras"))
+    let mut child = Command::new(dtras_bin())
         .args(["plant", "--scenario"])
         .arg(&sc)
         .stdin(Stdio::piped())
@@ -543,11 +557,14 @@ fn dtras_plant_speaks_the_plant_channel_and_exits_2_with_one_line_on_a_bad_step(
     assert_eq!(o.status.code(), Some(2), "a bad line exits with status 2");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.lines().count(), 1, "one line on stderr: {err}");
-    assert!(err.contains("line 51") && err.contains("duty left"), "{err}");
+    assert!(
+        err.contains("line 51") && err.contains("duty left"),
+        "{err}"
+    );
     assert!(o.stdout.is_empty(), "no answer to the bad line");
 
     // End of file: status 0.
-    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+    let o = Command::new(dtras_bin())
         .args(["plant", "--scenario"])
         .arg(&sc)
         .stdin(Stdio::null())
@@ -581,24 +598,44 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
         );
         // Disarmed, 0.5 s of MCU time: the beam at rest, outputs off, the plant's IMU arriving.
         let n0 = lp.tap.telemetry().len();
-        assert!(lp.tap.wait_mcu(500_000, Duration::from_secs(5)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(500_000, Duration::from_secs(5)),
+            "telemetry stalls"
+        );
         let rest: Vec<Telemetry> = lp.tap.telemetry()[n0..].iter().map(|x| x.1).collect();
-        let span_s = rest.last().map_or(0, |t| t.mcu_time_us.wrapping_sub(rest[0].mcu_time_us))
-            as f64
-            * 1e-6;
+        let span_s =
+            rest.last()
+                .map_or(0, |t| t.mcu_time_us.wrapping_sub(rest[0].mcu_time_us)) as f64
+                * 1e-6;
         let rate = (rest.len() - 1) as f64 / span_s;
-        assert!((480.0..=520.0).contains(&rate), "telemetry at {rate:.1} Hz of MCU time");
-        assert!(rest.iter().all(|t| t.status & status::ARMED == 0 && t.duty_echo == [0; 4]));
-        let fresh: Vec<&Telemetry> = rest.iter().filter(|t| t.status & status::IMU_FRESH != 0).collect();
+        assert!(
+            (480.0..=520.0).contains(&rate),
+            "telemetry at {rate:.1} Hz of MCU time"
+        );
+        assert!(rest
+            .iter()
+            .all(|t| t.status & status::ARMED == 0 && t.duty_echo == [0; 4]));
+        let fresh: Vec<&Telemetry> = rest
+            .iter()
+            .filter(|t| t.status & status::IMU_FRESH != 0)
+            .collect();
         let share = fresh.len() as f64 / rest.len() as f64;
-        assert!((share - 110.0 / 500.0).abs() < 0.04, "IMU fresh in {share:.3} of frames (110 Hz over 500 Hz)");
+        assert!(
+            (share - 110.0 / 500.0).abs() < 0.04,
+            "IMU fresh in {share:.3} of frames (110 Hz over 500 Hz)"
+        );
         // Accel z at rest: g cos(−1.33°) with the scenario's noise and invented calibration
         // errors (a few %): 9.81 ± 0.5 m/s², averaged over ~110 samples.
-        let az = fresh.iter().map(|t| f64::from(t.accel[2]) / 100.0).sum::<f64>() / fresh.len() as f64;
+        let az = fresh
+            .iter()
+            .map(|t| f64::from(t.accel[2]) / 100.0)
+            .sum::<f64>()
+            / fresh.len() as f64;
         assert!((az - 9.81).abs() < 0.5, "accel z at rest {az:.3} m/s²");
         let p0 = rest[0].enc_pitch;
         assert!(
-            rest.iter().all(|t| (t.enc_pitch - p0).abs() <= 1 && t.enc_yaw.abs() <= 1),
+            rest.iter()
+                .all(|t| (t.enc_pitch - p0).abs() <= 1 && t.enc_yaw.abs() <= 1),
             "encoders still at rest: pitch {:?}",
             rest.iter().map(|t| t.enc_pitch).collect::<Vec<_>>()
         );
@@ -610,7 +647,10 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
         }
         let armed_at = Instant::now();
         let n1 = lp.tap.telemetry().len();
-        assert!(lp.tap.wait_mcu(1_000_000, Duration::from_secs(5)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(1_000_000, Duration::from_secs(5)),
+            "telemetry stalls"
+        );
         let seen = lp.seen();
         let tl: Vec<Telemetry> = lp.tap.telemetry()[n1..].iter().map(|x| x.1).collect();
         let stats = seen.stats;
@@ -653,26 +693,38 @@ fn atmega2560_watchdog_cuts_the_outputs_100_ms_of_mcu_time_after_the_pc_goes_sil
         if let Err(e) = lp.connect_and_arm(&hil) {
             return Err(stall_or_fail(&lp.tap, since, &e));
         }
-        assert!(lp.tap.wait_mcu(300_000, Duration::from_secs(4)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
+            "telemetry stalls"
+        );
         // The PC goes silent: the loop keeps ticking, nothing reaches the wire.
         lp.tap.mute.store(true, Ordering::Relaxed);
         let muted_at = Instant::now();
         let n_mute = lp.tap.telemetry().len();
-        assert!(lp.tap.wait_mcu(300_000, Duration::from_secs(4)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
+            "telemetry stalls"
+        );
         let tap = lp.tap.clone();
         let seen = lp.seen();
         lp.stop();
         // A fault before the silence: a stall of ours tripped it (proved by a gap) or a bug.
         if let Some((t, f)) = &seen.first_fault {
             if *t < muted_at {
-                return Err(stall_or_fail(&tap, since, &format!("{f:?} before the silence")));
+                return Err(stall_or_fail(
+                    &tap,
+                    since,
+                    &format!("{f:?} before the silence"),
+                ));
             }
         }
         let sent = tap.sent();
         let (_, last_seq, _) = *sent.last().expect("frames sent");
         let tl: Vec<Telemetry> = tap.telemetry().iter().map(|x| x.1).collect();
         assert!(
-            tl[..n_mute].iter().all(|t| t.faults & faults::WATCHDOG == 0),
+            tl[..n_mute]
+                .iter()
+                .all(|t| t.faults & faults::WATCHDOG == 0),
             "watchdog bit while commanding"
         );
         // The first telemetry echoing the last frame came ≤ 2 ms after it arrived; the first
@@ -694,10 +746,14 @@ fn atmega2560_watchdog_cuts_the_outputs_100_ms_of_mcu_time_after_the_pc_goes_sil
         assert!(cut.faults & faults::WATCHDOG != 0, "fault bit 0: {cut:?}");
         assert_eq!(cut.duty_echo, [0; 4], "outputs cut: {cut:?}");
         assert!(
-            tl[i_cmd..i_cut].iter().all(|t| t.duty_echo == [wire(56.0), wire(51.5), 0, 0]),
+            tl[i_cmd..i_cut]
+                .iter()
+                .all(|t| t.duty_echo == [wire(56.0), wire(51.5), 0, 0]),
             "the outputs ran until the cut"
         );
-        assert!(tl[i_cut..].iter().all(|t| t.duty_echo == [0; 4] && t.status & status::ARMED == 0));
+        assert!(tl[i_cut..]
+            .iter()
+            .all(|t| t.duty_echo == [0; 4] && t.status & status::ARMED == 0));
         assert_eq!(
             seen.first_fault.map(|f| f.1),
             Some(SupervisorState::Fault(FaultReason::RigWatchdog)),
@@ -723,7 +779,10 @@ fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_
         if let Err(e) = lp.connect_and_arm(&hil) {
             return Err(stall_or_fail(&lp.tap, since, &e));
         }
-        assert!(lp.tap.wait_mcu(100_000, Duration::from_secs(4)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(100_000, Duration::from_secs(4)),
+            "telemetry stalls"
+        );
         let clean = lp.tap.telemetry().len();
         // Garbage: a frame with a flipped payload byte (CRC fails), then noise between zero
         // delimiters (COBS/length fails).
@@ -734,22 +793,37 @@ fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_
         junk.extend_from_slice(&[0x00, 0x13, 0x37, 0xde, 0xad, 0xbe, 0xef, 0x00]);
         *lp.tap.inject.lock().expect("lock") = junk;
         assert!(
-            wait_until(Duration::from_secs(1), || lp.tap.inject.lock().expect("lock").is_empty()),
+            wait_until(Duration::from_secs(1), || lp
+                .tap
+                .inject
+                .lock()
+                .expect("lock")
+                .is_empty()),
             "the garbage was never written"
         );
-        assert!(lp.tap.wait_mcu(50_000, Duration::from_secs(4)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(50_000, Duration::from_secs(4)),
+            "telemetry stalls"
+        );
         let tl: Vec<Telemetry> = lp.tap.telemetry().iter().map(|x| x.1).collect();
         assert!(
-            tl[..clean].iter().all(|t| t.faults & faults::BAD_FRAME == 0),
+            tl[..clean]
+                .iter()
+                .all(|t| t.faults & faults::BAD_FRAME == 0),
             "bad-frame bit before the garbage"
         );
         assert!(
-            tl[clean..].iter().any(|t| t.faults & faults::BAD_FRAME != 0),
+            tl[clean..]
+                .iter()
+                .any(|t| t.faults & faults::BAD_FRAME != 0),
             "garbage on the link never set fault bit 1 (BAD_FRAME)"
         );
         // The link survives it: still armed, still driven.
         let last = tl.last().expect("telemetry");
-        assert!(last.status & status::ARMED != 0, "garbage disarmed the rig: {last:?}");
+        assert!(
+            last.status & status::ARMED != 0,
+            "garbage disarmed the rig: {last:?}"
+        );
         assert_eq!(last.duty_echo, [wire(56.0), wire(51.5), 0, 0]);
         // E-stop: the loop sends zero duties and Disarm at once; the very first telemetry that
         // acknowledges either frame already shows the outputs at zero.
@@ -757,13 +831,20 @@ fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_
         lp.send(HwCommand::EmergencyStop);
         assert!(lp.wait_for(Duration::from_secs(1), |s| s.state
             == Some(SupervisorState::Fault(FaultReason::EmergencyStop))));
-        assert!(lp.tap.wait_mcu(20_000, Duration::from_secs(4)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(20_000, Duration::from_secs(4)),
+            "telemetry stalls"
+        );
         let tap = lp.tap.clone();
         let seen = lp.seen();
         lp.stop();
         if let Some((t, f)) = &seen.first_fault {
             if *t < stop_at {
-                return Err(stall_or_fail(&tap, since, &format!("{f:?} before the E-stop")));
+                return Err(stall_or_fail(
+                    &tap,
+                    since,
+                    &format!("{f:?} before the E-stop"),
+                ));
             }
         }
         let sent = tap.sent();
@@ -776,15 +857,33 @@ fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_
             .find(|(t, _, m)| *t >= stop_at && *m == Message::Disarm)
             .expect("the E-stop sent Disarm");
         let zero_to_disarm = disarm.0.duration_since(zero.0);
-        assert!(zero_to_disarm < Duration::from_millis(5), "{zero_to_disarm:?}");
-        let after: Vec<(Instant, Telemetry)> =
-            tap.telemetry().into_iter().filter(|(t, _)| *t >= zero.0).collect();
+        assert!(
+            zero_to_disarm < Duration::from_millis(5),
+            "{zero_to_disarm:?}"
+        );
+        let after: Vec<(Instant, Telemetry)> = tap
+            .telemetry()
+            .into_iter()
+            .filter(|(t, _)| *t >= zero.0)
+            .collect();
+        // The loop's heartbeat of the same tick follows the two stop frames, so the echo may
+        // name any frame sent from the zero duties on (the firmware handles frames in order;
+        // these are a few dozen frames, far from the 256-frame seq wrap).
+        let stop_seqs: Vec<u8> = sent
+            .iter()
+            .filter(|(t, _, _)| *t >= zero.0)
+            .map(|x| x.1)
+            .collect();
+        assert!(stop_seqs.len() < 200 && stop_seqs.contains(&disarm.1));
         let ack = after
             .iter()
-            .position(|(_, t)| t.cmd_echo == zero.1 || t.cmd_echo == disarm.1)
+            .position(|(_, t)| stop_seqs.contains(&t.cmd_echo))
             .expect("telemetry acknowledges the E-stop");
         let (_, first) = after[ack];
-        assert_eq!(first.duty_echo, [0; 4], "first telemetry after the E-stop: {first:?}");
+        assert_eq!(
+            first.duty_echo, [0; 4],
+            "first telemetry after the E-stop: {first:?}"
+        );
         assert!(
             after[ack..].iter().all(|(_, t)| t.duty_echo == [0; 4]),
             "duties came back after the E-stop"
@@ -817,16 +916,26 @@ fn atmega2560_cfsf_pitch_step_closes_the_loop_through_the_simulated_mcu() {
             return Err(stall_or_fail(&lp.tap, since, &e));
         }
         // 0.5 s to the step, then 3.5 s to settle (CFSF settles in ~2 s in tests/control.rs).
-        assert!(lp.tap.wait_mcu(4_000_000, Duration::from_secs(12)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(4_000_000, Duration::from_secs(12)),
+            "telemetry stalls"
+        );
         let tap = lp.tap.clone();
         let seen = lp.seen();
         let recs = lp.stop();
         if let Some((_, f)) = &seen.first_fault {
-            return Err(stall_or_fail(&tap, since, &format!("{f:?} during the step")));
+            return Err(stall_or_fail(
+                &tap,
+                since,
+                &format!("{f:?} during the step"),
+            ));
         }
         let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
         assert!(armed.len() > 1000, "armed for {} ticks", armed.len());
-        assert!(armed.iter().any(|r| r.imu_fresh), "IMU samples reach the estimator");
+        assert!(
+            armed.iter().any(|r| r.imu_fresh),
+            "IMU samples reach the estimator"
+        );
         // The last second: within 2° of the 20° reference on the encoder angle the firmware
         // reports — the tolerance of the simulation (tests/control.rs) and of the emulator run
         // in tests/hardware.rs; the firmware adds only 0.01 % duty quantisation, 0.5 µs PWM
@@ -837,7 +946,10 @@ fn atmega2560_cfsf_pitch_step_closes_the_loop_through_the_simulated_mcu() {
             let th = r.truth.theta_rad.to_degrees();
             assert!((th - 20.0).abs() < 2.0, "θ = {th:.2}° at {:.2} s", r.t_s);
         }
-        let mean = last_s.iter().map(|r| r.truth.theta_rad.to_degrees()).sum::<f64>()
+        let mean = last_s
+            .iter()
+            .map(|r| r.truth.theta_rad.to_degrees())
+            .sum::<f64>()
             / last_s.len() as f64;
         eprintln!(
             "atmega2560 CFSF step: θ over the last second {mean:.2}° (reference 20°); round \
@@ -866,7 +978,10 @@ fn atmega128_shakes_hands_arms_and_streams_telemetry_with_the_plants_imu() {
         }
         assert_eq!(lp.seen().hello_ack, Some((2, 7400, 500)));
         let n0 = lp.tap.telemetry().len();
-        assert!(lp.tap.wait_mcu(500_000, Duration::from_secs(5)), "telemetry stalls");
+        assert!(
+            lp.tap.wait_mcu(500_000, Duration::from_secs(5)),
+            "telemetry stalls"
+        );
         let tap = lp.tap.clone();
         let seen = lp.seen();
         lp.stop();
@@ -874,20 +989,42 @@ fn atmega128_shakes_hands_arms_and_streams_telemetry_with_the_plants_imu() {
             return Err(stall_or_fail(&tap, since, &format!("{f:?} while armed")));
         }
         let tl: Vec<Telemetry> = tap.telemetry()[n0..].iter().map(|x| x.1).collect();
-        let span_s = tl.last().map_or(0, |t| t.mcu_time_us.wrapping_sub(tl[0].mcu_time_us)) as f64 * 1e-6;
+        let span_s =
+            tl.last()
+                .map_or(0, |t| t.mcu_time_us.wrapping_sub(tl[0].mcu_time_us)) as f64
+                * 1e-6;
         let rate = (tl.len() - 1) as f64 / span_s;
-        assert!((480.0..=520.0).contains(&rate), "telemetry at {rate:.1} Hz of MCU time");
-        assert!(tl.iter().all(|t| t.status & status::ARMED != 0), "armed throughout");
+        assert!(
+            (480.0..=520.0).contains(&rate),
+            "telemetry at {rate:.1} Hz of MCU time"
+        );
+        assert!(
+            tl.iter().all(|t| t.status & status::ARMED != 0),
+            "armed throughout"
+        );
         // The ATmega128's duties come from its timer registers (docs/hardware.md): exact.
-        assert!(tl.iter().skip(2).all(|t| t.duty_echo == [wire(down), wire(up), 0, 0]));
-        let fresh: Vec<&Telemetry> = tl.iter().filter(|t| t.status & status::IMU_FRESH != 0).collect();
+        assert!(tl
+            .iter()
+            .skip(2)
+            .all(|t| t.duty_echo == [wire(down), wire(up), 0, 0]));
+        let fresh: Vec<&Telemetry> = tl
+            .iter()
+            .filter(|t| t.status & status::IMU_FRESH != 0)
+            .collect();
         assert!(fresh.len() > 40, "IMU samples: {} in 0.5 s", fresh.len());
-        let az = fresh.iter().map(|t| f64::from(t.accel[2]) / 100.0).sum::<f64>() / fresh.len() as f64;
+        let az = fresh
+            .iter()
+            .map(|t| f64::from(t.accel[2]) / 100.0)
+            .sum::<f64>()
+            / fresh.len() as f64;
         // The motors run: the accelerometer sees the beam accelerate and the vibration, so a
         // looser bound than at rest.
         assert!(az > 8.0 && az < 11.6, "accel z {az:.3} m/s²");
         let moved = tl.last().expect("telemetry").enc_pitch - tl[0].enc_pitch;
-        assert!(moved.abs() > 20, "the plant's beam moves under the duties: {moved} counts");
+        assert!(
+            moved.abs() > 20,
+            "the plant's beam moves under the duties: {moved} counts"
+        );
         Ok(())
     });
 }

@@ -333,11 +333,17 @@ mod tests {
         };
         ch.step(&st(0)).expect("first");
         ch.step(&st(1000)).expect("second");
-        assert!(ch.step(&st(1000)).unwrap_err().contains("does not increase"));
+        assert!(ch
+            .step(&st(1000))
+            .unwrap_err()
+            .contains("does not increase"));
         assert!(ch.step(&st(500)).unwrap_err().contains("does not increase"));
         assert!(ch.step(&st(5_000_000)).unwrap_err().contains("jumps"));
         let mut fresh = PlantChannel::new(&scenario());
-        assert!(fresh.step(&st(u64::MAX)).unwrap_err().contains("first t_us"));
+        assert!(fresh
+            .step(&st(u64::MAX))
+            .unwrap_err()
+            .contains("first t_us"));
     }
 
     #[test]
@@ -375,8 +381,14 @@ mod tests {
         )
         .expect_err("bad line");
         let msg = e.to_string();
-        assert!(matches!(e, PlantChannelError::BadLine { line: 2, .. }), "{msg}");
-        assert!(msg.contains("line 2") && msg.contains("duty right"), "{msg}");
+        assert!(
+            matches!(e, PlantChannelError::BadLine { line: 2, .. }),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("line 2") && msg.contains("duty right"),
+            "{msg}"
+        );
         // The bad line got no answer: greeting and the first STATE only.
         assert_eq!(String::from_utf8(out).expect("utf8").lines().count(), 2);
     }
