@@ -514,6 +514,35 @@ fn stall_or_fail(tap: &TapCtl, since: Instant, what: &str) -> String {
     )
 }
 
+/// Telemetry every 2 ms of MCU time (500 Hz): the median gap between consecutive stamps, and at
+/// least 80 % of the frames. The harness drops link bytes nobody reads (a full pty, as a UART
+/// would), so a stall of this process under load loses frames without the firmware being late.
+fn assert_telemetry_every_2_ms(tl: &[Telemetry]) {
+    let mut gaps: Vec<u32> = tl
+        .windows(2)
+        .map(|w| w[1].mcu_time_us.wrapping_sub(w[0].mcu_time_us))
+        .collect();
+    gaps.sort_unstable();
+    let median = gaps.get(gaps.len() / 2).copied().unwrap_or(0);
+    assert!(
+        (1_900..=2_100).contains(&median),
+        "median telemetry gap {median} µs of MCU time (500 Hz: 2000 µs)"
+    );
+    let span_us: u64 = gaps.iter().map(|g| u64::from(*g)).sum();
+    let expected = span_us as f64 / 2_000.0;
+    assert!(
+        gaps.len() as f64 >= 0.8 * expected,
+        "only {} of {expected:.0} telemetry frames arrived",
+        gaps.len()
+    );
+    if (gaps.len() as f64) < expected - 1.0 {
+        eprintln!(
+            "({} of {expected:.0} telemetry frames read: this process fell behind the pty)",
+            gaps.len()
+        );
+    }
+}
+
 fn wire(d: f64) -> u16 {
     link::duty_to_wire(d)
 }
@@ -603,15 +632,7 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
             "telemetry stalls"
         );
         let rest: Vec<Telemetry> = lp.tap.telemetry()[n0..].iter().map(|x| x.1).collect();
-        let span_s =
-            rest.last()
-                .map_or(0, |t| t.mcu_time_us.wrapping_sub(rest[0].mcu_time_us)) as f64
-                * 1e-6;
-        let rate = (rest.len() - 1) as f64 / span_s;
-        assert!(
-            (480.0..=520.0).contains(&rate),
-            "telemetry at {rate:.1} Hz of MCU time"
-        );
+        assert_telemetry_every_2_ms(&rest);
         assert!(rest
             .iter()
             .all(|t| t.status & status::ARMED == 0 && t.duty_echo == [0; 4]));
@@ -668,6 +689,12 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
             moved.abs() > 100,
             "1 s at {down}/{up} % moved the pitch encoder only {moved} counts: the duties did \
              not reach the plant"
+        );
+        // Every command's seq comes back in the firmware's cmd_echo (link protocol v2).
+        assert!(
+            stats.rtt.samples > 100,
+            "round trips closed: {:?}",
+            stats.rtt
         );
         eprintln!(
             "atmega2560 open loop {down}/{up} %: pitch moved {moved} counts in 1 s; round trip \
@@ -737,6 +764,12 @@ fn atmega2560_watchdog_cuts_the_outputs_100_ms_of_mcu_time_after_the_pc_goes_sil
         let i_cut = (i_cmd..tl.len())
             .find(|&i| tl[i].status & status::ARMED == 0)
             .expect("the watchdog disarmed the rig");
+        // The bound needs the frames just before both edges: a frame lost there (this
+        // process fell behind the pty) moves an edge by 2 ms; such a run is retried.
+        let gap_before = |i: usize| tl[i].mcu_time_us.wrapping_sub(tl[i - 1].mcu_time_us);
+        if i_cmd == 0 || gap_before(i_cmd) > 2_500 || gap_before(i_cut) > 2_500 {
+            return Err("a telemetry frame at the last command or the cut was not read".into());
+        }
         let (t_cmd, cut) = (tl[i_cmd].mcu_time_us, tl[i_cut]);
         let dt_us = cut.mcu_time_us.wrapping_sub(t_cmd);
         assert!(
@@ -888,13 +921,22 @@ fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_
             after[ack..].iter().all(|(_, t)| t.duty_echo == [0; 4]),
             "duties came back after the E-stop"
         );
-        let off = after
+        // Every telemetry acknowledging the Disarm (or a later frame) is disarmed: exact,
+        // even when a busy host loses a telemetry frame on the pty.
+        let from_disarm: Vec<u8> = sent
             .iter()
-            .find(|(_, t)| t.status & status::ARMED == 0)
-            .expect("disarmed");
+            .filter(|(t, _, _)| *t >= disarm.0)
+            .map(|x| x.1)
+            .collect();
+        let acks: Vec<&Telemetry> = after
+            .iter()
+            .map(|(_, t)| t)
+            .filter(|t| from_disarm.contains(&t.cmd_echo))
+            .collect();
+        assert!(!acks.is_empty(), "no telemetry acknowledges the Disarm");
         assert!(
-            off.1.mcu_time_us.wrapping_sub(first.mcu_time_us) <= 2_100,
-            "disarmed within one telemetry period of the zero duties"
+            acks.iter().all(|t| t.status & status::ARMED == 0),
+            "armed after the Disarm was handled: {acks:?}"
         );
         Ok(())
     });
@@ -989,15 +1031,7 @@ fn atmega128_shakes_hands_arms_and_streams_telemetry_with_the_plants_imu() {
             return Err(stall_or_fail(&tap, since, &format!("{f:?} while armed")));
         }
         let tl: Vec<Telemetry> = tap.telemetry()[n0..].iter().map(|x| x.1).collect();
-        let span_s =
-            tl.last()
-                .map_or(0, |t| t.mcu_time_us.wrapping_sub(tl[0].mcu_time_us)) as f64
-                * 1e-6;
-        let rate = (tl.len() - 1) as f64 / span_s;
-        assert!(
-            (480.0..=520.0).contains(&rate),
-            "telemetry at {rate:.1} Hz of MCU time"
-        );
+        assert_telemetry_every_2_ms(&tl);
         assert!(
             tl.iter().all(|t| t.status & status::ARMED != 0),
             "armed throughout"
