@@ -7,6 +7,8 @@
 //! This machine is a virtual machine that sometimes oversleeps by 20–120 ms: the loop spin-waits,
 //! the tests run one at a time, and a run the firmware's watchdog cut because this process
 //! stalled (proved from the gaps in what it sent) is retried, at most 3 times.
+//! `DTRAS_PLANT_BIN=PATH` runs another `dtras` binary as the plant (needed where worktrees share
+//! one target directory and relink `target/debug/dtras` from either tree).
 //!
 //! Must not: leave a harness running (a `Hil` kills its process group on drop), or pass a run
 //! that did not check what it names.
