@@ -1,7 +1,7 @@
-#![cfg(feature = "app")]
 //! The desktop app, driven headless with egui_kittest (accessibility labels find the
 //! widgets). The loop runs on a manual clock: nothing moves until a test lets virtual wall
 //! time pass with `Session::run_for`, so every test is deterministic.
+#![cfg(feature = "app")]
 
 mod common;
 

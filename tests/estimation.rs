@@ -44,7 +44,7 @@ unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
 static GLOBAL: CountingAlloc = CountingAlloc;
 
 fn allocations() -> u64 {
-    ALLOCATIONS.with(|c| c.get())
+    ALLOCATIONS.with(std::cell::Cell::get)
 }
 
 fn scenario_path(name: &str) -> PathBuf {
@@ -121,7 +121,7 @@ fn ekf_jacobian_equals_central_differences_through_the_public_api() {
     let ctx = context_from_scenario(&sc);
     let pm = ProcessModel::new(ctx.model.clone());
     for k in 0..50 {
-        let f = k as f64;
+        let f = f64::from(k);
         let x = StateVector::new(
             (0.37 * f).sin() * 1.3,
             (0.91 * f).cos() * 2.0,

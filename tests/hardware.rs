@@ -17,8 +17,8 @@ fn um7_decode_prints_one_json_line_per_register_and_the_counts() {
     s.extend(float_batch(0x61, &[1.25, -2.5, 0.5]));
     // Euler batch 0x70..0x73: roll 10°, pitch −20°; yaw 90°; rates 1.5, −2 deg/s; yaw rate 4.
     let e = |hi: f64, lo: f64, k: f64| -> [u8; 4] {
-        let h = ((hi * k).round() as i16) as u16 as u32;
-        let l = ((lo * k).round() as i16) as u16 as u32;
+        let h = u32::from(((hi * k).round() as i16) as u16);
+        let l = u32::from(((lo * k).round() as i16) as u16);
         ((h << 16) | l).to_be_bytes()
     };
     let mut d = Vec::new();
@@ -31,7 +31,7 @@ fn um7_decode_prints_one_json_line_per_register_and_the_counts() {
     let mut bad = float_batch(0x65, &[9.81]);
     bad[6] ^= 0x40;
     s.extend(bad);
-    let xy = (((-300i16) as u16 as u32) << 16) | 1200u32;
+    let xy = (u32::from((-300i16) as u16) << 16) | 1200u32;
     s.extend(command::write_register(0x56, xy));
     s.extend(&command::read_firmware_revision()[..4]); // truncated at the end
     let dir = tempfile::tempdir().expect("tmp");
@@ -291,6 +291,7 @@ fn fault_string_errors_name_the_bad_part() {
         .contains("drop"));
 }
 
+#[cfg(feature = "hardware")]
 fn cfsf_step() -> Scenario {
     common::scenario_from(
         r#"
@@ -679,7 +680,7 @@ fn hello_repeats_until_answered_and_a_rig_of_another_version_is_refused() {
     let mut buf = [0u8; 4096];
     let mut hellos = 0;
     for i in 1..=500 {
-        lp.tick(i as f64 * 0.002);
+        lp.tick(f64::from(i) * 0.002);
         let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
         dec.feed(&buf[..n], |_, m| {
             if matches!(m, dtras::link::Message::Hello { .. }) {
@@ -718,7 +719,7 @@ fn hello_repeats_until_answered_and_a_rig_of_another_version_is_refused() {
         .handle(HwCommand::Arm(ARM_RISK_STATEMENT.into()), 1.004)
         .is_err());
     for i in 0..200 {
-        lp.tick(1.006 + i as f64 * 0.002);
+        lp.tick(1.006 + f64::from(i) * 0.002);
     }
     hellos = 0;
     let n = mcu.read(&mut buf, Duration::ZERO).expect("read");
@@ -1048,10 +1049,15 @@ fn a_recording_through_an_unplug_and_replug_logs_the_port_events_and_replays_to_
     let out = s
         .reestimate(&data.log, sc.file.estimator.kind)
         .expect("replay");
-    for k in 0..reset.row as usize {
+    let n = reset.row as usize;
+    assert!(
+        out.estimates.len() >= n && recs.len() >= n,
+        "rows up to the reset"
+    );
+    for (k, (e, r)) in out.estimates.iter().zip(&recs).take(n).enumerate() {
         assert_eq!(
-            out.estimates[k].state.to_array().map(f64::to_bits),
-            recs[k].estimate.state.to_array().map(f64::to_bits),
+            e.state.to_array().map(f64::to_bits),
+            r.estimate.state.to_array().map(f64::to_bits),
             "row {k} (unplugged at {unplug_row})"
         );
     }

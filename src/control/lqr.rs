@@ -155,7 +155,7 @@ fn zoh(A: &Matrix3<f64>, B: &Vector3<f64>, dt: f64) -> (Matrix3<f64>, Vector3<f6
     let mut term = Matrix4::identity();
     let mut e = Matrix4::identity();
     for k in 1..30 {
-        term = term * ms / k as f64;
+        term = term * ms / f64::from(k);
         e += term;
     }
     for _ in 0..s {

@@ -201,7 +201,7 @@ mod tests {
             let mut b = Biquad::butterworth_low_pass(fc, dt);
             let mut peak: f64 = 0.0;
             for k in 0..20000 {
-                let y = b.filter((2.0 * PI * f_hz * k as f64 * dt).sin());
+                let y = b.filter((2.0 * PI * f_hz * f64::from(k) * dt).sin());
                 if k > 15000 {
                     peak = peak.max(y.abs());
                 }
@@ -224,7 +224,7 @@ mod tests {
         let dt = 0.005;
         let mut out = [0.0; 2];
         for k in 1..=2000 {
-            let t = k as f64 * dt;
+            let t = f64::from(k) * dt;
             out = f.update([2.0 * t, -0.5 * t], dt);
         }
         assert!((out[0] - 2.0).abs() < 1e-9 && (out[1] + 0.5).abs() < 1e-9);
@@ -233,7 +233,7 @@ mod tests {
 
     #[test]
     fn snr_of_eq_3_85_is_20_db_for_a_tenth_rms_error() {
-        let r: Vec<f64> = (0..1000).map(|k| (k as f64 * 0.01).sin()).collect();
+        let r: Vec<f64> = (0..1000).map(|k| (f64::from(k) * 0.01).sin()).collect();
         let e: Vec<f64> = r
             .iter()
             .enumerate()

@@ -103,8 +103,8 @@ mod tests {
         for i in -8..=8 {
             for j in -17..=17 {
                 v.push((
-                    (i as f64 * 10.0).to_radians(),
-                    (j as f64 * 10.3).to_radians(),
+                    (f64::from(i) * 10.0).to_radians(),
+                    (f64::from(j) * 10.3).to_radians(),
                 ));
             }
         }

@@ -270,7 +270,7 @@ pub fn run_all(scenarios: &[Result<Scenario, String>], on_done: impl Fn() + Sync
 pub fn write_csv(w: &mut dyn Write, plan: &SweepPlan, rows: &[SweepRow]) -> std::io::Result<()> {
     let mut header = vec!["run".to_string()];
     header.extend(plan.paths.iter().cloned());
-    header.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
+    header.extend(METRIC_COLUMNS.iter().map(std::string::ToString::to_string));
     header.push("error".into());
     writeln!(w, "{}", header.join(","))?;
     for (i, (set, row)) in plan.runs.iter().zip(rows).enumerate() {

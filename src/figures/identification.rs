@@ -117,7 +117,7 @@ pub(super) fn thrust_speed_vs_throttle(assets: &Assets) -> Result<Vec<Panel>, Fi
             points: rows.iter().map(|r| [r[col], r[cr]]).collect(),
             style: Style::Points,
         });
-        let duties: Vec<f64> = (0..=300).map(|i| 45.0 + i as f64 * 0.1).collect();
+        let duties: Vec<f64> = (0..=300).map(|i| 45.0 + f64::from(i) * 0.1).collect();
         thrust.push(Series {
             name: format!("{name}, model"),
             points: duties
@@ -177,11 +177,11 @@ pub(super) fn pitch_vs_pwm(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
         .map(|r| [r[cd], r[cp]])
         .collect();
     let up_model: Vec<[f64; 2]> = (0..=60)
-        .map(|i| 51.5 + i as f64 * 0.1)
+        .map(|i| 51.5 + f64::from(i) * 0.1)
         .map(|d| [d, balance(d, 48.0)])
         .collect();
     let down_model: Vec<[f64; 2]> = (0..=70)
-        .map(|i| 48.0 + i as f64 * 0.1)
+        .map(|i| 48.0 + f64::from(i) * 0.1)
         .map(|d| [d, balance(51.5, d)])
         .collect();
     Ok(vec![

@@ -35,7 +35,10 @@ impl Table {
             .headers()
             .map_err(|e| FileError::at(path, 1, Some("header"), e.to_string()))?
             .clone();
-        let columns: Vec<String> = headers.iter().map(|s| s.to_string()).collect();
+        let columns: Vec<String> = headers
+            .iter()
+            .map(std::string::ToString::to_string)
+            .collect();
         for r in required {
             if !columns.iter().any(|c| c == r) {
                 return Err(FileError::at(

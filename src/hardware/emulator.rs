@@ -249,7 +249,7 @@ impl RigEmulator {
         let mut last_seq = None;
         self.decoder.feed(bytes, |seq, m| {
             last_seq = Some(seq);
-            msgs.push(m)
+            msgs.push(m);
         });
         if let Some(seq) = last_seq {
             self.last_rx_seq = seq;

@@ -128,7 +128,7 @@ impl FrameDecoder {
             let gap = seq.wrapping_sub(last).wrapping_sub(1);
             // A gap of 255 means a repeated frame, not 255 lost ones.
             if gap != 255 {
-                self.stats.dropped += gap as u64;
+                self.stats.dropped += u64::from(gap);
             }
         }
         self.last_seq = Some(seq);
@@ -248,7 +248,7 @@ mod tests {
         d.resync();
         let mut f = [0u8; MAX_FRAME];
         for i in 100..103u8 {
-            let k = encode_frame(&telem(i as u32), i, &mut f);
+            let k = encode_frame(&telem(u32::from(i)), i, &mut f);
             d.feed(&f[..k], |_, _| n += 1);
         }
         let st = d.stats();

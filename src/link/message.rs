@@ -175,7 +175,7 @@ impl Message {
                 let enc_pitch = r.u32()? as i32;
                 let enc_yaw = r.u32()? as i32;
                 let mut tri = [[0i16; 3]; 3];
-                for t in tri.iter_mut() {
+                for t in &mut tri {
                     for v in t.iter_mut() {
                         *v = r.u16()? as i16;
                     }

@@ -58,5 +58,5 @@ pub fn duty_to_wire(duty_pct: f64) -> u16 {
 /// Wire units (0.01 %) → duty [%].
 #[inline]
 pub fn duty_from_wire(w: u16) -> f64 {
-    w.min(10000) as f64 / 100.0
+    f64::from(w.min(10000)) / 100.0
 }

@@ -84,7 +84,7 @@ impl RttTracker {
             return None;
         }
         let rtt = t_s - sent;
-        let us = (rtt * 1e6).round().min(u32::MAX as f64) as u32;
+        let us = (rtt * 1e6).round().min(f64::from(u32::MAX)) as u32;
         self.ring[self.next] = us;
         self.next = (self.next + 1) % RTT_WINDOW;
         self.len = (self.len + 1).min(RTT_WINDOW);
@@ -111,7 +111,7 @@ impl RttTracker {
         let mut v = self.ring;
         let w = &mut v[..self.len];
         w.sort_unstable();
-        let sum: u64 = w.iter().map(|x| *x as u64).sum();
+        let sum: u64 = w.iter().map(|x| u64::from(*x)).sum();
         // Nearest rank: the smallest value with at least 99 % of the window at or below it.
         let rank = (self.len * 99).div_ceil(100).max(1);
         RttSummary {
@@ -161,9 +161,9 @@ mod tests {
         // 1000 trips of 1..=1000 µs: the window holds the last 512 (489..=1000 µs).
         for i in 0..1000u32 {
             let seq = (i % 256) as u8;
-            let t0 = i as f64;
+            let t0 = f64::from(i);
             r.on_sent(seq, t0);
-            r.on_echo(seq, t0 + (i + 1) as f64 * 1e-6).expect("trip");
+            r.on_echo(seq, t0 + f64::from(i + 1) * 1e-6).expect("trip");
         }
         let s = r.summary();
         assert_eq!((s.samples, s.window), (1000, RTT_WINDOW as u32));

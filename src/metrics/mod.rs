@@ -285,7 +285,7 @@ mod tests {
     #[test]
     fn second_order_step_with_zeta_half_has_16_3_pct_overshoot_and_analytic_peak_time() {
         let (zeta, wn) = (0.5, 4.0);
-        let t: Vec<f64> = (0..20000).map(|i| i as f64 * 1e-3).collect();
+        let t: Vec<f64> = (0..20000).map(|i| f64::from(i) * 1e-3).collect();
         let y: Vec<f64> = t.iter().map(|&t| second_order(zeta, wn, t)).collect();
         let r = vec![1.0; t.len()];
         let m = step_metrics(&t, &y, &r, 0.0, 2.0, 0.0).expect("metrics");
@@ -312,7 +312,7 @@ mod tests {
     #[test]
     fn first_order_step_has_no_overshoot_and_rise_time_ln9_tau() {
         let tau = 0.5;
-        let t: Vec<f64> = (0..10000).map(|i| i as f64 * 1e-3).collect();
+        let t: Vec<f64> = (0..10000).map(|i| f64::from(i) * 1e-3).collect();
         let y: Vec<f64> = t.iter().map(|&t| -2.0 * (1.0 - (-t / tau).exp())).collect();
         let r = vec![-2.0; t.len()];
         let m = step_metrics(&t, &y, &r, 0.0, 2.0, 0.0).expect("metrics");
@@ -324,7 +324,7 @@ mod tests {
 
     #[test]
     fn settling_band_is_never_narrower_than_the_encoder_resolution() {
-        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-2).collect();
+        let t: Vec<f64> = (0..1000).map(|i| f64::from(i) * 1e-2).collect();
         // Response that sits 0.004 off the reference: outside a 2 % band of a 0.1 step
         // (0.002) but inside a 0.005 resolution band.
         let y: Vec<f64> = t

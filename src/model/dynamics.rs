@@ -371,7 +371,7 @@ mod tests {
     #[test]
     fn shifted_sin_cos_matches_the_library_to_rounding() {
         for i in 0..2000 {
-            let th = -1.6 + i as f64 * 0.0016;
+            let th = -1.6 + f64::from(i) * 0.0016;
             let (s0, c0) = th.sin_cos();
             for d in [-0.03, -0.019, -1e-3, 0.0, 2e-4, 0.0195, 0.5] {
                 let (s, c) = shifted_sin_cos(s0, c0, d);

@@ -290,7 +290,7 @@ impl ParamSet {
     /// The propulsion model of this set.
     pub fn propulsion(&self) -> Propulsion {
         Propulsion {
-            curves: self.motors.clone().map_ref(|m| m.curve()),
+            curves: self.motors.clone().map_ref(MotorParams::curve),
             tau_m_s: self.tau_m.value,
         }
     }

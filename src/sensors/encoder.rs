@@ -35,11 +35,11 @@ pub struct EncoderReading {
 impl EncoderConfig {
     /// Pitch angle per count [rad].
     pub fn pitch_rad_per_count(&self) -> f64 {
-        TAU / (4.0 * self.pitch_lines as f64)
+        TAU / (4.0 * f64::from(self.pitch_lines))
     }
     /// Yaw angle per count [rad].
     pub fn yaw_rad_per_count(&self) -> f64 {
-        TAU / (4.0 * self.yaw_lines as f64)
+        TAU / (4.0 * f64::from(self.yaw_lines))
     }
     /// Quantise the true angles (floor towards −∞, as a counter does).
     pub fn read(&self, x: &RigState) -> EncoderReading {
@@ -65,7 +65,7 @@ mod tests {
     fn quantisation_error_is_at_most_half_a_count() {
         let e = EncoderConfig::default();
         for i in 0..1000 {
-            let th = -1.4 + i as f64 * 0.0028;
+            let th = -1.4 + f64::from(i) * 0.0028;
             let x = RigState {
                 theta_rad: th,
                 psi_rad: -2.0 * th,

@@ -55,7 +55,7 @@ pub fn write_register(addr: u8, value: u32) -> Vec<u8> {
 /// Set the Euler-angle broadcast rate [Hz] (register 5, bits 23..16; the other fields of the
 /// register are written as 0, i.e. quaternion broadcast off).
 pub fn set_euler_rate(rate_hz: u8) -> Vec<u8> {
-    write_register(REG_EULER_RATE, (rate_hz as u32) << 16)
+    write_register(REG_EULER_RATE, u32::from(rate_hz) << 16)
 }
 
 /// Set a broadcast-rate field: register `addr` (0x01–0x07), bit offset of the field, rate [Hz].
@@ -63,7 +63,7 @@ pub fn set_broadcast_rate(addr: u8, shift: u8, rate_hz: u8) -> Option<Vec<u8>> {
     if !(0x01..=0x07).contains(&addr) || shift > 24 || shift % 8 != 0 {
         return None;
     }
-    Some(write_register(addr, (rate_hz as u32) << shift))
+    Some(write_register(addr, u32::from(rate_hz) << shift))
 }
 
 #[cfg(test)]

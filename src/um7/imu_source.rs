@@ -70,7 +70,7 @@ impl Um7ImuSource {
     pub fn push(&mut self, p: &Packet) -> Option<ImuSample> {
         let mut gyro_done = false;
         for (addr, word) in p.registers() {
-            let v = f32::from_bits(word) as f64;
+            let v = f64::from(f32::from_bits(word));
             let slot = match addr {
                 0x61..=0x63 => (&mut self.gyro, (addr - 0x61) as usize),
                 0x65..=0x67 => (&mut self.accel, (addr - 0x65) as usize),

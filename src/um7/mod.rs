@@ -42,5 +42,7 @@ pub fn data_len(pt: u8) -> usize {
 /// 16-bit checksum: the sum of all bytes (header included), wrapping.
 #[inline]
 pub fn checksum(bytes: &[u8]) -> u16 {
-    bytes.iter().fold(0u16, |s, b| s.wrapping_add(*b as u16))
+    bytes
+        .iter()
+        .fold(0u16, |s, b| s.wrapping_add(u16::from(*b)))
 }

@@ -73,11 +73,11 @@ pub const EULER_RATE_COUNTS_PER_DPS: f64 = 16.0;
 /// 0x70 → [roll, pitch] deg; 0x71 → [yaw] deg; 0x72 → [roll rate, pitch rate] deg/s;
 /// 0x73 → [yaw rate]; anything else → raw u32).
 pub fn register_value(addr: u8, word: u32) -> RegisterValue {
-    let hi = (word >> 16) as u16 as i16 as f64;
-    let lo = word as u16 as i16 as f64;
+    let hi = f64::from((word >> 16) as u16 as i16);
+    let lo = f64::from(word as u16 as i16);
     match addr {
         0x58 | 0x5B | 0x5E | 0x5F | 0x60 | 0x61..=0x6C | 0x6F | 0x74 => {
-            RegisterValue::Values(vec![f32::from_bits(word) as f64])
+            RegisterValue::Values(vec![f64::from(f32::from_bits(word))])
         }
         0x56 | 0x59 | 0x5C => RegisterValue::Values(vec![hi, lo]),
         0x57 | 0x5A | 0x5D => RegisterValue::Values(vec![hi]),
@@ -98,7 +98,7 @@ mod tests {
 
     #[test]
     fn euler_registers_scale_to_degrees() {
-        let word = (((-9102i16) as u16 as u32) << 16) | (4551u16 as u32);
+        let word = (u32::from((-9102i16) as u16) << 16) | u32::from(4551u16);
         match register_value(0x70, word) {
             RegisterValue::Values(v) => {
                 assert!((v[0] + 100.0).abs() < 0.01 && (v[1] - 50.0).abs() < 0.01);

@@ -172,8 +172,8 @@ impl<T: Transport> HardwareLoop<T> {
 
     pub(super) fn on_telemetry(&mut self, t: &Telemetry) {
         let enc = EncoderReading {
-            pitch_counts: t.enc_pitch as i64,
-            yaw_counts: t.enc_yaw as i64,
+            pitch_counts: i64::from(t.enc_pitch),
+            yaw_counts: i64::from(t.enc_yaw),
         };
         // The rig's encoders count from where the beam rested at power-up
         // (docs/link-protocol.md): that pose is the scenario's `[initial]` angles.
@@ -181,7 +181,7 @@ impl<T: Transport> HardwareLoop<T> {
         let (th, ps) = sc.file.sensors.encoders.angles_rad(&enc);
         let x0 = sc.initial_state();
         let (th, ps) = (th + x0.theta_rad, ps + x0.psi_rad);
-        let ts = t.mcu_time_us as f64 * 1e-6;
+        let ts = f64::from(t.mcu_time_us) * 1e-6;
         let mut x = RigState {
             theta_rad: th,
             psi_rad: ps,

@@ -232,8 +232,8 @@ impl<T: Transport> HardwareLoop<T> {
         }
         let imu = self.fresh_imu.take();
         let enc = self.latest.map(|t| EncoderReading {
-            pitch_counts: t.enc_pitch as i64,
-            yaw_counts: t.enc_yaw as i64,
+            pitch_counts: i64::from(t.enc_pitch),
+            yaw_counts: i64::from(t.enc_yaw),
         });
         let meas = Measurement {
             t_s: now_s,

@@ -109,7 +109,7 @@ impl LoopRecord {
             d(x.psi_rate_rad_s),
             d(self.truth_accel_rad_s2[0]),
             d(self.truth_accel_rad_s2[1]),
-            self.imu_fresh as u8 as f64,
+            f64::from(u8::from(self.imu_fresh)),
         ];
         let imu = self
             .imu
@@ -170,7 +170,7 @@ impl LoopRecord {
             .chain(enc)
             .chain(est)
             .chain(motors)
-            .chain([self.armed as u8 as f64])
+            .chain([f64::from(u8::from(self.armed))])
             .chain(update);
         let mut n = 0;
         for (slot, v) in out.iter_mut().zip(all) {

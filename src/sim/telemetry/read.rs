@@ -197,7 +197,7 @@ fn for_each_row(
     for rec in rdr.records() {
         let rec = rec.map_err(|e| ReplayError::Invalid {
             path: path.into(),
-            line: e.position().map(|p| p.line()).unwrap_or(0),
+            line: e.position().map(csv::Position::line).unwrap_or(0),
             column: String::new(),
             reason: e.to_string(),
         })?;
@@ -205,7 +205,7 @@ fn for_each_row(
             rec: &rec,
             headers: &headers,
             path,
-            line: rec.position().map(|p| p.line()).unwrap_or(0),
+            line: rec.position().map(csv::Position::line).unwrap_or(0),
         };
         row(&headers, &cells)?;
     }
