@@ -516,6 +516,33 @@ fn stall_or_fail(tap: &TapCtl, since: Instant, what: &str) -> String {
     )
 }
 
+/// Run `body` on an armed rig: the firmware for `mcu` in simavr, with the plant of the
+/// scenario `make` writes into a temporary folder, and DTRAS Studio's hardware loop connected
+/// and armed on its pty (`since`: when the loop started). Skips without the firmware tools,
+/// runs one at a time, and retries a run a stall of this process cut ([`with_retries`]).
+fn on_armed_rig(
+    mcu: &str,
+    what: &str,
+    make: impl Fn(&Path) -> (PathBuf, Scenario),
+    mut body: impl FnMut(LiveLoop, Instant) -> Result<(), String>,
+) {
+    if !firmware_ready() {
+        return;
+    }
+    let _slot = real_time_slot();
+    let dir = tempfile::tempdir().expect("tmp");
+    let (path, sc) = make(dir.path());
+    with_retries(what, || {
+        let hil = Hil::start(mcu, &path);
+        let lp = LiveLoop::start(&hil, &sc);
+        let since = Instant::now();
+        if let Err(e) = lp.connect_and_arm(&hil) {
+            return Err(stall_or_fail(&lp.tap, since, &e));
+        }
+        body(lp, since)
+    });
+}
+
 /// Telemetry every 2 ms of MCU time (500 Hz): the median gap between consecutive stamps, and at
 /// least 80 % of the frames. The harness drops link bytes nobody reads (a full pty, as a UART
 /// would), so a stall of this process under load loses frames without the firmware being late.
@@ -709,358 +736,330 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
 
 #[test]
 fn atmega2560_watchdog_cuts_the_outputs_100_ms_of_mcu_time_after_the_pc_goes_silent() {
-    if !firmware_ready() {
-        return;
-    }
-    let _slot = real_time_slot();
-    let dir = tempfile::tempdir().expect("tmp");
-    let (path, sc) = open_loop(dir.path(), 56.0, 51.5);
-    with_retries("atmega2560 watchdog", || {
-        let hil = Hil::start("atmega2560", &path);
-        let lp = LiveLoop::start(&hil, &sc);
-        let since = Instant::now();
-        if let Err(e) = lp.connect_and_arm(&hil) {
-            return Err(stall_or_fail(&lp.tap, since, &e));
-        }
-        assert!(
-            lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
-            "telemetry stalls"
-        );
-        // The PC goes silent: the loop keeps ticking, nothing reaches the wire.
-        lp.tap.mute.store(true, Ordering::Relaxed);
-        let muted_at = Instant::now();
-        let n_mute = lp.tap.telemetry().len();
-        assert!(
-            lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
-            "telemetry stalls"
-        );
-        let tap = lp.tap.clone();
-        let seen = lp.seen();
-        lp.stop();
-        // A fault before the silence: a stall of ours tripped it (proved by a gap) or a bug.
-        if let Some((t, f)) = &seen.first_fault {
-            if *t < muted_at {
-                return Err(stall_or_fail(
-                    &tap,
-                    since,
-                    &format!("{f:?} before the silence"),
-                ));
+    on_armed_rig(
+        "atmega2560",
+        "atmega2560 watchdog",
+        |d| open_loop(d, 56.0, 51.5),
+        |lp, since| {
+            assert!(
+                lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
+                "telemetry stalls"
+            );
+            // The PC goes silent: the loop keeps ticking, nothing reaches the wire.
+            lp.tap.mute.store(true, Ordering::Relaxed);
+            let muted_at = Instant::now();
+            let n_mute = lp.tap.telemetry().len();
+            assert!(
+                lp.tap.wait_mcu(300_000, Duration::from_secs(4)),
+                "telemetry stalls"
+            );
+            let tap = lp.tap.clone();
+            let seen = lp.seen();
+            lp.stop();
+            // A fault before the silence: a stall of ours tripped it (proved by a gap) or a bug.
+            if let Some((t, f)) = &seen.first_fault {
+                if *t < muted_at {
+                    return Err(stall_or_fail(
+                        &tap,
+                        since,
+                        &format!("{f:?} before the silence"),
+                    ));
+                }
             }
-        }
-        let sent = tap.sent();
-        let (_, last_seq, _) = *sent.last().expect("frames sent");
-        let tl: Vec<Telemetry> = tap.telemetry().iter().map(|x| x.1).collect();
-        assert!(
-            tl[..n_mute]
+            let sent = tap.sent();
+            let (_, last_seq, _) = *sent.last().expect("frames sent");
+            let tl: Vec<Telemetry> = tap.telemetry().iter().map(|x| x.1).collect();
+            assert!(
+                tl[..n_mute]
+                    .iter()
+                    .all(|t| t.faults & faults::WATCHDOG == 0),
+                "watchdog bit while commanding"
+            );
+            // The first telemetry echoing the last frame came ≤ 2 ms after it arrived; the first
+            // disarmed one ≤ 2 ms after the cut: 100 ms ± one telemetry period on the MCU's clock.
+            let i_cmd = (0..tl.len())
+                .rev()
+                .take_while(|&i| tl[i].cmd_echo == last_seq)
+                .last()
+                .expect("telemetry echoes the last frame");
+            let i_cut = (i_cmd..tl.len())
+                .find(|&i| tl[i].status & status::ARMED == 0)
+                .expect("the watchdog disarmed the rig");
+            // The bound needs the frames just before both edges: a frame lost there (this
+            // process fell behind the pty) moves an edge by 2 ms; such a run is retried.
+            let gap_before = |i: usize| tl[i].mcu_time_us.wrapping_sub(tl[i - 1].mcu_time_us);
+            if i_cmd == 0 || gap_before(i_cmd) > 2_500 || gap_before(i_cut) > 2_500 {
+                return Err("a telemetry frame at the last command or the cut was not read".into());
+            }
+            let (t_cmd, cut) = (tl[i_cmd].mcu_time_us, tl[i_cut]);
+            let dt_us = cut.mcu_time_us.wrapping_sub(t_cmd);
+            assert!(
+                (96_000..=104_000).contains(&dt_us),
+                "cut {dt_us} µs of MCU time after the last command (100 ms ± 2 ms)"
+            );
+            assert!(cut.faults & faults::WATCHDOG != 0, "fault bit 0: {cut:?}");
+            assert_eq!(cut.duty_echo, [0; 4], "outputs cut: {cut:?}");
+            assert!(
+                tl[i_cmd..i_cut]
+                    .iter()
+                    .all(|t| t.duty_echo == [wire(56.0), wire(51.5), 0, 0]),
+                "the outputs ran until the cut"
+            );
+            assert!(tl[i_cut..]
                 .iter()
-                .all(|t| t.faults & faults::WATCHDOG == 0),
-            "watchdog bit while commanding"
-        );
-        // The first telemetry echoing the last frame came ≤ 2 ms after it arrived; the first
-        // disarmed one ≤ 2 ms after the cut: 100 ms ± one telemetry period on the MCU's clock.
-        let i_cmd = (0..tl.len())
-            .rev()
-            .take_while(|&i| tl[i].cmd_echo == last_seq)
-            .last()
-            .expect("telemetry echoes the last frame");
-        let i_cut = (i_cmd..tl.len())
-            .find(|&i| tl[i].status & status::ARMED == 0)
-            .expect("the watchdog disarmed the rig");
-        // The bound needs the frames just before both edges: a frame lost there (this
-        // process fell behind the pty) moves an edge by 2 ms; such a run is retried.
-        let gap_before = |i: usize| tl[i].mcu_time_us.wrapping_sub(tl[i - 1].mcu_time_us);
-        if i_cmd == 0 || gap_before(i_cmd) > 2_500 || gap_before(i_cut) > 2_500 {
-            return Err("a telemetry frame at the last command or the cut was not read".into());
-        }
-        let (t_cmd, cut) = (tl[i_cmd].mcu_time_us, tl[i_cut]);
-        let dt_us = cut.mcu_time_us.wrapping_sub(t_cmd);
-        assert!(
-            (96_000..=104_000).contains(&dt_us),
-            "cut {dt_us} µs of MCU time after the last command (100 ms ± 2 ms)"
-        );
-        assert!(cut.faults & faults::WATCHDOG != 0, "fault bit 0: {cut:?}");
-        assert_eq!(cut.duty_echo, [0; 4], "outputs cut: {cut:?}");
-        assert!(
-            tl[i_cmd..i_cut]
-                .iter()
-                .all(|t| t.duty_echo == [wire(56.0), wire(51.5), 0, 0]),
-            "the outputs ran until the cut"
-        );
-        assert!(tl[i_cut..]
-            .iter()
-            .all(|t| t.duty_echo == [0; 4] && t.status & status::ARMED == 0));
-        assert_eq!(
-            seen.first_fault.map(|f| f.1),
-            Some(SupervisorState::Fault(FaultReason::RigWatchdog)),
-            "the loop reports the rig's watchdog"
-        );
-        eprintln!("atmega2560 watchdog: cut {dt_us} µs of MCU time after the last command");
-        Ok(())
-    });
+                .all(|t| t.duty_echo == [0; 4] && t.status & status::ARMED == 0));
+            assert_eq!(
+                seen.first_fault.map(|f| f.1),
+                Some(SupervisorState::Fault(FaultReason::RigWatchdog)),
+                "the loop reports the rig's watchdog"
+            );
+            eprintln!("atmega2560 watchdog: cut {dt_us} µs of MCU time after the last command");
+            Ok(())
+        },
+    );
 }
 
 #[test]
 fn atmega2560_garbage_is_counted_as_bad_frames_and_an_emergency_stop_zeroes_the_duties_at_once() {
-    if !firmware_ready() {
-        return;
-    }
-    let _slot = real_time_slot();
-    let dir = tempfile::tempdir().expect("tmp");
-    let (path, sc) = open_loop(dir.path(), 56.0, 51.5);
-    with_retries("atmega2560 bad frames and E-stop", || {
-        let hil = Hil::start("atmega2560", &path);
-        let lp = LiveLoop::start(&hil, &sc);
-        let since = Instant::now();
-        if let Err(e) = lp.connect_and_arm(&hil) {
-            return Err(stall_or_fail(&lp.tap, since, &e));
-        }
-        assert!(
-            lp.tap.wait_mcu(100_000, Duration::from_secs(4)),
-            "telemetry stalls"
-        );
-        let clean = lp.tap.telemetry().len();
-        // Garbage: a frame with a flipped payload byte (CRC fails), then noise between zero
-        // delimiters (COBS/length fails).
-        let mut f = [0u8; link::MAX_FRAME];
-        let k = link::encode_frame(&Message::Heartbeat { pc_time_ms: 1234 }, 99, &mut f);
-        let mut junk = f[..k].to_vec();
-        junk[2] ^= 0x01;
-        junk.extend_from_slice(&[0x00, 0x13, 0x37, 0xde, 0xad, 0xbe, 0xef, 0x00]);
-        *lp.tap.inject.lock().expect("lock") = junk;
-        assert!(
-            wait_until(Duration::from_secs(1), || lp
-                .tap
-                .inject
-                .lock()
-                .expect("lock")
-                .is_empty()),
-            "the garbage was never written"
-        );
-        assert!(
-            lp.tap.wait_mcu(50_000, Duration::from_secs(4)),
-            "telemetry stalls"
-        );
-        let tl: Vec<Telemetry> = lp.tap.telemetry().iter().map(|x| x.1).collect();
-        assert!(
-            tl[..clean]
-                .iter()
-                .all(|t| t.faults & faults::BAD_FRAME == 0),
-            "bad-frame bit before the garbage"
-        );
-        assert!(
-            tl[clean..]
-                .iter()
-                .any(|t| t.faults & faults::BAD_FRAME != 0),
-            "garbage on the link never set fault bit 1 (BAD_FRAME)"
-        );
-        // The link survives it: still armed, still driven.
-        let last = tl.last().expect("telemetry");
-        assert!(
-            last.status & status::ARMED != 0,
-            "garbage disarmed the rig: {last:?}"
-        );
-        assert_eq!(last.duty_echo, [wire(56.0), wire(51.5), 0, 0]);
-        // E-stop: the loop sends zero duties and Disarm at once; the very first telemetry that
-        // acknowledges either frame already shows the outputs at zero.
-        let stop_at = Instant::now();
-        lp.send(HwCommand::EmergencyStop);
-        assert!(lp.wait_for(Duration::from_secs(1), |s| s.state
-            == Some(SupervisorState::Fault(FaultReason::EmergencyStop))));
-        assert!(
-            lp.tap.wait_mcu(20_000, Duration::from_secs(4)),
-            "telemetry stalls"
-        );
-        let tap = lp.tap.clone();
-        let seen = lp.seen();
-        lp.stop();
-        if let Some((t, f)) = &seen.first_fault {
-            if *t < stop_at {
-                return Err(stall_or_fail(
-                    &tap,
-                    since,
-                    &format!("{f:?} before the E-stop"),
-                ));
+    on_armed_rig(
+        "atmega2560",
+        "atmega2560 bad frames and E-stop",
+        |d| open_loop(d, 56.0, 51.5),
+        |lp, since| {
+            assert!(
+                lp.tap.wait_mcu(100_000, Duration::from_secs(4)),
+                "telemetry stalls"
+            );
+            let clean = lp.tap.telemetry().len();
+            // Garbage: a frame with a flipped payload byte (CRC fails), then noise between zero
+            // delimiters (COBS/length fails).
+            let mut f = [0u8; link::MAX_FRAME];
+            let k = link::encode_frame(&Message::Heartbeat { pc_time_ms: 1234 }, 99, &mut f);
+            let mut junk = f[..k].to_vec();
+            junk[2] ^= 0x01;
+            junk.extend_from_slice(&[0x00, 0x13, 0x37, 0xde, 0xad, 0xbe, 0xef, 0x00]);
+            *lp.tap.inject.lock().expect("lock") = junk;
+            assert!(
+                wait_until(Duration::from_secs(1), || lp
+                    .tap
+                    .inject
+                    .lock()
+                    .expect("lock")
+                    .is_empty()),
+                "the garbage was never written"
+            );
+            assert!(
+                lp.tap.wait_mcu(50_000, Duration::from_secs(4)),
+                "telemetry stalls"
+            );
+            let tl: Vec<Telemetry> = lp.tap.telemetry().iter().map(|x| x.1).collect();
+            assert!(
+                tl[..clean]
+                    .iter()
+                    .all(|t| t.faults & faults::BAD_FRAME == 0),
+                "bad-frame bit before the garbage"
+            );
+            assert!(
+                tl[clean..]
+                    .iter()
+                    .any(|t| t.faults & faults::BAD_FRAME != 0),
+                "garbage on the link never set fault bit 1 (BAD_FRAME)"
+            );
+            // The link survives it: still armed, still driven.
+            let last = tl.last().expect("telemetry");
+            assert!(
+                last.status & status::ARMED != 0,
+                "garbage disarmed the rig: {last:?}"
+            );
+            assert_eq!(last.duty_echo, [wire(56.0), wire(51.5), 0, 0]);
+            // E-stop: the loop sends zero duties and Disarm at once; the very first telemetry that
+            // acknowledges either frame already shows the outputs at zero.
+            let stop_at = Instant::now();
+            lp.send(HwCommand::EmergencyStop);
+            assert!(lp.wait_for(Duration::from_secs(1), |s| s.state
+                == Some(SupervisorState::Fault(FaultReason::EmergencyStop))));
+            assert!(
+                lp.tap.wait_mcu(20_000, Duration::from_secs(4)),
+                "telemetry stalls"
+            );
+            let tap = lp.tap.clone();
+            let seen = lp.seen();
+            lp.stop();
+            if let Some((t, f)) = &seen.first_fault {
+                if *t < stop_at {
+                    return Err(stall_or_fail(
+                        &tap,
+                        since,
+                        &format!("{f:?} before the E-stop"),
+                    ));
+                }
             }
-        }
-        let sent = tap.sent();
-        let zero = sent
-            .iter()
-            .find(|(t, _, m)| *t >= stop_at && *m == Message::SetDuties { duties: [0; 4] })
-            .expect("the E-stop sent zero duties");
-        let disarm = sent
-            .iter()
-            .find(|(t, _, m)| *t >= stop_at && *m == Message::Disarm)
-            .expect("the E-stop sent Disarm");
-        let zero_to_disarm = disarm.0.duration_since(zero.0);
-        assert!(
-            zero_to_disarm < Duration::from_millis(5),
-            "{zero_to_disarm:?}"
-        );
-        let after: Vec<(Instant, Telemetry)> = tap
-            .telemetry()
-            .into_iter()
-            .filter(|(t, _)| *t >= zero.0)
-            .collect();
-        // The loop's heartbeat of the same tick follows the two stop frames, so the echo may
-        // name any frame sent from the zero duties on (the firmware handles frames in order;
-        // these are a few dozen frames, far from the 256-frame seq wrap).
-        let stop_seqs: Vec<u8> = sent
-            .iter()
-            .filter(|(t, _, _)| *t >= zero.0)
-            .map(|x| x.1)
-            .collect();
-        assert!(stop_seqs.len() < 200 && stop_seqs.contains(&disarm.1));
-        let ack = after
-            .iter()
-            .position(|(_, t)| stop_seqs.contains(&t.cmd_echo))
-            .expect("telemetry acknowledges the E-stop");
-        let (_, first) = after[ack];
-        assert_eq!(
-            first.duty_echo, [0; 4],
-            "first telemetry after the E-stop: {first:?}"
-        );
-        assert!(
-            after[ack..].iter().all(|(_, t)| t.duty_echo == [0; 4]),
-            "duties came back after the E-stop"
-        );
-        // Every telemetry acknowledging the Disarm (or a later frame) is disarmed: exact,
-        // even when a busy host loses a telemetry frame on the pty.
-        let from_disarm: Vec<u8> = sent
-            .iter()
-            .filter(|(t, _, _)| *t >= disarm.0)
-            .map(|x| x.1)
-            .collect();
-        let acks: Vec<&Telemetry> = after
-            .iter()
-            .map(|(_, t)| t)
-            .filter(|t| from_disarm.contains(&t.cmd_echo))
-            .collect();
-        assert!(!acks.is_empty(), "no telemetry acknowledges the Disarm");
-        assert!(
-            acks.iter().all(|t| t.status & status::ARMED == 0),
-            "armed after the Disarm was handled: {acks:?}"
-        );
-        Ok(())
-    });
+            let sent = tap.sent();
+            let zero = sent
+                .iter()
+                .find(|(t, _, m)| *t >= stop_at && *m == Message::SetDuties { duties: [0; 4] })
+                .expect("the E-stop sent zero duties");
+            let disarm = sent
+                .iter()
+                .find(|(t, _, m)| *t >= stop_at && *m == Message::Disarm)
+                .expect("the E-stop sent Disarm");
+            let zero_to_disarm = disarm.0.duration_since(zero.0);
+            assert!(
+                zero_to_disarm < Duration::from_millis(5),
+                "{zero_to_disarm:?}"
+            );
+            let after: Vec<(Instant, Telemetry)> = tap
+                .telemetry()
+                .into_iter()
+                .filter(|(t, _)| *t >= zero.0)
+                .collect();
+            // The loop's heartbeat of the same tick follows the two stop frames, so the echo may
+            // name any frame sent from the zero duties on (the firmware handles frames in order;
+            // these are a few dozen frames, far from the 256-frame seq wrap).
+            let stop_seqs: Vec<u8> = sent
+                .iter()
+                .filter(|(t, _, _)| *t >= zero.0)
+                .map(|x| x.1)
+                .collect();
+            assert!(stop_seqs.len() < 200 && stop_seqs.contains(&disarm.1));
+            let ack = after
+                .iter()
+                .position(|(_, t)| stop_seqs.contains(&t.cmd_echo))
+                .expect("telemetry acknowledges the E-stop");
+            let (_, first) = after[ack];
+            assert_eq!(
+                first.duty_echo, [0; 4],
+                "first telemetry after the E-stop: {first:?}"
+            );
+            assert!(
+                after[ack..].iter().all(|(_, t)| t.duty_echo == [0; 4]),
+                "duties came back after the E-stop"
+            );
+            // Every telemetry acknowledging the Disarm (or a later frame) is disarmed: exact,
+            // even when a busy host loses a telemetry frame on the pty.
+            let from_disarm: Vec<u8> = sent
+                .iter()
+                .filter(|(t, _, _)| *t >= disarm.0)
+                .map(|x| x.1)
+                .collect();
+            let acks: Vec<&Telemetry> = after
+                .iter()
+                .map(|(_, t)| t)
+                .filter(|t| from_disarm.contains(&t.cmd_echo))
+                .collect();
+            assert!(!acks.is_empty(), "no telemetry acknowledges the Disarm");
+            assert!(
+                acks.iter().all(|t| t.status & status::ARMED == 0),
+                "armed after the Disarm was handled: {acks:?}"
+            );
+            Ok(())
+        },
+    );
 }
 
 #[test]
 fn atmega2560_cfsf_pitch_step_closes_the_loop_through_the_simulated_mcu() {
-    if !firmware_ready() {
-        return;
-    }
-    let _slot = real_time_slot();
-    let dir = tempfile::tempdir().expect("tmp");
-    let (path, sc) = cfsf_step(dir.path());
-    with_retries("atmega2560 CFSF step", || {
-        let hil = Hil::start("atmega2560", &path);
-        let lp = LiveLoop::start(&hil, &sc);
-        let since = Instant::now();
-        if let Err(e) = lp.connect_and_arm(&hil) {
-            return Err(stall_or_fail(&lp.tap, since, &e));
-        }
-        // 0.5 s to the step, then 3.5 s to settle (CFSF settles in ~2 s in tests/control.rs).
-        assert!(
-            lp.tap.wait_mcu(4_000_000, Duration::from_secs(12)),
-            "telemetry stalls"
-        );
-        let tap = lp.tap.clone();
-        let seen = lp.seen();
-        let recs = lp.stop();
-        if let Some((_, f)) = &seen.first_fault {
-            return Err(stall_or_fail(
-                &tap,
-                since,
-                &format!("{f:?} during the step"),
-            ));
-        }
-        let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
-        assert!(armed.len() > 1000, "armed for {} ticks", armed.len());
-        assert!(
-            armed.iter().any(|r| r.imu_fresh),
-            "IMU samples reach the estimator"
-        );
-        // The last second: within 2° of the 20° reference on the encoder angle the firmware
-        // reports — the tolerance of the simulation (tests/control.rs) and of the emulator run
-        // in tests/hardware.rs; the firmware adds only 0.01 % duty quantisation, 0.5 µs PWM
-        // ticks and ≤ 2 ms of telemetry delay, far inside it.
-        let t_end = armed.last().expect("armed").t_s;
-        let last_s: Vec<_> = armed.iter().filter(|r| r.t_s > t_end - 1.0).collect();
-        for r in &last_s {
-            let th = r.truth.theta_rad.to_degrees();
-            assert!((th - 20.0).abs() < 2.0, "θ = {th:.2}° at {:.2} s", r.t_s);
-        }
-        let mean = last_s
-            .iter()
-            .map(|r| r.truth.theta_rad.to_degrees())
-            .sum::<f64>()
-            / last_s.len() as f64;
-        eprintln!(
-            "atmega2560 CFSF step: θ over the last second {mean:.2}° (reference 20°); round \
+    on_armed_rig(
+        "atmega2560",
+        "atmega2560 CFSF step",
+        |d| cfsf_step(d),
+        |lp, since| {
+            // 0.5 s to the step, then 3.5 s to settle (CFSF settles in ~2 s in tests/control.rs).
+            assert!(
+                lp.tap.wait_mcu(4_000_000, Duration::from_secs(12)),
+                "telemetry stalls"
+            );
+            let tap = lp.tap.clone();
+            let seen = lp.seen();
+            let recs = lp.stop();
+            if let Some((_, f)) = &seen.first_fault {
+                return Err(stall_or_fail(
+                    &tap,
+                    since,
+                    &format!("{f:?} during the step"),
+                ));
+            }
+            let armed: Vec<_> = recs.iter().filter(|r| r.armed).collect();
+            assert!(armed.len() > 1000, "armed for {} ticks", armed.len());
+            assert!(
+                armed.iter().any(|r| r.imu_fresh),
+                "IMU samples reach the estimator"
+            );
+            // The last second: within 2° of the 20° reference on the encoder angle the firmware
+            // reports — the tolerance of the simulation (tests/control.rs) and of the emulator run
+            // in tests/hardware.rs; the firmware adds only 0.01 % duty quantisation, 0.5 µs PWM
+            // ticks and ≤ 2 ms of telemetry delay, far inside it.
+            let t_end = armed.last().expect("armed").t_s;
+            let last_s: Vec<_> = armed.iter().filter(|r| r.t_s > t_end - 1.0).collect();
+            for r in &last_s {
+                let th = r.truth.theta_rad.to_degrees();
+                assert!((th - 20.0).abs() < 2.0, "θ = {th:.2}° at {:.2} s", r.t_s);
+            }
+            let mean = last_s
+                .iter()
+                .map(|r| r.truth.theta_rad.to_degrees())
+                .sum::<f64>()
+                / last_s.len() as f64;
+            eprintln!(
+                "atmega2560 CFSF step: θ over the last second {mean:.2}° (reference 20°); round \
              trip telemetry → command through simavr: {:?}",
-            seen.stats.rtt
-        );
-        Ok(())
-    });
+                seen.stats.rtt
+            );
+            Ok(())
+        },
+    );
 }
 
 #[test]
 fn atmega128_shakes_hands_arms_and_streams_telemetry_with_the_plants_imu() {
-    if !firmware_ready() {
-        return;
-    }
-    let _slot = real_time_slot();
-    let dir = tempfile::tempdir().expect("tmp");
     let (down, up) = (56.0, 51.5);
-    let (path, sc) = open_loop(dir.path(), down, up);
-    with_retries("atmega128", || {
-        let hil = Hil::start("atmega128", &path);
-        let lp = LiveLoop::start(&hil, &sc);
-        let since = Instant::now();
-        if let Err(e) = lp.connect_and_arm(&hil) {
-            return Err(stall_or_fail(&lp.tap, since, &e));
-        }
-        assert_eq!(lp.seen().hello_ack, Some((2, 7400, 500)));
-        let n0 = lp.tap.telemetry().len();
-        assert!(
-            lp.tap.wait_mcu(500_000, Duration::from_secs(5)),
-            "telemetry stalls"
-        );
-        let tap = lp.tap.clone();
-        let seen = lp.seen();
-        lp.stop();
-        if let Some((_, f)) = &seen.first_fault {
-            return Err(stall_or_fail(&tap, since, &format!("{f:?} while armed")));
-        }
-        let tl: Vec<Telemetry> = tap.telemetry()[n0..].iter().map(|x| x.1).collect();
-        assert_telemetry_every_2_ms(&tl);
-        assert!(
-            tl.iter().all(|t| t.status & status::ARMED != 0),
-            "armed throughout"
-        );
-        // The ATmega128's duties come from its timer registers (docs/hardware.md): exact.
-        assert!(tl
-            .iter()
-            .skip(2)
-            .all(|t| t.duty_echo == [wire(down), wire(up), 0, 0]));
-        let fresh: Vec<&Telemetry> = tl
-            .iter()
-            .filter(|t| t.status & status::IMU_FRESH != 0)
-            .collect();
-        assert!(fresh.len() > 40, "IMU samples: {} in 0.5 s", fresh.len());
-        let az = fresh
-            .iter()
-            .map(|t| f64::from(t.accel[2]) / 100.0)
-            .sum::<f64>()
-            / fresh.len() as f64;
-        // The motors run: the accelerometer sees the beam accelerate and the vibration, so a
-        // looser bound than at rest.
-        assert!(az > 8.0 && az < 11.6, "accel z {az:.3} m/s²");
-        let moved = tl.last().expect("telemetry").enc_pitch - tl[0].enc_pitch;
-        assert!(
-            moved.abs() > 20,
-            "the plant's beam moves under the duties: {moved} counts"
-        );
-        Ok(())
-    });
+    on_armed_rig(
+        "atmega128",
+        "atmega128",
+        |d| open_loop(d, down, up),
+        |lp, since| {
+            assert_eq!(lp.seen().hello_ack, Some((2, 7400, 500)));
+            let n0 = lp.tap.telemetry().len();
+            assert!(
+                lp.tap.wait_mcu(500_000, Duration::from_secs(5)),
+                "telemetry stalls"
+            );
+            let tap = lp.tap.clone();
+            let seen = lp.seen();
+            lp.stop();
+            if let Some((_, f)) = &seen.first_fault {
+                return Err(stall_or_fail(&tap, since, &format!("{f:?} while armed")));
+            }
+            let tl: Vec<Telemetry> = tap.telemetry()[n0..].iter().map(|x| x.1).collect();
+            assert_telemetry_every_2_ms(&tl);
+            assert!(
+                tl.iter().all(|t| t.status & status::ARMED != 0),
+                "armed throughout"
+            );
+            // The ATmega128's duties come from its timer registers (docs/hardware.md): exact.
+            assert!(tl
+                .iter()
+                .skip(2)
+                .all(|t| t.duty_echo == [wire(down), wire(up), 0, 0]));
+            let fresh: Vec<&Telemetry> = tl
+                .iter()
+                .filter(|t| t.status & status::IMU_FRESH != 0)
+                .collect();
+            assert!(fresh.len() > 40, "IMU samples: {} in 0.5 s", fresh.len());
+            let az = fresh
+                .iter()
+                .map(|t| f64::from(t.accel[2]) / 100.0)
+                .sum::<f64>()
+                / fresh.len() as f64;
+            // The motors run: the accelerometer sees the beam accelerate and the vibration, so a
+            // looser bound than at rest.
+            assert!(az > 8.0 && az < 11.6, "accel z {az:.3} m/s²");
+            let moved = tl.last().expect("telemetry").enc_pitch - tl[0].enc_pitch;
+            assert!(
+                moved.abs() > 20,
+                "the plant's beam moves under the duties: {moved} counts"
+            );
+            Ok(())
+        },
+    );
 }
