@@ -1115,3 +1115,48 @@ kind = "{kind}"
     let (first, last) = (estimates[0], estimates[estimates.len() - 1]);
     assert_ne!(first.std_dev, last.std_dev, "the filter must have run");
 }
+
+/// The rig's encoders count from its power-up pose (docs/link-protocol.md); the hardware loop
+/// takes that pose from the scenario's `[initial]` angles, so its encoder-derived angle is the
+/// rig's true angle even when the beam powered up resting at −5°.
+#[test]
+fn encoder_angles_start_from_the_scenarios_power_up_pose() {
+    let sc = common::scenario_from(
+        r#"
+name = "hw power-up pose"
+params = "../params/default.toml"
+duration_s = 60.0
+[initial]
+theta_deg = -5.0
+psi_deg = 10.0
+[controller]
+kind = "open_loop"
+"#,
+    );
+    let mut b = Bench::new(&sc, FaultInjection::default());
+    b.lp.hello();
+    let count_rad = sc.file.sensors.encoders.pitch_rad_per_count();
+    let mut compared = 0;
+    for _ in 0..100 {
+        let r = b.tick();
+        if b.lp.link_stats().frames_ok < 2 {
+            continue; // no telemetry yet: the loop knows no angle
+        }
+        let x = b.emu.plant().state();
+        // One tick of motion (2 ms) plus the encoder's quantisation.
+        let tol = 2.0 * count_rad + x.theta_rate_rad_s.abs() * 0.004;
+        assert!(
+            (r.truth.theta_rad - x.theta_rad).abs() <= tol,
+            "θ from the encoders {:.3}°, true {:.3}° at t = {} s",
+            r.truth.theta_rad.to_degrees(),
+            x.theta_rad.to_degrees(),
+            r.t_s
+        );
+        assert!((r.truth.psi_rad - x.psi_rad).abs() <= 2.0 * count_rad + 0.01);
+        compared += 1;
+    }
+    assert!(
+        compared > 50,
+        "telemetry arrived ({compared} ticks compared)"
+    );
+}

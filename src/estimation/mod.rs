@@ -45,6 +45,21 @@ pub struct Measurement {
     pub truth: Option<RigState>,
 }
 
+impl Measurement {
+    /// This measurement as an estimator of `kind` may see it: the true state `truth` only for
+    /// the `truth` oracle, never for a filter (the one rule; the loop stage and the log replay
+    /// both go through it).
+    #[must_use]
+    pub fn seen_by(mut self, kind: EstimatorKind, truth: Option<RigState>) -> Self {
+        self.truth = if kind == EstimatorKind::Truth {
+            truth
+        } else {
+            None
+        };
+        self
+    }
+}
+
 /// An estimate of the rig state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Estimate {

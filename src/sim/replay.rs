@@ -137,13 +137,9 @@ pub fn replay_with(
             t_s: row.t_s,
             imu: row.imu,
             encoders: Some(row.encoders),
-            // As in the loop stage: only the `truth` oracle ever sees the true state.
-            truth: if opts.feed_truth && est.kind() == crate::estimation::EstimatorKind::Truth {
-                row.truth
-            } else {
-                None
-            },
-        };
+            truth: None,
+        }
+        .seen_by(est.kind(), row.truth.filter(|_| opts.feed_truth));
         if opts.zero_duties_rows.binary_search(&k).is_ok() {
             duties = MotorDuties::zero();
         }

@@ -152,16 +152,8 @@ impl LoopStage {
         t_ref_s: f64,
         dt_s: f64,
     ) -> StageOutput {
-        let estimate = if self.estimator.kind() == EstimatorKind::Truth {
-            let with_truth = Measurement { truth, ..*meas };
-            self.estimator.step(dt_s, &with_truth, applied)
-        } else {
-            let without = Measurement {
-                truth: None,
-                ..*meas
-            };
-            self.estimator.step(dt_s, &without, applied)
-        };
+        let seen = meas.seen_by(self.estimator.kind(), truth);
+        let estimate = self.estimator.step(dt_s, &seen, applied);
         let reference = self.reference_at(t_ref_s);
         let command = self.controller.update(t_ref_s, &reference, &estimate, dt_s);
         StageOutput {
