@@ -7,13 +7,17 @@
 pub mod emulator;
 pub mod hw_loop;
 pub mod plant_channel;
+pub mod probe;
 #[cfg(all(unix, feature = "hardware"))]
 pub mod pty_rig;
+pub mod signs;
 pub mod supervisor;
 pub mod transport;
 
 pub use emulator::{EmulatorConfig, FaultInjection, RigEmulator};
-pub use hw_loop::{HardwareLoop, HwCommand, HwLoopConfig};
+pub use hw_loop::{
+    HardwareLoop, HwCommand, HwLoopConfig, MotorTestCommand, MotorTestError, MotorTestStatus,
+};
 #[cfg(all(unix, feature = "hardware"))]
 pub use pty_rig::PtyRig;
 pub use supervisor::{ArmError, Supervisor, SupervisorState};

@@ -5,6 +5,7 @@
 //!
 //! Must not: run physics.
 
+pub mod calibration_section;
 mod overrides;
 
 pub use overrides::OverrideValue;
@@ -14,7 +15,7 @@ use crate::error::{FileError, SettingError};
 use crate::estimation::EstimatorSection;
 use crate::files;
 use crate::model::ParamSet;
-use crate::sensors::{EncoderConfig, ImuConfig};
+use crate::sensors::{EncoderConfig, ImuConfig, RigCalibration};
 use crate::trajectory::{Disturbance, Trajectory};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -136,6 +137,10 @@ pub struct ScenarioFile {
     /// Metric settings.
     #[serde(default)]
     pub metrics: MetricsSection,
+    /// What bring-up measured on the rig (IMU correction, ESC zero throttle); applied by the
+    /// hardware loop only. Not written out while it is the identity.
+    #[serde(default, skip_serializing_if = "RigCalibration::is_identity")]
+    pub calibration: RigCalibration,
 }
 
 /// A loaded, validated scenario with its parameter set.
@@ -312,6 +317,8 @@ impl ScenarioFile {
                 format!("must be in (0, 100) %, got {b}"),
             ));
         }
-        Ok(())
+        self.calibration
+            .validate()
+            .map_err(|e| e.within("calibration"))
     }
 }

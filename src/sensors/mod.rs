@@ -9,8 +9,10 @@
 //!
 //! Must not: know about UM7 bytes or the estimator.
 
+pub mod calibration;
 pub mod encoder;
 pub mod imu;
 
+pub use calibration::RigCalibration;
 pub use encoder::{EncoderConfig, EncoderReading};
 pub use imu::{ImuCalibration, ImuConfig, ImuModel, ImuSample, SensorAxes};

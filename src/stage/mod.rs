@@ -239,6 +239,12 @@ impl LoopStage {
         self.revision += 1;
     }
 
+    /// Replace the rig calibration (the hardware loop corrects its IMU samples with it).
+    pub fn set_calibration(&mut self, c: Valid<crate::sensors::RigCalibration>) {
+        self.scenario.file.calibration = c.into_inner();
+        self.revision += 1;
+    }
+
     /// Keep the IMU noise scale the plant runs with in the published scenario.
     pub fn note_noise_scale(&mut self, k: f64) {
         self.scenario.file.sensors.imu.noise_scale = k;

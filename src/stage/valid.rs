@@ -49,6 +49,14 @@ impl Valid<Trajectory> {
     }
 }
 
+impl Valid<crate::sensors::RigCalibration> {
+    /// Check a rig calibration (error: `calibration.<field>` and why).
+    pub fn new(c: crate::sensors::RigCalibration) -> Result<Self, SettingError> {
+        c.validate().map_err(|e| e.within("calibration"))?;
+        Ok(Self(c))
+    }
+}
+
 /// Scenario name of an axis (`pitch`, `yaw`).
 pub fn axis_name(axis: Axis) -> &'static str {
     match axis {

@@ -115,6 +115,15 @@ impl<T: Transport> HardwareLoop<T> {
                 }
             }
             HwCommand::StopRecording => self.set_recording(None, now_s),
+            // A refusal is kept in the motor test's status (the app shows it).
+            HwCommand::MotorTest(c) => {
+                let _ = self.motor_test_command(c, now_s);
+            }
+            HwCommand::SetCalibration(c) => {
+                self.log(now_s, "set_calibration", json!({"calibration": format!("{:?}", c.get())}));
+                self.stage.set_calibration(*c);
+                self.setting_error = None;
+            }
             HwCommand::Stop => {
                 self.log(now_s, "stop", json!({"duties_zeroed": true}));
                 self.sup.disarm();

@@ -15,7 +15,7 @@
 //!
 //! Files: this one holds the loop and its tick; `link_side.rs` the port (sending, reading,
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
-//! recording).
+//! recording); `motor_test.rs` the bring-up motor test that replaces the controller's duties.
 
 use super::supervisor::{Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
@@ -34,6 +34,10 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 
 mod commands;
 mod link_side;
+mod motor_test;
+pub use motor_test::{
+    MotorTestCommand, MotorTestError, MotorTestStatus, MOTOR_TEST_AUTO_STOP_S, MOTOR_TEST_INTERLOCK,
+};
 use std::time::{Duration, Instant};
 
 /// Hardware-loop settings.
@@ -87,6 +91,10 @@ pub enum HwCommand {
     StartRecording(SinkHandoff),
     /// End the recording.
     StopRecording,
+    /// A bring-up motor-test command (see `motor_test.rs`).
+    MotorTest(MotorTestCommand),
+    /// New rig calibration (IMU correction from the next sample on).
+    SetCalibration(Box<Valid<crate::sensors::RigCalibration>>),
     /// End the loop.
     Stop,
 }
@@ -121,6 +129,7 @@ pub struct HardwareLoop<T: Transport> {
     /// Re-initialise the estimator on the first telemetry of a new connection.
     reset_estimator: bool,
     recording: Option<RecordSink>,
+    motor_test: motor_test::MotorTest,
     /// Supervisor state at the end of the last tick (changes are recorded as events).
     last_state: SupervisorState,
     /// The error that lost the port, while it is lost.
@@ -164,6 +173,7 @@ impl<T: Transport> HardwareLoop<T> {
             reconnects: 0,
             reset_estimator: false,
             recording: None,
+            motor_test: motor_test::MotorTest::default(),
             last_state: SupervisorState::Disarmed,
             port_error: None,
             reopen_error: None,
@@ -230,7 +240,9 @@ impl<T: Transport> HardwareLoop<T> {
                 self.apply_gains(*g, now_s);
             }
         }
-        let imu = self.fresh_imu.take();
+        // The rig's IMU, corrected by its bring-up calibration before the estimator sees it.
+        let cal = &self.stage.scenario().file.calibration;
+        let imu = self.fresh_imu.take().map(|s| cal.correct(&s));
         let enc = self.latest.map(|t| EncoderReading {
             pitch_counts: i64::from(t.enc_pitch),
             yaw_counts: i64::from(t.enc_yaw),
@@ -248,7 +260,8 @@ impl<T: Transport> HardwareLoop<T> {
         };
         // The rig has no true state: even the `truth` oracle gets none.
         let out = self.stage.step(&meas, None, &self.last_duties, t_ref, dt);
-        let duties = self.sup.gate(&out.command);
+        let command = self.motor_test_override(out.command, now_s);
+        let duties = self.sup.gate(&command);
         if self.sup.armed() {
             self.send(&Message::SetDuties {
                 duties: duties.to_array().map(link::duty_to_wire),
