@@ -225,6 +225,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
     advance(&mut h, 1.0);
     for tab in [
         "Source",
+        "Bring-up",
         "Estimator",
         "Trajectory",
         "Disturbances",

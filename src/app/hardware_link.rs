@@ -50,6 +50,8 @@ pub struct LinkSnapshot {
     pub scenario: Option<(u64, Arc<Scenario>)>,
     /// Why the hardware loop refused the last setting (nothing changed then).
     pub setting_error: Option<String>,
+    /// The bring-up motor test (duties, ceiling, countdown, refusals).
+    pub motor_test: Option<crate::hardware::MotorTestStatus>,
 }
 
 /// A connected rig.
@@ -124,6 +126,7 @@ fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::R
                     if s.setting_error != lp.setting_error {
                         s.setting_error.clone_from(&lp.setting_error);
                     }
+                    s.motor_test = Some(lp.motor_test_status());
                 }
             });
             if let Ok(mut s) = s2.lock() {

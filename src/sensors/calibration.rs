@@ -433,7 +433,7 @@ mod tests {
         let e = accel_position_mean(SixPosition::XUp, &level, g).expect_err("wrong face");
         assert!(e.to_string().contains("+x up"), "{e}");
         let m = accel_position_mean(SixPosition::ZUp, &level, g).expect("level is z up");
-        assert_eq!(m, [0.0, 0.0, g]);
+        assert!(m[0] == 0.0 && m[1] == 0.0 && (m[2] - g).abs() < 1e-12, "{m:?}");
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! One file per panel. The side-bar tools implement [`Panel`](super::panel::Panel); the plot
 //! area is [`plots::PlotsPanel`] in the centre.
 
+pub mod bringup;
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
@@ -18,6 +19,7 @@ use super::panel::Panel;
 pub fn all() -> Vec<Box<dyn Panel>> {
     vec![
         Box::new(source::SourcePanel::default()),
+        Box::new(bringup::BringupPanel::default()),
         Box::new(controller::ControllerPanel::default()),
         Box::new(estimator::EstimatorPanel::default()),
         Box::new(trajectory::TrajectoryPanel::default()),

@@ -31,6 +31,7 @@ use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 
+mod bringup;
 mod files;
 mod recording;
 mod replay_side;
@@ -272,7 +273,10 @@ impl Session {
         if rev != self.seen_scenario_rev {
             if let Some(sc) = sh.scenario() {
                 self.seen_scenario_rev = rev;
+                // The simulation never changes the rig calibration: keep the session's.
+                let cal = std::mem::take(&mut self.scenario.file.calibration);
                 self.scenario = (*sc).clone();
+                self.scenario.file.calibration = cal;
             }
         }
     }
