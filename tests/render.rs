@@ -326,7 +326,8 @@ fn the_app_and_each_panel_match_snapshots() {
         assert_eq!(h.state().tab(), tab);
         let image = h.render().expect("headless render");
         let side = h.state().regions().side;
-        let name = format!("app/panel_{}", tab.to_lowercase());
+        // "Bring-up" → panel_bringup.
+        let name = format!("app/panel_{}", tab.to_lowercase().replace('-', ""));
         results.add(try_image_snapshot(&crop(&image, side), name));
     }
     results.unwrap();

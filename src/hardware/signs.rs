@@ -85,7 +85,7 @@ pub const SIGN_CHECKS: [SignCheck; 8] = [
         if_wrong: "the UM7 is mounted turned about x or z; fix the mounting",
     },
     SignCheck {
-        instruction: "Turn the beam left (counter-clockwise seen from above): ψ rises",
+        instruction: "Turn the beam left (CCW from above): ψ rises",
         quantity: Quantity::PsiDeg,
         expect_rise: true,
         threshold: ANGLE_THRESHOLD_DEG,

@@ -207,7 +207,7 @@ impl BringupPanel {
                 {
                     self.ports = Some(candidate_ports());
                 }
-                ui.label("or a path (/dev/ttyACM0, /dev/pts/N):");
+                ui.label("or a path:");
                 ui.name_inputs("port to probe", |ui| {
                     ui.add(
                         egui::TextEdit::singleline(&mut self.typed_port).desired_width(150.0),
@@ -480,12 +480,9 @@ impl BringupPanel {
                     Err(e) => self.message = Some((true, e.to_string())),
                 }
             }
-            ui.monospace(format!(
-                "offset {} · scale {}",
-                fmt3(&draft.accel_offset_m_per_s2, "m/s²"),
-                fmt3(&draft.accel_scale, "")
-            ));
         });
+        ui.monospace(format!("offset {}", fmt3(&draft.accel_offset_m_per_s2, "m/s²")));
+        ui.monospace(format!("scale  {}", fmt3(&draft.accel_scale, "")));
         ui.strong("ESC zero throttle [%]");
         ui.horizontal(|ui| {
             for (i, name) in MOTOR_NAMES.iter().enumerate() {
