@@ -84,12 +84,9 @@ fn the_probe_runs_off_the_frame_and_shows_what_the_rig_answered_or_why_not() {
     let sc = dtras::app::default_scenario().expect("default scenario");
     let rig = dtras::hardware::PtyRig::new(&sc, Default::default()).expect("rig");
     let path = rig.path().display().to_string();
-    h.get_by_label("port to probe").click();
-    h.run_steps(1);
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
-    h.event(egui::Event::Text(path.clone()));
-    h.key_press(egui::Key::Enter);
-    h.run_steps(2);
+    // A fresh window, so the path goes into an empty field.
+    let mut h = harness(None);
+    type_text(&mut h, "port to probe", &path);
     assert!(h.query_by_label(&path).is_some(), "the typed path is a row");
     h.get_by_label("Probe").click();
     assert!(

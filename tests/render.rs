@@ -498,7 +498,7 @@ fn screenshot_command_refuses_bad_input() {
         ),
         (
             &["--view", "app", "--tab", "Nope"][..],
-            "no tab `Nope`; the tabs are Source, Controller",
+            "no tab `Nope`; the tabs are Source, Bring-up, Controller",
         ),
         (
             &["--view", "table"][..],
