@@ -47,7 +47,11 @@ fn frames_until(
     while t0.elapsed() < limit {
         let f = Instant::now();
         h.run_steps(1);
-        assert!(f.elapsed() < Duration::from_millis(500), "a frame took {:?}", f.elapsed());
+        assert!(
+            f.elapsed() < Duration::from_millis(500),
+            "a frame took {:?}",
+            f.elapsed()
+        );
         if cond(h) {
             return true;
         }
@@ -91,7 +95,9 @@ fn the_probe_runs_off_the_frame_and_shows_what_the_rig_answered_or_why_not() {
     h.get_by_label("Probe").click();
     assert!(
         frames_until(&mut h, Duration::from_secs(6), |h| h
-            .query_by_label_contains("protocol v2, ceiling 74.00 %, telemetry 500 Hz, watchdog 100 ms; disarmed")
+            .query_by_label_contains(
+                "protocol v2, ceiling 74.00 %, telemetry 500 Hz, watchdog 100 ms; disarmed"
+            )
             .is_some()),
         "the rig's answer"
     );
@@ -100,15 +106,23 @@ fn the_probe_runs_off_the_frame_and_shows_what_the_rig_answered_or_why_not() {
 #[test]
 fn the_motor_test_starts_only_through_the_interlock_and_its_stop_sends_zero_throttle() {
     let mut h = harness(None);
-    assert!(h.query_by_label_contains("Connect the rig (or the emulated rig) in the Source tab").is_some());
+    assert!(h
+        .query_by_label_contains("Connect the rig (or the emulated rig) in the Source tab")
+        .is_some());
     h.state_mut()
         .session_mut()
         .connect_hardware(EMULATED_PORT, 500_000)
         .expect("the emulated rig connects");
     let snap = |h: &Harness<'static, DtrasApp>| {
-        h.state().session().hardware.as_ref().expect("connected").snapshot()
+        h.state()
+            .session()
+            .hardware
+            .as_ref()
+            .expect("connected")
+            .snapshot()
     };
-    assert!(frames_until(&mut h, Duration::from_secs(3), |h| snap(h).state
+    assert!(frames_until(&mut h, Duration::from_secs(3), |h| snap(h)
+        .state
         == Some(SupervisorState::Disarmed)));
     // The session checks before anything is sent.
     let s = h.state_mut().session_mut();
@@ -123,10 +137,13 @@ fn the_motor_test_starts_only_through_the_interlock_and_its_stop_sends_zero_thro
         .motor_test
         .is_some_and(|m| m.active)));
     h.run_steps(1);
-    assert!(h.query_by_label_contains("arm in the Source tab to spin").is_some());
+    assert!(h
+        .query_by_label_contains("arm in the Source tab to spin")
+        .is_some());
     let hw = h.state().session().hardware.as_ref().expect("connected");
     hw.send(HwCommand::Arm(ARM_RISK_STATEMENT.into()));
-    assert!(frames_until(&mut h, Duration::from_secs(2), |h| snap(h).state
+    assert!(frames_until(&mut h, Duration::from_secs(2), |h| snap(h)
+        .state
         == Some(SupervisorState::Armed)));
     h.state_mut()
         .session_mut()
@@ -146,7 +163,8 @@ fn the_motor_test_starts_only_through_the_interlock_and_its_stop_sends_zero_thro
         .is_some_and(|m| m.duties_pct == [50.0; 4])));
     // Unticking the interlock leaves the test and disarms.
     h.get_by_label(MOTOR_TEST_INTERLOCK).click();
-    assert!(frames_until(&mut h, Duration::from_secs(2), |h| snap(h).state
+    assert!(frames_until(&mut h, Duration::from_secs(2), |h| snap(h)
+        .state
         == Some(SupervisorState::Disarmed)
         && snap(h).motor_test.is_some_and(|m| !m.active)));
     h.state_mut().session_mut().disconnect_hardware();
@@ -167,14 +185,25 @@ fn a_calibration_typed_in_the_tab_is_applied_and_saved_into_the_scenario_with_it
     h.get_by_label("Apply").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().session().scenario.file.calibration.esc_zero_duty_pct,
+        h.state()
+            .session()
+            .scenario
+            .file
+            .calibration
+            .esc_zero_duty_pct,
         [51.25, 50.0, 50.0, 50.0]
     );
     h.get_by_label("Save to scenario file").click();
     h.run_steps(2);
     let saved = std::fs::read_to_string(&path).expect("read");
-    assert!(saved.starts_with(&text), "everything before stays:\n{saved}");
-    assert!(saved.contains("esc_zero_duty_pct = [51.25, 50.0, 50.0, 50.0]"), "{saved}");
+    assert!(
+        saved.starts_with(&text),
+        "everything before stays:\n{saved}"
+    );
+    assert!(
+        saved.contains("esc_zero_duty_pct = [51.25, 50.0, 50.0, 50.0]"),
+        "{saved}"
+    );
     let back = dtras::scenario::Scenario::load(&path).expect("loads again");
     assert_eq!(back.file.calibration.esc_zero_duty_pct[0], 51.25);
     // A value that does not validate changes nothing.

@@ -5,6 +5,7 @@
 
 mod common;
 
+use dtras::hardware::hw_loop::{MOTOR_TEST_AUTO_STOP_S, MOTOR_TEST_INTERLOCK};
 use dtras::hardware::probe::{probe_port, probe_transport, ProbeError};
 use dtras::hardware::signs::{SignCheckRun, Verdict, SIGN_CHECKS};
 use dtras::hardware::supervisor::ARM_RISK_STATEMENT;
@@ -13,7 +14,6 @@ use dtras::hardware::{
     EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, MemoryTransport, MotorTestCommand,
     MotorTestError, PtyRig, RigEmulator, SupervisorState, Transport,
 };
-use dtras::hardware::hw_loop::{MOTOR_TEST_AUTO_STOP_S, MOTOR_TEST_INTERLOCK};
 use dtras::scenario::Scenario;
 use std::time::Duration;
 
@@ -112,7 +112,9 @@ impl<T: Transport> PtyBench<T> {
     }
 
     fn cmd(&mut self, c: MotorTestCommand) {
-        self.lp.handle(HwCommand::MotorTest(c), self.t).expect("handled");
+        self.lp
+            .handle(HwCommand::MotorTest(c), self.t)
+            .expect("handled");
     }
 
     fn connect(&mut self) {
@@ -157,7 +159,10 @@ fn the_motor_test_refuses_without_the_interlock_and_while_disarmed() {
         motor: 0,
         duty_pct: 60.0,
     });
-    assert_eq!(b.lp.motor_test_status().refused, Some(MotorTestError::NotActive));
+    assert_eq!(
+        b.lp.motor_test_status().refused,
+        Some(MotorTestError::NotActive)
+    );
     b.enter();
     b.cmd(MotorTestCommand::Set {
         motor: 0,
@@ -177,7 +182,10 @@ fn the_motor_test_refuses_without_the_interlock_and_while_disarmed() {
         motor: 4,
         duty_pct: 55.0,
     });
-    assert_eq!(b.lp.motor_test_status().refused, Some(MotorTestError::NoSuchMotor(4)));
+    assert_eq!(
+        b.lp.motor_test_status().refused,
+        Some(MotorTestError::NoSuchMotor(4))
+    );
     b.cmd(MotorTestCommand::Set {
         motor: 1,
         duty_pct: f64::NAN,
@@ -234,7 +242,11 @@ fn releasing_a_slider_sends_zero_throttle_for_that_motor() {
     assert_eq!(b.rig_duties(), [50.0, 60.0, 50.0, 57.0]);
     b.cmd(MotorTestCommand::Release { motor: 1 });
     b.ticks(5);
-    assert_eq!(b.rig_duties(), [50.0, 50.0, 50.0, 57.0], "released = 50 % = zero throttle");
+    assert_eq!(
+        b.rig_duties(),
+        [50.0, 50.0, 50.0, 57.0],
+        "released = 50 % = zero throttle"
+    );
     b.cmd(MotorTestCommand::StopAll);
     b.ticks(5);
     assert_eq!(b.rig_duties(), [50.0; 4]);
@@ -263,16 +275,29 @@ fn the_motor_test_stops_by_itself_3_s_after_the_last_change_on_the_loops_clock()
     let t_change = b.t;
     while b.t < t_change + MOTOR_TEST_AUTO_STOP_S - 0.01 {
         b.tick();
-        assert_eq!(b.lp.motor_test_status().duties_pct[0], 59.0, "t = {:.3}", b.t - t_change);
+        assert_eq!(
+            b.lp.motor_test_status().duties_pct[0],
+            59.0,
+            "t = {:.3}",
+            b.t - t_change
+        );
     }
     assert_eq!(b.rig_duties()[0], 59.0);
-    let left = b.lp.motor_test_status().auto_stop_in_s.expect("counting down");
+    let left =
+        b.lp.motor_test_status()
+            .auto_stop_in_s
+            .expect("counting down");
     assert!(left < 0.02, "{left}");
     b.ticks(10);
     let st = b.lp.motor_test_status();
     assert_eq!(st.duties_pct, [50.0; 4]);
     assert!(st.active, "the mode stays on; only the duties stop");
-    assert!(st.stopped_because.as_deref().is_some_and(|w| w.contains("automatic stop")), "{st:?}");
+    assert!(
+        st.stopped_because
+            .as_deref()
+            .is_some_and(|w| w.contains("automatic stop")),
+        "{st:?}"
+    );
     assert_eq!(b.rig_duties(), [50.0; 4]);
     assert!(b.emu.armed());
 }
@@ -295,7 +320,10 @@ fn an_emergency_stop_during_the_motor_test_zeroes_disarms_and_ends_the_mode() {
     assert_eq!(b.rig_duties(), [0.0; 4]);
     let st = b.lp.motor_test_status();
     assert!(!st.active, "{st:?}");
-    assert!(st.stopped_because.as_deref().is_some_and(|w| w.contains("emergency stop")));
+    assert!(st
+        .stopped_because
+        .as_deref()
+        .is_some_and(|w| w.contains("emergency stop")));
     // Cleared and armed again, nothing spins until the interlock is confirmed again.
     b.lp.handle(HwCommand::ClearFault, b.t).expect("clear");
     b.ticks(5);
@@ -304,7 +332,10 @@ fn an_emergency_stop_during_the_motor_test_zeroes_disarms_and_ends_the_mode() {
         motor: 0,
         duty_pct: 62.0,
     });
-    assert_eq!(b.lp.motor_test_status().refused, Some(MotorTestError::NotActive));
+    assert_eq!(
+        b.lp.motor_test_status().refused,
+        Some(MotorTestError::NotActive)
+    );
     b.ticks(5);
     assert!(b.rig_duties()[0] <= 50.0, "{:?}", b.rig_duties());
 }
@@ -324,7 +355,11 @@ fn losing_the_link_during_the_motor_test_ends_it_and_the_rig_cuts_its_motors() {
     // The cable goes: the loop hears nothing for > 200 ms; the rig's watchdog cuts at 100 ms.
     b.cut = true;
     b.ticks(120);
-    assert!(matches!(b.lp.state(), SupervisorState::Fault(_)), "{:?}", b.lp.state());
+    assert!(
+        matches!(b.lp.state(), SupervisorState::Fault(_)),
+        "{:?}",
+        b.lp.state()
+    );
     let st = b.lp.motor_test_status();
     assert!(!st.active && st.duties_pct == [50.0; 4], "{st:?}");
     // The rig (advanced without the PC) cut its outputs by itself.
@@ -410,18 +445,27 @@ fn with_calibration(cal: &str) -> Result<Scenario, dtras::error::FileError> {
 
 #[test]
 fn a_calibration_section_loads_and_a_non_finite_value_is_refused_with_file_line_and_field() {
-    let sc = with_calibration("gyro_bias_deg_per_s = [0.5, -1.0, 2.0]\naccel_scale = [1.0, 1.01, 0.99]")
-        .expect("loads");
+    let sc =
+        with_calibration("gyro_bias_deg_per_s = [0.5, -1.0, 2.0]\naccel_scale = [1.0, 1.01, 0.99]")
+            .expect("loads");
     assert_eq!(sc.file.calibration.gyro_bias_deg_per_s, [0.5, -1.0, 2.0]);
     assert_eq!(sc.file.calibration.esc_zero_duty_pct, [50.0; 4], "default");
-    let e = with_calibration("accel_offset_m_per_s2 = [0.0, 0.0, 0.0]\ngyro_bias_deg_per_s = [0.0, nan, 0.0]")
-        .expect_err("nan");
+    let e = with_calibration(
+        "accel_offset_m_per_s2 = [0.0, 0.0, 0.0]\ngyro_bias_deg_per_s = [0.0, nan, 0.0]",
+    )
+    .expect_err("nan");
     let text = e.to_string();
     assert!(text.contains("test.toml:7"), "{text}");
-    assert!(text.contains("calibration.gyro_bias_deg_per_s[1]"), "{text}");
+    assert!(
+        text.contains("calibration.gyro_bias_deg_per_s[1]"),
+        "{text}"
+    );
     assert!(text.contains("NaN"), "{text}");
     let e = with_calibration("esc_zero_duty_pct = [50.0, 50.0, 50.0, inf]").expect_err("inf");
-    assert!(e.to_string().contains("calibration.esc_zero_duty_pct[3]"), "{e}");
+    assert!(
+        e.to_string().contains("calibration.esc_zero_duty_pct[3]"),
+        "{e}"
+    );
     let e = with_calibration("gyro_bias = [0.0, 0.0, 0.0]").expect_err("unknown key");
     assert!(e.to_string().contains("gyro_bias"), "{e}");
 }
@@ -455,7 +499,8 @@ fn the_rig_calibration_corrects_every_imu_sample_before_the_estimator_and_applie
     let new = dtras::stage::Valid::<dtras::sensors::RigCalibration>::new(Default::default())
         .expect("identity is valid");
     let rev = b.lp.scenario_revision();
-    b.lp.handle(HwCommand::SetCalibration(Box::new(new)), b.t).expect("handled");
+    b.lp.handle(HwCommand::SetCalibration(Box::new(new)), b.t)
+        .expect("handled");
     assert!(b.lp.scenario_revision() > rev);
     assert!(b.lp.scenario().file.calibration.is_identity());
     for _ in 0..100 {
@@ -486,9 +531,13 @@ fn probing_an_emulated_rig_reports_its_handshake_without_connecting() {
 
 #[test]
 fn a_probe_says_in_one_line_why_nothing_answered() {
-    let e = probe_port("/dev/does-not-exist", 500_000, Duration::from_millis(300)).expect_err("no port");
+    let e = probe_port("/dev/does-not-exist", 500_000, Duration::from_millis(300))
+        .expect_err("no port");
     assert!(matches!(e, ProbeError::Open { .. }), "{e}");
-    assert!(e.to_string().starts_with("cannot open /dev/does-not-exist"), "{e}");
+    assert!(
+        e.to_string().starts_with("cannot open /dev/does-not-exist"),
+        "{e}"
+    );
     // A terminal with nobody behind it.
     let (_master, mut slave, _) = pty_pair().expect("pty");
     let t0 = std::time::Instant::now();
@@ -515,6 +564,9 @@ fn a_probe_says_in_one_line_why_nothing_answered() {
         std::thread::sleep(Duration::from_millis(700));
     });
     let e = probe_transport(&mut pc, Duration::from_secs(2)).expect_err("v1");
-    assert_eq!(e.to_string(), "memory:a: protocol version mismatch: PC v2, rig v1");
+    assert_eq!(
+        e.to_string(),
+        "memory:a: protocol version mismatch: PC v2, rig v1"
+    );
     th.join().expect("join");
 }

@@ -169,7 +169,8 @@ pub fn probe_transport<T: Transport>(
                     bad_frames: st.crc_errors + st.malformed,
                 });
             }
-            if last_hello.is_none_or(|t| t.elapsed().as_secs_f64() >= super::hw_loop::HELLO_RETRY_S) {
+            if last_hello.is_none_or(|t| t.elapsed().as_secs_f64() >= super::hw_loop::HELLO_RETRY_S)
+            {
                 // A leading delimiter flushes a half-received frame in the rig's decoder.
                 let mut f = [0u8; MAX_FRAME];
                 let n = encode_frame(
@@ -300,9 +301,10 @@ impl ProbeJob {
         match self.rx.try_recv() {
             Ok(r) => Some(r),
             Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => {
-                Some(Err(format!("{}: the probe thread ended without a result", self.port)))
-            }
+            Err(TryRecvError::Disconnected) => Some(Err(format!(
+                "{}: the probe thread ended without a result",
+                self.port
+            ))),
         }
     }
 }

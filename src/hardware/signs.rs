@@ -227,13 +227,21 @@ mod tests {
 
     #[test]
     fn tilting_up_passes_the_theta_check_and_tilting_down_fails_it() {
-        let up: Vec<_> = (0..100).map(|i| rec(i as f64 * 0.01, -9.0 + i as f64 * 0.1, 0.0, None)).collect();
-        let down: Vec<_> = (0..100).map(|i| rec(i as f64 * 0.01, -9.0 - i as f64 * 0.1, 0.0, None)).collect();
+        let up: Vec<_> = (0..100)
+            .map(|i| rec(i as f64 * 0.01, -9.0 + i as f64 * 0.1, 0.0, None))
+            .collect();
+        let down: Vec<_> = (0..100)
+            .map(|i| rec(i as f64 * 0.01, -9.0 - i as f64 * 0.1, 0.0, None))
+            .collect();
         let check = SIGN_CHECKS[0];
-        assert!(matches!(evaluate(check, &up), Verdict::Pass { change } if (change - 3.0).abs() < 0.11));
+        assert!(
+            matches!(evaluate(check, &up), Verdict::Pass { change } if (change - 3.0).abs() < 0.11)
+        );
         assert!(matches!(evaluate(check, &down), Verdict::Fail { change } if change < -2.9));
         // A small wobble decides nothing.
-        let still: Vec<_> = (0..100).map(|i| rec(0.0, (i as f64).sin(), 0.0, None)).collect();
+        let still: Vec<_> = (0..100)
+            .map(|i| rec(0.0, (i as f64).sin(), 0.0, None))
+            .collect();
         assert_eq!(evaluate(check, &still), Verdict::Waiting);
     }
 
@@ -247,20 +255,39 @@ mod tests {
         recs.push(stale);
         recs.push(rec(0.02, 1.0, 0.0, Some([0.0, -20.0, 1.0])));
         let v = evaluate(SIGN_CHECKS[1], &recs);
-        assert!(matches!(v, Verdict::Pass { change } if (change + 16.0).abs() < 1e-9), "{v:?}");
+        assert!(
+            matches!(v, Verdict::Pass { change } if (change + 16.0).abs() < 1e-9),
+            "{v:?}"
+        );
         // Gyro z reads negative while turning left: a UM7 upside down.
-        let recs = [rec(0.0, 0.0, 0.0, Some([0.0; 3])), rec(0.1, 0.0, 5.0, Some([0.0, 0.0, -15.0]))];
-        assert!(matches!(evaluate(SIGN_CHECKS[3], &recs), Verdict::Fail { .. }));
+        let recs = [
+            rec(0.0, 0.0, 0.0, Some([0.0; 3])),
+            rec(0.1, 0.0, 5.0, Some([0.0, 0.0, -15.0])),
+        ];
+        assert!(matches!(
+            evaluate(SIGN_CHECKS[3], &recs),
+            Verdict::Fail { .. }
+        ));
     }
 
     #[test]
     fn a_decided_check_keeps_its_verdict_and_each_motor_check_expects_its_sign() {
         let mut run = SignCheckRun::new(SIGN_CHECKS[7]); // right motor: ψ falls
         run.feed(&rec(0.0, 0.0, 10.0, None));
-        assert!(matches!(run.feed(&rec(1.0, 0.0, 6.0, None)), Verdict::Pass { .. }));
+        assert!(matches!(
+            run.feed(&rec(1.0, 0.0, 6.0, None)),
+            Verdict::Pass { .. }
+        ));
         // Swinging back afterwards does not undo it.
-        assert!(matches!(run.feed(&rec(2.0, 0.0, 20.0, None)), Verdict::Pass { .. }));
+        assert!(matches!(
+            run.feed(&rec(2.0, 0.0, 20.0, None)),
+            Verdict::Pass { .. }
+        ));
         let rises: Vec<bool> = SIGN_CHECKS[4..].iter().map(|c| c.expect_rise).collect();
-        assert_eq!(rises, [true, false, true, false], "down ↑θ, up ↓θ, left ↑ψ, right ↓ψ");
+        assert_eq!(
+            rises,
+            [true, false, true, false],
+            "down ↑θ, up ↓θ, left ↑ψ, right ↓ψ"
+        );
     }
 }

@@ -103,21 +103,44 @@ mod tests {
     fn an_existing_section_is_replaced_in_place_and_every_other_line_kept() {
         let text = "# my rig\nname = \"x\" # inline\n\n[calibration]\n# old\ngyro_bias_deg_per_s = [9.0, 9.0, 9.0]\n\n[rates]\n# keep me\nplant_hz = 1000.0\n";
         let out = with_calibration_section(text, &cal());
-        assert!(out.starts_with("# my rig\nname = \"x\" # inline\n\n[calibration]\n"), "{out}");
-        assert!(out.contains("gyro_bias_deg_per_s = [0.5, -1.25, 0.0]\n"), "{out}");
-        assert!(out.contains("esc_zero_duty_pct = [51.0, 50.5, 50.0, 49.5]\n"), "{out}");
-        assert!(out.ends_with("\n[rates]\n# keep me\nplant_hz = 1000.0\n"), "{out}");
+        assert!(
+            out.starts_with("# my rig\nname = \"x\" # inline\n\n[calibration]\n"),
+            "{out}"
+        );
+        assert!(
+            out.contains("gyro_bias_deg_per_s = [0.5, -1.25, 0.0]\n"),
+            "{out}"
+        );
+        assert!(
+            out.contains("esc_zero_duty_pct = [51.0, 50.5, 50.0, 49.5]\n"),
+            "{out}"
+        );
+        assert!(
+            out.ends_with("\n[rates]\n# keep me\nplant_hz = 1000.0\n"),
+            "{out}"
+        );
         assert!(!out.contains("9.0") && !out.contains("# old"));
         let parsed: toml::Value = toml::from_str(&out).expect("valid toml");
-        assert_eq!(parsed["calibration"]["accel_scale"].as_array().map(Vec::len), Some(3));
+        assert_eq!(
+            parsed["calibration"]["accel_scale"]
+                .as_array()
+                .map(Vec::len),
+            Some(3)
+        );
     }
 
     #[test]
     fn a_file_without_the_section_gets_it_appended() {
         let out = with_calibration_section("name = \"x\"\n[rates]\nplant_hz = 1000.0", &cal());
-        assert!(out.starts_with("name = \"x\"\n[rates]\nplant_hz = 1000.0\n\n[calibration]\n"), "{out}");
+        assert!(
+            out.starts_with("name = \"x\"\n[rates]\nplant_hz = 1000.0\n\n[calibration]\n"),
+            "{out}"
+        );
         let v: toml::Value = toml::from_str(&out).expect("valid toml");
         assert_eq!(v["rates"]["plant_hz"].as_float(), Some(1000.0));
-        assert_eq!(v["calibration"]["gyro_bias_deg_per_s"][1].as_float(), Some(-1.25));
+        assert_eq!(
+            v["calibration"]["gyro_bias_deg_per_s"][1].as_float(),
+            Some(-1.25)
+        );
     }
 }

@@ -106,7 +106,8 @@ impl RigCalibration {
         let mut s = *raw;
         for i in 0..3 {
             s.gyro_dps[i] = raw.gyro_dps[i] - self.gyro_bias_deg_per_s[i];
-            s.accel_mps2[i] = (raw.accel_mps2[i] - self.accel_offset_m_per_s2[i]) * self.accel_scale[i];
+            s.accel_mps2[i] =
+                (raw.accel_mps2[i] - self.accel_offset_m_per_s2[i]) * self.accel_scale[i];
         }
         s
     }
@@ -139,7 +140,9 @@ pub enum CalibrationError {
         need: usize,
     },
     /// The sensor moved during a capture that must be at rest.
-    #[error("{what}: not at rest ({quantity} axis {axis} spread {spread:.3}, at most {limit} allowed)")]
+    #[error(
+        "{what}: not at rest ({quantity} axis {axis} spread {spread:.3}, at most {limit} allowed)"
+    )]
     NotAtRest {
         /// Which capture.
         what: String,
@@ -195,7 +198,10 @@ fn mean_and_spread(
         }
     }
     let n = samples.len().max(1) as f64;
-    (sum.map(|s| s / n), [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]])
+    (
+        sum.map(|s| s / n),
+        [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]],
+    )
 }
 
 fn check_rest(
@@ -229,7 +235,13 @@ fn check_rest(
 /// resolution). Refused when too few samples or when the beam moved.
 pub fn gyro_bias_from_rest(raw: &[ImuSample]) -> Result<[f64; 3], CalibrationError> {
     let (mean, spread) = mean_and_spread(raw, |s| s.gyro_dps);
-    check_rest("gyro bias", raw.len(), spread, "gyro [deg/s]", REST_GYRO_SPREAD_DPS)?;
+    check_rest(
+        "gyro bias",
+        raw.len(),
+        spread,
+        "gyro [deg/s]",
+        REST_GYRO_SPREAD_DPS,
+    )?;
     Ok(mean)
 }
 
@@ -294,7 +306,13 @@ pub fn accel_position_mean(
 ) -> Result<[f64; 3], CalibrationError> {
     let what = format!("accelerometer {position}");
     let (mean, spread) = mean_and_spread(raw, |s| s.accel_mps2);
-    check_rest(&what, raw.len(), spread, "accel [m/s²]", REST_ACCEL_SPREAD_MPS2)?;
+    check_rest(
+        &what,
+        raw.len(),
+        spread,
+        "accel [m/s²]",
+        REST_ACCEL_SPREAD_MPS2,
+    )?;
     let (axis, up) = position.axis_up();
     let expected = if up { g_mps2 } else { -g_mps2 };
     if !(mean[axis] * expected.signum() > 0.5 * g_mps2) {
@@ -433,7 +451,10 @@ mod tests {
         let e = accel_position_mean(SixPosition::XUp, &level, g).expect_err("wrong face");
         assert!(e.to_string().contains("+x up"), "{e}");
         let m = accel_position_mean(SixPosition::ZUp, &level, g).expect("level is z up");
-        assert!(m[0] == 0.0 && m[1] == 0.0 && (m[2] - g).abs() < 1e-12, "{m:?}");
+        assert!(
+            m[0] == 0.0 && m[1] == 0.0 && (m[2] - g).abs() < 1e-12,
+            "{m:?}"
+        );
     }
 
     #[test]
@@ -466,12 +487,12 @@ mod tests {
         assert!(e.reason.contains("NaN"), "{e:?}");
         let mut c = RigCalibration::default();
         c.accel_scale[2] = 0.0;
-        assert_eq!(c.validate().expect_err("zero scale").field, "accel_scale[2]");
+        assert_eq!(
+            c.validate().expect_err("zero scale").field,
+            "accel_scale[2]"
+        );
         let mut c = RigCalibration::default();
         c.esc_zero_duty_pct[3] = 75.0;
-        assert_eq!(
-            c.validate().expect_err("esc").field,
-            "esc_zero_duty_pct[3]"
-        );
+        assert_eq!(c.validate().expect_err("esc").field, "esc_zero_duty_pct[3]");
     }
 }

@@ -13,8 +13,8 @@ use crate::app::session::Session;
 use crate::hardware::signs::{SignCheckRun, Verdict, SIGN_CHECKS};
 use crate::propulsion::MOTOR_NAMES;
 use crate::sensors::calibration::{
-    accel_position_mean, gyro_bias_from_rest, six_position_solve, SixPosition,
-    ESC_ZERO_RANGE_PCT, NOMINAL_ZERO_THROTTLE_PCT,
+    accel_position_mean, gyro_bias_from_rest, six_position_solve, SixPosition, ESC_ZERO_RANGE_PCT,
+    NOMINAL_ZERO_THROTTLE_PCT,
 };
 use crate::sensors::{ImuSample, RigCalibration};
 use egui::{Color32, RichText};
@@ -167,7 +167,9 @@ impl BringupPanel {
         if cap.from_s.is_none_or(|t0| now_s - t0 < need_s) {
             return;
         }
-        let Some(cap) = self.capture.take() else { return };
+        let Some(cap) = self.capture.take() else {
+            return;
+        };
         let mut draft = self.draft.clone().unwrap_or_else(|| session_cal.clone());
         let g = crate::units::STANDARD_GRAVITY;
         self.message = Some(match cap.kind {
@@ -175,7 +177,14 @@ impl BringupPanel {
                 Ok(b) => {
                     draft.gyro_bias_deg_per_s = b;
                     self.draft = Some(draft);
-                    (false, format!("gyro bias from {} samples: {}", cap.samples.len(), fmt3(&b, "°/s")))
+                    (
+                        false,
+                        format!(
+                            "gyro bias from {} samples: {}",
+                            cap.samples.len(),
+                            fmt3(&b, "°/s")
+                        ),
+                    )
                 }
                 Err(e) => (true, e.to_string()),
             },
@@ -202,16 +211,16 @@ impl BringupPanel {
             ui.horizontal(|ui| {
                 if ui
                     .button("Scan ports")
-                    .on_hover_text("Serial ports the system lists, and emulated rigs' published paths")
+                    .on_hover_text(
+                        "Serial ports the system lists, and emulated rigs' published paths",
+                    )
                     .clicked()
                 {
                     self.ports = Some(candidate_ports());
                 }
                 ui.label("or a path:");
                 ui.name_inputs("port to probe", |ui| {
-                    ui.add(
-                        egui::TextEdit::singleline(&mut self.typed_port).desired_width(150.0),
-                    )
+                    ui.add(egui::TextEdit::singleline(&mut self.typed_port).desired_width(150.0))
                 });
             });
             let mut rows: Vec<String> = self.ports.clone().unwrap_or_default();
@@ -224,7 +233,9 @@ impl BringupPanel {
                     ui.weak("Scan to list the ports.");
                 }
                 Some(p) if p.is_empty() => {
-                    ui.weak("No serial ports found (pseudo-terminals are not listed: type the path).");
+                    ui.weak(
+                        "No serial ports found (pseudo-terminals are not listed: type the path).",
+                    );
                 }
                 Some(_) => {}
             }
@@ -237,40 +248,54 @@ impl BringupPanel {
                 }
             }
             let mut start = None;
-            egui::Grid::new("bringup_ports").num_columns(2).show(ui, |ui| {
-                for port in &rows {
-                    // The connected port belongs to the loop: a probe would read its bytes.
-                    let in_use = connected.as_deref().is_some_and(|c| c.starts_with(port.as_str()));
-                    let state = self.probes.iter().find(|(p, _)| p == port).map(|(_, s)| s);
-                    let running = matches!(state, Some(Probe::Running(_)));
-                    ui.vertical(|ui| {
-                        ui.monospace(port);
-                        let r = ui.add_enabled(!running && !in_use, egui::Button::new("Probe"));
-                        let r = if in_use {
-                            r.on_disabled_hover_text("connected: the loop owns this port")
-                        } else {
-                            r.on_hover_text("Open, send Hello, show the answer, close (never arms)")
+            egui::Grid::new("bringup_ports")
+                .num_columns(2)
+                .show(ui, |ui| {
+                    for port in &rows {
+                        // The connected port belongs to the loop: a probe would read its bytes.
+                        let in_use = connected
+                            .as_deref()
+                            .is_some_and(|c| c.starts_with(port.as_str()));
+                        let state = self.probes.iter().find(|(p, _)| p == port).map(|(_, s)| s);
+                        let running = matches!(state, Some(Probe::Running(_)));
+                        ui.vertical(|ui| {
+                            ui.monospace(port);
+                            let r = ui.add_enabled(!running && !in_use, egui::Button::new("Probe"));
+                            let r = if in_use {
+                                r.on_disabled_hover_text("connected: the loop owns this port")
+                            } else {
+                                r.on_hover_text(
+                                    "Open, send Hello, show the answer, close (never arms)",
+                                )
+                            };
+                            if r.clicked() {
+                                start = Some(port.clone());
+                            }
+                        });
+                        match state {
+                            None => ui.weak("not probed"),
+                            Some(Probe::Running(_)) => ui.label("probing…"),
+                            Some(Probe::Done(Ok(rep))) => ui.colored_label(PASS, rep.summary()),
+                            Some(Probe::Done(Err(e))) => ui.colored_label(ERROR_COLOR, e),
                         };
-                        if r.clicked() {
-                            start = Some(port.clone());
-                        }
-                    });
-                    match state {
-                        None => ui.weak("not probed"),
-                        Some(Probe::Running(_)) => ui.label("probing…"),
-                        Some(Probe::Done(Ok(rep))) => ui.colored_label(PASS, rep.summary()),
-                        Some(Probe::Done(Err(e))) => ui.colored_label(ERROR_COLOR, e),
-                    };
-                    ui.end_row();
-                }
-            });
+                        ui.end_row();
+                    }
+                });
             if let Some(port) = start {
                 let baud = 500_000;
-                let job = ProbeJob::start(&port, baud, std::time::Duration::from_secs_f64(PROBE_TIMEOUT_S));
+                let job = ProbeJob::start(
+                    &port,
+                    baud,
+                    std::time::Duration::from_secs_f64(PROBE_TIMEOUT_S),
+                );
                 self.probes.retain(|(p, _)| *p != port);
                 self.probes.push((port, Probe::Running(job)));
             }
-            if self.probes.iter().any(|(_, p)| matches!(p, Probe::Running(_))) {
+            if self
+                .probes
+                .iter()
+                .any(|(_, p)| matches!(p, Probe::Running(_)))
+            {
                 ui.ctx().request_repaint();
             }
             ui.label(
@@ -302,7 +327,10 @@ impl BringupPanel {
             let status = snap.motor_test.clone();
             let active = status.as_ref().is_some_and(|s| s.active);
             // The loop ends the mode by itself on a fault: the checkbox follows it.
-            if self.interlock && !active && status.as_ref().is_some_and(|s| s.stopped_because.is_some()) {
+            if self.interlock
+                && !active
+                && status.as_ref().is_some_and(|s| s.stopped_because.is_some())
+            {
                 self.interlock = false;
             }
             let armed = matches!(snap.state, Some(SupervisorState::Armed));
@@ -324,14 +352,20 @@ impl BringupPanel {
             }
             ui.label(match (active, armed) {
                 (false, _) => RichText::new("motor test off").weak(),
-                (true, false) => RichText::new("motor test on — arm in the Source tab to spin").color(WARN),
-                (true, true) => RichText::new("MOTOR TEST: ARMED").color(Color32::from_rgb(255, 120, 60)).strong(),
+                (true, false) => {
+                    RichText::new("motor test on — arm in the Source tab to spin").color(WARN)
+                }
+                (true, true) => RichText::new("MOTOR TEST: ARMED")
+                    .color(Color32::from_rgb(255, 120, 60))
+                    .strong(),
             });
             let ceiling = status.as_ref().map_or(74.0, |s| s.ceiling_pct);
             let mut sends = Vec::new();
             for (i, name) in MOTOR_NAMES.iter().enumerate() {
                 if !self.dragging[i] {
-                    self.sliders[i] = status.as_ref().map_or(NOMINAL_ZERO_THROTTLE_PCT, |s| s.duties_pct[i]);
+                    self.sliders[i] = status
+                        .as_ref()
+                        .map_or(NOMINAL_ZERO_THROTTLE_PCT, |s| s.duties_pct[i]);
                 }
                 ui.horizontal(|ui| {
                     ui.label(format!("{name:>5}"));
@@ -367,10 +401,19 @@ impl BringupPanel {
                     }
                 });
             }
-            let stop = egui::Button::new(RichText::new("STOP MOTORS").strong().size(18.0).color(Color32::WHITE))
-                .fill(Color32::from_rgb(200, 30, 30))
-                .min_size(egui::vec2(ui.available_width(), 36.0));
-            if ui.add(stop).on_hover_text("All four to zero throttle (50 %)").clicked() {
+            let stop = egui::Button::new(
+                RichText::new("STOP MOTORS")
+                    .strong()
+                    .size(18.0)
+                    .color(Color32::WHITE),
+            )
+            .fill(Color32::from_rgb(200, 30, 30))
+            .min_size(egui::vec2(ui.available_width(), 36.0));
+            if ui
+                .add(stop)
+                .on_hover_text("All four to zero throttle (50 %)")
+                .clicked()
+            {
                 sends.push(C::StopAll);
                 self.dragging = [false; 4];
             }
@@ -380,7 +423,8 @@ impl BringupPanel {
                 }
             }
             if let Some(s) = &status {
-                let mut line = format!("ceiling {ceiling:.2} % (rig's handshake and the PC's, the lower)");
+                let mut line =
+                    format!("ceiling {ceiling:.2} % (rig's handshake and the PC's, the lower)");
                 if let Some(left) = s.auto_stop_in_s {
                     line.push_str(&format!(" · automatic stop in {left:.1} s"));
                 }
@@ -404,31 +448,42 @@ impl BringupPanel {
             RichText::new("Start a check, then do what it says; it decides on the first change beyond its threshold.")
                 .small(),
         );
-        egui::Grid::new("bringup_signs").num_columns(3).striped(true).show(ui, |ui| {
-            for (i, check) in SIGN_CHECKS.iter().enumerate() {
-                ui.label(check.instruction);
-                let label = if self.checks[i].is_some() { "again" } else { "start" };
-                if ui.button(label).clicked() {
-                    self.checks[i] = Some(SignCheckRun::new(*check));
-                }
-                match &self.checks[i] {
-                    None => {
-                        ui.weak("—");
+        egui::Grid::new("bringup_signs")
+            .num_columns(3)
+            .striped(true)
+            .show(ui, |ui| {
+                for (i, check) in SIGN_CHECKS.iter().enumerate() {
+                    ui.label(check.instruction);
+                    let label = if self.checks[i].is_some() {
+                        "again"
+                    } else {
+                        "start"
+                    };
+                    if ui.button(label).clicked() {
+                        self.checks[i] = Some(SignCheckRun::new(*check));
                     }
-                    Some(run) => {
-                        let unit = check.quantity.label();
-                        match run.verdict {
-                            Verdict::Waiting => ui.label(format!("{unit} Δ {:+.1} …", run.change)),
-                            Verdict::Pass { change } => ui.colored_label(PASS, format!("PASS ({change:+.1})")),
-                            Verdict::Fail { change } => ui
-                                .colored_label(ERROR_COLOR, format!("FAIL ({change:+.1})"))
-                                .on_hover_text(check.if_wrong),
-                        };
+                    match &self.checks[i] {
+                        None => {
+                            ui.weak("—");
+                        }
+                        Some(run) => {
+                            let unit = check.quantity.label();
+                            match run.verdict {
+                                Verdict::Waiting => {
+                                    ui.label(format!("{unit} Δ {:+.1} …", run.change))
+                                }
+                                Verdict::Pass { change } => {
+                                    ui.colored_label(PASS, format!("PASS ({change:+.1})"))
+                                }
+                                Verdict::Fail { change } => ui
+                                    .colored_label(ERROR_COLOR, format!("FAIL ({change:+.1})"))
+                                    .on_hover_text(check.if_wrong),
+                            };
+                        }
                     }
+                    ui.end_row();
                 }
-                ui.end_row();
-            }
-        });
+            });
     }
 
     fn calibration_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
@@ -441,8 +496,13 @@ impl BringupPanel {
         ui.strong("Gyro bias");
         ui.horizontal(|ui| {
             if ui
-                .add_enabled(!capturing && live, egui::Button::new(format!("Capture {GYRO_CAPTURE_S} s at rest")))
-                .on_hover_text("Leave the beam still, motors off: the mean gyro reading is its bias")
+                .add_enabled(
+                    !capturing && live,
+                    egui::Button::new(format!("Capture {GYRO_CAPTURE_S} s at rest")),
+                )
+                .on_hover_text(
+                    "Leave the beam still, motors off: the mean gyro reading is its bias",
+                )
                 .clicked()
             {
                 self.start_capture(CaptureKind::Gyro);
@@ -458,7 +518,11 @@ impl BringupPanel {
             for p in SixPosition::ALL {
                 let done = self.accel_means[p.index()].is_some();
                 // Plain words: the bundled fonts have no check-mark glyph.
-                let text = if done { format!("{p} (done)") } else { p.to_string() };
+                let text = if done {
+                    format!("{p} (done)")
+                } else {
+                    p.to_string()
+                };
                 if ui
                     .add_enabled(!capturing && live, egui::Button::new(text))
                     .clicked()
@@ -469,7 +533,10 @@ impl BringupPanel {
         });
         ui.horizontal(|ui| {
             let all = self.accel_means.iter().all(Option::is_some);
-            if ui.add_enabled(all, egui::Button::new("Solve offset and scale")).clicked() {
+            if ui
+                .add_enabled(all, egui::Button::new("Solve offset and scale"))
+                .clicked()
+            {
                 match six_position_solve(&self.accel_means, crate::units::STANDARD_GRAVITY) {
                     Ok((o, s)) => {
                         draft.accel_offset_m_per_s2 = o;
@@ -481,7 +548,10 @@ impl BringupPanel {
                 }
             }
         });
-        ui.monospace(format!("offset {}", fmt3(&draft.accel_offset_m_per_s2, "m/s²")));
+        ui.monospace(format!(
+            "offset {}",
+            fmt3(&draft.accel_offset_m_per_s2, "m/s²")
+        ));
         ui.monospace(format!("scale  {}", fmt3(&draft.accel_scale, "")));
         ui.strong("ESC zero throttle [%]");
         ui.horizontal(|ui| {
@@ -504,7 +574,11 @@ impl BringupPanel {
         if let Some(cap) = &self.capture {
             ui.colored_label(
                 WARN,
-                format!("capturing {} … {} samples", capture_name(cap.kind), cap.samples.len()),
+                format!(
+                    "capturing {} … {} samples",
+                    capture_name(cap.kind),
+                    cap.samples.len()
+                ),
             );
             ui.ctx().request_repaint();
         }
@@ -519,7 +593,9 @@ impl BringupPanel {
         ui.horizontal(|ui| {
             if ui
                 .add_enabled(edited && !capturing, egui::Button::new("Apply"))
-                .on_hover_text("Use it now: the rig's IMU samples are corrected with it from the next one on")
+                .on_hover_text(
+                    "Use it now: the rig's IMU samples are corrected with it from the next one on",
+                )
                 .clicked()
             {
                 match session.apply_calibration(draft.clone()) {
@@ -532,15 +608,23 @@ impl BringupPanel {
             }
             let saved = session.scenario.file.calibration == session.loaded.file.calibration;
             if ui
-                .add_enabled(!edited && !saved && !capturing, egui::Button::new("Save to scenario file"))
-                .on_hover_text("Writes the [calibration] section of the scenario file; every other line stays")
+                .add_enabled(
+                    !edited && !saved && !capturing,
+                    egui::Button::new("Save to scenario file"),
+                )
+                .on_hover_text(
+                    "Writes the [calibration] section of the scenario file; every other line stays",
+                )
                 .clicked()
             {
                 if let Err(e) = session.save_calibration() {
                     self.message = Some((true, format!("{e:#}")));
                 }
             }
-            if ui.add_enabled(edited, egui::Button::new("Revert")).clicked() {
+            if ui
+                .add_enabled(edited, egui::Button::new("Revert"))
+                .clicked()
+            {
                 self.draft = None;
             }
         });
@@ -570,5 +654,7 @@ fn capture_name(k: CaptureKind) -> String {
 }
 
 fn fmt3(v: &[f64; 3], unit: &str) -> String {
-    format!("({:.3}, {:.3}, {:.3}) {unit}", v[0], v[1], v[2]).trim_end().to_string()
+    format!("({:.3}, {:.3}, {:.3}) {unit}", v[0], v[1], v[2])
+        .trim_end()
+        .to_string()
 }

@@ -46,9 +46,11 @@ impl Session {
     /// Write the session's calibration into the scenario file it was loaded from (see the
     /// module doc). Returns the file.
     pub fn save_calibration(&mut self) -> anyhow::Result<PathBuf> {
-        let path = self.scenario.path.clone().context(
-            "the scenario has no file yet: save it first (File, Save scenario as…)",
-        )?;
+        let path = self
+            .scenario
+            .path
+            .clone()
+            .context("the scenario has no file yet: save it first (File, Save scenario as…)")?;
         let c = &self.scenario.file.calibration;
         let sc = crate::scenario::calibration_section::save_calibration(&path, c)
             .with_context(|| format!("saving the calibration into {}", path.display()))?;

@@ -120,7 +120,11 @@ impl<T: Transport> HardwareLoop<T> {
                 let _ = self.motor_test_command(c, now_s);
             }
             HwCommand::SetCalibration(c) => {
-                self.log(now_s, "set_calibration", json!({"calibration": format!("{:?}", c.get())}));
+                self.log(
+                    now_s,
+                    "set_calibration",
+                    json!({"calibration": format!("{:?}", c.get())}),
+                );
                 self.stage.set_calibration(*c);
                 self.setting_error = None;
             }

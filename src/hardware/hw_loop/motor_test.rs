@@ -127,7 +127,9 @@ impl Default for MotorTest {
 
 impl MotorTest {
     fn spinning(&self) -> bool {
-        self.duties_pct.iter().any(|d| *d > NOMINAL_ZERO_THROTTLE_PCT)
+        self.duties_pct
+            .iter()
+            .any(|d| *d > NOMINAL_ZERO_THROTTLE_PCT)
     }
     fn zero_all(&mut self) {
         self.duties_pct = [NOMINAL_ZERO_THROTTLE_PCT; 4];
@@ -169,13 +171,21 @@ impl<T: Transport> HardwareLoop<T> {
     ) -> Result<(), MotorTestError> {
         let r = self.motor_test_apply(cmd, now_s);
         if let Err(e) = &r {
-            self.log(now_s, "motor_test_refused", json!({"reason": e.to_string()}));
+            self.log(
+                now_s,
+                "motor_test_refused",
+                json!({"reason": e.to_string()}),
+            );
         }
         self.motor_test.refused = r.clone().err();
         r
     }
 
-    fn motor_test_apply(&mut self, cmd: MotorTestCommand, now_s: f64) -> Result<(), MotorTestError> {
+    fn motor_test_apply(
+        &mut self,
+        cmd: MotorTestCommand,
+        now_s: f64,
+    ) -> Result<(), MotorTestError> {
         match cmd {
             MotorTestCommand::Enter { interlock } => {
                 if interlock != MOTOR_TEST_INTERLOCK {
@@ -192,7 +202,9 @@ impl<T: Transport> HardwareLoop<T> {
                 if !self.motor_test.active {
                     return Err(MotorTestError::NotActive);
                 }
-                let name = *MOTOR_NAMES.get(motor).ok_or(MotorTestError::NoSuchMotor(motor))?;
+                let name = *MOTOR_NAMES
+                    .get(motor)
+                    .ok_or(MotorTestError::NoSuchMotor(motor))?;
                 if !duty_pct.is_finite() {
                     return Err(MotorTestError::NotFinite {
                         motor: name,
@@ -203,7 +215,10 @@ impl<T: Transport> HardwareLoop<T> {
                     return Err(MotorTestError::NotArmed(self.sup.state().clone()));
                 }
                 let ceiling = self.motor_test_ceiling_pct();
-                let d = duty_pct.clamp(NOMINAL_ZERO_THROTTLE_PCT, ceiling.max(NOMINAL_ZERO_THROTTLE_PCT));
+                let d = duty_pct.clamp(
+                    NOMINAL_ZERO_THROTTLE_PCT,
+                    ceiling.max(NOMINAL_ZERO_THROTTLE_PCT),
+                );
                 let m = &mut self.motor_test;
                 m.duties_pct[motor] = d;
                 m.capped[motor] = duty_pct > ceiling;
@@ -216,7 +231,9 @@ impl<T: Transport> HardwareLoop<T> {
                 );
             }
             MotorTestCommand::Release { motor } => {
-                let name = *MOTOR_NAMES.get(motor).ok_or(MotorTestError::NoSuchMotor(motor))?;
+                let name = *MOTOR_NAMES
+                    .get(motor)
+                    .ok_or(MotorTestError::NoSuchMotor(motor))?;
                 let m = &mut self.motor_test;
                 m.duties_pct[motor] = NOMINAL_ZERO_THROTTLE_PCT;
                 m.capped[motor] = false;
@@ -226,7 +243,11 @@ impl<T: Transport> HardwareLoop<T> {
             MotorTestCommand::StopAll => {
                 self.motor_test.zero_all();
                 self.motor_test.last_change_s = now_s;
-                self.log(now_s, "motor_test_stop", json!({"duties_pct": NOMINAL_ZERO_THROTTLE_PCT}));
+                self.log(
+                    now_s,
+                    "motor_test_stop",
+                    json!({"duties_pct": NOMINAL_ZERO_THROTTLE_PCT}),
+                );
             }
             MotorTestCommand::Leave => {
                 let was = self.motor_test.active;
@@ -243,13 +264,21 @@ impl<T: Transport> HardwareLoop<T> {
 
     /// What goes to the supervisor's gate this tick: the controller's duties, or in motor test
     /// the test duties (see the module doc for when they fall back to zero throttle).
-    pub(super) fn motor_test_override(&mut self, controller: MotorDuties, now_s: f64) -> MotorDuties {
+    pub(super) fn motor_test_override(
+        &mut self,
+        controller: MotorDuties,
+        now_s: f64,
+    ) -> MotorDuties {
         if !self.motor_test.active {
             return controller;
         }
         if let SupervisorState::Fault(why) = self.sup.state() {
             let why = format!("motor test ended: {why}");
-            self.log(now_s, "motor_test_left", json!({"reason": why, "duties_zeroed": true}));
+            self.log(
+                now_s,
+                "motor_test_left",
+                json!({"reason": why, "duties_zeroed": true}),
+            );
             self.motor_test = MotorTest {
                 stopped_because: Some(why),
                 ..Default::default()
@@ -263,12 +292,18 @@ impl<T: Transport> HardwareLoop<T> {
             }
             return MotorDuties::splat(NOMINAL_ZERO_THROTTLE_PCT);
         }
-        if self.motor_test.spinning() && now_s - self.motor_test.last_change_s >= MOTOR_TEST_AUTO_STOP_S {
+        if self.motor_test.spinning()
+            && now_s - self.motor_test.last_change_s >= MOTOR_TEST_AUTO_STOP_S
+        {
             self.motor_test.zero_all();
             self.motor_test.stopped_because = Some(format!(
                 "automatic stop: no change for {MOTOR_TEST_AUTO_STOP_S} s"
             ));
-            self.log(now_s, "motor_test_auto_stop", json!({"duties_pct": NOMINAL_ZERO_THROTTLE_PCT}));
+            self.log(
+                now_s,
+                "motor_test_auto_stop",
+                json!({"duties_pct": NOMINAL_ZERO_THROTTLE_PCT}),
+            );
         }
         MotorDuties::from_array(self.motor_test.duties_pct)
     }
