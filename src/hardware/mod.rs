@@ -11,10 +11,17 @@ pub mod plant_channel;
 pub mod pty_rig;
 pub mod supervisor;
 pub mod transport;
+#[cfg(all(unix, feature = "hardware"))]
+pub mod um7_pty;
 
 pub use emulator::{EmulatorConfig, FaultInjection, RigEmulator};
-pub use hw_loop::{HardwareLoop, HwCommand, HwLoopConfig};
+pub use hw_loop::{
+    HardwareLoop, HwCommand, HwLoopConfig, ImuSourceChoice, Um7Command, Um7CommandError,
+    Um7CommandReport, Um7Status,
+};
 #[cfg(all(unix, feature = "hardware"))]
 pub use pty_rig::PtyRig;
 pub use supervisor::{ArmError, Supervisor, SupervisorState};
 pub use transport::{MemoryTransport, Transport, TransportError};
+#[cfg(all(unix, feature = "hardware"))]
+pub use um7_pty::{Um7Pty, Um7View};

@@ -34,6 +34,16 @@ impl AxisMap {
             self.sign[2] * v[self.index[2]],
         ]
     }
+
+    /// The inverse of the mapping: UM7 axes of a vector in rig axes (what an emulated UM7
+    /// sends so that [`Um7ImuSource`] reads `rig` back).
+    pub fn to_um7(&self, rig: [f64; 3]) -> [f64; 3] {
+        let mut v = [0.0; 3];
+        for i in 0..3 {
+            v[self.index[i]] = self.sign[i] * rig[i];
+        }
+        v
+    }
 }
 
 /// Assembles samples from processed-data packets (gyro 0x61–0x63 °/s, accel 0x65–0x67 m/s²,

@@ -1,5 +1,6 @@
 //! The UM7 binary packet protocol (vendor datasheet rev 1.6; `../shared/STACK.md` summary):
-//! bytes in, typed packets out ([`Decoder`]), and commands back ([`command`]).
+//! bytes in, typed packets out ([`Decoder`]), commands back ([`command`]), and an emulated
+//! sensor on an explicit clock ([`emulator`]).
 //!
 //! ```text
 //! 's' 'n' 'p' | PT | ADDR | data (0, 4 or 4·BL bytes) | CHK_hi CHK_lo
@@ -11,10 +12,12 @@
 
 pub mod command;
 pub mod decoder;
+pub mod emulator;
 pub mod imu_source;
 pub mod registers;
 
 pub use decoder::{Decoder, DecoderStats, Packet};
+pub use emulator::{Um7Emulator, Um7EmulatorConfig, Um7Motion};
 pub use imu_source::Um7ImuSource;
 pub use registers::{register_name, register_value, RegisterValue};
 

@@ -115,6 +115,7 @@ impl<T: Transport> HardwareLoop<T> {
                 }
             }
             HwCommand::StopRecording => self.set_recording(None, now_s),
+            HwCommand::Um7(c) => self.um7_command(c, now_s),
             HwCommand::Stop => {
                 self.log(now_s, "stop", json!({"duties_zeroed": true}));
                 self.sup.disarm();

@@ -206,7 +206,8 @@ impl<T: Transport> HardwareLoop<T> {
             );
             self.stage.reset_estimator(&x);
         }
-        if t.status & status::IMU_FRESH != 0 {
+        // With a UM7 on its own port the IMU comes from there (`um7_side.rs`).
+        if t.status & status::IMU_FRESH != 0 && self.um7.is_none() {
             let wire = link::ImuWire {
                 gyro: t.gyro,
                 accel: t.accel,

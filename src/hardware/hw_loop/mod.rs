@@ -15,7 +15,7 @@
 //!
 //! Files: this one holds the loop and its tick; `link_side.rs` the port (sending, reading,
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
-//! recording).
+//! recording); `um7_side.rs` the IMU from a UM7 on its own port ([`ImuSourceChoice`]).
 
 use super::supervisor::{Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
@@ -34,6 +34,11 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 
 mod commands;
 mod link_side;
+mod um7_side;
+pub use um7_side::{
+    ImuSourceChoice, Um7Command, Um7CommandError, Um7CommandReport, Um7Status,
+    UM7_REGISTER_REPLY_TIMEOUT_S, UM7_STALE_S, UM7_ZERO_GYROS_REPLY_TIMEOUT_S,
+};
 use std::time::{Duration, Instant};
 
 /// Hardware-loop settings.
@@ -87,6 +92,8 @@ pub enum HwCommand {
     StartRecording(SinkHandoff),
     /// End the recording.
     StopRecording,
+    /// A command for the UM7 on its own port (its outcome: [`HardwareLoop::um7_status`]).
+    Um7(Um7Command),
     /// End the loop.
     Stop,
 }
@@ -133,6 +140,8 @@ pub struct HardwareLoop<T: Transport> {
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Why the last live setting was refused (nothing changed then); `None` after an accepted one.
     pub setting_error: Option<String>,
+    /// The UM7 on its own port, when the IMU comes from there ([`HardwareLoop::use_um7`]).
+    um7: Option<um7_side::Um7Side>,
 }
 
 impl<T: Transport> HardwareLoop<T> {
@@ -170,6 +179,7 @@ impl<T: Transport> HardwareLoop<T> {
             last_disconnect: None,
             hello_ack: None,
             setting_error: None,
+            um7: None,
         })
     }
 
@@ -213,6 +223,7 @@ impl<T: Transport> HardwareLoop<T> {
         self.now_s = now_s;
         self.try_reopen(now_s);
         self.poll_port(now_s);
+        self.poll_um7(now_s);
         if self.hello_ack.is_none() && self.last_hello_s.is_none_or(|t| now_s - t >= HELLO_RETRY_S)
         {
             self.hello();
