@@ -5,9 +5,15 @@
 //!
 //! Must not: block the GUI (every call here returns at once, except unplugging or plugging in
 //! the emulated rig, which joins or starts its thread).
+//!
+//! The IMU can come from a UM7 on its own port ([`ImuSourceChoice`]), a real one or an emulated
+//! one on a second pseudo-terminal ([`EMULATED_UM7_PORT`]).
 
 use crate::hardware::supervisor::SupervisorState;
-use crate::hardware::{EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, PtyRig, Transport};
+use crate::hardware::{
+    EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, ImuSourceChoice, PtyRig, Transport,
+    Um7Pty, Um7Status,
+};
 use crate::link::LinkStats;
 use crate::scenario::Scenario;
 use crate::sim::LoopRecord;
@@ -18,6 +24,12 @@ use std::time::{Duration, Instant};
 
 /// The port choice meaning "start an emulated rig on a pseudo-terminal".
 pub const EMULATED_PORT: &str = "emulated rig (pseudo-terminal)";
+
+/// The UM7 port choice meaning "start an emulated UM7 on a pseudo-terminal".
+pub const EMULATED_UM7_PORT: &str = "emulated UM7 (pseudo-terminal)";
+
+/// The emulated UM7's gyro bias [°/s], so that "Zero gyros" visibly removes something.
+pub const EMULATED_UM7_GYRO_BIAS_DPS: [f64; 3] = [0.8, -0.5, 0.3];
 
 /// How often the loop thread refreshes the link statistics of the snapshot (the round-trip
 /// percentiles sort a window; the state is refreshed every tick).
@@ -50,6 +62,8 @@ pub struct LinkSnapshot {
     pub scenario: Option<(u64, Arc<Scenario>)>,
     /// Why the hardware loop refused the last setting (nothing changed then).
     pub setting_error: Option<String>,
+    /// The UM7 on its own port, when the IMU comes from there.
+    pub um7: Option<Um7Status>,
 }
 
 /// A connected rig.
@@ -62,6 +76,12 @@ pub struct HardwareLink {
     thread: Option<JoinHandle<()>>,
     /// The emulated rig, when the port is [`EMULATED_PORT`].
     rig: Option<PtyRig>,
+    /// The UM7's port shown in the UI, when the IMU comes from a UM7 on its own port.
+    pub um7_port: Option<String>,
+    /// The UM7 port's baud rate, when the IMU comes from a UM7 on its own port.
+    pub um7_baud_bd: Option<u32>,
+    /// The emulated UM7, when its port is [`EMULATED_UM7_PORT`]. After the loop in drop order.
+    um7_emulator: Option<Um7Pty>,
 }
 
 /// A running loop: commands in, records out, the shared snapshot, its thread.
@@ -72,8 +92,15 @@ type LoopParts = (
     JoinHandle<()>,
 );
 
-fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::Result<LoopParts> {
-    let lp = HardwareLoop::new(port, scenario, HwLoopConfig::default())?;
+fn spawn_loop<T: Transport + 'static>(
+    port: T,
+    scenario: &Scenario,
+    um7: Option<Box<dyn Transport>>,
+) -> anyhow::Result<LoopParts> {
+    let mut lp = HardwareLoop::new(port, scenario, HwLoopConfig::default())?;
+    if let Some(u) = um7 {
+        lp.use_um7(u);
+    }
     let (cmd_tx, cmd_rx) = mpsc::channel();
     let (rec_tx, rec_rx) = mpsc::sync_channel(8192);
     let snap = Arc::new(Mutex::new(LinkSnapshot {
@@ -94,6 +121,7 @@ fn spawn_loop<T: Transport + 'static>(port: T, scenario: &Scenario) -> anyhow::R
                     if stats_at.is_none_or(|t| t.elapsed() >= STATS_REFRESH) {
                         stats_at = Some(Instant::now());
                         s.stats = lp.link_stats();
+                        s.um7 = lp.um7_status();
                     }
                     let el = window_start.elapsed().as_secs_f64();
                     if el >= 1.0 {
@@ -140,6 +168,33 @@ impl HardwareLink {
     /// Connect to `port` at `baud` (or start an emulated rig for [`EMULATED_PORT`]) and run the
     /// scenario's estimator and controller on it. Starts disarmed.
     pub fn connect(port: &str, baud: u32, scenario: &Scenario) -> anyhow::Result<Self> {
+        Self::connect_with_imu(port, baud, scenario, &ImuSourceChoice::RigLink)
+    }
+
+    /// [`HardwareLink::connect`] with the IMU from `imu` (a UM7 port path, or
+    /// [`EMULATED_UM7_PORT`] for an emulated UM7 on a pseudo-terminal).
+    pub fn connect_with_imu(
+        port: &str,
+        baud: u32,
+        scenario: &Scenario,
+        imu: &ImuSourceChoice,
+    ) -> anyhow::Result<Self> {
+        let (um7_emulator, imu) = match imu {
+            ImuSourceChoice::Um7Port { path, baud_bd } if path == EMULATED_UM7_PORT => {
+                let emu = Um7Pty::new(crate::um7::Um7EmulatorConfig {
+                    gyro_bias_dps: EMULATED_UM7_GYRO_BIAS_DPS,
+                    seed: scenario.file.seed,
+                    ..Default::default()
+                })?;
+                let choice = ImuSourceChoice::Um7Port {
+                    path: emu.path().to_string(),
+                    baud_bd: *baud_bd,
+                };
+                (Some(emu), choice)
+            }
+            other => (None, other.clone()),
+        };
+        let um7_port = imu.open()?;
         let (rig, path) = if port == EMULATED_PORT {
             let rig = PtyRig::new(
                 scenario,
@@ -155,7 +210,18 @@ impl HardwareLink {
         };
         // The emulated rig too is opened by path, so that the loop reopens it as a real port.
         let t = crate::hardware::transport::open_port(&path, baud)?;
-        let (commands, records, snapshot, thread) = spawn_loop(t, scenario)?;
+        let (commands, records, snapshot, thread) = spawn_loop(t, scenario, um7_port)?;
+        let (um7_port, um7_baud_bd) = match &imu {
+            ImuSourceChoice::RigLink => (None, None),
+            ImuSourceChoice::Um7Port { path, baud_bd } => (
+                Some(if um7_emulator.is_some() {
+                    format!("{path} (emulated)")
+                } else {
+                    path.clone()
+                }),
+                Some(*baud_bd),
+            ),
+        };
         Ok(Self {
             port: if rig.is_some() {
                 format!("{path} (emulated)")
@@ -167,6 +233,9 @@ impl HardwareLink {
             snapshot,
             thread: Some(thread),
             rig,
+            um7_port,
+            um7_baud_bd,
+            um7_emulator,
         })
     }
 
@@ -236,6 +305,7 @@ impl HardwareLink {
         if let Some(r) = self.rig.as_mut() {
             r.unplug();
         }
+        self.um7_emulator = None;
     }
 }
 

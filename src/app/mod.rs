@@ -69,6 +69,8 @@ struct UiState {
     plots: PlotSettings,
     recent: Vec<PathBuf>,
     speed: f64,
+    /// The Source panel's IMU choice (rig link or UM7 port, baud, rate).
+    imu_source: session::ImuSourceSettings,
 }
 
 impl Default for UiState {
@@ -78,6 +80,7 @@ impl Default for UiState {
             plots: PlotSettings::default(),
             recent: Vec::new(),
             speed: 1.0,
+            imu_source: session::ImuSourceSettings::default(),
         }
     }
 }
@@ -172,6 +175,8 @@ impl DtrasApp {
         };
         let mut session = Session::start(scenario, options.clock, options.start_paused)?;
         session.recent = state.recent.clone();
+        // Remembered settings that no longer pass (hand-edited storage) fall back to defaults.
+        let _ = session.set_imu_source(state.imu_source.clone());
         if let Some(p) = &options.scenario {
             session.recent.retain(|q| q != p);
             session.recent.insert(0, p.clone());
@@ -603,6 +608,7 @@ impl eframe::App for DtrasApp {
             plots: self.plots.settings.clone(),
             recent: self.session.recent.clone(),
             speed: self.speed,
+            imu_source: self.session.imu_source.clone(),
         };
         eframe::set_value(storage, eframe::APP_KEY, &state);
     }

@@ -89,7 +89,8 @@ pub struct Um7EmulatorConfig {
     pub gyro_bias_dps: [f64; 3],
     /// How long ZERO_GYROS averages before it answers [s].
     pub zero_gyros_s: f64,
-    /// Probability that a broadcast packet has one data or checksum byte altered.
+    /// Probability that a broadcast packet has one data or checksum byte altered (never one
+    /// that already carries a NaN).
     pub corrupt: f64,
     /// Probability that a broadcast carries a NaN gyro x (valid checksum).
     pub non_finite: f64,
@@ -394,7 +395,8 @@ impl Um7Emulator {
             .cfg
             .axes
             .to_um7([0, 1, 2].map(|i| raw[i] + self.trim_dps[i]));
-        if self.cfg.non_finite > 0.0 && self.rng.random::<f64>() < self.cfg.non_finite {
+        let nan = self.cfg.non_finite > 0.0 && self.rng.random::<f64>() < self.cfg.non_finite;
+        if nan {
             gyro[0] = f64::NAN;
             self.stats.non_finite_injected += 1;
         }
@@ -433,7 +435,8 @@ impl Um7Emulator {
         let count = (data.len() / 4) as u8;
         debug_assert!(count <= ALL_PROCESSED_COUNT);
         let mut p = command::packet(PT_HAS_DATA | PT_IS_BATCH | (count << 2), first, &data);
-        if self.cfg.corrupt > 0.0 && self.rng.random::<f64>() < self.cfg.corrupt {
+        // At most one fault a packet, so that each is counted once on the other side.
+        if !nan && self.cfg.corrupt > 0.0 && self.rng.random::<f64>() < self.cfg.corrupt {
             // A data or checksum byte (never the header, PT or address: the packet's length
             // stays as announced, so exactly this packet fails its checksum).
             let i = self.rng.random_range(5..p.len());

@@ -2,7 +2,9 @@
 //! serial port (or the emulated rig behind a pseudo-terminal) — with the link statistics
 //! (round-trip latency included), the port's loss and reconnection, arming (with a stated risk
 //! to acknowledge), disarm and the emergency stop. The emulated rig can be unplugged and
-//! plugged back in, to see the fault and the reconnection without a rig.
+//! plugged back in, to see the fault and the reconnection without a rig. The IMU comes from
+//! the rig link or from a UM7 on its own port (real or emulated), whose broadcast rate and
+//! gyro zeroing are set here, with the UM7's answer shown.
 
 use crate::app::panel::Panel;
 use crate::app::session::Session;
@@ -22,6 +24,21 @@ pub struct SourcePanel {
     pub hardware_selected: bool,
     /// Inline error of the baud field.
     pub baud_error: Option<String>,
+    /// The UM7 fields as typed (port, baud, rate), loaded once from the session.
+    um7_fields: Option<Um7Fields>,
+    /// Why the UM7 fields as typed cannot be used (the session keeps its last good ones).
+    pub um7_field_error: Option<String>,
+    /// Why the last UM7 command was refused here (nothing was sent).
+    pub um7_command_error: Option<String>,
+}
+
+/// The UM7 settings as typed in the Source panel.
+#[derive(Debug, Clone)]
+struct Um7Fields {
+    use_um7: bool,
+    port: String,
+    baud: String,
+    rate_hz: String,
 }
 
 impl Default for SourcePanel {
@@ -33,6 +50,9 @@ impl Default for SourcePanel {
             live_apply: false,
             hardware_selected: false,
             baud_error: None,
+            um7_fields: None,
+            um7_field_error: None,
+            um7_command_error: None,
         }
     }
 }
@@ -148,8 +168,9 @@ impl SourcePanel {
             if let Some(e) = &self.baud_error {
                 ui.colored_label(Color32::LIGHT_RED, e);
             }
+            let imu_ok = self.imu_source_ui(ui, session);
             if ui
-                .add_enabled(baud.is_some(), egui::Button::new("Connect"))
+                .add_enabled(baud.is_some() && imu_ok, egui::Button::new("Connect"))
                 .clicked()
             {
                 if let Some(b) = baud {
@@ -224,6 +245,7 @@ impl SourcePanel {
                     .on_hover_text("PC sends a frame → the rig's next telemetry echoes it, over the last 512 round trips; includes up to one telemetry period of waiting for the rig's next slot.");
                 ui.label(rtt_text(&snap.stats.rtt));
                 ui.end_row();
+                um7_rows(ui, hw.um7_port.as_deref(), snap.um7.as_ref());
                 if let Some((v, ceil, hz)) = snap.hello_ack {
                     ui.label("rig");
                     ui.label(format!(
@@ -265,6 +287,9 @@ impl SourcePanel {
                     }
                 }
             });
+        }
+        if let Some(u) = &snap.um7 {
+            self.um7_controls_ui(ui, session, u);
         }
         let Some(hw) = &session.hardware else { return };
         let estop = egui::Button::new(
@@ -316,6 +341,178 @@ impl SourcePanel {
             session.disconnect_hardware();
         }
     }
+}
+
+#[cfg(feature = "hardware")]
+impl SourcePanel {
+    /// "IMU: rig link | UM7 on port [path] [baud]" before connecting; false while the UM7
+    /// fields are not usable (the error is shown).
+    fn imu_source_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) -> bool {
+        use crate::app::hardware_link::{available_ports, EMULATED_PORT, EMULATED_UM7_PORT};
+        use egui::Color32;
+        let f = self.um7_fields.get_or_insert_with(|| {
+            let s = &session.imu_source;
+            Um7Fields {
+                use_um7: s.use_um7,
+                port: s.um7_port.clone(),
+                baud: s.um7_baud_bd.to_string(),
+                rate_hz: s.um7_rate_hz.to_string(),
+            }
+        });
+        let mut changed = false;
+        ui.horizontal(|ui| {
+            ui.label("IMU");
+            changed |= ui.radio_value(&mut f.use_um7, false, "rig link").changed();
+            changed |= ui.radio_value(&mut f.use_um7, true, "UM7 on port").changed();
+        });
+        if f.use_um7 {
+            ui.horizontal(|ui| {
+                changed |= ui
+                    .add(
+                        egui::TextEdit::singleline(&mut f.port)
+                            .desired_width(170.0)
+                            .hint_text("/dev/ttyUSB1"),
+                    )
+                    .on_hover_text("The UM7's serial port (its RS-232 through a USB adapter).")
+                    .changed();
+                egui::ComboBox::from_id_salt("um7_port_pick")
+                    .selected_text("pick")
+                    .show_ui(ui, |ui| {
+                        for p in std::iter::once(EMULATED_UM7_PORT.to_string())
+                            .chain(available_ports().into_iter().filter(|p| p != EMULATED_PORT))
+                        {
+                            if ui.selectable_label(f.port == p, &p).clicked() {
+                                f.port = p;
+                                changed = true;
+                            }
+                        }
+                    });
+                ui.label("baud");
+                changed |= ui
+                    .add(egui::TextEdit::singleline(&mut f.baud).desired_width(70.0))
+                    .changed();
+            });
+        }
+        if changed {
+            let mut next = session.imu_source.clone();
+            next.use_um7 = f.use_um7;
+            next.um7_port = f.port.trim().to_string();
+            let res = match f.baud.trim().parse::<u32>() {
+                Ok(b) => {
+                    next.um7_baud_bd = b;
+                    session.set_imu_source(next)
+                }
+                // The rig link needs no UM7 baud: the last good one is kept.
+                Err(_) if !f.use_um7 => session.set_imu_source(next),
+                Err(_) => Err(format!("UM7 baud `{}` is not a baud rate", f.baud.trim())),
+            };
+            self.um7_field_error = res.err();
+        }
+        match &self.um7_field_error {
+            Some(e) if f.use_um7 => {
+                ui.colored_label(Color32::LIGHT_RED, e);
+                false
+            }
+            _ => true,
+        }
+    }
+
+    /// The UM7's rate field, "Set rate", "Zero gyros" and the UM7's answer.
+    fn um7_controls_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        session: &mut Session,
+        u: &crate::hardware::Um7Status,
+    ) {
+        use egui::Color32;
+        let f = self.um7_fields.get_or_insert_with(|| Um7Fields {
+            use_um7: true,
+            port: session.imu_source.um7_port.clone(),
+            baud: session.imu_source.um7_baud_bd.to_string(),
+            rate_hz: session.imu_source.um7_rate_hz.to_string(),
+        });
+        let mut sent = None;
+        ui.horizontal(|ui| {
+            ui.label("UM7 rate [Hz]");
+            ui.add(egui::TextEdit::singleline(&mut f.rate_hz).desired_width(50.0));
+            if ui
+                .button("Set rate")
+                .on_hover_text("Broadcast the processed gyro, accel and mag as one packet at this rate (1–255 Hz, within what the baud carries).")
+                .clicked()
+            {
+                sent = Some(match f.rate_hz.trim().parse::<f64>() {
+                    Ok(r) => session.um7_set_rate(r),
+                    Err(_) => Err(format!("UM7 rate `{}` is not a number", f.rate_hz.trim())),
+                });
+            }
+            if ui
+                .add_enabled(u.pending.is_none(), egui::Button::new("Zero gyros"))
+                .on_hover_text("The UM7 averages its gyros and trims the bias away: keep the rig still (disarmed).")
+                .clicked()
+            {
+                sent = Some(session.um7_zero_gyros());
+            }
+        });
+        if let Some(r) = sent {
+            self.um7_command_error = r.err();
+        }
+        let (text, color) = if let Some(e) = &self.um7_command_error {
+            (e.clone(), Color32::LIGHT_RED)
+        } else if let Some(c) = u.pending {
+            (format!("UM7 {c}: waiting for the UM7…"), Color32::YELLOW)
+        } else {
+            match &u.last_command {
+                Some(r) => match &r.result {
+                    Ok(took_s) => (
+                        format!("UM7 {}: done in {took_s:.2} s", r.command),
+                        Color32::LIGHT_GREEN,
+                    ),
+                    Err(e) => (e.to_string(), Color32::LIGHT_RED),
+                },
+                None => return,
+            }
+        };
+        ui.colored_label(color, text);
+    }
+}
+
+/// The IMU rows of the link grid: where the IMU comes from and, for a UM7 on its own port,
+/// its packets, sample rate and staleness.
+#[cfg(feature = "hardware")]
+fn um7_rows(ui: &mut egui::Ui, port: Option<&str>, u: Option<&crate::hardware::Um7Status>) {
+    use egui::Color32;
+    ui.label("IMU");
+    let (Some(port), Some(u)) = (port, u) else {
+        ui.label("rig link (telemetry)");
+        ui.end_row();
+        return;
+    };
+    ui.label(format!("UM7 on {port}"));
+    ui.end_row();
+    ui.label("UM7 samples [Hz]");
+    ui.label(format!("{:.0}", u.sample_rate_hz));
+    ui.end_row();
+    ui.label("UM7 packets ok · bad · NaN");
+    ui.label(format!(
+        "{} · {} · {}",
+        u.packets_ok, u.bad_packets, u.non_finite_refused
+    ));
+    ui.end_row();
+    ui.label("UM7 last sample");
+    if u.port_lost {
+        let e = u.port_error.as_deref().unwrap_or("lost");
+        ui.colored_label(Color32::LIGHT_RED, format!("UM7 port lost: {e}"));
+    } else if u.stale {
+        let age = u
+            .last_sample_age_s
+            .map_or("never".to_string(), |a| format!("{a:.1} s ago"));
+        ui.colored_label(Color32::LIGHT_RED, format!("UM7 SILENT ({age})"))
+            .on_hover_text("The estimator predicts without IMU updates until the UM7 sends again.");
+    } else {
+        let ms = u.last_sample_age_s.unwrap_or(0.0) * 1000.0;
+        ui.label(format!("{ms:.0} ms ago"));
+    }
+    ui.end_row();
 }
 
 /// "last · mean · p99 · max" of the round trips [ms], or a dash before the first one.

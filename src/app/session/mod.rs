@@ -34,8 +34,10 @@ use std::sync::mpsc::Receiver;
 mod files;
 mod recording;
 mod replay_side;
+mod um7;
 
 pub use files::{default_scenario, embedded_default_scenario};
+pub use um7::ImuSourceSettings;
 
 /// Most recent files remembered.
 pub const RECENT_MAX: usize = 8;
@@ -76,6 +78,8 @@ pub struct Session {
     /// The real rig (or the emulated one), when the Hardware source is connected.
     #[cfg(feature = "hardware")]
     pub hardware: Option<super::hardware_link::HardwareLink>,
+    /// Where the next connection takes its IMU from (set with [`Session::set_imu_source`]).
+    pub imu_source: ImuSourceSettings,
     /// Folder the next recording goes to (typed in the Recording tab).
     pub record_dir: String,
     /// Whether `record_dir` is the generated default (then each recording gets a fresh one).
@@ -204,6 +208,7 @@ impl Session {
             recent: Vec::new(),
             #[cfg(feature = "hardware")]
             hardware: None,
+            imu_source: ImuSourceSettings::default(),
             record_dir: default_record_dir(),
             record_dir_is_default: true,
             last_recording: None,
@@ -280,8 +285,11 @@ impl Session {
     /// Connect the Hardware source (pauses the simulation; plots follow the rig).
     #[cfg(feature = "hardware")]
     pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
-        let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario)
-            .map_err(|e| format!("{e:#}"))?;
+        self.imu_source.validate()?;
+        let imu = self.imu_source.choice();
+        let link =
+            super::hardware_link::HardwareLink::connect_with_imu(port, baud, &self.scenario, &imu)
+                .map_err(|e| format!("{e:#}"))?;
         // A simulation recording ends here: its loop pauses while the rig is connected.
         self.stop_recording();
         self.send(LoopCommand::SetPaused(true));

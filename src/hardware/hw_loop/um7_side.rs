@@ -157,8 +157,10 @@ pub struct Um7Status {
     pub bad_packets: u64,
     /// Bytes skipped while searching for a packet header.
     pub junk_bytes: u64,
-    /// Samples given to the estimator.
+    /// Samples given to the estimator (at most one a tick, as from the rig link).
     pub samples_fed: u64,
+    /// Samples replaced by a newer one that arrived in the same tick (the loop was late).
+    pub samples_superseded: u64,
     /// Samples refused because a value was not finite.
     pub non_finite_refused: u64,
     /// Time since the last sample [s] (`None` before the first).
@@ -194,6 +196,7 @@ pub(super) struct Um7Side {
     decoder: Decoder,
     source: Um7ImuSource,
     samples: u64,
+    superseded: u64,
     started_s: Option<f64>,
     last_sample_s: Option<f64>,
     stale: bool,
@@ -217,6 +220,7 @@ impl Um7Side {
             decoder: Decoder::new(),
             source: Um7ImuSource::default(),
             samples: 0,
+            superseded: 0,
             started_s: None,
             last_sample_s: None,
             stale: false,
@@ -239,6 +243,7 @@ impl Um7Side {
             bad_packets: st.rejected_packets,
             junk_bytes: st.junk_bytes,
             samples_fed: self.samples,
+            samples_superseded: self.superseded,
             non_finite_refused: self.source.rejected,
             last_sample_age_s: self.last_sample_s.map(|t| (now_s - t).max(0.0)),
             stale: self.stale,
@@ -361,6 +366,7 @@ impl Um7Side {
             }
         }
         let mut latest = None;
+        let mut decoded = 0u64;
         let mut reply = None;
         let mut buf = [0u8; 1024];
         while !self.lost {
@@ -376,7 +382,7 @@ impl Um7Side {
                         }
                         if let Some(s) = self.source.push(&p) {
                             latest = Some(s);
-                            self.samples += 1;
+                            decoded += 1;
                             self.last_sample_s = Some(now_s);
                         }
                     });
@@ -395,6 +401,10 @@ impl Um7Side {
                     }
                 }
             }
+        }
+        if decoded > 0 {
+            self.samples += 1;
+            self.superseded += decoded - 1;
         }
         if let Some(p) = &self.pending {
             let (command, register) = (p.command, p.register);
