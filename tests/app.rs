@@ -774,3 +774,77 @@ fn the_status_bar_says_when_the_live_run_is_past_the_scenarios_end() {
             <= dtras::app::history::FULL_CAP + dtras::app::history::FULL_SLACK
     );
 }
+
+/// Issue 15 item 4: the Source panel takes the IMU from an (emulated) UM7 on its own port,
+/// shows its samples, and "Zero gyros" removes the emulated UM7's gyro bias, with the UM7's
+/// answer shown.
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn the_source_panel_takes_the_imu_from_a_um7_on_its_own_port_and_zeroes_its_gyros() {
+    use dtras::app::hardware_link::{EMULATED_UM7_GYRO_BIAS_DPS, EMULATED_UM7_PORT};
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("UM7 on port").click();
+    h.run_steps(2);
+    h.get_by_label("UM7 port").click();
+    h.run_steps(2);
+    h.get_by_label(EMULATED_UM7_PORT).click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().session().imu_source.choice(),
+        dtras::hardware::ImuSourceChoice::Um7Port {
+            path: EMULATED_UM7_PORT.into(),
+            baud_bd: 115_200
+        },
+        "the panel wrote the choice through the session"
+    );
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_some(), "connected");
+    assert!(
+        frames_until(&mut h, 5.0, shows("UM7 on /dev/")),
+        "the IMU row names the UM7's port"
+    );
+    assert!(
+        frames_until(&mut h, 5.0, |h| h
+            .state()
+            .session()
+            .history
+            .records()
+            .iter()
+            .filter(|r| r.imu_fresh)
+            .count()
+            > 20),
+        "UM7 samples reach the loop"
+    );
+    let biased = |h: &Harness<'static, DtrasApp>| {
+        h.state()
+            .session()
+            .history
+            .records()
+            .iter()
+            .rev()
+            .find(|r| r.imu_fresh)
+            .map(|r| r.imu.gyro_dps)
+    };
+    let g = biased(&h).expect("a sample");
+    for (a, b) in g.iter().zip(EMULATED_UM7_GYRO_BIAS_DPS) {
+        assert!((a - b).abs() < 1e-5, "{g:?}: the emulated UM7's bias");
+    }
+    h.get_by_label("Zero gyros").click();
+    assert!(
+        frames_until(&mut h, 5.0, shows("UM7 zero gyros: done in")),
+        "the UM7's answer is shown"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    h.run_steps(2);
+    let g = biased(&h).expect("a sample");
+    assert!(g.iter().all(|v| v.abs() < 1e-5), "{g:?} after zeroing");
+    h.get_by_label("Disconnect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_none());
+}

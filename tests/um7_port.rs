@@ -446,3 +446,48 @@ fn without_a_um7_port_a_um7_command_is_refused_and_the_link_imu_is_used() {
         .to_string()
     );
 }
+
+#[test]
+fn dtras_um7_emulate_prints_its_pty_and_broadcasts_the_given_bias() {
+    use std::io::BufRead;
+    let _slot = real_time_slot();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            "um7",
+            "emulate",
+            "--rate-hz",
+            "50",
+            "--gyro-bias-dps",
+            "1.5,-2.25,3",
+            "--duration-s",
+            "3",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("dtras runs");
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut first)
+        .expect("a line");
+    let path = first.trim();
+    assert!(path.starts_with("/dev/"), "{first:?}");
+    let mut port = dtras::hardware::transport::open_port(path, 115_200).expect("open its pty");
+    let mut dec = dtras::um7::Decoder::new();
+    let mut src = dtras::um7::Um7ImuSource::default();
+    let mut got = Vec::new();
+    let mut buf = [0u8; 512];
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(700) {
+        let n = dtras::hardware::Transport::read(&mut port, &mut buf, Duration::from_millis(20))
+            .expect("read");
+        dec.feed(&buf[..n], |p| got.extend(src.push(&p)));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    // 50 Hz for ~0.7 s (the first packets may predate the open).
+    assert!((20..=40).contains(&got.len()), "{} samples", got.len());
+    assert!(got
+        .iter()
+        .all(|s| close(s.gyro_dps, [1.5, -2.25, 3.0], 1e-6) && (s.accel_mps2[2] - 9.81).abs() < 1e-5));
+}

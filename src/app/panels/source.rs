@@ -375,7 +375,7 @@ impl SourcePanel {
                     )
                     .on_hover_text("The UM7's serial port (its RS-232 through a USB adapter).")
                     .changed();
-                egui::ComboBox::from_id_salt("um7_port_pick")
+                egui::ComboBox::from_label("UM7 port")
                     .selected_text("pick")
                     .show_ui(ui, |ui| {
                         for p in std::iter::once(EMULATED_UM7_PORT.to_string())
