@@ -292,7 +292,12 @@ fn a_silent_um7_is_reported_stale_and_the_loop_runs_on_without_imu_updates() {
         s.um7_status()
     );
     let noticed = t_silent.elapsed().as_secs_f64();
-    assert!(noticed >= 0.2, "stale after {noticed} s (threshold 0.2 s)");
+    // Counted from the last sample, which may have arrived up to one 10 ms period before the
+    // silence began.
+    assert!(
+        noticed >= UM7_STALE_S - 0.011,
+        "stale after {noticed} s (threshold {UM7_STALE_S} s)"
+    );
     let frames = s.seen().frames_ok;
     s.take_records();
     std::thread::sleep(Duration::from_millis(300));
@@ -485,8 +490,8 @@ fn dtras_um7_emulate_prints_its_pty_and_broadcasts_the_given_bias() {
     }
     let _ = child.kill();
     let _ = child.wait();
-    // 50 Hz for ~0.7 s (the first packets may predate the open).
-    assert!((20..=40).contains(&got.len()), "{} samples", got.len());
+    // 50 Hz for ~0.7 s, plus what the pty held from before the open.
+    assert!((20..=60).contains(&got.len()), "{} samples", got.len());
     assert!(got
         .iter()
         .all(|s| close(s.gyro_dps, [1.5, -2.25, 3.0], 1e-6) && (s.accel_mps2[2] - 9.81).abs() < 1e-5));
