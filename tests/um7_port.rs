@@ -4,12 +4,12 @@
 
 mod common;
 
+use dtras::hardware::hw_loop::UM7_STALE_S;
 use dtras::hardware::supervisor::{FaultReason, SupervisorState};
 use dtras::hardware::{
     EmulatorConfig, HardwareLoop, HwCommand, HwLoopConfig, MemoryTransport, PtyRig, Um7Command,
     Um7CommandError, Um7Pty, Um7Status,
 };
-use dtras::hardware::hw_loop::UM7_STALE_S;
 use dtras::scenario::Scenario;
 use dtras::sensors::ImuSample;
 use dtras::sim::LoopRecord;
@@ -85,8 +85,9 @@ impl Setup {
         let sc = resting_rig();
         let rig = PtyRig::new(&sc, EmulatorConfig::default()).expect("pty rig");
         let um7 = Um7Pty::new(um7_cfg).expect("pty um7");
-        let port = dtras::hardware::transport::open_port(&rig.path().display().to_string(), 500_000)
-            .expect("open the rig");
+        let port =
+            dtras::hardware::transport::open_port(&rig.path().display().to_string(), 500_000)
+                .expect("open the rig");
         let choice = dtras::hardware::ImuSourceChoice::Um7Port {
             path: um7.path().to_string(),
             baud_bd: 115_200,
@@ -212,7 +213,11 @@ fn the_imu_comes_from_the_um7_on_its_own_port_and_the_rigs_telemetry_imu_is_igno
     let want = um7_sample();
     for r in &fresh {
         assert!(close(r.imu.gyro_dps, BIAS_DPS, 1e-5), "{:?}", r.imu);
-        assert!(close(r.imu.accel_mps2, want.accel_mps2, 1e-5), "{:?}", r.imu);
+        assert!(
+            close(r.imu.accel_mps2, want.accel_mps2, 1e-5),
+            "{:?}",
+            r.imu
+        );
         assert!(close(r.imu.mag_ut, want.mag_ut, 1e-4), "{:?}", r.imu);
     }
     // The record's IMU is the measurement the loop stage got (`PlantReadout::imu`).
@@ -225,7 +230,10 @@ fn setting_the_um7_rate_changes_the_sample_rate_the_loop_sees() {
     s.wait_streaming(50);
     std::thread::sleep(Duration::from_millis(1200));
     let before = s.um7_status().sample_rate_hz;
-    assert!((90.0..=110.0).contains(&before), "at power-up 100 Hz: {before}");
+    assert!(
+        (90.0..=110.0).contains(&before),
+        "at power-up 100 Hz: {before}"
+    );
     let took = s
         .um7_command(
             Um7Command::SetBroadcastRate { rate_hz: 25 },
@@ -239,7 +247,10 @@ fn setting_the_um7_rate_changes_the_sample_rate_the_loop_sees() {
     std::thread::sleep(Duration::from_millis(2200));
     let after = s.um7_status().sample_rate_hz;
     let recs = s.stop();
-    assert!((22.0..=28.0).contains(&after), "after the change: {after} Hz");
+    assert!(
+        (22.0..=28.0).contains(&after),
+        "after the change: {after} Hz"
+    );
     let t_end = recs.last().expect("records").t_s;
     let last_second = recs
         .iter()
@@ -256,7 +267,11 @@ fn zero_gyros_removes_an_injected_gyro_bias() {
     let _slot = real_time_slot();
     let s = Setup::start(um7_config());
     s.wait_streaming(20);
-    let biased: Vec<LoopRecord> = s.take_records().into_iter().filter(|r| r.imu_fresh).collect();
+    let biased: Vec<LoopRecord> = s
+        .take_records()
+        .into_iter()
+        .filter(|r| r.imu_fresh)
+        .collect();
     assert!(biased.iter().all(|r| close(r.imu.gyro_dps, BIAS_DPS, 1e-5)));
     let took = s
         .um7_command(Um7Command::ZeroGyros, Duration::from_secs(4))
@@ -271,7 +286,11 @@ fn zero_gyros_removes_an_injected_gyro_bias() {
     let zeroed: Vec<&LoopRecord> = recs.iter().filter(|r| r.imu_fresh).collect();
     assert!(zeroed.len() > 10, "{} samples after zeroing", zeroed.len());
     for r in zeroed {
-        assert!(close(r.imu.gyro_dps, [0.0; 3], 1e-5), "{:?}", r.imu.gyro_dps);
+        assert!(
+            close(r.imu.gyro_dps, [0.0; 3], 1e-5),
+            "{:?}",
+            r.imu.gyro_dps
+        );
     }
 }
 
@@ -308,7 +327,10 @@ fn a_silent_um7_is_reported_stale_and_the_loop_runs_on_without_imu_updates() {
     );
     let quiet = s.take_records();
     assert!(quiet.len() > 100, "the loop runs on: {} ticks", quiet.len());
-    assert!(quiet.iter().all(|r| !r.imu_fresh), "no IMU updates while silent");
+    assert!(
+        quiet.iter().all(|r| !r.imu_fresh),
+        "no IMU updates while silent"
+    );
     let seen = s.seen();
     assert!(seen.frames_ok > frames, "the rig link carries on");
     // A silent UM7 is not a supervisor fault (the rig link alone can fault the loop).
@@ -323,10 +345,9 @@ fn a_silent_um7_is_reported_stale_and_the_loop_runs_on_without_imu_updates() {
     );
     s.um7.set_silent(false);
     assert!(
-        s.wait_for(Duration::from_secs(2), |x| x
-            .um7
-            .as_ref()
-            .is_some_and(|u| !u.stale && u.last_sample_age_s.is_some_and(|a| a < 0.1))),
+        s.wait_for(Duration::from_secs(2), |x| x.um7.as_ref().is_some_and(
+            |u| !u.stale && u.last_sample_age_s.is_some_and(|a| a < 0.1)
+        )),
         "back: {:?}",
         s.um7_status()
     );
@@ -356,7 +377,10 @@ fn a_corrupted_um7_stream_is_counted_and_never_fed() {
     // Each corrupted packet is one rejected packet; each NaN one refused sample; only the
     // rest reached the estimator.
     assert_eq!(st.bad_packets, emu.corrupted_injected, "{st:?} vs {emu:?}");
-    assert_eq!(st.non_finite_refused, emu.non_finite_injected, "{st:?} vs {emu:?}");
+    assert_eq!(
+        st.non_finite_refused, emu.non_finite_injected,
+        "{st:?} vs {emu:?}"
+    );
     assert_eq!(
         st.samples_fed + st.samples_superseded,
         emu.broadcasts_sent - emu.corrupted_injected - emu.non_finite_injected,
@@ -367,7 +391,11 @@ fn a_corrupted_um7_stream_is_counted_and_never_fed() {
     for r in recs.iter().filter(|r| r.imu_fresh) {
         assert!(r.imu.is_finite(), "{:?}", r.imu);
         assert!(close(r.imu.gyro_dps, BIAS_DPS, 1e-5), "{:?}", r.imu);
-        assert!(close(r.imu.accel_mps2, um7_sample().accel_mps2, 1e-5), "{:?}", r.imu);
+        assert!(
+            close(r.imu.accel_mps2, um7_sample().accel_mps2, 1e-5),
+            "{:?}",
+            r.imu
+        );
     }
     assert!(r_estimate_finite(&recs));
 }
@@ -492,7 +520,7 @@ fn dtras_um7_emulate_prints_its_pty_and_broadcasts_the_given_bias() {
     let _ = child.wait();
     // 50 Hz for ~0.7 s, plus what the pty held from before the open.
     assert!((20..=60).contains(&got.len()), "{} samples", got.len());
-    assert!(got
-        .iter()
-        .all(|s| close(s.gyro_dps, [1.5, -2.25, 3.0], 1e-6) && (s.accel_mps2[2] - 9.81).abs() < 1e-5));
+    assert!(got.iter().all(
+        |s| close(s.gyro_dps, [1.5, -2.25, 3.0], 1e-6) && (s.accel_mps2[2] - 9.81).abs() < 1e-5
+    ));
 }

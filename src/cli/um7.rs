@@ -136,7 +136,9 @@ fn parse_faults(cfg: &mut um7::Um7EmulatorConfig, s: &str) -> anyhow::Result<()>
             .parse()
             .ok()
             .filter(|p: &f64| (0.0..=1.0).contains(p))
-            .ok_or_else(|| anyhow::anyhow!("--faults: `{k}`: a probability in [0, 1], got `{v}`"))?;
+            .ok_or_else(|| {
+                anyhow::anyhow!("--faults: `{k}`: a probability in [0, 1], got `{v}`")
+            })?;
         match k.trim() {
             "corrupt" => cfg.corrupt = p,
             "non_finite" => cfg.non_finite = p,

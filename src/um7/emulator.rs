@@ -508,8 +508,9 @@ mod tests {
         e.advance(0.6);
         let out = e.take_output();
         let (p, _) = decode_all(&out);
-        assert!(p.iter().any(|p| command::reply_to(p, command::CMD_ZERO_GYROS)
-            == Some(command::Reply::Complete)));
+        assert!(p.iter().any(
+            |p| command::reply_to(p, command::CMD_ZERO_GYROS) == Some(command::Reply::Complete)
+        ));
         e.advance(1.0);
         let s = samples(&e.take_output());
         assert!(s.iter().all(|s| s.gyro_dps.iter().all(|g| g.abs() < 1e-6)));

@@ -363,7 +363,9 @@ impl SourcePanel {
         ui.horizontal(|ui| {
             ui.label("IMU");
             changed |= ui.radio_value(&mut f.use_um7, false, "rig link").changed();
-            changed |= ui.radio_value(&mut f.use_um7, true, "UM7 on port").changed();
+            changed |= ui
+                .radio_value(&mut f.use_um7, true, "UM7 on port")
+                .changed();
         });
         if f.use_um7 {
             ui.horizontal(|ui| {

@@ -82,7 +82,10 @@ impl Session {
 
     /// The connected rig's UM7 port and baud, or why there is none.
     #[cfg(feature = "hardware")]
-    fn um7_link(&self, what: &str) -> Result<(&super::super::hardware_link::HardwareLink, u32), String> {
+    fn um7_link(
+        &self,
+        what: &str,
+    ) -> Result<(&super::super::hardware_link::HardwareLink, u32), String> {
         let hw = self
             .hardware
             .as_ref()
@@ -148,5 +151,23 @@ mod tests {
         s.um7_port = "/dev/ttyS0".into();
         s.um7_rate_hz = 250;
         assert!(s.validate().unwrap_err().contains("115200 baud"));
+    }
+
+    #[test]
+    fn settings_persist_and_missing_fields_take_their_defaults() {
+        let s = ImuSourceSettings {
+            use_um7: true,
+            um7_port: "/dev/serial/by-id/usb-FTDI-um7".into(),
+            um7_baud_bd: 230_400,
+            um7_rate_hz: 150,
+        };
+        let text = serde_json::to_string(&s).expect("serialises");
+        let back: ImuSourceSettings = serde_json::from_str(&text).expect("reads back");
+        assert_eq!(back, s);
+        // State written before a field existed still loads.
+        let old: ImuSourceSettings =
+            serde_json::from_str(r#"{"use_um7": true}"#).expect("reads back");
+        assert_eq!(old.um7_baud_bd, 115_200);
+        assert!(old.use_um7);
     }
 }

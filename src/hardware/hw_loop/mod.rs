@@ -35,11 +35,11 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 mod commands;
 mod link_side;
 mod um7_side;
+use std::time::{Duration, Instant};
 pub use um7_side::{
     ImuSourceChoice, Um7Command, Um7CommandError, Um7CommandReport, Um7Status,
     UM7_REGISTER_REPLY_TIMEOUT_S, UM7_STALE_S, UM7_ZERO_GYROS_REPLY_TIMEOUT_S,
 };
-use std::time::{Duration, Instant};
 
 /// Hardware-loop settings.
 #[derive(Debug, Clone, PartialEq)]

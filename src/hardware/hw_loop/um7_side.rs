@@ -80,7 +80,9 @@ pub enum Um7Command {
 impl std::fmt::Display for Um7Command {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Um7Command::SetBroadcastRate { rate_hz } => write!(f, "set broadcast rate {rate_hz} Hz"),
+            Um7Command::SetBroadcastRate { rate_hz } => {
+                write!(f, "set broadcast rate {rate_hz} Hz")
+            }
             Um7Command::ZeroGyros => write!(f, "zero gyros"),
         }
     }
@@ -308,7 +310,10 @@ impl Um7Side {
                 // Individual processed broadcasts off first: with both on, every sample would
                 // come twice.
                 [
-                    (command::REG_COM_RATES3, command::set_processed_rates(0, 0, 0)),
+                    (
+                        command::REG_COM_RATES3,
+                        command::set_processed_rates(0, 0, 0),
+                    ),
                     (
                         command::REG_COM_RATES4,
                         command::set_all_processed_rate(rate_hz),
