@@ -25,6 +25,7 @@ pub struct SourcePanel {
     /// Inline error of the baud field.
     pub baud_error: Option<String>,
     /// The UM7 fields as typed (port, baud, rate), loaded once from the session.
+    #[cfg(feature = "hardware")]
     um7_fields: Option<Um7Fields>,
     /// Why the UM7 fields as typed cannot be used (the session keeps its last good ones).
     pub um7_field_error: Option<String>,
@@ -33,6 +34,7 @@ pub struct SourcePanel {
 }
 
 /// The UM7 settings as typed in the Source panel.
+#[cfg(feature = "hardware")]
 #[derive(Debug, Clone)]
 struct Um7Fields {
     use_um7: bool,
@@ -50,6 +52,7 @@ impl Default for SourcePanel {
             live_apply: false,
             hardware_selected: false,
             baud_error: None,
+            #[cfg(feature = "hardware")]
             um7_fields: None,
             um7_field_error: None,
             um7_command_error: None,
