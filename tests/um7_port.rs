@@ -524,3 +524,124 @@ fn dtras_um7_emulate_prints_its_pty_and_broadcasts_the_given_bias() {
         |s| close(s.gyro_dps, [1.5, -2.25, 3.0], 1e-6) && (s.accel_mps2[2] - 9.81).abs() < 1e-5
     ));
 }
+
+/// A memory pipe that can be unplugged and plugged back in: `reopen` takes the end that the
+/// test put into `next`.
+struct Replug {
+    cur: Option<MemoryTransport>,
+    next: Arc<Mutex<Option<MemoryTransport>>>,
+}
+
+impl dtras::hardware::Transport for Replug {
+    fn name(&self) -> String {
+        "memory:um7".into()
+    }
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), dtras::hardware::TransportError> {
+        match &mut self.cur {
+            Some(t) => t.write_all(bytes),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "unplugged".into(),
+            )),
+        }
+    }
+    fn read(
+        &mut self,
+        buf: &mut [u8],
+        timeout: Duration,
+    ) -> Result<usize, dtras::hardware::TransportError> {
+        let r = match &mut self.cur {
+            Some(t) => t.read(buf, timeout),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "unplugged".into(),
+            )),
+        };
+        if r.is_err() {
+            self.cur = None;
+        }
+        r
+    }
+    fn reopen(&mut self) -> Result<(), dtras::hardware::TransportError> {
+        self.cur = self.next.lock().expect("lock").take();
+        match self.cur {
+            Some(_) => Ok(()),
+            None => Err(dtras::hardware::TransportError::Disconnected(
+                "still unplugged".into(),
+            )),
+        }
+    }
+}
+
+#[test]
+fn a_lost_um7_port_fails_its_command_is_reopened_and_feeds_samples_again() {
+    use dtras::hardware::Transport;
+    use dtras::um7::Um7Emulator;
+    let sc = resting_rig();
+    let (rig_end, _mcu) = MemoryTransport::pair();
+    let mut lp = HardwareLoop::new(rig_end, &sc, HwLoopConfig::default()).expect("loop");
+    let (loop_end, emu_end) = MemoryTransport::pair();
+    let next = Arc::new(Mutex::new(None));
+    lp.use_um7(Box::new(Replug {
+        cur: Some(loop_end),
+        next: next.clone(),
+    }));
+    let mut emu = Um7Emulator::new(um7_config());
+    let mut emu_end = Some(emu_end);
+    let t = std::cell::Cell::new(0.0);
+    let run = |lp: &mut HardwareLoop<MemoryTransport>,
+               emu: &mut Um7Emulator,
+               emu_end: &mut Option<MemoryTransport>,
+               ticks: usize| {
+        let mut buf = [0u8; 512];
+        for _ in 0..ticks {
+            t.set(t.get() + 0.002);
+            let t = t.get();
+            if let Some(e) = emu_end.as_mut() {
+                while let Ok(n @ 1..) = e.read(&mut buf, Duration::ZERO) {
+                    emu.receive(t, &buf[..n]);
+                }
+                emu.advance(t);
+                let out = emu.take_output();
+                if !out.is_empty() {
+                    e.write_all(&out).expect("write");
+                }
+            }
+            lp.tick(t);
+        }
+    };
+    run(&mut lp, &mut emu, &mut emu_end, 250);
+    let st = lp.um7_status().expect("a UM7 port");
+    assert!(st.samples_fed >= 45 && !st.port_lost, "{st:?}");
+    // Zero the gyros, and pull the cable while the UM7 averages.
+    lp.handle(HwCommand::Um7(Um7Command::ZeroGyros), t.get())
+        .expect("not an arm command");
+    run(&mut lp, &mut emu, &mut emu_end, 10);
+    emu_end = None;
+    run(&mut lp, &mut emu, &mut emu_end, 50);
+    let st = lp.um7_status().expect("a UM7 port");
+    assert!(st.port_lost && st.port_error.is_some(), "{st:?}");
+    match st.last_command.map(|r| r.result) {
+        Some(Err(Um7CommandError::Port { command, .. })) => {
+            assert_eq!(command, Um7Command::ZeroGyros)
+        }
+        other => panic!("{other:?}"),
+    }
+    // A command while the port is lost fails at once, naming the port.
+    lp.handle(
+        HwCommand::Um7(Um7Command::SetBroadcastRate { rate_hz: 20 }),
+        t.get(),
+    )
+    .expect("not an arm command");
+    let st = lp.um7_status().expect("a UM7 port");
+    let e = st.last_command.expect("report").result.expect_err("lost");
+    assert!(e.to_string().contains("memory:um7"), "{e}");
+    // Plugged in again (a powered-up UM7): reopened within the 0.5 s interval, samples again.
+    let fed = st.samples_fed;
+    let (loop_end, new_emu_end) = MemoryTransport::pair();
+    *next.lock().expect("lock") = Some(loop_end);
+    emu_end = Some(new_emu_end);
+    let mut emu = Um7Emulator::new(um7_config());
+    run(&mut lp, &mut emu, &mut emu_end, 500);
+    let st = lp.um7_status().expect("a UM7 port");
+    assert!(!st.port_lost && !st.stale, "{st:?}");
+    assert!(st.samples_fed >= fed + 40, "{st:?}");
+}
