@@ -18,6 +18,8 @@
 //!   process (our thread plus the software renderer's threads; far less sensitive to other load).
 //!
 //! Run: `cargo bench --bench app_frame` (one: `cargo bench --bench app_frame -- offscreen`).
+// `criterion_group!` generates undocumented public functions.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::app::loop_handle::Clock;
@@ -127,7 +129,7 @@ fn cpu_of(iters: u64, mut f: impl FnMut()) -> Duration {
 fn benches(c: &mut Criterion) {
     let mut plain = Plain::new();
     c.bench_function("app_frame_cpu", |b| {
-        b.iter_custom(|iters| cpu_of(iters, || plain.frame()))
+        b.iter_custom(|iters| cpu_of(iters, || plain.frame()));
     });
     let mut live = Plain::new();
     c.bench_function("app_frame_live_cpu", |b| {
@@ -138,7 +140,7 @@ fn benches(c: &mut Criterion) {
                 gui += cpu_of(1, || live.frame());
             }
             gui
-        })
+        });
     });
     let mut h = kittest_app();
     c.bench_function("app_frame_kittest_cpu", |b| {
@@ -154,7 +156,7 @@ fn benches(c: &mut Criterion) {
                 });
             }
             gui
-        })
+        });
     });
 }
 
@@ -198,7 +200,7 @@ fn offscreen(c: &mut Criterion) {
                 total += dt;
             }
             total
-        })
+        });
     });
     // The wall time depends on what else runs on the machine; the CPU time much less.
     for (what, mut v) in [("wall", frames), ("process CPU", cpu)] {

@@ -1,6 +1,8 @@
 //! Speed targets of issue 4 (docs/performance-control.md): one fuzzy inference for both
 //! motors of an axis ≤ 2 µs; a 101×101 surface ≤ 20 ms; the full closed loop (plant 1 kHz
 //! RK4, IMU 110 Hz, estimator, CFSF) ≥ 5000× real time on one core.
+// `criterion_group!` generates undocumented public functions.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::control::fuzzy::{self, RuleTable};
@@ -15,13 +17,13 @@ fn fuzzy_pair(c: &mut Criterion) {
     c.bench_function("fuzzy_inference_both_motors", |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
-            let e = (k % 181) as f64 - 90.0 + 0.37;
-            let d = ((k * 7) % 181) as f64 - 90.0 + 0.11;
+            let e = f64::from(k % 181) - 90.0 + 0.37;
+            let d = f64::from((k * 7) % 181) - 90.0 + 0.11;
             black_box(fuzzy::infer_pair(&t, black_box(e), black_box(d)))
-        })
+        });
     });
     c.bench_function("fuzzy_surface_101x101", |b| {
-        b.iter(|| black_box(fuzzy::surface(&t, black_box(101))))
+        b.iter(|| black_box(fuzzy::surface(&t, black_box(101))));
     });
 }
 
@@ -30,7 +32,7 @@ fn closed_loop(c: &mut Criterion) {
     let sc = Scenario::load(&p).expect("step_cfsf.toml loads");
     // 10 s of simulated time per iteration: real-time factor = 10 s / time per iteration.
     c.bench_function("closed_loop_cfsf_10s", |b| {
-        b.iter(|| black_box(sim::run_scenario(&sc).expect("runs").len()))
+        b.iter(|| black_box(sim::run_scenario(&sc).expect("runs").len()));
     });
 }
 

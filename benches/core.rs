@@ -1,5 +1,7 @@
 //! Core benchmarks (issue 2): open-loop plant + propulsion RK4 step at 1 kHz, and a whole
 //! open-loop simulated second through the runner. Results: docs/performance.md.
+// `criterion_group!` generates undocumented public functions.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::model::dynamics::Torques;
@@ -37,7 +39,7 @@ fn bench_rk4(c: &mut Criterion) {
         b.iter(|| {
             s = m.rk4_step(black_box(&s), black_box(&cmd), &tq, 1e-3);
             black_box(&s);
-        })
+        });
     });
 }
 
@@ -49,9 +51,9 @@ fn bench_open_loop_second(c: &mut Criterion) {
         b.iter(|| {
             let mut sim = Simulation::new(&sc1).expect("sim");
             let mut n = 0usize;
-            sim.run(|r| n += r.imu_fresh as usize);
+            sim.run(|r| n += usize::from(r.imu_fresh));
             black_box(n)
-        })
+        });
     });
 }
 

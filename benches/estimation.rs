@@ -1,6 +1,8 @@
 //! Estimation speed targets (issue 3): EKF predict + update ≤ 1 µs, UKF ≤ 5 µs, the IMU fusion
 //! pipeline per sample ≤ 1 µs. Run with
 //! `cargo bench --bench estimation -- --warm-up-time 1 --measurement-time 2`.
+// `criterion_group!` generates undocumented public functions.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dtras::estimation::covariance::{joseph_update_identity, KalmanConfig};
@@ -52,10 +54,10 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let p = ekf_predict(&pm, black_box(&prior), &u, dt, &q);
             black_box(joseph_update_identity(&p, black_box(&z), &r, 0.0))
-        })
+        });
     });
     c.bench_function("ekf_predict_maths", |b| {
-        b.iter(|| black_box(ekf_predict(&pm, black_box(&prior), &u, dt, &q)))
+        b.iter(|| black_box(ekf_predict(&pm, black_box(&prior), &u, dt, &q)));
     });
     c.bench_function("joseph_update_identity_maths", |b| {
         b.iter(|| {
@@ -65,17 +67,17 @@ fn bench(c: &mut Criterion) {
                 &r,
                 0.0,
             ))
-        })
+        });
     });
     c.bench_function("jacobian_only", |b| {
-        b.iter(|| black_box(pm.jacobian(black_box(&prior.x), &u, dt)))
+        b.iter(|| black_box(pm.jacobian(black_box(&prior.x), &u, dt)));
     });
     let w = UkfWeights::default();
     c.bench_function("ukf_predict_update_maths", |b| {
         b.iter(|| {
             let p = ukf_predict(&pm, &w, black_box(&prior), &u, dt, &q).expect("chol");
             black_box(joseph_update_identity(&p, black_box(&z), &r, 0.0))
-        })
+        });
     });
     c.bench_function("fusion_pipeline_per_imu_sample", |b| {
         let mut f = ImuFusion::new(
@@ -90,7 +92,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % samples.len();
             black_box(f.process(black_box(&samples[k].0)))
-        })
+        });
     });
     // Whole estimator tick with a fresh IMU sample: fusion + predict + update + IIR.
     for kind in [EstimatorKind::Ekf, EstimatorKind::Ukf, EstimatorKind::Kf] {
@@ -108,7 +110,7 @@ fn bench(c: &mut Criterion) {
                     ..Default::default()
                 };
                 black_box(est.step(0.005, black_box(&m), &duties))
-            })
+            });
         });
     }
     let mut section = sc.file.estimator.clone();
@@ -116,7 +118,7 @@ fn bench(c: &mut Criterion) {
     let mut est = estimation::build(&section, &ctx).expect("estimator");
     est.reset(&ctx.x0);
     c.bench_function("ekf_step_predict_only", |b| {
-        b.iter(|| black_box(est.step(0.005, &Measurement::default(), &MotorDuties::zero())))
+        b.iter(|| black_box(est.step(0.005, &Measurement::default(), &MotorDuties::zero())));
     });
 }
 

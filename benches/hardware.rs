@@ -2,6 +2,8 @@
 //! distributions criterion does not report — telemetry-in → command-out latency through a real
 //! pseudo-terminal, and the hardware loop's period jitter at 500 Hz — printed as percentiles.
 //! Results: docs/performance.md.
+// `criterion_group!` generates undocumented public functions.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, Criterion, Throughput};
 use dtras::hardware::supervisor::ARM_RISK_STATEMENT;
@@ -50,7 +52,7 @@ fn bench_decode(c: &mut Criterion) {
             d.feed(black_box(&s), |_, _| k += 1);
             assert_eq!(k, n);
             k
-        })
+        });
     });
     g.finish();
 }

@@ -128,3 +128,53 @@ fn fuzzy_surface_refuses_a_huge_grid_with_one_clear_line() {
     );
     assert!(!out.exists());
 }
+
+/// SPEC §11 (settling time): Table 5.1 beside the thesis uses the thesis's convention, the
+/// band about the final value; every row for which the thesis has a settling time has one of
+/// ours in that column (about r, the fuzzy rows' steady-state error keeps them unsettled).
+#[test]
+fn table_5_1_beside_the_thesis_settles_every_row_the_thesis_has_a_number_for() {
+    let dir = thesis_tables::shipped_scenarios();
+    let xs = thesis_tables::table_5_1_experiments(&[EstimatorKind::Kf, EstimatorKind::Ekf]);
+    let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
+    let thesis = ThesisTable::read(&asset("data/table_5_1_step_metrics.csv"), 3).expect("table");
+    let md = thesis_tables::format_table_5_1(
+        &xs,
+        &outs,
+        &thesis,
+        thesis_tables::TableFormat::Markdown,
+    );
+    let mut with_number = 0;
+    for (x, o) in xs.iter().zip(&outs) {
+        let key = [
+            thesis_tables::axis_name(x.axis),
+            x.controller.as_str(),
+            x.estimator.as_str(),
+        ];
+        let Some(row) = thesis.row(&key) else {
+            continue;
+        };
+        if row[2].parse::<f64>().is_err() {
+            continue;
+        }
+        with_number += 1;
+        let s = o.step.expect("axis stepped");
+        assert!(
+            s.settling_time_final_s.is_some(),
+            "{key:?}: not settled about the final value ({s:?})"
+        );
+        // The printed row: its settling column (the thesis convention) holds our number.
+        let line = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {} | {} | {} |", key[0], key[1], key[2])))
+            .expect("row printed");
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let ours: f64 = cells[6]
+            .split(" / ")
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("settling cell of {line}"));
+        assert!((ours - s.settling_time_final_s.unwrap_or(f64::NAN)).abs() < 0.006, "{line}");
+    }
+    assert_eq!(with_number, 12, "thesis rows with a settling time");
+}

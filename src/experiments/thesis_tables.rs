@@ -201,6 +201,12 @@ impl ThesisTable {
     }
 }
 
+/// A settling time in the Markdown table: two decimals, or "not settled".
+fn settled(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.2}"))
+        .unwrap_or_else(|| "not settled".into())
+}
+
 fn fmt_opt(v: Option<f64>, prec: usize) -> String {
     v.map(|x| format!("{x:.prec$}")).unwrap_or_default()
 }
@@ -229,12 +235,12 @@ pub fn format_table_5_1(
     let mut out = String::new();
     match format {
         TableFormat::Csv => {
-            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg");
+            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg,settling_time_final_s");
             for (x, o) in xs.iter().zip(outs) {
                 let s = o.step;
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{}",
                     axis_name(x.axis),
                     x.controller.as_str(),
                     x.estimator.as_str(),
@@ -242,12 +248,13 @@ pub fn format_table_5_1(
                     fmt_opt(s.map(|s| s.peak_time_s), 3),
                     fmt_opt(s.and_then(|s| s.settling_time_s), 3),
                     fmt_opt(s.map(|s| s.steady_state_error_deg), 3),
+                    fmt_opt(s.and_then(|s| s.settling_time_final_s), 3),
                 );
             }
         }
         TableFormat::Markdown => {
-            let _ = writeln!(out, "| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 %) | steady-state error ° |");
-            let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+            let _ = writeln!(out, "| axis | controller | estimator (ours; thesis: kf, else ekf) | overshoot % (ours / thesis) | peak time s | settling time s (2 % about the final value, the thesis's convention) | steady-state error ° | settling time s (2 % about r, SPEC §8) |");
+            let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
             for (x, o) in xs.iter().zip(outs) {
                 let s = o.step;
                 // The thesis has KF and EKF rows only (no LQR): other estimators are shown
@@ -264,7 +271,7 @@ pub fn format_table_5_1(
                 };
                 let _ = writeln!(
                     out,
-                    "| {} | {} | {} | {} / {} | {} / {} | {} / {} | {} / {} |",
+                    "| {} | {} | {} | {} / {} | {} / {} | {} / {} | {} / {} | {} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
                     x.estimator.as_str(),
@@ -272,12 +279,11 @@ pub fn format_table_5_1(
                     t(0),
                     fmt_opt(s.map(|s| s.peak_time_s), 2),
                     t(1),
-                    s.and_then(|s| s.settling_time_s)
-                        .map(|v| format!("{v:.2}"))
-                        .unwrap_or_else(|| "not settled".into()),
+                    settled(s.and_then(|s| s.settling_time_final_s)),
                     t(2),
                     fmt_opt(s.map(|s| s.steady_state_error_deg), 2),
                     t(3),
+                    settled(s.and_then(|s| s.settling_time_s)),
                 );
             }
         }

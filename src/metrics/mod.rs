@@ -8,6 +8,8 @@
 //! - settling time t_s = (last time |y − r| is outside the band) − t₀, where the band is
 //!   `band_pct` % of |Δ| (default 2 %) and never narrower than `min_band` (the encoder
 //!   resolution); `None` if y is still outside the band at the end of the window;
+//! - settling time about the final value (SPEC §11, the thesis's convention): the same with
+//!   |y − y_f| in place of |y − r|, so a steady-state error does not make a step "not settled";
 //! - rise time: from the first crossing of y₀ + 10 % Δ to the first of y₀ + 90 % Δ;
 //! - steady-state error: mean |r − y| over the last 10 % of the window;
 //! - ISE = ∫ e² dt with e in radians; IAE = ∫ |e| dt [rad·s];
@@ -43,8 +45,12 @@ pub struct StepMetrics {
     pub overshoot_pct: f64,
     /// Peak time after the step [s].
     pub peak_time_s: f64,
-    /// Settling time after the step [s] (None: not settled in the window).
+    /// Settling time after the step, band about the reference r [s] (SPEC §8; None: not
+    /// settled in the window).
     pub settling_time_s: Option<f64>,
+    /// Settling time after the step, band about the final value y_f [s] (SPEC §11, the
+    /// thesis's convention for Table 5.1; None: not settled in the window).
+    pub settling_time_final_s: Option<f64>,
     /// 10–90 % rise time [s] (None: never reached 90 %).
     pub rise_time_s: Option<f64>,
     /// Mean |r − y| over the last 10 % of the window [deg].
@@ -93,17 +99,8 @@ pub fn step_metrics(
     }
     let overshoot = ((peak_v - dir * y_f) / delta.abs()).max(0.0) * 100.0;
     let band = (band_pct / 100.0 * delta.abs()).max(min_band);
-    let mut last_out: Option<usize> = None;
-    for i in 0..n {
-        if (y[i] - r[i]).abs() > band {
-            last_out = Some(i);
-        }
-    }
-    let settling = match last_out {
-        None => Some(0.0),
-        Some(i) if i + 1 < n => Some(t[i + 1] - t0),
-        Some(_) => None,
-    };
+    let settling = settling_time(t, |i| (y[i] - r[i]).abs() > band);
+    let settling_final = settling_time(t, |i| (y[i] - y_f).abs() > band);
     let y0 = y[0];
     let lvl = |f: f64| y0 + f * (r_after - y0);
     let cross = |f: f64| (0..n).find(|&i| dir * (y[i] - lvl(f)) >= 0.0);
@@ -124,11 +121,22 @@ pub fn step_metrics(
         overshoot_pct: overshoot,
         peak_time_s: t[peak_i] - t0,
         settling_time_s: settling,
+        settling_time_final_s: settling_final,
         rise_time_s: rise,
         steady_state_error_deg: sse.to_degrees(),
         ise,
         iae,
     })
+}
+
+/// Time after `t[0]` from which `outside(i)` stays false to the end of the window; `None`
+/// when the last sample is still outside (not settled).
+fn settling_time(t: &[f64], outside: impl Fn(usize) -> bool) -> Option<f64> {
+    match (0..t.len()).rev().find(|&i| outside(i)) {
+        None => Some(0.0),
+        Some(i) if i + 1 < t.len() => Some(t[i + 1] - t[0]),
+        Some(_) => None,
+    }
 }
 
 /// Metrics of one axis of a run.
@@ -344,5 +352,22 @@ mod tests {
                 .settling_time_s,
             Some(1.0)
         );
+    }
+
+    #[test]
+    fn settling_about_the_final_value_ignores_a_steady_state_error() {
+        // A first-order response that ends 10 % short of the reference: never inside a 2 %
+        // band about r, but settled about its own final value at τ·ln(50/0.9) (band 2 % of Δ
+        // about y_f = 0.9).
+        let tau = 0.4;
+        let t: Vec<f64> = (0..20000).map(|i| f64::from(i) * 1e-3).collect();
+        let y: Vec<f64> = t.iter().map(|&t| 0.9 * (1.0 - (-t / tau).exp())).collect();
+        let r = vec![1.0; t.len()];
+        let m = step_metrics(&t, &y, &r, 0.0, 2.0, 0.0).expect("metrics");
+        assert_eq!(m.settling_time_s, None);
+        let expect = tau * (0.9f64 / 0.02).ln();
+        let got = m.settling_time_final_s.expect("settles about y_f");
+        assert!((got - expect).abs() < 2e-3, "{got} vs {expect}");
+        assert!((m.steady_state_error_deg - 0.1f64.to_degrees()).abs() < 1e-3);
     }
 }

@@ -86,12 +86,15 @@ impl Panel for MetricsPanel {
             ui.weak("No reference step yet on either axis (metrics appear after a step).");
         }
         type Row = (&'static str, fn(&StepMetrics) -> String);
-        let rows: [Row; 9] = [
+        let rows: [Row; 10] = [
             ("step at [s]", |m| format!("{:.2}", m.step_time_s)),
             ("step size [°]", |m| format!("{:.2}", m.step_deg)),
             ("overshoot [%]", |m| format!("{:.2}", m.overshoot_pct)),
             ("peak time [s]", |m| format!("{:.3}", m.peak_time_s)),
-            ("settling time [s]", |m| opt_s(m.settling_time_s)),
+            ("settling time, about r [s]", |m| opt_s(m.settling_time_s)),
+            ("settling time, about final [s]", |m| {
+                opt_s(m.settling_time_final_s)
+            }),
             ("rise time [s]", |m| opt_s(m.rise_time_s)),
             ("steady-state error [°]", |m| {
                 format!("{:.3}", m.steady_state_error_deg)
