@@ -10,6 +10,8 @@ mod identify;
 mod params;
 mod plant;
 mod replay;
+#[cfg(feature = "hardware")]
+mod rig;
 #[cfg(feature = "app")]
 mod screenshot;
 mod sim;
@@ -39,6 +41,9 @@ enum Command {
     /// Run the simulated rig behind a pseudo-terminal (prints its device path).
     #[cfg(feature = "hardware")]
     Emulate(emulate::EmulateArgs),
+    /// Run a scenario on a connected rig without the GUI (arms only with --arm).
+    #[cfg(feature = "hardware")]
+    Rig(rig::RigArgs),
     /// The scenario's plant on stdin/stdout for the firmware-in-the-loop harness (docs/hardware.md).
     Plant(plant::PlantArgs),
     /// UM7 IMU tools: decode a captured packet stream.
@@ -93,6 +98,8 @@ pub fn main() -> ExitCode {
         Some(Command::Plant(a)) => plant::run(a),
         #[cfg(feature = "hardware")]
         Some(Command::Emulate(a)) => emulate::run(a),
+        #[cfg(feature = "hardware")]
+        Some(Command::Rig(a)) => rig::run(a),
         Some(Command::Replay(a)) => replay::run(a),
         Some(Command::Fuzzy(a)) => fuzzy::run(a),
         #[cfg(feature = "app")]

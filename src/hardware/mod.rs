@@ -9,6 +9,8 @@ pub mod hw_loop;
 pub mod plant_channel;
 #[cfg(all(unix, feature = "hardware"))]
 pub mod pty_rig;
+#[cfg(feature = "hardware")]
+pub mod rig_run;
 pub mod supervisor;
 pub mod transport;
 

@@ -57,8 +57,10 @@ impl<T: Transport> HardwareLoop<T> {
                 let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
                 if let Err(e) = self.sup.request_arm(&ack, idle) {
                     self.log(now_s, "arm_refused", json!({"reason": e.to_string()}));
+                    self.arm_error = Some(e.clone());
                     return Err(e);
                 }
+                self.arm_error = None;
                 self.log(now_s, "arm", json!({}));
                 self.stage.reset_controller();
                 self.armed_at_s = Some(now_s);

@@ -17,7 +17,7 @@
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
 //! recording).
 
-use super::supervisor::{Supervisor, SupervisorState};
+use super::supervisor::{ArmError, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
 use crate::control::ControllerSection;
 use crate::estimation::{EstimatorSection, Measurement};
@@ -133,6 +133,9 @@ pub struct HardwareLoop<T: Transport> {
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Why the last live setting was refused (nothing changed then); `None` after an accepted one.
     pub setting_error: Option<String>,
+    /// Why the last arm request was refused; `None` after an accepted one (a headless run has
+    /// no dialog to show the refusal in, so it reads it here).
+    pub arm_error: Option<ArmError>,
 }
 
 impl<T: Transport> HardwareLoop<T> {
@@ -164,12 +167,13 @@ impl<T: Transport> HardwareLoop<T> {
             reconnects: 0,
             reset_estimator: false,
             recording: None,
-            last_state: SupervisorState::Disarmed,
+            last_state: SupervisorState::Disconnected,
             port_error: None,
             reopen_error: None,
             last_disconnect: None,
             hello_ack: None,
             setting_error: None,
+            arm_error: None,
         })
     }
 
