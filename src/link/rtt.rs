@@ -100,6 +100,18 @@ impl RttTracker {
         self.last_echo = None;
     }
 
+    /// Round trips measured since the start (all connections).
+    pub fn total(&self) -> u64 {
+        self.total
+    }
+
+    /// The latest `n` round trips [µs], oldest first; at most the window's (no sorting: cheap
+    /// enough for every tick).
+    pub fn latest(&self, n: usize) -> impl Iterator<Item = u32> + '_ {
+        let n = n.min(self.len);
+        (0..n).map(move |k| self.ring[(self.next + RTT_WINDOW - n + k) % RTT_WINDOW])
+    }
+
     /// Statistics of the window (sorts a copy: call it at display rate, not per frame).
     pub fn summary(&self) -> RttSummary {
         if self.len == 0 {
@@ -171,6 +183,11 @@ mod tests {
         // rank ⌈0.99 · 512⌉ = 507 → the 507th smallest, 489 + 506.
         assert_eq!(s.p99_us, 995);
         assert_eq!(s.mean_us, (489 + 1000) / 2);
+        // The latest trips in order, without sorting, at most the window.
+        assert_eq!(r.total(), 1000);
+        assert_eq!(r.latest(3).collect::<Vec<_>>(), [998, 999, 1000]);
+        let all: Vec<u32> = r.latest(10_000).collect();
+        assert_eq!((all.len(), all[0], all[511]), (RTT_WINDOW, 489, 1000));
     }
 
     #[test]

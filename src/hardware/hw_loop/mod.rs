@@ -189,6 +189,11 @@ impl<T: Transport> HardwareLoop<T> {
             ..self.decoder.stats()
         }
     }
+    /// The round-trip tracker (its `total` and `latest` are cheap enough for every tick;
+    /// [`HardwareLoop::link_stats`] sorts).
+    pub fn rtt(&self) -> &RttTracker {
+        &self.rtt
+    }
     /// Whether the port is lost (the loop is trying to reopen it).
     pub fn port_lost(&self) -> bool {
         self.lost_since_s.is_some()

@@ -644,11 +644,11 @@ fn start_loop(
                 let now = Instant::now();
                 n += 1;
                 let exact = e2.load(Ordering::Relaxed);
-                // The statistics sort a window: every tick only when timing or stopping.
-                let stats = (timer.is_some() || exact || n % 25 == 0).then(|| l.link_stats());
-                if let (Some(t), Some(st)) = (&mut timer, &stats) {
-                    t.tick(now, period, &st.rtt);
+                if let Some(t) = &mut timer {
+                    t.tick(now, period, l.rtt());
                 }
+                // The statistics sort a window: every tick only while stopping.
+                let stats = (exact || n % 25 == 0).then(|| l.link_stats());
                 if let Ok(mut s) = s2.try_lock() {
                     if s.state != *l.state() {
                         s.state = l.state().clone();

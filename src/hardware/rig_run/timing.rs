@@ -6,6 +6,7 @@
 //! loop's thread, between its ticks).
 
 use super::super::transport::{Transport, TransportError};
+use crate::link::RttTracker;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -121,7 +122,8 @@ pub struct TimingReport {
     pub jitter: Spread,
     /// Round trips (command sent → first telemetry echoing it read), one per closed trip.
     pub rtt: Spread,
-    /// Round trips closed in a tick that closed more than one (only the latest is sampled).
+    /// Round trips that left the tracker's window before a tick could take them (more than
+    /// [`crate::link::rtt::RTT_WINDOW`] in one tick; 0 on a healthy link).
     pub rtt_unsampled: u64,
     /// The PC's share of telemetry → command: from the read that returned a tick's first
     /// telemetry bytes to the write of that tick's command (estimator, controller, gate).
@@ -139,17 +141,24 @@ pub(super) struct TickTimer {
 }
 
 impl TickTimer {
-    /// A tick ended at `now`; the loop's round trips so far are `rtt`.
-    pub(super) fn tick(&mut self, now: Instant, period: Duration, rtt: &crate::link::RttSummary) {
+    /// A tick ended at `now`; `rtt` holds the loop's round trips so far (every one closed
+    /// since the last tick is added).
+    pub(super) fn tick(&mut self, now: Instant, period: Duration, rtt: &RttTracker) {
         if let Some(prev) = self.last {
             let dt = (now - prev).as_secs_f64();
             self.jitter.add_s((dt - period.as_secs_f64()).abs());
         }
         self.last = Some(now);
-        if rtt.samples > self.rtt_seen {
-            self.rtt.add_us(rtt.last_us);
-            self.rtt_unsampled += rtt.samples - self.rtt_seen - 1;
-            self.rtt_seen = rtt.samples;
+        let new = rtt.total().saturating_sub(self.rtt_seen);
+        if new > 0 {
+            let n = usize::try_from(new).unwrap_or(usize::MAX);
+            let mut taken = 0u64;
+            for us in rtt.latest(n) {
+                self.rtt.add_us(us);
+                taken += 1;
+            }
+            self.rtt_unsampled += new - taken;
+            self.rtt_seen = rtt.total();
         }
     }
 
@@ -213,6 +222,26 @@ impl<T: Transport> Transport for TimedPort<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_round_trip_closed_since_the_last_tick_is_taken_and_the_period_error_is_absolute() {
+        let mut r = RttTracker::new();
+        let mut t = TickTimer::default();
+        let (t0, p) = (Instant::now(), Duration::from_millis(2));
+        // Three trips closed within one tick (a burst after a stall): all three count.
+        for i in 0..3u8 {
+            r.on_sent(i, 0.0);
+            r.on_echo(i, 0.001 * f64::from(i + 1)).expect("trip");
+        }
+        t.tick(t0, p, &r);
+        t.tick(t0 + Duration::from_micros(2100), p, &r);
+        t.tick(t0 + Duration::from_micros(4000), p, &r);
+        let rep = t.report(p, &Histogram::new());
+        let s = rep.rtt;
+        assert_eq!((s.samples, s.min_us, s.max_us, rep.rtt_unsampled), (3, 1000, 3000, 0));
+        assert_eq!((rep.jitter.samples, rep.jitter.max_us, rep.jitter.min_us), (2, 100, 100));
+        assert_eq!(rep.period_us, 2000.0);
+    }
 
     #[test]
     fn percentiles_are_the_nearest_rank_also_beyond_the_bins() {
