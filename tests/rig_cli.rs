@@ -85,11 +85,14 @@ kind = "ekf"
 // ---------------------------------------------------------------------------------------
 // Rigs on a pseudo-terminal.
 
-/// The rig emulator on a pty, run as `dtras emulate` runs it, watching its arming.
+/// The rig emulator on a pty, run as `dtras emulate` runs it, watching its arming and timing,
+/// on the rig's side of the pty, each telemetry frame to the first command after it.
 struct EmuRig {
     path: String,
     armed_ever: Arc<AtomicBool>,
     armed_now: Arc<AtomicBool>,
+    /// Telemetry → command [µs] while armed, one per telemetry frame.
+    latency_us: Arc<Mutex<Vec<u32>>>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
@@ -107,19 +110,40 @@ impl EmuRig {
         let armed_ever = Arc::new(AtomicBool::new(false));
         let armed_now = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
+        let latency_us = Arc::new(Mutex::new(Vec::new()));
         let (e2, n2, s2) = (armed_ever.clone(), armed_now.clone(), stop.clone());
+        let l2 = latency_us.clone();
         let thread = std::thread::spawn(move || {
             // Our slave descriptor stays open: clients may come and go (as in PtyRig).
             let _keep_open = slave;
+            let (mut sent, mut cmds) = (0u64, 0u64);
+            let mut pending: Vec<Instant> = Vec::new();
             let _ = emu.run_observed(master, &s2, |e| {
+                let now = Instant::now();
                 e2.fetch_or(e.armed(), Ordering::Relaxed);
                 n2.store(e.armed(), Ordering::Relaxed);
+                let st = e.stats();
+                // A pass reads commands before it sends telemetry: a command counted now
+                // answers the frames sent in earlier passes.
+                if st.commands_ok > cmds {
+                    cmds = st.commands_ok;
+                    if e.armed() {
+                        let mut l = l2.lock().expect("lock");
+                        l.extend(pending.iter().map(|t| (now - *t).as_micros() as u32));
+                    }
+                    pending.clear();
+                }
+                if st.telemetry_sent > sent {
+                    sent = st.telemetry_sent;
+                    pending.push(now);
+                }
             });
         });
         Self {
             path,
             armed_ever,
             armed_now,
+            latency_us,
             stop,
             thread: Some(thread),
         }
@@ -416,6 +440,7 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
     let (path, sc) = cfsf_step(dir.path());
     let mut session = PathBuf::new();
     let mut ever = false;
+    let mut latency = Vec::new();
     let o = with_retries("emulator CFSF step", |k| {
         let rig = EmuRig::start(&sc);
         session = dir.path().join(format!("step{k}"));
@@ -424,10 +449,12 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
             &path,
             &[
                 "--port", &rig.path, "--arm", "--duration-s", "4", "--record", &s, "--spin-wait",
+                "--timing",
             ],
             Duration::from_secs(30),
         );
         ever = rig.armed_ever.load(Ordering::Relaxed);
+        latency = rig.latency_us.lock().expect("lock").clone();
         assert!(
             !rig.armed_now.load(Ordering::Relaxed),
             "the rig is disarmed at the end"
@@ -438,11 +465,29 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
     assert!(ever, "the emulated rig was armed");
     assert_handshake_reported_before_arming(&o.stderr);
     assert!(o.stdout.contains("ended: the duration (4 s) was reached"), "{}", o.stdout);
-    assert_eq!(o.stdout.lines().count(), 1, "one summary line: {}", o.stdout);
+    let lines: Vec<&str> = o.stdout.lines().collect();
+    assert_eq!(lines.len(), 2, "the summary and the timing line: {}", o.stdout);
+    assert!(lines[0].starts_with("rig run: ") && lines[1].starts_with("timing: "));
     let (s, recs) = records(&session);
     assert_eq!(recorded_rows(&o.stdout), recs.len() as u64);
     let mean = assert_step_closed(&s, &recs);
-    eprintln!("emulated rig: θ over the last second {mean:.2}°; {}", o.stdout.trim());
+    // Telemetry → command on the rig's side of the pty, through the loop's fixed 2 ms period:
+    // the loop polls once per tick, so a frame waits for the next tick, by a phase that the two
+    // 500 Hz schedules keep for the whole run (0–2 ms). Most frames are answered within one
+    // period (plus slack for this VM), or the loop is not answering telemetry.
+    latency.sort_unstable();
+    assert!(latency.len() > 1500, "{} armed telemetry frames", latency.len());
+    let pct = |p: f64| latency[((latency.len() as f64 * p).ceil() as usize).clamp(1, latency.len()) - 1];
+    assert!(pct(0.5) <= 2_500, "median telemetry → command {} µs", pct(0.5));
+    eprintln!(
+        "emulated rig: θ over the last second {mean:.2}°; telemetry → command at the rig \
+         (pty, {} frames): p50 {} µs, p99 {} µs, max {} µs\n{}",
+        latency.len(),
+        pct(0.5),
+        pct(0.99),
+        pct(1.0),
+        o.stdout.trim()
+    );
     assert_replays(&session);
 }
 
