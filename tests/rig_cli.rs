@@ -4,9 +4,10 @@
 //! rig's C firmware in simavr (`firmware/hil/run`, skipped with one line when the AVR tools are
 //! missing, as in tests/firmware_hil.rs).
 //!
-//! This machine is a virtual machine whose sleeps sometimes wake 20–120 ms late: the runs use
-//! `--spin-wait`, run one at a time, and a run that ended on a fault of the link's timeouts
-//! (telemetry lost, the rig's watchdog) is retried, at most 3 times.
+//! This machine is a virtual machine whose sleeps sometimes wake 20–120 ms late: the runs on
+//! the emulator use `--spin-wait` (the firmware's do not: a spinning loop starves simavr on two
+//! cores, docs/performance.md), all run one at a time, and a run that ended on a fault of the
+//! link's timeouts (telemetry lost, the rig's watchdog) is retried, at most 3 times.
 //! `DTRAS_BIN=PATH` runs another `dtras` binary (where worktrees share one target directory
 //! and relink `target/debug/dtras` from either).
 //!
@@ -496,24 +497,30 @@ fn without_arm_the_emulated_rig_is_never_armed_and_every_duty_stays_zero() {
     let _slot = real_time_slot();
     let dir = tempfile::tempdir().expect("tmp");
     let (path, sc) = cfsf_step(dir.path());
-    let session = dir.path().join("disarmed");
-    let rig = EmuRig::start(&sc);
-    let o = run_rig(
-        &path,
-        &[
-            "--port",
-            &rig.path,
-            "--duration-s",
-            "1.5",
-            "--record",
-            &session.display().to_string(),
-        ],
-        Duration::from_secs(30),
-    );
+    let mut session = PathBuf::new();
+    let mut ever = true;
+    let o = with_retries("emulator disarmed", |k| {
+        let rig = EmuRig::start(&sc);
+        session = dir.path().join(format!("disarmed{k}"));
+        let o = run_rig(
+            &path,
+            &[
+                "--port",
+                &rig.path,
+                "--duration-s",
+                "1.5",
+                "--record",
+                &session.display().to_string(),
+            ],
+            Duration::from_secs(30),
+        );
+        ever = rig.armed_ever.load(Ordering::Relaxed);
+        o
+    });
     assert!(o.status.success(), "{}", o.stderr);
     assert!(o.stderr.contains("running DISARMED (no --arm)"), "{}", o.stderr);
     assert!(o.stdout.contains("(0 armed)"), "{}", o.stdout);
-    assert!(!rig.armed_ever.load(Ordering::Relaxed), "the rig was armed");
+    assert!(!ever, "the rig was armed");
     let (s, recs) = records(&session);
     assert!(recs.len() > 500, "{} rows in 1.5 s", recs.len());
     assert!(recs.iter().all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
@@ -838,7 +845,7 @@ fn firmware_in_simavr_an_armed_cfsf_step_closes_the_loop_and_its_recording_repla
         let o = run_rig(
             &path,
             &[
-                "--port", &hil.path, "--arm", "--duration-s", "4", "--record", &s, "--spin-wait",
+                "--port", &hil.path, "--arm", "--duration-s", "4", "--record", &s,
                 "--timing",
             ],
             Duration::from_secs(40),
@@ -867,24 +874,28 @@ fn firmware_in_simavr_without_arm_no_pulse_reaches_the_esc_pins() {
     let _slot = real_time_slot();
     let dir = tempfile::tempdir().expect("tmp");
     let (path, _) = cfsf_step(dir.path());
-    let hil = Hil::start(&path, &dir.path().join("pins.txt"));
-    let session = dir.path().join("disarmed");
-    let o = run_rig(
-        &path,
-        &[
-            "--port",
-            &hil.path,
-            "--duration-s",
-            "1.5",
-            "--record",
-            &session.display().to_string(),
-            "--spin-wait",
-        ],
-        Duration::from_secs(30),
-    );
+    let mut session = PathBuf::new();
+    let mut pins = Vec::new();
+    let o = with_retries("simavr disarmed", |k| {
+        let hil = Hil::start(&path, &dir.path().join(format!("pins{k}.txt")));
+        session = dir.path().join(format!("disarmed{k}"));
+        let o = run_rig(
+            &path,
+            &[
+                "--port",
+                &hil.path,
+                "--duration-s",
+                "1.5",
+                "--record",
+                &session.display().to_string(),
+            ],
+            Duration::from_secs(30),
+        );
+        pins = hil.pin_duties();
+        o
+    });
     assert!(o.status.success(), "{}", o.stderr);
     assert!(o.stderr.contains("running DISARMED (no --arm)"), "{}", o.stderr);
-    let pins = hil.pin_duties();
     // The harness traces the pins from its first step (one line at least, all zero here).
     assert!(!pins.is_empty(), "no pin trace");
     assert!(pins.iter().all(|d| *d == [0; 4]), "a pulse reached the pins: {pins:?}");
@@ -918,7 +929,6 @@ fn firmware_in_simavr_sigint_mid_run_disarms_and_leaves_a_complete_recording() {
                 "60",
                 "--record",
                 &session.display().to_string(),
-                "--spin-wait",
             ],
         );
         assert!(
