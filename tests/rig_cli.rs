@@ -350,7 +350,10 @@ fn kinds(s: &Session) -> Vec<&str> {
 
 /// `recorded N rows` of the summary line.
 fn recorded_rows(stdout: &str) -> u64 {
-    let i = stdout.find("recorded ").expect("the summary names the recording") + 9;
+    let i = stdout
+        .find("recorded ")
+        .expect("the summary names the recording")
+        + 9;
     stdout[i..]
         .split(' ')
         .next()
@@ -397,7 +400,10 @@ fn assert_replays(dir: &Path) {
 fn assert_step_closed(s: &Session, recs: &[LoopRecord]) -> f64 {
     let armed: Vec<&LoopRecord> = recs.iter().filter(|r| r.armed).collect();
     assert!(armed.len() > 1500, "armed for {} ticks", armed.len());
-    assert!(armed.iter().any(|r| r.imu_fresh), "IMU samples reach the loop");
+    assert!(
+        armed.iter().any(|r| r.imu_fresh),
+        "IMU samples reach the loop"
+    );
     let t_end = armed.last().expect("armed").t_s;
     let last: Vec<&&LoopRecord> = armed.iter().filter(|r| r.t_s > t_end - 1.0).collect();
     for r in &last {
@@ -414,11 +420,17 @@ fn assert_step_closed(s: &Session, recs: &[LoopRecord]) -> f64 {
     let d = &s.events[disarm];
     assert!(d.zeroes_duties(), "{d:?}");
     let after = &recs[d.row as usize..];
-    assert!(!after.is_empty(), "telemetry after the disarm reached the file");
+    assert!(
+        !after.is_empty(),
+        "telemetry after the disarm reached the file"
+    );
     assert!(after
         .iter()
         .all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
-    last.iter().map(|r| r.truth.theta_rad.to_degrees()).sum::<f64>() / last.len() as f64
+    last.iter()
+        .map(|r| r.truth.theta_rad.to_degrees())
+        .sum::<f64>()
+        / last.len() as f64
 }
 
 /// The handshake lines come before the arming, with the ceiling and the watchdog.
@@ -427,7 +439,9 @@ fn assert_handshake_reported_before_arming(stderr: &str) {
         .find("duty ceiling 74.00 %")
         .unwrap_or_else(|| panic!("no ceiling in {stderr}"));
     assert!(stderr.contains("watchdog 100 ms"), "{stderr}");
-    let armed = stderr.find("ARMED").unwrap_or_else(|| panic!("not armed: {stderr}"));
+    let armed = stderr
+        .find("ARMED")
+        .unwrap_or_else(|| panic!("not armed: {stderr}"));
     assert!(hs < armed, "{stderr}");
 }
 
@@ -449,7 +463,14 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
         let o = run_rig(
             &path,
             &[
-                "--port", &rig.path, "--arm", "--duration-s", "4", "--record", &s, "--spin-wait",
+                "--port",
+                &rig.path,
+                "--arm",
+                "--duration-s",
+                "4",
+                "--record",
+                &s,
+                "--spin-wait",
                 "--timing",
             ],
             Duration::from_secs(30),
@@ -465,9 +486,18 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
     assert!(o.status.success(), "{}", o.stderr);
     assert!(ever, "the emulated rig was armed");
     assert_handshake_reported_before_arming(&o.stderr);
-    assert!(o.stdout.contains("ended: the duration (4 s) was reached"), "{}", o.stdout);
+    assert!(
+        o.stdout.contains("ended: the duration (4 s) was reached"),
+        "{}",
+        o.stdout
+    );
     let lines: Vec<&str> = o.stdout.lines().collect();
-    assert_eq!(lines.len(), 2, "the summary and the timing line: {}", o.stdout);
+    assert_eq!(
+        lines.len(),
+        2,
+        "the summary and the timing line: {}",
+        o.stdout
+    );
     assert!(lines[0].starts_with("rig run: ") && lines[1].starts_with("timing: "));
     let (s, recs) = records(&session);
     assert_eq!(recorded_rows(&o.stdout), recs.len() as u64);
@@ -477,9 +507,18 @@ fn an_armed_cfsf_step_on_the_emulated_rig_closes_the_loop_and_its_recording_repl
     // 500 Hz schedules keep for the whole run (0–2 ms). Most frames are answered within one
     // period (plus slack for this VM), or the loop is not answering telemetry.
     latency.sort_unstable();
-    assert!(latency.len() > 1500, "{} armed telemetry frames", latency.len());
-    let pct = |p: f64| latency[((latency.len() as f64 * p).ceil() as usize).clamp(1, latency.len()) - 1];
-    assert!(pct(0.5) <= 2_500, "median telemetry → command {} µs", pct(0.5));
+    assert!(
+        latency.len() > 1500,
+        "{} armed telemetry frames",
+        latency.len()
+    );
+    let pct =
+        |p: f64| latency[((latency.len() as f64 * p).ceil() as usize).clamp(1, latency.len()) - 1];
+    assert!(
+        pct(0.5) <= 2_500,
+        "median telemetry → command {} µs",
+        pct(0.5)
+    );
     eprintln!(
         "emulated rig: θ over the last second {mean:.2}°; telemetry → command at the rig \
          (pty, {} frames): p50 {} µs, p99 {} µs, max {} µs\n{}",
@@ -518,15 +557,23 @@ fn without_arm_the_emulated_rig_is_never_armed_and_every_duty_stays_zero() {
         o
     });
     assert!(o.status.success(), "{}", o.stderr);
-    assert!(o.stderr.contains("running DISARMED (no --arm)"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("running DISARMED (no --arm)"),
+        "{}",
+        o.stderr
+    );
     assert!(o.stdout.contains("(0 armed)"), "{}", o.stdout);
     assert!(!ever, "the rig was armed");
     let (s, recs) = records(&session);
     assert!(recs.len() > 500, "{} rows in 1.5 s", recs.len());
-    assert!(recs.iter().all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
+    assert!(recs
+        .iter()
+        .all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
     // The loop ran all the same: telemetry and IMU samples reached the estimator.
     assert!(recs.iter().filter(|r| r.imu_fresh).count() > 100);
-    assert!(recs.iter().any(|r| r.estimate.std_dev[0] != recs[0].estimate.std_dev[0]));
+    assert!(recs
+        .iter()
+        .any(|r| r.estimate.std_dev[0] != recs[0].estimate.std_dev[0]));
     let k = kinds(&s);
     assert!(!k.contains(&"arm"), "{k:?}");
     assert!(k.contains(&"stop"), "{k:?}");
@@ -570,10 +617,22 @@ fn sigint_mid_run_disarms_the_emulated_rig_and_leaves_a_complete_recording() {
         o
     });
     assert!(o.status.success(), "Ctrl-C is a normal end: {}", o.stderr);
-    assert!(o.stdout.contains("ended: interrupted (Ctrl-C)"), "{}", o.stdout);
-    assert_eq!(rig_after, (true, false), "armed, then disarmed by the interrupt");
+    assert!(
+        o.stdout.contains("ended: interrupted (Ctrl-C)"),
+        "{}",
+        o.stdout
+    );
+    assert_eq!(
+        rig_after,
+        (true, false),
+        "armed, then disarmed by the interrupt"
+    );
     let (s, recs) = records(&session);
-    assert_eq!(recorded_rows(&o.stdout), recs.len() as u64, "every row reached the file");
+    assert_eq!(
+        recorded_rows(&o.stdout),
+        recs.len() as u64,
+        "every row reached the file"
+    );
     let armed = recs.iter().filter(|r| r.armed).count();
     assert!(armed > 600, "armed for {armed} ticks (1.5 s at 500 Hz)");
     let k = kinds(&s);
@@ -585,7 +644,10 @@ fn sigint_mid_run_disarms_the_emulated_rig_and_leaves_a_complete_recording() {
     assert!(disarm.zeroes_duties());
     assert!(k.iter().position(|k| *k == "disarm") < k.iter().position(|k| *k == "stop"));
     let after = &recs[disarm.row as usize..];
-    assert!(!after.is_empty(), "telemetry after the disarm reached the file");
+    assert!(
+        !after.is_empty(),
+        "telemetry after the disarm reached the file"
+    );
     assert!(after
         .iter()
         .all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
@@ -598,7 +660,12 @@ fn sigint_mid_run_disarms_the_emulated_rig_and_leaves_a_complete_recording() {
 /// One line on stderr, `error: …`, a non-zero exit, no panic.
 fn assert_one_error_line(o: &RigOut, starts: &str) {
     assert!(!o.status.success(), "exit status {:?}", o.status);
-    assert_eq!(o.status.code(), Some(1), "an error, not a crash: {}", o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "an error, not a crash: {}",
+        o.stderr
+    );
     assert_eq!(o.stderr.lines().count(), 1, "one line: {}", o.stderr);
     assert!(o.stderr.starts_with(starts), "{}", o.stderr);
     assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
@@ -613,18 +680,32 @@ fn a_silent_or_babbling_port_fails_the_handshake_with_one_clear_line_and_records
     let silent = FakeRig::start(|_| Vec::new());
     let o = run_rig(
         &path,
-        &["--port", &silent.path, "--handshake-timeout-s", "1", "--record", &s, "--arm"],
+        &[
+            "--port",
+            &silent.path,
+            "--handshake-timeout-s",
+            "1",
+            "--record",
+            &s,
+            "--arm",
+        ],
         Duration::from_secs(20),
     );
     assert_one_error_line(
         &o,
-        &format!("error: no handshake with {} within 1 s (nothing came back)", silent.path),
+        &format!(
+            "error: no handshake with {} within 1 s (nothing came back)",
+            silent.path
+        ),
     );
     assert!(o.stderr.contains("link protocol v2"), "{}", o.stderr);
     // The loop did try: `Hello` every 200 ms.
     let hellos = *silent.hellos.lock().expect("lock");
     assert!(hellos >= 3, "{hellos} Hello in 1 s");
-    assert!(!session.exists(), "no session folder is left from a failed handshake");
+    assert!(
+        !session.exists(),
+        "no session folder is left from a failed handshake"
+    );
 
     // A port that sends bytes, but no frames of this protocol.
     let babbling = FakeRig::start(|_| b"\x13\x37garbage\x00\xde\xad\x00".to_vec());
@@ -634,7 +715,11 @@ fn a_silent_or_babbling_port_fails_the_handshake_with_one_clear_line_and_records
         Duration::from_secs(20),
     );
     assert_one_error_line(&o, "error: no handshake with");
-    assert!(o.stderr.contains("no HelloAck; 0 valid frames"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("no HelloAck; 0 valid frames"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]
@@ -656,10 +741,17 @@ fn a_rig_of_another_protocol_version_is_refused_with_one_line() {
             _ => Vec::new(),
         }
     });
-    let o = run_rig(&path, &["--port", &old.path, "--arm"], Duration::from_secs(20));
+    let o = run_rig(
+        &path,
+        &["--port", &old.path, "--arm"],
+        Duration::from_secs(20),
+    );
     assert_one_error_line(
         &o,
-        &format!("error: {} speaks link protocol v1, this program v2", old.path),
+        &format!(
+            "error: {} speaks link protocol v1, this program v2",
+            old.path
+        ),
     );
 }
 
@@ -667,7 +759,11 @@ fn a_rig_of_another_protocol_version_is_refused_with_one_line() {
 fn an_unknown_port_a_file_and_a_missing_scenario_are_one_error_line_each() {
     let dir = tempfile::tempdir().expect("tmp");
     let (path, _) = cfsf_step(dir.path());
-    let o = run_rig(&path, &["--port", "/dev/no-such-rig"], Duration::from_secs(10));
+    let o = run_rig(
+        &path,
+        &["--port", "/dev/no-such-rig"],
+        Duration::from_secs(10),
+    );
     assert_one_error_line(&o, "error: opening the rig's port: ");
     assert!(o.stderr.contains("/dev/no-such-rig"), "{}", o.stderr);
     let file = dir.path().join("not-a-port");
@@ -690,7 +786,12 @@ fn an_unknown_port_a_file_and_a_missing_scenario_are_one_error_line_each() {
     std::fs::write(full.join("telemetry.csv"), "earlier run").expect("write");
     let o = run_rig(
         &path,
-        &["--port", "/dev/no-such-rig", "--record", &full.display().to_string()],
+        &[
+            "--port",
+            "/dev/no-such-rig",
+            "--record",
+            &full.display().to_string(),
+        ],
         Duration::from_secs(10),
     );
     assert_one_error_line(&o, "error: ");
@@ -728,10 +829,12 @@ fn firmware_ready() -> bool {
             return if built {
                 Ok(())
             } else {
-                Err("dtras rig on the firmware in simavr skipped: avr-gcc, avr-libc or simavr \
+                Err(
+                    "dtras rig on the firmware in simavr skipped: avr-gcc, avr-libc or simavr \
                      is missing and firmware/build is not built; install them with \
                      `sudo apt-get install gcc-avr avr-libc simavr libsimavr-dev`"
-                    .into())
+                        .into(),
+                )
             };
         }
         let o = Command::new("make")
@@ -845,7 +948,13 @@ fn firmware_in_simavr_an_armed_cfsf_step_closes_the_loop_and_its_recording_repla
         let o = run_rig(
             &path,
             &[
-                "--port", &hil.path, "--arm", "--duration-s", "4", "--record", &s,
+                "--port",
+                &hil.path,
+                "--arm",
+                "--duration-s",
+                "4",
+                "--record",
+                &s,
                 "--timing",
             ],
             Duration::from_secs(40),
@@ -855,14 +964,24 @@ fn firmware_in_simavr_an_armed_cfsf_step_closes_the_loop_and_its_recording_repla
     });
     assert!(o.status.success(), "{}", o.stderr);
     assert_handshake_reported_before_arming(&o.stderr);
-    assert!(o.stdout.contains("timing: loop period 2000 µs"), "{}", o.stdout);
+    assert!(
+        o.stdout.contains("timing: loop period 2000 µs"),
+        "{}",
+        o.stdout
+    );
     // The controller's duties reached the ESC pins, and the pins are quiet at the end.
-    assert!(pins.iter().any(|d| d[0] > 5000), "no throttle at the pins: {pins:?}");
+    assert!(
+        pins.iter().any(|d| d[0] > 5000),
+        "no throttle at the pins: {pins:?}"
+    );
     assert_eq!(pins.last(), Some(&[0; 4]), "the disarm cut the pins");
     let (s, recs) = records(&session);
     assert_eq!(recorded_rows(&o.stdout), recs.len() as u64);
     let mean = assert_step_closed(&s, &recs);
-    eprintln!("firmware in simavr: θ over the last second {mean:.2}°\n{}", o.stdout.trim());
+    eprintln!(
+        "firmware in simavr: θ over the last second {mean:.2}°\n{}",
+        o.stdout.trim()
+    );
     assert_replays(&session);
 }
 
@@ -895,14 +1014,26 @@ fn firmware_in_simavr_without_arm_no_pulse_reaches_the_esc_pins() {
         o
     });
     assert!(o.status.success(), "{}", o.stderr);
-    assert!(o.stderr.contains("running DISARMED (no --arm)"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("running DISARMED (no --arm)"),
+        "{}",
+        o.stderr
+    );
     // The harness traces the pins from its first step (one line at least, all zero here).
     assert!(!pins.is_empty(), "no pin trace");
-    assert!(pins.iter().all(|d| *d == [0; 4]), "a pulse reached the pins: {pins:?}");
+    assert!(
+        pins.iter().all(|d| *d == [0; 4]),
+        "a pulse reached the pins: {pins:?}"
+    );
     let (s, recs) = records(&session);
     assert!(recs.len() > 500, "{} rows", recs.len());
-    assert!(recs.iter().all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
-    assert!(recs.iter().filter(|r| r.imu_fresh).count() > 100, "the firmware's IMU data");
+    assert!(recs
+        .iter()
+        .all(|r| !r.armed && r.duties.to_array() == [0.0; 4]));
+    assert!(
+        recs.iter().filter(|r| r.imu_fresh).count() > 100,
+        "the firmware's IMU data"
+    );
     assert!(!kinds(&s).contains(&"arm"));
 }
 
@@ -945,8 +1076,15 @@ fn firmware_in_simavr_sigint_mid_run_disarms_and_leaves_a_complete_recording() {
         o
     });
     assert!(o.status.success(), "{}", o.stderr);
-    assert!(o.stdout.contains("ended: interrupted (Ctrl-C)"), "{}", o.stdout);
-    assert!(pins.iter().any(|d| d[0] > 5000), "armed: throttle at the pins");
+    assert!(
+        o.stdout.contains("ended: interrupted (Ctrl-C)"),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        pins.iter().any(|d| d[0] > 5000),
+        "armed: throttle at the pins"
+    );
     assert_eq!(pins.last(), Some(&[0; 4]), "the interrupt cut the pins");
     let (s, recs) = records(&session);
     assert_eq!(recorded_rows(&o.stdout), recs.len() as u64);

@@ -414,7 +414,10 @@ fn seen_text(s: &Shared) -> String {
     let st = s.stats;
     let bad = st.crc_errors + st.malformed;
     match s.hello_ack {
-        Some(_) => format!("HelloAck received but no telemetry; {} valid frames", st.frames_ok),
+        Some(_) => format!(
+            "HelloAck received but no telemetry; {} valid frames",
+            st.frames_ok
+        ),
         None if st.frames_ok + bad == 0 => "nothing came back".into(),
         None => format!(
             "no HelloAck; {} valid frames, {bad} bad ({} CRC, {} malformed)",
@@ -450,7 +453,8 @@ pub fn run(
     let port = open_port(&opts.port, opts.baud).map_err(RigRunError::Open)?;
     let latency = opts.timing.then(|| Arc::new(Mutex::new(Histogram::new())));
     let port: TimedPort<SerialTransport> = TimedPort::new(port, latency.clone());
-    let mut lp = HardwareLoop::new(port, scenario, opts.loop_cfg.clone()).map_err(RigRunError::Loop)?;
+    let mut lp =
+        HardwareLoop::new(port, scenario, opts.loop_cfg.clone()).map_err(RigRunError::Loop)?;
 
     // The recording starts at the loop's first tick (a replay then reproduces its estimates).
     let writer: Option<RecordingWriter> = match &opts.record {
@@ -459,12 +463,11 @@ pub fn run(
                 #[cfg(feature = "rerun")]
                 rerun: opts.rerun.clone(),
             };
-            let (sink, w) = record::start_writer_with(dir, wopts).map_err(|source| {
-                RigRunError::Thread {
+            let (sink, w) =
+                record::start_writer_with(dir, wopts).map_err(|source| RigRunError::Thread {
                     what: "recording writer",
                     source,
-                }
-            })?;
+                })?;
             lp.set_recording(Some(sink), 0.0);
             Some(w)
         }
@@ -473,8 +476,12 @@ pub fn run(
     #[cfg(feature = "rerun")]
     let rerun = match (&opts.rerun, &opts.record) {
         (Some(t), None) => Some(
-            crate::rerun_log::RerunLogger::open(t, scenario, &format!("rig: {}", scenario.file.name))
-                .map_err(|e| RigRunError::Rerun(e.to_string()))?,
+            crate::rerun_log::RerunLogger::open(
+                t,
+                scenario,
+                &format!("rig: {}", scenario.file.name),
+            )
+            .map_err(|e| RigRunError::Rerun(e.to_string()))?,
         ),
         _ => None,
     };
@@ -502,7 +509,8 @@ pub fn run(
     let (s, _) = running.wait(limit, |s| {
         stop.load(Ordering::Relaxed)
             || s.port_error.is_some()
-            || s.hello_ack.is_some_and(|(v, _, _)| v != link::PROTOCOL_VERSION)
+            || s.hello_ack
+                .is_some_and(|(v, _, _)| v != link::PROTOCOL_VERSION)
             || (s.hello_ack.is_some() && s.state == SupervisorState::Disarmed)
     });
     let failure = match s.hello_ack {

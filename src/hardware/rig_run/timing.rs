@@ -238,8 +238,14 @@ mod tests {
         t.tick(t0 + Duration::from_micros(4000), p, &r);
         let rep = t.report(p, &Histogram::new());
         let s = rep.rtt;
-        assert_eq!((s.samples, s.min_us, s.max_us, rep.rtt_unsampled), (3, 1000, 3000, 0));
-        assert_eq!((rep.jitter.samples, rep.jitter.max_us, rep.jitter.min_us), (2, 100, 100));
+        assert_eq!(
+            (s.samples, s.min_us, s.max_us, rep.rtt_unsampled),
+            (3, 1000, 3000, 0)
+        );
+        assert_eq!(
+            (rep.jitter.samples, rep.jitter.max_us, rep.jitter.min_us),
+            (2, 100, 100)
+        );
         assert_eq!(rep.period_us, 2000.0);
     }
 
@@ -251,7 +257,10 @@ mod tests {
             h.add_us(us);
         }
         let s = h.spread();
-        assert_eq!((s.samples, s.min_us, s.p50_us, s.p99_us, s.max_us), (100, 1, 50, 99, 100));
+        assert_eq!(
+            (s.samples, s.min_us, s.p50_us, s.p99_us, s.max_us),
+            (100, 1, 50, 99, 100)
+        );
         assert!((s.mean_us - 50.5).abs() < 1e-12);
         // Two long samples past the bins: the 99th percentile of 102 samples is the 101st.
         h.add_us(300_000);
