@@ -1,5 +1,6 @@
 //! The real rig over serial (SPEC §10): byte transports, the rig emulator behind a
-//! pseudo-terminal, the safety supervisor and the hardware control loop. The link codec is in
+//! pseudo-terminal, the safety supervisor, the hardware control loop and its headless runs
+//! (`rig_run`, behind `dtras rig`). The link codec is in
 //! [`crate::link`]; estimators and controllers are the same ones the simulation runs.
 //!
 //! Must not: contain control maths or protocol parsing (those live in the core).
