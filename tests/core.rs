@@ -143,16 +143,25 @@ fn every_table_3_4_row_settles_within_its_fit_residual() {
         t.col("pwm_down_pct"),
         t.col("pitch_deg"),
     );
-    assert_eq!(
-        rep.excluded_rows,
-        vec![10],
-        "only the doubtful 55.5 % row is excluded"
+    // SPEC §11: reading B (row 11, whose angle repeats row 10's, dropped) fits best.
+    assert_eq!(rep.excluded_rows, vec![11], "reading used: {}", rep.reading);
+    assert!(
+        rep.angle_residual_rms_deg <= 1.5,
+        "Table 3.4 angle RMS {} > 1.5°",
+        rep.angle_residual_rms_deg
     );
+    assert_eq!(rep.readings.len(), 3, "both readings of SPEC §11 and the old one");
     for (i, row) in t.rows.iter().enumerate() {
         if rep.excluded_rows.contains(&(i + 1)) {
             continue;
         }
-        let sc = open_loop_scenario(row[cu], row[cd], row[cp], 1, 60.0);
+        // A reading may read a row with another up duty.
+        let up = rep
+            .reread_rows
+            .iter()
+            .position(|r| *r == i + 1)
+            .map_or(row[cu], |k| rep.reread_pwm_up_pct[k]);
+        let sc = open_loop_scenario(up, row[cd], row[cp], 1, 60.0);
         let mut sim = Simulation::new(&sc).expect("sim");
         let recs = sim.run_collect();
         let tail = &recs[recs.len() - 200..];

@@ -100,12 +100,13 @@ pub(super) fn thrust_speed_vs_throttle(assets: &Assets) -> Result<Vec<Panel>, Fi
         down_rows,
         cols: [cu, cd, cf, cr],
     } = thrust_rows(assets)?;
-    let prop = params.propulsion();
+    // The thrust stand's curves (Table 3.2), without the rig's ESC offsets (SPEC §11).
+    let (up_curve, down_curve) = (params.motors.up.bench_curve(), params.motors.down.bench_curve());
     let mut thrust = Vec::new();
     let mut speed = Vec::new();
     for (name, rows, col, curve) in [
-        ("up", &up_rows, cu, &prop.curves.up),
-        ("down", &down_rows, cd, &prop.curves.down),
+        ("up", &up_rows, cu, &up_curve),
+        ("down", &down_rows, cd, &down_curve),
     ] {
         thrust.push(Series {
             name: format!("{name}, measured"),

@@ -10,8 +10,15 @@
 //! - The force column is the net force T_down − T_up. In the down sweep the up motor idles, so
 //!   its measured thrust at that duty is added back.
 //! - The yaw motors were never measured: they are assumed to share the up motor's curve.
-//! - Table 3.4 row 10 (55.5 %, −48.5°) repeats the duty of row 9 with another angle; SPEC calls
-//!   it doubtful. We exclude it from the fit (its true duty is unknown) and name it.
+//! - Table 3.4 row 10 (55.5 %, −48.5°) repeats the duty of row 9 with another angle, and row 11
+//!   (56.5 %) repeats row 10's angle. SPEC §11: both readings are fitted — (A) row 10 read as
+//!   56 %, (B) row 11 dropped — and a third, row 10 dropped, for comparison; the smallest RMS
+//!   is used, all are reported.
+//! - The static balance is fitted jointly with a zero-throttle duty d0 per ESC (up, down;
+//!   SPEC §11): the curves measured on the thrust stand are shifted by d0 − 50 on the rig
+//!   (`MotorParams::curve`). The yaw ESCs keep the nominal 50 % (never measured).
+//! - m_cm is not identifiable from static data: the fit pins the sin θ coefficient to its
+//!   bound (m_cm ≥ 0); the file records it as assumed, with what would identify it.
 
 use super::params::{IdentificationReport, MotorParams, Param, ParamSet, Provenance};
 use crate::error::FileError;
@@ -276,113 +283,28 @@ pub fn identify_tables(
     };
     let down = fit_motor(thrust, down_sweep, up_idle, thrust_path)?;
 
-    // Static moment balance per row of Table 3.4: l_m U + a cos θ + b sin θ + c θ = 0.
-    let l_m = measured("l_m").value;
-    let (su, sd, sp) = (
-        stat.col("pwm_up_pct"),
-        stat.col("pwm_down_pct"),
-        stat.col("pitch_deg"),
-    );
-    let mut excluded = Vec::new();
-    let mut reasons = Vec::new();
-    for i in 1..stat.rows.len() {
-        let (r, p) = (&stat.rows[i], &stat.rows[i - 1]);
-        if r[su] == p[su] && r[sd] == p[sd] && (r[sp] - p[sp]).abs() > 1.0 {
-            excluded.push(i + 1);
-            reasons.push(format!(
-                "row {} (line {}) repeats the duties of the row before ({} %, {} %) with another angle ({}° vs {}°): its true duty is unknown",
-                i + 1,
-                stat.lines[i],
-                r[su],
-                r[sd],
-                r[sp],
-                p[sp]
-            ));
-        }
-    }
-    let net_u =
-        |row: &Vec<f64>| down.curve.steady_thrust_n(row[sd]) - up.curve.steady_thrust_n(row[su]);
-    // Step 1: linear least squares on the moment balance (SPEC §2).
-    let mut ata = Matrix3::zeros();
-    let mut atb = Vector3::zeros();
-    for (i, row) in stat.rows.iter().enumerate() {
-        if excluded.contains(&(i + 1)) {
-            continue;
-        }
-        let th = deg_to_rad(row[sp]);
-        let phi = Vector3::new(th.cos(), th.sin(), th);
-        ata += phi * phi.transpose();
-        atb += phi * (-l_m * net_u(row));
-    }
-    let coef0 = ata.lu().solve(&atb).ok_or_else(|| FileError::whole(static_path, "static rows do not determine the gravity/cable coefficients (singular normal equations)"))?;
-    // Step 2: refine in angle space (what a user compares: the simulated angle of each row)
-    // by Nelder–Mead from the linear solution. Each row's model angle is the stable
-    // equilibrium nearest the measurement, or the stop when none exists.
-    let stop = deg_to_rad(85.0);
-    let rows_used: Vec<usize> = (0..stat.rows.len())
-        .filter(|i| !excluded.contains(&(i + 1)))
-        .collect();
-    let us: Vec<f64> = stat.rows.iter().map(&net_u).collect();
-    // Physical bound: the counterweight mass m_cm ≥ 0, so the restoring sin θ term is at least
-    // the counterweight beam's own, g (m_cb/2) l_c.
-    let b_max = -9.81 * measured("m_cb").value / 2.0 * measured("l_c").value;
-    let cost = |c: &[f64; 3]| -> f64 {
-        let penalty = if c[1] > b_max {
-            1e3 * (c[1] - b_max)
-        } else {
-            0.0
-        };
-        penalty
-            + rows_used
-                .iter()
-                .map(|&i| {
-                    let th_meas = deg_to_rad(stat.rows[i][sp]);
-                    let u = us[i];
-                    let th = solve_balance(
-                        |t| l_m * u + c[0] * t.cos() + c[1] * t.sin() + c[2] * t,
-                        th_meas,
-                        stop,
-                    );
-                    (th - th_meas).powi(2)
-                })
-                .sum::<f64>()
+    // Static moment balance per row of Table 3.4: l_m U + a cos θ + b sin θ + c θ = 0, with
+    // U from the ESC-offset curves (SPEC §11): fitted for both readings of the doubtful rows.
+    let readings = readings_of(stat, static_path)?;
+    let fits: Vec<BalanceFit> = readings
+        .iter()
+        .map(|r| fit_balance(stat, static_path, r, &up.curve, &down.curve))
+        .collect::<Result<_, _>>()?;
+    let Some(chosen) = (0..fits.len()).min_by(|&i, &j| fits[i].rms_deg.total_cmp(&fits[j].rms_deg))
+    else {
+        return Err(FileError::whole(static_path, "no static rows to fit"));
     };
-    let best = nelder_mead(
-        cost,
-        [coef0[0], coef0[1], coef0[2]],
-        [0.01, 0.02, 0.02],
-        400,
-    );
-    let coef = Vector3::new(best[0], best[1], best[2]);
-    let (a, b, c) = (coef[0], coef[1], coef[2]);
-    let _ = &coef;
-    // Angle residual: solve the fitted balance for θ near the measured angle.
-    let h = |th: f64, u: f64| l_m * u + a * th.cos() + b * th.sin() + c * th;
-    let mut resid = Vec::with_capacity(stat.rows.len());
-    let (mut sq, mut n_used, mut worst, mut worst_row) = (0.0, 0usize, 0.0f64, 0usize);
-    for (i, row) in stat.rows.iter().enumerate() {
-        if excluded.contains(&(i + 1)) {
-            resid.push(0.0);
-            continue;
-        }
-        let u = net_u(row);
-        let th_meas = deg_to_rad(row[sp]);
-        let th_model = solve_balance(|t| h(t, u), th_meas, deg_to_rad(85.0));
-        let e = rad_to_deg(th_model - th_meas);
-        resid.push(e);
-        sq += e * e;
-        n_used += 1;
-        if e.abs() > worst.abs() {
-            worst = e;
-            worst_row = i + 1;
-        }
-    }
+    let fit = &fits[chosen];
+    let reading = &readings[chosen];
+    let [a, b, c, shift_up, shift_down] = fit.x;
+    let l_m = measured("l_m").value;
     let g = 9.81;
     let l_t = measured("l_t").value;
     let l_c = measured("l_c").value;
     // a = g(A l_t − B l_m), −b = g C l_c (SPEC §2).
     let c_lump = -b / (g * l_c);
-    let m_cm = c_lump - measured("m_cb").value / 2.0;
+    // The fit pins b to its bound (m_cm ≥ 0, SPEC §11): rounding must not make it negative.
+    let m_cm = (c_lump - measured("m_cb").value / 2.0).max(0.0);
     let b_lump = measured("m_mb").value / 2.0 + measured("m_mm").value + ASSUMED_M_MS_KG;
     let a_lump = (a / g + b_lump * l_m) / l_t;
     let m_ts = a_lump - measured("m_tb").value / 2.0 - measured("m_tm").value;
@@ -391,9 +313,10 @@ pub fn identify_tables(
     }
     let fitted = Provenance::Fitted;
     let assumed = Provenance::Assumed;
-    let mp = |fit: &MotorFit, prov: Provenance, src: String| MotorParams {
+    let mp = |fit: &MotorFit, prov: Provenance, src: String, esc_zero: f64| MotorParams {
         provenance: prov,
         source: src,
+        esc_zero_duty_pct: esc_zero,
         duty_pct: fit.curve.duty_pct.clone(),
         speed_rpm: fit.curve.speed_rpm.clone(),
         current_a: fit.curve.current_a.clone(),
@@ -428,8 +351,8 @@ pub fn identify_tables(
         m_cm: Param::new(
             m_cm,
             "kg",
-            fitted,
-            "from the fitted sin θ coefficient g C l_c",
+            assumed,
+            "not identifiable from static data: the fit of the sin θ coefficient g C l_c pins it to its bound m_cm ≥ 0 (SPEC §11); a free-oscillation test (inertia against stiffness) would identify it",
         ),
         g: Param::new(g, "m/s^2", Provenance::Measured, "SPEC §2"),
         k_p: Param::new(
@@ -481,18 +404,26 @@ pub fn identify_tables(
             down: mp(
                 &down,
                 fitted,
-                format!("{tname}: down-motor sweep, idle up-motor thrust added back"),
+                format!("{tname}: down-motor sweep, idle up-motor thrust added back; ESC zero-throttle duty fitted on {sname}"),
+                50.0 + shift_down,
             ),
-            up: mp(&up, fitted, format!("{tname}: up-motor sweep")),
+            up: mp(
+                &up,
+                fitted,
+                format!("{tname}: up-motor sweep; ESC zero-throttle duty fitted on {sname}"),
+                50.0 + shift_up,
+            ),
             left: mp(
                 &up,
                 assumed,
-                "never measured: assumed equal to the up motor".into(),
+                "never measured: assumed equal to the up motor, nominal ESC zero throttle".into(),
+                50.0,
             ),
             right: mp(
                 &up,
                 assumed,
-                "never measured: assumed equal to the up motor".into(),
+                "never measured: assumed equal to the up motor, nominal ESC zero throttle".into(),
+                50.0,
             ),
         },
         identification: Some(IdentificationReport {
@@ -501,12 +432,20 @@ pub fn identify_tables(
             gravity_cos_nm: a,
             gravity_sin_nm: b,
             cable_linear_nm_per_rad: c,
-            angle_residual_rms_deg: (sq / n_used.max(1) as f64).sqrt(),
-            angle_residual_worst_deg: worst,
-            angle_residual_worst_row: worst_row,
-            angle_residual_deg: resid,
-            excluded_rows: excluded,
-            excluded_reason: reasons,
+            angle_residual_rms_deg: fit.rms_deg,
+            angle_residual_worst_deg: fit.worst_deg,
+            angle_residual_worst_row: fit.worst_row,
+            angle_residual_deg: fit.resid_deg.clone(),
+            excluded_rows: reading.excluded.clone(),
+            excluded_reason: reading.reasons.clone(),
+            reread_rows: reading.reread.iter().map(|r| r.0).collect(),
+            reread_pwm_up_pct: reading.reread.iter().map(|r| r.1).collect(),
+            reading: reading.name.clone(),
+            readings: readings.iter().map(|r| r.name.clone()).collect(),
+            readings_rms_deg: fits.iter().map(|f| f.rms_deg).collect(),
+            readings_worst_deg: fits.iter().map(|f| f.worst_deg).collect(),
+            esc_zero_duty_up_pct: 50.0 + shift_up,
+            esc_zero_duty_down_pct: 50.0 + shift_down,
         }),
     };
     Ok(Identification { params, up, down })
@@ -518,49 +457,45 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_else(|| p.display().to_string())
 }
 
-/// Minimise `f` over three parameters by Nelder–Mead (deterministic, fixed iteration count).
-fn nelder_mead(
-    f: impl Fn(&[f64; 3]) -> f64,
-    x0: [f64; 3],
-    step: [f64; 3],
+/// Minimise `f` over N parameters by Nelder–Mead (deterministic, fixed iteration count).
+fn nelder_mead<const N: usize>(
+    f: impl Fn(&[f64; N]) -> f64,
+    x0: [f64; N],
+    step: [f64; N],
     iters: usize,
-) -> [f64; 3] {
-    let mut simplex: Vec<([f64; 3], f64)> = Vec::with_capacity(4);
+) -> ([f64; N], f64) {
+    let mut simplex: Vec<([f64; N], f64)> = Vec::with_capacity(N + 1);
     simplex.push((x0, f(&x0)));
-    for i in 0..3 {
+    for i in 0..N {
         let mut x = x0;
         x[i] += step[i];
         simplex.push((x, f(&x)));
     }
-    let lerp = |a: &[f64; 3], b: &[f64; 3], t: f64| {
-        [
-            a[0] + t * (b[0] - a[0]),
-            a[1] + t * (b[1] - a[1]),
-            a[2] + t * (b[2] - a[2]),
-        ]
+    let lerp = |a: &[f64; N], b: &[f64; N], t: f64| -> [f64; N] {
+        std::array::from_fn(|k| a[k] + t * (b[k] - a[k]))
     };
     for _ in 0..iters {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let mut c = [0.0; 3];
-        for (x, _) in &simplex[..3] {
-            for k in 0..3 {
-                c[k] += x[k] / 3.0;
+        let mut c = [0.0; N];
+        for (x, _) in &simplex[..N] {
+            for k in 0..N {
+                c[k] += x[k] / N as f64;
             }
         }
-        let worst = simplex[3];
+        let worst = simplex[N];
         let xr = lerp(&c, &worst.0, -1.0);
         let fr = f(&xr);
         if fr < simplex[0].1 {
             let xe = lerp(&c, &worst.0, -2.0);
             let fe = f(&xe);
-            simplex[3] = if fe < fr { (xe, fe) } else { (xr, fr) };
-        } else if fr < simplex[2].1 {
-            simplex[3] = (xr, fr);
+            simplex[N] = if fe < fr { (xe, fe) } else { (xr, fr) };
+        } else if fr < simplex[N - 1].1 {
+            simplex[N] = (xr, fr);
         } else {
             let xc = lerp(&c, &worst.0, 0.5);
             let fc = f(&xc);
             if fc < worst.1 {
-                simplex[3] = (xc, fc);
+                simplex[N] = (xc, fc);
             } else {
                 let b = simplex[0].0;
                 for s in simplex.iter_mut().skip(1) {
@@ -571,7 +506,225 @@ fn nelder_mead(
         }
     }
     simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-    simplex[0].0
+    simplex[0]
+}
+
+/// One reading of Table 3.4 (SPEC §11): which rows are left out and which are read with
+/// another up-motor duty.
+#[derive(Debug, Clone)]
+struct Reading {
+    /// What this reading does, for the report.
+    name: String,
+    /// Rows (1-based) left out.
+    excluded: Vec<usize>,
+    /// Why each excluded row was left out.
+    reasons: Vec<String>,
+    /// Rows (1-based) read with another up-motor duty [%].
+    reread: Vec<(usize, f64)>,
+}
+
+/// The readings of the static table to try: as it is when no row is doubtful; else, for the
+/// doubtful row i (it repeats row i−1's duties with another angle), (A) row i read at the
+/// midpoint of its neighbours' swept duties, (B) row i kept and row i+1 dropped when its angle
+/// repeats row i's (SPEC §11: row 10 as 56 %, or row 11 dropped).
+fn readings_of(stat: &Table, path: &Path) -> Result<Vec<Reading>, FileError> {
+    let (su, sd, sp) = (
+        stat.col("pwm_up_pct"),
+        stat.col("pwm_down_pct"),
+        stat.col("pitch_deg"),
+    );
+    let rows = &stat.rows;
+    let doubtful = (1..rows.len()).find(|&i| {
+        rows[i][su] == rows[i - 1][su]
+            && rows[i][sd] == rows[i - 1][sd]
+            && (rows[i][sp] - rows[i - 1][sp]).abs() > 1.0
+    });
+    let Some(i) = doubtful else {
+        return Ok(vec![Reading {
+            name: "every row as printed".into(),
+            excluded: Vec::new(),
+            reasons: Vec::new(),
+            reread: Vec::new(),
+        }]);
+    };
+    let (r, p) = (&rows[i], &rows[i - 1]);
+    let mut out = Vec::new();
+    if let Some(next) = rows.get(i + 1) {
+        if next[sd] == r[sd] && next[su] > r[su] {
+            let mid = 0.5 * (p[su] + next[su]);
+            out.push(Reading {
+                name: format!(
+                    "A: row {} read as {mid} % (its printed {} % repeats row {})",
+                    i + 1,
+                    r[su],
+                    i
+                ),
+                excluded: Vec::new(),
+                reasons: Vec::new(),
+                reread: vec![(i + 1, mid)],
+            });
+        }
+        if (next[sp] - r[sp]).abs() < 1e-6 {
+            out.push(Reading {
+                name: format!(
+                    "B: row {} dropped (its angle {}° repeats row {})",
+                    i + 2,
+                    next[sp],
+                    i + 1
+                ),
+                excluded: vec![i + 2],
+                reasons: vec![format!(
+                    "row {} (line {}) repeats the angle of the row before ({}°) at another duty ({} % vs {} %): a copied angle",
+                    i + 2,
+                    stat.lines[i + 1],
+                    next[sp],
+                    next[su],
+                    r[su]
+                )],
+                reread: Vec::new(),
+            });
+        }
+    }
+    out.push(Reading {
+        name: format!("row {} dropped (its true duty is unknown)", i + 1),
+        excluded: vec![i + 1],
+        reasons: vec![format!(
+            "row {} (line {}) repeats the duties of the row before ({} %, {} %) with another angle ({}° vs {}°): its true duty is unknown",
+            i + 1,
+            stat.lines[i],
+            r[su],
+            r[sd],
+            r[sp],
+            p[sp]
+        )],
+        reread: Vec::new(),
+    });
+    if out.is_empty() {
+        return Err(FileError::whole(path, "no reading of the static table"));
+    }
+    Ok(out)
+}
+
+/// The static balance fitted on one reading.
+#[derive(Debug, Clone)]
+struct BalanceFit {
+    /// a [N·m], b [N·m], c [N·m/rad], up and down ESC duty shifts d0 − 50 [%].
+    x: [f64; 5],
+    /// Per-row angle residual, model − measured [deg] (0 for excluded rows).
+    resid_deg: Vec<f64>,
+    /// RMS over the rows used [deg].
+    rms_deg: f64,
+    /// Worst residual [deg] and its row (1-based).
+    worst_deg: f64,
+    /// Row of the worst residual.
+    worst_row: usize,
+}
+
+/// Fit l_m U + a cos θ + b sin θ + c θ = 0 with U = T_down(d − δ_down) − T_up(d − δ_up)
+/// (SPEC §2 balance, §11 ESC offsets τ = clamp((d − d0)/50, 0, 1), δ = d0 − 50) to the rows
+/// of `reading`: a linear least-squares start for (a, b, c), then Nelder–Mead on the angle
+/// residuals (what a user compares) from a few starting offsets. Each row's model angle is
+/// the stable equilibrium nearest the measurement, or the stop when none exists.
+fn fit_balance(
+    stat: &Table,
+    path: &Path,
+    reading: &Reading,
+    up: &MotorCurve,
+    down: &MotorCurve,
+) -> Result<BalanceFit, FileError> {
+    let l_m = measured("l_m").value;
+    let (su, sd, sp) = (
+        stat.col("pwm_up_pct"),
+        stat.col("pwm_down_pct"),
+        stat.col("pitch_deg"),
+    );
+    let duty_up = |i: usize| {
+        reading
+            .reread
+            .iter()
+            .find(|r| r.0 == i + 1)
+            .map_or(stat.rows[i][su], |r| r.1)
+    };
+    let used: Vec<usize> = (0..stat.rows.len())
+        .filter(|i| !reading.excluded.contains(&(i + 1)))
+        .collect();
+    let net_u = |i: usize, du: f64, dd: f64| {
+        down.steady_thrust_n(stat.rows[i][sd] - dd) - up.steady_thrust_n(duty_up(i) - du)
+    };
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vector3::zeros();
+    for &i in &used {
+        let th = deg_to_rad(stat.rows[i][sp]);
+        let phi = Vector3::new(th.cos(), th.sin(), th);
+        ata += phi * phi.transpose();
+        atb += phi * (-l_m * net_u(i, 0.0, 0.0));
+    }
+    let coef0 = ata.lu().solve(&atb).ok_or_else(|| {
+        FileError::whole(
+            path,
+            "static rows do not determine the gravity/cable coefficients (singular normal equations)",
+        )
+    })?;
+    let stop = deg_to_rad(85.0);
+    // Physical bound: the counterweight mass m_cm ≥ 0, so the restoring sin θ term is at least
+    // the counterweight beam's own, g (m_cb/2) l_c.
+    let b_max = -9.81 * measured("m_cb").value / 2.0 * measured("l_c").value;
+    let model_angle = |x: &[f64; 5], i: usize| {
+        let u = net_u(i, x[3], x[4]);
+        solve_balance(
+            |t| l_m * u + x[0] * t.cos() + x[1] * t.sin() + x[2] * t,
+            deg_to_rad(stat.rows[i][sp]),
+            stop,
+        )
+    };
+    let cost = |x: &[f64; 5]| -> f64 {
+        let penalty = if x[1] > b_max {
+            1e3 * (x[1] - b_max)
+        } else {
+            0.0
+        };
+        penalty
+            + used
+                .iter()
+                .map(|&i| (model_angle(x, i) - deg_to_rad(stat.rows[i][sp])).powi(2))
+                .sum::<f64>()
+    };
+    let mut best: Option<([f64; 5], f64)> = None;
+    // Starting offsets [%]: none, and the down ESC early (SPEC §11: it lifts at 48.5–49 %).
+    for (du, dd) in [(0.0, 0.0), (0.0, -1.5), (0.5, -1.0), (-0.5, -1.0)] {
+        let r = nelder_mead(
+            cost,
+            [coef0[0], coef0[1].min(b_max), coef0[2], du, dd],
+            [0.01, 0.02, 0.02, 0.5, 0.5],
+            800,
+        );
+        if best.is_none_or(|b| r.1 < b.1) {
+            best = Some(r);
+        }
+    }
+    let Some((mut x, _)) = best else {
+        return Err(FileError::whole(path, "no static fit"));
+    };
+    // On the bound, exactly (the penalty lets it sit a hair above).
+    x[1] = x[1].min(b_max);
+    let mut resid_deg = vec![0.0; stat.rows.len()];
+    let (mut sq, mut worst_deg, mut worst_row) = (0.0, 0.0f64, 0usize);
+    for &i in &used {
+        let e = rad_to_deg(model_angle(&x, i) - deg_to_rad(stat.rows[i][sp]));
+        resid_deg[i] = e;
+        sq += e * e;
+        if e.abs() > worst_deg.abs() {
+            worst_deg = e;
+            worst_row = i + 1;
+        }
+    }
+    Ok(BalanceFit {
+        x,
+        resid_deg,
+        rms_deg: (sq / used.len().max(1) as f64).sqrt(),
+        worst_deg,
+        worst_row,
+    })
 }
 
 /// Stable root of a static balance h(θ) = 0 (h is the net moment; an equilibrium is stable
@@ -636,7 +789,21 @@ pub fn report(id: &Identification) -> String {
         );
         let _ = writeln!(
             s,
-            "  angle residual: RMS {:.3} deg, worst {:+.3} deg (row {})",
+            "  ESC zero-throttle duty d0 (τ = clamp((d − d0)/50, 0, 1)): up {:.3} %, down {:.3} %",
+            r.esc_zero_duty_up_pct, r.esc_zero_duty_down_pct
+        );
+        for ((name, rms), worst) in r
+            .readings
+            .iter()
+            .zip(&r.readings_rms_deg)
+            .zip(&r.readings_worst_deg)
+        {
+            let mark = if *name == r.reading { "used" } else { "    " };
+            let _ = writeln!(s, "  {mark} {name}: angle RMS {rms:.3} deg, worst {worst:+.3} deg");
+        }
+        let _ = writeln!(
+            s,
+            "  angle residual (used, the smaller RMS): RMS {:.3} deg, worst {:+.3} deg (row {})",
             r.angle_residual_rms_deg, r.angle_residual_worst_deg, r.angle_residual_worst_row
         );
         for why in &r.excluded_reason {
@@ -644,6 +811,6 @@ pub fn report(id: &Identification) -> String {
         }
     }
     let p = &id.params;
-    let _ = writeln!(s, "Masses consistent with the fit: m_cm = {:.4} kg (fitted), m_ts = {:.4} kg (fitted), m_ms = {:.4} kg (assumed)", p.m_cm.value, p.m_ts.value, p.m_ms.value);
+    let _ = writeln!(s, "Masses consistent with the fit: m_ts = {:.4} kg (fitted), m_ms = {:.4} kg (assumed); m_cm = {:.4} kg is not identifiable from static data (pinned to its bound; a free-oscillation test would identify it)", p.m_ts.value, p.m_ms.value, p.m_cm.value);
     s
 }

@@ -54,7 +54,12 @@ pub struct MotorParams {
     pub provenance: Provenance,
     /// Where it comes from.
     pub source: String,
-    /// Duty points [%]; the first is the dead-zone edge (speed 0).
+    /// The ESC's zero-throttle duty d0 [%] on the rig (SPEC §11: τ = clamp((d − d0)/50, 0, 1);
+    /// nominal 50). The curve below was measured on the thrust stand; on the rig it is shifted
+    /// by d0 − 50 (`curve`), `bench_curve` is the stand's.
+    #[serde(default = "nominal_zero_throttle_pct")]
+    pub esc_zero_duty_pct: f64,
+    /// Duty points [%] on the thrust stand; the first is the dead-zone edge (speed 0).
     pub duty_pct: Vec<f64>,
     /// Steady speed [rpm] at each duty point.
     pub speed_rpm: Vec<f64>,
@@ -68,9 +73,24 @@ pub struct MotorParams {
     pub c_t: f64,
 }
 
+/// Nominal ESC zero-throttle duty [%] (link protocol: 50 % = zero throttle).
+fn nominal_zero_throttle_pct() -> f64 {
+    50.0
+}
+
 impl MotorParams {
-    /// The curve used by the propulsion model.
+    /// The curve on the rig, used by the propulsion model: the stand's curve with its duties
+    /// shifted by the ESC offset d0 − 50 (SPEC §11).
     pub fn curve(&self) -> MotorCurve {
+        let shift = self.esc_zero_duty_pct - nominal_zero_throttle_pct();
+        MotorCurve {
+            duty_pct: self.duty_pct.iter().map(|d| d + shift).collect(),
+            ..self.bench_curve()
+        }
+    }
+
+    /// The curve as measured on the thrust stand (Table 3.2), without the ESC offset.
+    pub fn bench_curve(&self) -> MotorCurve {
         MotorCurve {
             duty_pct: self.duty_pct.clone(),
             speed_rpm: self.speed_rpm.clone(),
@@ -107,6 +127,30 @@ pub struct IdentificationReport {
     pub excluded_rows: Vec<usize>,
     /// Why each excluded row was left out.
     pub excluded_reason: Vec<String>,
+    /// Rows (1-based) the chosen reading reads with another up-motor duty.
+    #[serde(default)]
+    pub reread_rows: Vec<usize>,
+    /// The up-motor duty [%] each of `reread_rows` is read with.
+    #[serde(default)]
+    pub reread_pwm_up_pct: Vec<f64>,
+    /// The reading of the doubtful rows used (the one with the smaller RMS residual).
+    #[serde(default)]
+    pub reading: String,
+    /// Every reading tried (SPEC §11), beside `readings_rms_deg` and `readings_worst_deg`.
+    #[serde(default)]
+    pub readings: Vec<String>,
+    /// RMS angle residual of each reading tried [deg].
+    #[serde(default)]
+    pub readings_rms_deg: Vec<f64>,
+    /// Worst angle residual of each reading tried [deg].
+    #[serde(default)]
+    pub readings_worst_deg: Vec<f64>,
+    /// Fitted zero-throttle duty of the up ESC [%] (also in `motors.up`).
+    #[serde(default = "nominal_zero_throttle_pct")]
+    pub esc_zero_duty_up_pct: f64,
+    /// Fitted zero-throttle duty of the down ESC [%] (also in `motors.down`).
+    #[serde(default = "nominal_zero_throttle_pct")]
+    pub esc_zero_duty_down_pct: f64,
 }
 
 /// A full parameter set (SPEC §2 table + propulsion §3).
@@ -280,6 +324,14 @@ impl ParamSet {
             ("left", &self.motors.left),
             ("right", &self.motors.right),
         ] {
+            let d0 = m.esc_zero_duty_pct;
+            // An ESC's zero throttle sits near the nominal 50 %: far off, the file is wrong.
+            if !(d0.is_finite() && (40.0..=60.0).contains(&d0)) {
+                return Err(SettingError::new(
+                    format!("motors.{name}.esc_zero_duty_pct"),
+                    format!("must be a finite duty in 40–60 %, got {d0}"),
+                ));
+            }
             m.curve()
                 .validate()
                 .map_err(|e| SettingError::new(format!("motors.{name}"), e.to_string()))?;
