@@ -428,7 +428,11 @@ fn cli_compare_prints_table_5_1_in_the_thesis_columns() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/data/table_5_1_step_metrics.csv"),
     )
     .expect("thesis table");
-    assert_eq!(lines.next(), thesis.lines().next());
+    // The thesis's columns (settling in its convention, about the final value), then the
+    // settling time about r (SPEC §8, §11).
+    let header = lines.next().expect("header");
+    let thesis_header = thesis.lines().next().expect("thesis header");
+    assert_eq!(header, format!("{thesis_header},settling_time_about_r_s"));
     assert_eq!(lines.count(), 8, "2 axes × 4 controllers");
     // An estimator that is not built yet is a clear error, not a panic.
     let (ok, _, err) = dtras(&["compare", "--estimator", "ukf"]);

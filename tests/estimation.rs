@@ -280,6 +280,7 @@ fn covariance_stays_positive_definite_for_60_s_with_vibration_and_a_nan_mid_run(
         let mut est = KalmanEstimator::new(&section, &ctx).expect("builds");
         let mut accepted_after = 0;
         let mut tail_err = Vec::new();
+        let mut pre_err = Vec::new();
         let mut before_nan = None;
         let mut duties = MotorDuties::zero();
         for (k, r) in recs.iter().enumerate() {
@@ -305,6 +306,8 @@ fn covariance_stays_positive_definite_for_60_s_with_vibration_and_a_nan_mid_run(
             );
             if r.t_s > 50.0 {
                 tail_err.push(e.state.theta_rad - r.truth.theta_rad);
+            } else if (20.0..30.0).contains(&r.t_s) {
+                pre_err.push(e.state.theta_rad - r.truth.theta_rad);
             }
             assert!(
                 is_positive_definite(&sc_now.p),
@@ -327,9 +330,17 @@ fn covariance_stays_positive_definite_for_60_s_with_vibration_and_a_nan_mid_run(
             accepted_after > 3000,
             "{kind:?}: {accepted_after} updates after the NaN"
         );
-        // Later updates still track: the last 10 s are as good as ever.
+        // Later updates still track: the last 10 s are as good as the 10 s before the NaN,
+        // and good in absolute terms (the linear KF, linearised once at level, carries the
+        // model's nonlinearity over a ±30° sine: a looser bound).
         let tail = rms(tail_err.iter().copied()).to_degrees();
-        assert!(tail < 0.5, "{kind:?}: θ RMS {tail}° over the last 10 s");
+        let pre = rms(pre_err.iter().copied()).to_degrees();
+        assert!(
+            tail <= 1.2 * pre + 0.05,
+            "{kind:?}: θ RMS {tail}° over the last 10 s, {pre}° before the NaN"
+        );
+        let bound = if kind == EstimatorKind::Kf { 2.5 } else { 0.5 };
+        assert!(tail < bound, "{kind:?}: θ RMS {tail}° over the last 10 s");
     }
 }
 

@@ -127,7 +127,7 @@ plant_hz = 1000.0
 imu_hz = 110.0
 control_hz = 500.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 [controller]
 kind = "open_loop"
 [controller.open_loop.duties_pct]
@@ -153,7 +153,7 @@ plant_hz = 1000.0
 imu_hz = 110.0
 control_hz = 500.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 [trajectory.pitch]
 type = "step"
 initial_deg = 0.0
@@ -674,7 +674,7 @@ fn atmega2560_handshake_imu_at_rest_and_duties_at_the_pins_moving_the_plants_bea
             (share - 110.0 / 500.0).abs() < 0.04,
             "IMU fresh in {share:.3} of frames (110 Hz over 500 Hz)"
         );
-        // Accel z at rest: g cos(−1.33°) with the scenario's noise and invented calibration
+        // Accel z at rest: g cos(−11.21°) with the scenario's noise and invented calibration
         // errors (a few %): 9.81 ± 0.5 m/s², averaged over ~110 samples.
         let az = fresh
             .iter()

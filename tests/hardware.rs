@@ -301,7 +301,7 @@ duration_s = 60.0
 [rates]
 control_hz = 500.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 [trajectory.pitch]
 type = "step"
 initial_deg = 0.0

@@ -148,7 +148,7 @@ fn both_codecs_agree_with_the_shared_frames_file() {
 
 // ---- The emulator follows docs/link-protocol.md "MCU behaviour in detail" ----
 
-/// The emulator on a scenario with the beam at rest (−1.33°), driven by a simulated clock.
+/// The emulator on a scenario with the beam at rest (−11.21°), driven by a simulated clock.
 struct Rig {
     emu: RigEmulator,
     t: f64,
@@ -165,7 +165,7 @@ name = "contract"
 params = "../params/default.toml"
 duration_s = 60.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 "#,
         );
         Self {
@@ -279,7 +279,7 @@ fn emulator_encoders_count_from_the_power_up_pose() {
     r.send(Message::Hello { version: 2 });
     r.run(0.05);
     let t = r.last_telemetry();
-    // The beam rests at −1.3324° (−4 counts from level): a real incremental encoder reads 0.
+    // The beam rests at −11.2133° (−32 counts from level): a real incremental encoder reads 0.
     assert_eq!((t.enc_pitch, t.enc_yaw), (0, 0));
 }
 

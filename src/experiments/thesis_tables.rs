@@ -235,7 +235,7 @@ pub fn format_table_5_1(
     let mut out = String::new();
     match format {
         TableFormat::Csv => {
-            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg,settling_time_final_s");
+            let _ = writeln!(out, "axis,controller,estimator,overshoot_pct,peak_time_s,settling_time_s,steady_state_error_deg,settling_time_about_r_s");
             for (x, o) in xs.iter().zip(outs) {
                 let s = o.step;
                 let _ = writeln!(
@@ -246,9 +246,11 @@ pub fn format_table_5_1(
                     x.estimator.as_str(),
                     fmt_opt(s.map(|s| s.overshoot_pct), 2),
                     fmt_opt(s.map(|s| s.peak_time_s), 3),
-                    fmt_opt(s.and_then(|s| s.settling_time_s), 3),
-                    fmt_opt(s.map(|s| s.steady_state_error_deg), 3),
+                    // The thesis's columns, its convention (about the final value, SPEC §11);
+                    // the one about r (SPEC §8) appended.
                     fmt_opt(s.and_then(|s| s.settling_time_final_s), 3),
+                    fmt_opt(s.map(|s| s.steady_state_error_deg), 3),
+                    fmt_opt(s.and_then(|s| s.settling_time_s), 3),
                 );
             }
         }
