@@ -54,6 +54,7 @@ fn table_5_1_overshoot_ranking_matches_the_thesis_on_both_axes_with_kf_and_ekf()
                     estimator: est,
                     axis,
                     noise_r: thesis_tables::NOMINAL_R,
+                    noise_at_filter: false,
                 })
                 .collect();
             let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");

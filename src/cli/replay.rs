@@ -103,6 +103,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
                 imu_rate_hz: dtras::scenario::Rates::default().imu_hz,
                 encoders,
                 x0,
+                fused_noise: dtras::estimation::FusedNoise::default(),
             };
             (EstimatorSection::default(), ctx, None)
         }

@@ -9,17 +9,34 @@ use crate::error::SettingError;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
 
+/// Which rate the acceleration is differenced from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelSource {
+    /// The filter's estimated rate (smooth; the default).
+    #[default]
+    EstimatedRate,
+    /// The measured (fused gyro) rate, held between IMU samples: thesis §3.10.4's difference
+    /// of the gyro rate, so measurement noise reaches the controller as on the rig (SPEC §11).
+    MeasuredRate,
+}
+
 /// Settings of the acceleration filter (`[estimator.accel]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AccelFilterConfig {
     /// Low-pass cut-off [Hz] (must stay below half the control rate).
     pub cutoff_hz: f64,
+    /// The rate the acceleration is differenced from.
+    pub source: AccelSource,
 }
 
 impl Default for AccelFilterConfig {
     fn default() -> Self {
-        Self { cutoff_hz: 8.0 }
+        Self {
+            cutoff_hz: 8.0,
+            source: AccelSource::EstimatedRate,
+        }
     }
 }
 
@@ -92,6 +109,7 @@ impl Biquad {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AccelFilter {
     cutoff_hz: f64,
+    source: AccelSource,
     dt_s: f64,
     filters: [Biquad; 2],
     prev_rates: [f64; 2],
@@ -103,6 +121,7 @@ impl AccelFilter {
     pub fn new(cfg: &AccelFilterConfig, rates: [f64; 2]) -> Self {
         Self {
             cutoff_hz: cfg.cutoff_hz,
+            source: cfg.source,
             dt_s: 0.0,
             filters: [Biquad::default(); 2],
             prev_rates: rates,
@@ -121,6 +140,7 @@ impl AccelFilter {
 
     /// Change the cut-off (coefficients are redesigned at the next sample; memory kept).
     pub fn set_config(&mut self, cfg: &AccelFilterConfig) {
+        self.source = cfg.source;
         if cfg.cutoff_hz != self.cutoff_hz {
             self.cutoff_hz = cfg.cutoff_hz;
             self.dt_s = 0.0;
@@ -153,6 +173,11 @@ impl AccelFilter {
         }
         self.prev_rates = rates;
         out
+    }
+
+    /// The rate this filter differences (the estimator feeds it accordingly).
+    pub fn source(&self) -> AccelSource {
+        self.source
     }
 
     /// Last filtered output [rad/s²].

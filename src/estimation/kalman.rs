@@ -7,7 +7,11 @@
 //!
 //! Must not: use the encoders or the true state, or allocate inside `step`.
 
-use super::accel_iir::AccelFilter;
+use super::accel_iir::{AccelFilter, AccelSource};
+use super::FusedNoise;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use super::covariance::{joseph_update_identity, CovarianceFault, KalmanConfig, UpdateReport};
 use super::ekf::ekf_predict;
 use super::fusion::{FusedMeasurement, ImuFusion};
@@ -71,7 +75,15 @@ pub struct KalmanEstimator {
     sc: StateAndCovariance,
     rejected: u64,
     report: StepReport,
+    /// Table 5.2's noise on the fused measurement (`FusedNoise`), with its stream.
+    noise: FusedNoise,
+    noise_rng: ChaCha8Rng,
+    /// Last fused rates [θ̇, ψ̇] [rad/s] (the accelerometer source `measured_rate`).
+    measured_rate: [f64; 2],
 }
+
+/// Stream tag of the fused-measurement noise (apart from the plant's streams).
+const FUSED_NOISE_STREAM: u64 = 0x5eed_f05e_d000_0052;
 
 fn invalid(field: &str, reason: &str) -> EstimationError {
     EstimationError::InvalidSetting(crate::error::SettingError::new(field, reason))
@@ -126,6 +138,9 @@ impl KalmanEstimator {
             sc: StateAndCovariance::new(&ctx.x0, [0.0; 4]),
             rejected: 0,
             report: StepReport::default(),
+            noise: ctx.fused_noise,
+            noise_rng: ChaCha8Rng::seed_from_u64(ctx.fused_noise.seed ^ FUSED_NOISE_STREAM),
+            measured_rate: [0.0; 2],
         };
         e.reset(&ctx.x0);
         Ok(e)
@@ -216,9 +231,17 @@ impl Estimator for KalmanEstimator {
         let mut fused_z = None;
         if let Some(raw) = &meas.imu {
             match self.fusion.process(raw) {
-                Ok(fm) if measurement_in_range(&fm.z) => {
+                Ok(mut fm) if measurement_in_range(&fm.z) => {
+                    if self.noise.is_active() {
+                        // The measurement the filter sees (SPEC §11, Table 5.2).
+                        for (z, var) in fm.z.iter_mut().zip(self.noise.r_diag_deg2) {
+                            let n: f64 = self.noise_rng.sample(StandardNormal);
+                            *z += (var.sqrt() * n).to_radians();
+                        }
+                    }
                     report.fused = Some(fm);
                     fused_z = Some(fm.z);
+                    self.measured_rate = [fm.z[1], fm.z[3]];
                     let z = StateVector::from(fm.z);
                     let (post, up, fault) =
                         joseph_update_identity(&self.sc, &z, &self.r, self.cfg.gate_sigma);
@@ -247,7 +270,11 @@ impl Estimator for KalmanEstimator {
             }
         }
         let x = self.sc.x;
-        let accel = self.accel.update([x[1], x[3]], dt_s);
+        let rates = match self.accel.source() {
+            AccelSource::EstimatedRate => [x[1], x[3]],
+            AccelSource::MeasuredRate => self.measured_rate,
+        };
+        let accel = self.accel.update(rates, dt_s);
         self.report = report;
         Estimate {
             state: state_from_vector(&x),
@@ -265,6 +292,9 @@ impl Estimator for KalmanEstimator {
         self.process
             .reset_motors(crate::propulsion::PerMotor::splat(0.0));
         self.accel.reset([x0.theta_rate_rad_s, x0.psi_rate_rad_s]);
+        self.measured_rate = [x0.theta_rate_rad_s, x0.psi_rate_rad_s];
+        // A reset run sees the same noise again (determinism: same scenario, same result).
+        self.noise_rng = ChaCha8Rng::seed_from_u64(self.noise.seed ^ FUSED_NOISE_STREAM);
         self.rejected = 0;
         self.report = StepReport::default();
     }

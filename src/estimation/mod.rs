@@ -24,7 +24,7 @@ use crate::propulsion::MotorDuties;
 use crate::sensors::{EncoderConfig, EncoderReading, ImuConfig, ImuSample};
 use serde::{Deserialize, Serialize};
 
-pub use accel_iir::{snr_db, AccelFilter, AccelFilterConfig};
+pub use accel_iir::{snr_db, AccelFilter, AccelFilterConfig, AccelSource};
 pub use complementary::ComplementaryEstimator;
 pub use covariance::{KalmanConfig, UpdateReport};
 pub use fusion::{FusedMeasurement, FusionConfig, FusionMethod, ImuFusion};
@@ -211,6 +211,25 @@ pub struct EstimatorContext {
     pub encoders: EncoderConfig,
     /// Initial state.
     pub x0: RigState,
+    /// Noise added to the fused measurement before the model filters' update (Table 5.2).
+    pub fused_noise: FusedNoise,
+}
+
+/// White noise on the fused measurement z at a model filter's input (SPEC §11, Table 5.2: R
+/// as the variance of the measurement the EKF sees, thesis eq. 3.83's units).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FusedNoise {
+    /// Variances [deg², (deg/s)², deg², (deg/s)²]; all zero: no noise.
+    pub r_diag_deg2: [f64; 4],
+    /// Seed of the noise stream (the scenario's seed: same scenario, same noise).
+    pub seed: u64,
+}
+
+impl FusedNoise {
+    /// Whether any variance is set.
+    pub fn is_active(&self) -> bool {
+        self.r_diag_deg2.iter().any(|v| *v > 0.0)
+    }
 }
 
 /// Build the configured estimator.

@@ -11,7 +11,7 @@
 use super::{run, scenario_metrics, true_axis, ExperimentError};
 use crate::control::ControllerKind;
 use crate::error::FileError;
-use crate::estimation::EstimatorKind;
+use crate::estimation::{AccelSource, EstimatorKind};
 use crate::metrics::StepMetrics;
 use crate::scenario::Scenario;
 use crate::trajectory::{Axis, Trajectory};
@@ -19,8 +19,12 @@ use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Noise levels of Table 5.2.
-pub const NOISE_LEVELS: [f64; 3] = [0.1, 0.3, 0.5];
+/// Noise levels of Table 5.2: the thesis's 0.1, 0.3, 0.5, and beyond (SPEC §11) to show where
+/// the ISE grows steeply.
+pub const NOISE_LEVELS: [f64; 5] = [0.1, 0.3, 0.5, 1.0, 2.0];
+/// Seconds after the step from which Table 5.2's ISE is integrated, to the end of the run
+/// (SPEC §11: a fixed post-transient window).
+pub const POST_TRANSIENT_AFTER_STEP_S: f64 = 3.0;
 /// R at which the IMU runs at its nominal (datasheet) noise.
 pub const NOMINAL_R: f64 = 0.1;
 /// Controllers in the thesis tables, then ours.
@@ -48,6 +52,10 @@ pub struct Experiment {
     pub axis: Axis,
     /// Measurement noise level R (0.1 = datasheet noise).
     pub noise_r: f64,
+    /// Table 5.2's noise path (SPEC §11): R is the variance of white noise on the fused
+    /// measurement at the filter's input [deg², (deg/s)²], the filter's R set to it, θ̈ from
+    /// the measured rate. Otherwise R scales the IMU's own noise (Table 5.1 at 0.1: nominal).
+    pub noise_at_filter: bool,
 }
 
 /// Result of an experiment: step metrics of the stepping axis, its whole-run ISE and the
@@ -60,6 +68,9 @@ pub struct Outcome {
     pub ise: f64,
     /// ∫ e² dt from 5 s after the step [rad²·s].
     pub ise_late: f64,
+    /// ∫ e² dt from [`POST_TRANSIENT_AFTER_STEP_S`] after the step to the end [rad²·s]
+    /// (Table 5.2).
+    pub ise_post_transient: f64,
 }
 
 /// The shipped scenarios folder.
@@ -91,6 +102,7 @@ pub fn table_5_1_experiments(estimators: &[EstimatorKind]) -> Vec<Experiment> {
                     estimator: *estimator,
                     axis,
                     noise_r: NOMINAL_R,
+                    noise_at_filter: false,
                 });
             }
         }
@@ -109,6 +121,7 @@ pub fn noise_sweep_experiments(estimator: EstimatorKind) -> Vec<Experiment> {
                     estimator,
                     axis,
                     noise_r,
+                    noise_at_filter: true,
                 });
             }
         }
@@ -126,7 +139,17 @@ pub fn experiment_scenario(dir: &Path, x: &Experiment) -> Result<Scenario, FileE
         Axis::Pitch => sc.file.trajectory.yaw = hold,
         Axis::Yaw => sc.file.trajectory.pitch = hold,
     }
-    sc.file.sensors.imu.noise_scale = (x.noise_r / NOMINAL_R).sqrt();
+    if x.noise_at_filter {
+        let r = [x.noise_r; 4];
+        sc.file.sensors.fused_noise_r_diag_deg2 = r;
+        let e = &mut sc.file.estimator;
+        for k in [&mut e.kf, &mut e.ekf, &mut e.ukf] {
+            k.r_diag_deg2 = r;
+        }
+        e.accel.source = AccelSource::MeasuredRate;
+    } else {
+        sc.file.sensors.imu.noise_scale = (x.noise_r / NOMINAL_R).sqrt();
+    }
     Ok(sc)
 }
 
@@ -148,21 +171,25 @@ pub fn run_experiment(dir: &Path, x: &Experiment) -> Result<Outcome, ExperimentE
         )));
     };
     let step = am.steps.first().copied();
-    let from = step.map(|s| s.step_time_s).unwrap_or(0.0) + LATE_AFTER_STEP_S;
-    let mut ise_late = 0.0;
-    for w in recs.windows(2) {
-        if w[0].t_s >= from {
-            let e = match x.axis {
-                Axis::Pitch => w[0].reference.theta_rad - w[0].truth.theta_rad,
-                Axis::Yaw => w[0].reference.psi_rad - w[0].truth.psi_rad,
-            };
-            ise_late += e * e * (w[1].t_s - w[0].t_s);
+    let t_step = step.map_or(0.0, |s| s.step_time_s);
+    let ise_from = |from: f64| {
+        let mut ise = 0.0;
+        for w in recs.windows(2) {
+            if w[0].t_s >= from {
+                let e = match x.axis {
+                    Axis::Pitch => w[0].reference.theta_rad - w[0].truth.theta_rad,
+                    Axis::Yaw => w[0].reference.psi_rad - w[0].truth.psi_rad,
+                };
+                ise += e * e * (w[1].t_s - w[0].t_s);
+            }
         }
-    }
+        ise
+    };
     Ok(Outcome {
         step,
         ise: am.ise,
-        ise_late,
+        ise_late: ise_from(t_step + LATE_AFTER_STEP_S),
+        ise_post_transient: ise_from(t_step + POST_TRANSIENT_AFTER_STEP_S),
     })
 }
 
@@ -313,47 +340,85 @@ pub fn noise_sweep(
     let xs = noise_sweep_experiments(estimator);
     let outs = run_experiments(scenarios, &xs)?;
     let thesis = ThesisTable::read(&data.join("table_5_2_ise_vs_r.csv"), 3)?;
+    Ok(format_noise_sweep(&xs, &outs, &thesis, estimator, format))
+}
+
+/// ISE(R)/ISE(0.1) of row `i` of a noise sweep, against the first level of the same axis and
+/// controller (the rows come grouped by axis and controller, levels in order).
+fn ratio_to_first(xs: &[Experiment], vals: &[Option<f64>], i: usize) -> Option<f64> {
+    let x = xs[i];
+    let first = (0..=i)
+        .find(|&j| xs[j].axis == x.axis && xs[j].controller == x.controller)?;
+    let (v, v0) = (vals[i]?, vals[first]?);
+    (v0 > 0.0).then(|| v / v0)
+}
+
+/// Write Table 5.2 rows: ISE over the post-transient window, its ratio to the first level
+/// (R = 0.1), beside the thesis's ISE and ratio where it has them.
+pub fn format_noise_sweep(
+    xs: &[Experiment],
+    outs: &[Outcome],
+    thesis: &ThesisTable,
+    estimator: EstimatorKind,
+    format: TableFormat,
+) -> String {
+    let ours: Vec<Option<f64>> = outs.iter().map(|o| Some(o.ise_post_transient)).collect();
+    let theirs: Vec<Option<f64>> = xs
+        .iter()
+        .map(|x| {
+            thesis
+                .row(&[axis_name(x.axis), x.controller.as_str(), &format!("{}", x.noise_r)])
+                .and_then(|v| v.first())
+                .and_then(|c| c.parse().ok())
+        })
+        .collect();
+    let cell = |v: Option<f64>, prec: usize| v.map_or_else(String::new, |v| format!("{v:.prec$}"));
     let mut out = String::new();
     match format {
         TableFormat::Csv => {
-            let _ = writeln!(out, "axis,controller,r,ise");
-            for (x, o) in xs.iter().zip(&outs) {
+            let _ = writeln!(
+                out,
+                "axis,controller,r,ise,ise_ratio,thesis_ise,thesis_ise_ratio,ise_whole_run"
+            );
+            for (i, (x, o)) in xs.iter().zip(outs).enumerate() {
                 let _ = writeln!(
                     out,
-                    "{},{},{},{:.5}",
+                    "{},{},{},{:.6e},{},{},{},{:.6e}",
                     axis_name(x.axis),
                     x.controller.as_str(),
                     x.noise_r,
-                    o.ise
+                    o.ise_post_transient,
+                    cell(ratio_to_first(xs, &ours, i), 3),
+                    theirs[i].map_or_else(String::new, |v| format!("{v}")),
+                    cell(ratio_to_first(xs, &theirs, i), 3),
+                    o.ise,
                 );
             }
         }
         TableFormat::Markdown => {
             let _ = writeln!(out,
-                "| axis | controller | R | ISE rad²·s, whole run (ours, estimator {}) | ISE (thesis) | ISE from 5 s after the step (ours) |",
+                "| axis | controller | R [deg², (deg/s)²] | ISE rad²·s from {POST_TRANSIENT_AFTER_STEP_S} s after the step (ours, estimator {}) | ISE(R)/ISE(0.1) ours / thesis | ISE (thesis) | ISE, whole run (ours) |",
                 estimator.as_str()
             );
-            let _ = writeln!(out, "|---|---|---|---|---|---|");
-            for (x, o) in xs.iter().zip(&outs) {
-                let r = format!("{}", x.noise_r);
-                let th = thesis
-                    .row(&[axis_name(x.axis), x.controller.as_str(), &r])
-                    .and_then(|v| v.first().cloned())
-                    .unwrap_or_else(|| "—".into());
+            let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+            for (i, (x, o)) in xs.iter().zip(outs).enumerate() {
+                let dash = |s: String| if s.is_empty() { "—".to_string() } else { s };
                 let _ = writeln!(
                     out,
-                    "| {} | {} | {} | {:.5} | {} | {:.3e} |",
+                    "| {} | {} | {} | {:.3e} | {} / {} | {} | {:.4} |",
                     axis_name(x.axis),
                     x.controller.as_str(),
                     x.noise_r,
+                    o.ise_post_transient,
+                    dash(cell(ratio_to_first(xs, &ours, i), 2)),
+                    dash(cell(ratio_to_first(xs, &theirs, i), 2)),
+                    dash(theirs[i].map_or_else(String::new, |v| format!("{v}"))),
                     o.ise,
-                    th,
-                    o.ise_late
                 );
             }
         }
     }
-    Ok(out)
+    out
 }
 
 /// The files `dtras figures` writes beside the figures: Tables 5.1 (KF and EKF) and 5.2

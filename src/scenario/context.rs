@@ -6,7 +6,7 @@
 //! Must not: run physics or build estimators.
 
 use super::Scenario;
-use crate::estimation::EstimatorContext;
+use crate::estimation::{EstimatorContext, FusedNoise};
 use crate::model::{Model, RigState};
 use crate::units::deg_to_rad;
 
@@ -41,6 +41,10 @@ impl Scenario {
             imu_rate_hz: self.file.rates.imu_hz,
             encoders: self.file.sensors.encoders.clone(),
             x0,
+            fused_noise: FusedNoise {
+                r_diag_deg2: self.file.sensors.fused_noise_r_diag_deg2,
+                seed: self.file.seed,
+            },
         }
     }
 }

@@ -75,6 +75,9 @@ pub struct Sensors {
     pub imu: ImuConfig,
     /// Encoders.
     pub encoders: EncoderConfig,
+    /// Variance of white noise added to the fused measurement z = [θ, θ̇, ψ, ψ̇] at the model
+    /// filters' input [deg², (deg/s)², deg², (deg/s)²] (SPEC §11: Table 5.2's R). Zero: none.
+    pub fused_noise_r_diag_deg2: [f64; 4],
 }
 
 /// Metric settings (SPEC §8).
@@ -292,6 +295,14 @@ impl ScenarioFile {
                 "rates.imu_hz",
                 format!("must be in [1, 255] Hz (UM7), got {}", r.imu_hz),
             ));
+        }
+        for (i, v) in self.sensors.fused_noise_r_diag_deg2.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(SettingError::new(
+                    format!("sensors.fused_noise_r_diag_deg2[{i}]"),
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
         }
         if self.sensors.encoders.pitch_lines == 0 || self.sensors.encoders.yaw_lines == 0 {
             return Err(SettingError::new(
