@@ -800,3 +800,48 @@ fn the_update_report_reaches_the_estimate_and_the_telemetry_columns() {
             .update
             .is_some_and(|u| !u.accepted && u.gate_ratio > 0.5)));
 }
+
+/// SPEC §11 (Table 5.2): `sensors.fused_noise_r_diag_deg2` adds white noise of that variance
+/// [deg², (deg/s)²] to the fused measurement the filter sees, from the scenario's seed: the
+/// same scenario gives the same noise, a reset replays it, and its spread is √R.
+#[test]
+fn fused_measurement_noise_has_the_scenarios_variance_and_replays_after_a_reset() {
+    let sc = load("rig_still.toml");
+    let recs = run(&sc);
+    let mut noisy_sc = sc.clone();
+    noisy_sc.file.sensors.fused_noise_r_diag_deg2 = [1.0, 4.0, 1.0, 4.0];
+    let dt = 1.0 / sc.file.rates.control_hz;
+    let fused = |s: &Scenario| -> Vec<[f64; 4]> {
+        let ctx = s.estimator_context(s.initial_state());
+        let mut est = KalmanEstimator::new(&s.file.estimator, &ctx).expect("builds");
+        let mut out = Vec::new();
+        for r in &recs {
+            let m = Measurement {
+                t_s: r.t_s,
+                imu: r.imu_fresh.then_some(r.imu),
+                encoders: Some(r.encoders),
+                truth: None,
+            };
+            if let Some(z) = est.step(dt, &m, &r.duties).fused_measurement {
+                out.push(z);
+            }
+        }
+        out
+    };
+    let (clean, noisy) = (fused(&sc), fused(&noisy_sc));
+    assert_eq!(clean.len(), noisy.len());
+    assert!(clean.len() > 2000, "{} fused samples", clean.len());
+    for (k, var) in [1.0f64, 4.0, 1.0, 4.0].iter().enumerate() {
+        let d: Vec<f64> = clean
+            .iter()
+            .zip(&noisy)
+            .map(|(a, b)| (b[k] - a[k]).to_degrees())
+            .collect();
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let sd = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+        assert!(mean.abs() < 0.1, "component {k}: mean {mean}");
+        assert!((sd / var.sqrt() - 1.0).abs() < 0.06, "component {k}: σ {sd}, want {}", var.sqrt());
+    }
+    // Deterministic: the same scenario again gives the same noisy measurements, bit for bit.
+    assert_eq!(fused(&noisy_sc), noisy);
+}
