@@ -69,7 +69,7 @@ plant_hz = 1000.0
 imu_hz = 110.0
 control_hz = 500.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 [trajectory.pitch]
 type = "step"
 initial_deg = 0.0

@@ -285,7 +285,7 @@ mod tests {
                 duties_wire: [0; 4],
             })
             .expect("step");
-        // At t = 0 nothing is stepped: the power-up pose (θ ≈ −1.33°: non-zero absolute counts).
+        // At t = 0 nothing is stepped: the power-up pose (θ ≈ −11.2°: non-zero absolute counts).
         assert_eq!(s0.t_us, 0);
         assert!(!s0.imu_fresh);
         assert_eq!(s0.imu, ImuSample::default());
