@@ -17,7 +17,7 @@
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
 //! recording); `um7_side.rs` the IMU from a UM7 on its own port ([`ImuSourceChoice`]).
 
-use super::supervisor::{Supervisor, SupervisorState};
+use super::supervisor::{ArmError, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
 use crate::control::ControllerSection;
 use crate::estimation::{EstimatorSection, Measurement};
@@ -142,6 +142,9 @@ pub struct HardwareLoop<T: Transport> {
     pub setting_error: Option<String>,
     /// The UM7 on its own port, when the IMU comes from there ([`HardwareLoop::use_um7`]).
     um7: Option<um7_side::Um7Side>,
+    /// Why the last arm request was refused; `None` after an accepted one (a headless run has
+    /// no dialog to show the refusal in, so it reads it here).
+    pub arm_error: Option<ArmError>,
 }
 
 impl<T: Transport> HardwareLoop<T> {
@@ -173,13 +176,14 @@ impl<T: Transport> HardwareLoop<T> {
             reconnects: 0,
             reset_estimator: false,
             recording: None,
-            last_state: SupervisorState::Disarmed,
+            last_state: SupervisorState::Disconnected,
             port_error: None,
             reopen_error: None,
             last_disconnect: None,
             hello_ack: None,
             setting_error: None,
             um7: None,
+            arm_error: None,
         })
     }
 
@@ -194,6 +198,11 @@ impl<T: Transport> HardwareLoop<T> {
             rtt: self.rtt.summary(),
             ..self.decoder.stats()
         }
+    }
+    /// The round-trip tracker (its `total` and `latest` are cheap enough for every tick;
+    /// [`HardwareLoop::link_stats`] sorts).
+    pub fn rtt(&self) -> &RttTracker {
+        &self.rtt
     }
     /// Whether the port is lost (the loop is trying to reopen it).
     pub fn port_lost(&self) -> bool {
