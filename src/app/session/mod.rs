@@ -35,8 +35,10 @@ mod bringup;
 mod files;
 mod recording;
 mod replay_side;
+mod um7;
 
 pub use files::{default_scenario, embedded_default_scenario};
+pub use um7::ImuSourceSettings;
 
 /// Most recent files remembered.
 pub const RECENT_MAX: usize = 8;
@@ -77,6 +79,8 @@ pub struct Session {
     /// The real rig (or the emulated one), when the Hardware source is connected.
     #[cfg(feature = "hardware")]
     pub hardware: Option<super::hardware_link::HardwareLink>,
+    /// Where the next connection takes its IMU from (set with [`Session::set_imu_source`]).
+    pub imu_source: ImuSourceSettings,
     /// Folder the next recording goes to (typed in the Recording tab).
     pub record_dir: String,
     /// Whether `record_dir` is the generated default (then each recording gets a fresh one).
@@ -205,6 +209,7 @@ impl Session {
             recent: Vec::new(),
             #[cfg(feature = "hardware")]
             hardware: None,
+            imu_source: ImuSourceSettings::default(),
             record_dir: default_record_dir(),
             record_dir_is_default: true,
             last_recording: None,
@@ -284,8 +289,11 @@ impl Session {
     /// Connect the Hardware source (pauses the simulation; plots follow the rig).
     #[cfg(feature = "hardware")]
     pub fn connect_hardware(&mut self, port: &str, baud: u32) -> Result<(), String> {
-        let link = super::hardware_link::HardwareLink::connect(port, baud, &self.scenario)
-            .map_err(|e| format!("{e:#}"))?;
+        self.imu_source.validate()?;
+        let imu = self.imu_source.choice();
+        let link =
+            super::hardware_link::HardwareLink::connect_with_imu(port, baud, &self.scenario, &imu)
+                .map_err(|e| format!("{e:#}"))?;
         // A simulation recording ends here: its loop pauses while the rig is connected.
         self.stop_recording();
         self.send(LoopCommand::SetPaused(true));

@@ -15,9 +15,10 @@
 //!
 //! Files: this one holds the loop and its tick; `link_side.rs` the port (sending, reading,
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
-//! recording); `motor_test.rs` the bring-up motor test that replaces the controller's duties.
+//! recording); `um7_side.rs` the IMU from a UM7 on its own port ([`ImuSourceChoice`]);
+//! `motor_test.rs` the bring-up motor test that replaces the controller's duties.
 
-use super::supervisor::{Supervisor, SupervisorState};
+use super::supervisor::{ArmError, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
 use crate::control::ControllerSection;
 use crate::estimation::{EstimatorSection, Measurement};
@@ -38,7 +39,12 @@ mod motor_test;
 pub use motor_test::{
     MotorTestCommand, MotorTestError, MotorTestStatus, MOTOR_TEST_AUTO_STOP_S, MOTOR_TEST_INTERLOCK,
 };
+mod um7_side;
 use std::time::{Duration, Instant};
+pub use um7_side::{
+    ImuSourceChoice, Um7Command, Um7CommandError, Um7CommandReport, Um7Status,
+    UM7_REGISTER_REPLY_TIMEOUT_S, UM7_STALE_S, UM7_ZERO_GYROS_REPLY_TIMEOUT_S,
+};
 
 /// Hardware-loop settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,6 +101,8 @@ pub enum HwCommand {
     MotorTest(MotorTestCommand),
     /// New rig calibration (IMU correction from the next sample on).
     SetCalibration(Box<Valid<crate::sensors::RigCalibration>>),
+    /// A command for the UM7 on its own port (its outcome: [`HardwareLoop::um7_status`]).
+    Um7(Um7Command),
     /// End the loop.
     Stop,
 }
@@ -142,6 +150,11 @@ pub struct HardwareLoop<T: Transport> {
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Why the last live setting was refused (nothing changed then); `None` after an accepted one.
     pub setting_error: Option<String>,
+    /// The UM7 on its own port, when the IMU comes from there ([`HardwareLoop::use_um7`]).
+    um7: Option<um7_side::Um7Side>,
+    /// Why the last arm request was refused; `None` after an accepted one (a headless run has
+    /// no dialog to show the refusal in, so it reads it here).
+    pub arm_error: Option<ArmError>,
 }
 
 impl<T: Transport> HardwareLoop<T> {
@@ -174,12 +187,14 @@ impl<T: Transport> HardwareLoop<T> {
             reset_estimator: false,
             recording: None,
             motor_test: motor_test::MotorTest::default(),
-            last_state: SupervisorState::Disarmed,
+            last_state: SupervisorState::Disconnected,
             port_error: None,
             reopen_error: None,
             last_disconnect: None,
             hello_ack: None,
             setting_error: None,
+            um7: None,
+            arm_error: None,
         })
     }
 
@@ -194,6 +209,11 @@ impl<T: Transport> HardwareLoop<T> {
             rtt: self.rtt.summary(),
             ..self.decoder.stats()
         }
+    }
+    /// The round-trip tracker (its `total` and `latest` are cheap enough for every tick;
+    /// [`HardwareLoop::link_stats`] sorts).
+    pub fn rtt(&self) -> &RttTracker {
+        &self.rtt
     }
     /// Whether the port is lost (the loop is trying to reopen it).
     pub fn port_lost(&self) -> bool {
@@ -223,6 +243,7 @@ impl<T: Transport> HardwareLoop<T> {
         self.now_s = now_s;
         self.try_reopen(now_s);
         self.poll_port(now_s);
+        self.poll_um7(now_s);
         if self.hello_ack.is_none() && self.last_hello_s.is_none_or(|t| now_s - t >= HELLO_RETRY_S)
         {
             self.hello();
