@@ -10,6 +10,9 @@
 //!                                             (core, no GUI / serial / rerun crates)
 //! ```
 //!
+//! [`settings`] (the typed fields, labels and units of the live settings) sits beside
+//! control: it reads the control and estimation configurations, and only the app reads it.
+//!
 //! Data flows one way: plant → sensors → estimator → controller → allocator → plant, and
 //! out to telemetry ([`sim::LoopRecord`]). The runner in [`sim`] is the only code that wires
 //! the stages together.
@@ -33,6 +36,7 @@ pub mod render;
 pub mod rerun_log;
 pub mod scenario;
 pub mod sensors;
+pub mod settings;
 pub mod sim;
 pub mod stage;
 pub mod trajectory;

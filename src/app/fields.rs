@@ -1,62 +1,20 @@
-//! Input fields that refuse bad values with an inline message, and a generic editor for the
-//! numeric settings of a controller or estimator (edited through their serde form, so gains
-//! added to a configuration struct appear in the panel without UI code).
+//! Input fields that refuse bad values with an inline message, and the generic editor of a
+//! controller's or estimator's settings ([`settings_ui`]): it draws whatever the
+//! configuration reports through [`crate::settings::Fields`], so a gain added to a
+//! configuration struct (with its line in `settings::catalog`) appears in the panel without
+//! UI code, with its label, tooltip and unit.
 //!
 //! Units and ranges come from the field name's suffix (SPEC §1 naming: `_pct`, `_deg`, `_s`,
-//! …); the configuration's own `validate` has the last word. Must not: apply anything.
+//! …, in `settings::units`); the configuration's own `validate` has the last word. Must not:
+//! apply anything, or hold label and tooltip text of its own (that is the catalog's).
 
+use crate::settings::{join, unit_and_range, FieldMeta, FieldMut, FieldVisitorMut, Fields, Scale};
 use egui::{Color32, DragValue, RichText};
 use std::cell::RefCell;
 use std::ops::RangeInclusive;
 
 /// Colour of inline error messages.
 pub const ERROR_COLOR: Color32 = Color32::from_rgb(0xff, 0x6b, 0x6b);
-
-const UNIT_TABLE: &[(&str, &str, f64, f64)] = &[
-    ("_pct", "%", 0.0, 100.0),
-    ("_dps2", "°/s²", -1.0e5, 1.0e5),
-    ("_dps", "°/s", -1.0e4, 1.0e4),
-    ("_deg2", "°²", 0.0, 1.0e6),
-    ("_deg", "°", -360.0, 360.0),
-    ("_hz", "Hz", 0.0, 1.0e5),
-    ("_rad_s", "rad/s", -1.0e4, 1.0e4),
-    ("_rad", "rad", -10.0, 10.0),
-    ("_nm", "N·m", -100.0, 100.0),
-    ("_n", "N", -100.0, 100.0),
-    ("_ms", "ms", 0.0, 1.0e6),
-    ("_s", "s", 0.0, 1.0e6),
-    ("_m", "m", 0.0, 100.0),
-    ("_kg", "kg", 0.0, 100.0),
-];
-
-fn suffix_unit(key: &str) -> Option<(&'static str, f64, f64)> {
-    UNIT_TABLE
-        .iter()
-        .find(|(suffix, ..)| key.ends_with(suffix))
-        .map(|(_, unit, lo, hi)| (*unit, *lo, *hi))
-}
-
-/// Unit shown and range allowed for a setting, from its name's suffix. A gain named
-/// `<quantity>_per_<quantity>` (`k_a_pct_per_dps2`, `k_p_per_s`) gets the quotient unit
-/// (`%/(°/s²)`, `1/s`) and a symmetric range.
-pub fn unit_and_range(key: &str) -> (String, RangeInclusive<f64>) {
-    if let Some(i) = key.rfind("_per_") {
-        let (num, den) = (&key[..i], &key[i + 4..]);
-        if let Some((den_unit, ..)) = suffix_unit(den) {
-            let num_unit = suffix_unit(num).map_or("1", |(u, ..)| u);
-            let den_unit = if den_unit.contains('/') {
-                format!("({den_unit})")
-            } else {
-                den_unit.to_string()
-            };
-            return (format!("{num_unit}/{den_unit}"), -1.0e4..=1.0e4);
-        }
-    }
-    match suffix_unit(key) {
-        Some((unit, lo, hi)) => (unit.to_string(), lo..=hi),
-        None => (String::new(), -1.0e6..=1.0e6),
-    }
-}
 
 fn fmt_bound(v: f64) -> String {
     if v.abs() >= 1.0e4 {
@@ -197,169 +155,230 @@ pub fn name_widget(ui: &egui::Ui, response: &egui::Response, name: &str) {
         .accesskit_node_builder(response.id, |node| node.set_label(name));
 }
 
-/// Whether a setting is a covariance entry edited on a log scale (Q and R diagonals).
-pub fn is_covariance_key(key: &str) -> bool {
-    let k = key.to_ascii_lowercase();
-    k == "q" || k == "r" || k.starts_with("q_") || k.starts_with("r_")
+
+/// A label with its unit from the suffix: `K_P — position gain [1/s]` (no brackets without a
+/// unit).
+pub fn label_with_unit(label: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        label.to_string()
+    } else {
+        format!("{label} [{unit}]")
+    }
 }
 
-/// Edit every number, boolean and numeric array inside a serde value, recursively. `path`
-/// is the dotted path of `value` (also the accessible-name prefix of each field); `log_scale`
-/// decides which keys are edited on a log scale. Returns true when anything changed.
-pub fn value_fields_ui(
-    ui: &mut egui::Ui,
-    path: &str,
-    value: &mut serde_json::Value,
-    log_scale: &dyn Fn(&str) -> bool,
-) -> bool {
-    fields_ui(ui, path, "", value, log_scale)
+/// Edit every field `fields` reports, in place: leaves in a two-column grid (label with unit
+/// and tooltip, then the value), groups below them (the top level as headed sections, deeper
+/// ones collapsible). `table` is the scenario table the fields belong to (`controller`), named
+/// in each tooltip with the field's dotted path; that path (`cfsf.pitch_down.k_p_per_s`,
+/// `ekf.r_diag_deg2[1]`) is also each value widget's accessible name. Returns whether any
+/// value changed this frame.
+pub fn settings_ui(ui: &mut egui::Ui, table: &str, fields: &mut dyn Fields) -> bool {
+    block_ui(ui, table, "", "", fields, 0, &mut false)
 }
 
-/// Fields of an object; a key without a unit suffix takes its unit from `parent_key`
-/// (`duties_pct.down` is in %).
-fn fields_ui(
+/// One table: its leaves, then its groups. Returns whether anything changed.
+fn block_ui(
     ui: &mut egui::Ui,
+    table: &str,
     path: &str,
     parent_key: &str,
-    value: &mut serde_json::Value,
-    log_scale: &dyn Fn(&str) -> bool,
+    fields: &mut dyn Fields,
+    depth: usize,
+    after_section: &mut bool,
 ) -> bool {
     let mut changed = false;
-    let serde_json::Value::Object(map) = value else {
-        return leaf_ui(ui, path, parent_key, value, log_scale(parent_key));
-    };
-    let nested: Vec<String> = map
-        .iter()
-        .filter(|(_, v)| v.is_object())
-        .map(|(k, _)| k.clone())
-        .collect();
-    egui::Grid::new(ui.scope_id().with(("grid", path)))
-        .num_columns(2)
-        .striped(true)
-        .show(ui, |ui| {
-            for (key, v) in map.iter_mut() {
-                if v.is_object() {
-                    continue;
-                }
-                let full = join(path, key);
-                let unit_key = unit_key(key, parent_key);
-                let (unit, _) = unit_and_range(unit_key);
-                let unit = unit.as_str();
-                let label = if unit.is_empty() {
-                    key.clone()
-                } else {
-                    format!("{key} [{unit}]")
+    if has_leaves(fields) {
+        egui::Grid::new(ui.scope_id().with(("settings_grid", path)))
+            .num_columns(2)
+            .striped(true)
+            .show(ui, |ui| {
+                let mut rows = Rows {
+                    ui,
+                    table,
+                    path,
+                    parent_key,
+                    changed: false,
                 };
-                ui.label(label);
-                ui.horizontal_wrapped(|ui| {
-                    changed |= leaf_ui(ui, &full, unit_key, v, log_scale(key));
-                });
+                fields.visit_mut(&mut rows);
+                changed |= rows.changed;
+            });
+    }
+    let mut groups = Groups {
+        ui,
+        table,
+        path,
+        parent_key,
+        depth,
+        changed: false,
+        after_section,
+    };
+    fields.visit_mut(&mut groups);
+    changed | groups.changed
+}
+
+fn has_leaves(fields: &mut dyn Fields) -> bool {
+    struct Any(bool);
+    impl FieldVisitorMut for Any {
+        fn field(&mut self, _: &FieldMeta, value: FieldMut<'_>) {
+            self.0 |= !matches!(value, FieldMut::Group(_));
+        }
+    }
+    let mut any = Any(false);
+    fields.visit_mut(&mut any);
+    any.0
+}
+
+/// Tooltip: the catalog's meaning and equation, then where the value lives in a scenario.
+fn tooltip(meta: &FieldMeta, table: &str, full: &str) -> String {
+    format!("{}\n\nScenario: {}", meta.help, join(table, full))
+}
+
+/// Draws the leaf fields of one table as grid rows (groups are left to [`Groups`]).
+struct Rows<'a, 'u> {
+    ui: &'u mut egui::Ui,
+    table: &'a str,
+    path: &'a str,
+    parent_key: &'a str,
+    changed: bool,
+}
+
+impl FieldVisitorMut for Rows<'_, '_> {
+    fn field(&mut self, meta: &FieldMeta, value: FieldMut<'_>) {
+        let full = join(self.path, meta.key);
+        let unit_key = meta.unit_key(self.parent_key);
+        let unit = unit_and_range(unit_key).0;
+        let range = meta.allowed_range(unit_key);
+        let tip = tooltip(meta, self.table, &full);
+        let ui = &mut *self.ui;
+        match value {
+            FieldMut::Group(_) => return,
+            FieldMut::Numbers(xs) if !meta.elements.is_empty() => {
+                // One row per entry, each with its own unit (angles °², rates (°/s)²).
+                ui.label(RichText::new(meta.label).strong())
+                    .on_hover_text(tip.as_str());
                 ui.end_row();
+                for (i, x) in xs.iter_mut().enumerate() {
+                    let (label, unit) = meta.elements.get(i).map_or_else(
+                        || (format!("{} [{i}]", meta.label), unit.clone()),
+                        |e| (e.label.to_string(), meta.element_unit(i, self.parent_key)),
+                    );
+                    ui.label(format!("  {}", label_with_unit(&label, &unit)))
+                        .on_hover_text(tip.as_str());
+                    let name = format!("{full}[{i}]");
+                    ui.horizontal(|ui| {
+                        self.changed |= number_field(ui, &name, x, meta.scale, range.clone(), &unit);
+                    });
+                    ui.end_row();
+                }
+                return;
             }
-        });
-    for key in nested {
-        if let Some(v) = map.get_mut(&key) {
-            let full = join(path, &key);
-            egui::CollapsingHeader::new(key.clone())
-                .id_salt(("nested", &full))
-                .default_open(true)
-                .show(ui, |ui| {
-                    changed |= fields_ui(ui, &full, unit_key(&key, parent_key), v, log_scale);
+            FieldMut::Number(x) => {
+                ui.label(label_with_unit(meta.label, &unit)).on_hover_text(tip.as_str());
+                ui.horizontal_wrapped(|ui| {
+                    self.changed |= number_field(ui, &full, x, meta.scale, range, &unit);
                 });
-        }
-    }
-    changed
-}
-
-fn unit_key<'k>(key: &'k str, parent_key: &'k str) -> &'k str {
-    if unit_and_range(key).0.is_empty() {
-        parent_key
-    } else {
-        key
-    }
-}
-
-fn join(path: &str, key: &str) -> String {
-    if path.is_empty() {
-        key.to_string()
-    } else {
-        format!("{path}.{key}")
-    }
-}
-
-/// One non-object value: number, bool, array, or something shown read-only.
-fn leaf_ui(ui: &mut egui::Ui, full: &str, key: &str, v: &mut serde_json::Value, log: bool) -> bool {
-    match v {
-        serde_json::Value::Number(n) => {
-            if let (Some(i), false) = (n.as_i64(), n.is_f64()) {
-                let mut x = i;
-                let r = ui.add(DragValue::new(&mut x));
-                name_widget(ui, &r, full);
-                if r.changed() {
-                    *v = serde_json::Value::from(x);
-                    return true;
-                }
-                return false;
             }
-            let mut x = n.as_f64().unwrap_or(0.0);
-            let (unit, range) = unit_and_range(key);
-            let unit = unit.as_str();
-            let changed = if log {
-                log_number_ui(ui, full, &mut x, 1.0e-12..=1.0e6)
-            } else {
-                number_ui(ui, full, &mut x, range, unit)
-            };
-            if changed {
-                if let Some(num) = serde_json::Number::from_f64(x) {
-                    *v = serde_json::Value::Number(num);
-                    return true;
-                }
-            }
-            false
-        }
-        serde_json::Value::Bool(b) => ui.name_inputs(full, |ui| ui.checkbox(b, "")).changed(),
-        serde_json::Value::Array(items) => {
-            let mut changed = false;
-            let rows = items.iter().any(|x| x.is_array());
-            if rows {
-                ui.vertical(|ui| {
-                    for (i, item) in items.iter_mut().enumerate() {
-                        ui.horizontal(|ui| {
-                            changed |= leaf_ui(ui, &format!("{full}[{i}]"), key, item, log);
-                        });
+            FieldMut::Numbers(xs) => {
+                ui.label(label_with_unit(meta.label, &unit)).on_hover_text(tip.as_str());
+                ui.horizontal_wrapped(|ui| {
+                    for (i, x) in xs.iter_mut().enumerate() {
+                        let name = format!("{full}[{i}]");
+                        self.changed |=
+                            number_field(ui, &name, x, meta.scale, range.clone(), &unit);
                     }
                 });
-            } else {
-                for (i, item) in items.iter_mut().enumerate() {
-                    changed |= leaf_ui(ui, &format!("{full}[{i}]"), key, item, log);
+            }
+            FieldMut::Flag(b) => {
+                ui.label(meta.label).on_hover_text(tip.as_str());
+                self.changed |= ui.name_inputs(&full, |ui| ui.checkbox(b, "")).changed();
+            }
+            FieldMut::Choice(c) => {
+                ui.label(meta.label).on_hover_text(tip.as_str());
+                let options = c.options();
+                let mut index = c.index();
+                let selected = options.get(index).copied().unwrap_or("?");
+                let response = egui::ComboBox::from_id_salt(("settings_choice", full.as_str()))
+                    .selected_text(selected)
+                    .show_ui(ui, |ui| {
+                        for (i, name) in options.iter().enumerate() {
+                            ui.selectable_value(&mut index, i, *name);
+                        }
+                    })
+                    .response;
+                name_widget(ui, &response, &full);
+                if index != c.index() {
+                    self.changed |= c.set_index(index);
                 }
             }
-            changed
+            FieldMut::Text(text) => {
+                ui.label(meta.label).on_hover_text(tip.as_str());
+                if text == "none" {
+                    ui.weak(text);
+                } else {
+                    ui.label(text);
+                }
+            }
         }
-        serde_json::Value::Null => {
-            ui.weak("none");
-            false
-        }
-        serde_json::Value::String(s) => {
-            ui.label(s.as_str());
-            false
-        }
-        serde_json::Value::Object(_) => fields_ui(ui, full, key, v, &|_| log),
+        ui.end_row();
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// A number on the field's scale: log-scale entries drag the exponent.
+fn number_field(
+    ui: &mut egui::Ui,
+    name: &str,
+    x: &mut f64,
+    scale: Scale,
+    range: RangeInclusive<f64>,
+    unit: &str,
+) -> bool {
+    match scale {
+        Scale::Log => log_number_ui(ui, name, x, range),
+        Scale::Linear => number_ui(ui, name, x, range, unit),
+    }
+}
 
-    #[test]
-    fn units_come_from_name_suffixes_and_quotients() {
-        assert_eq!(unit_and_range("duty_ceiling_pct").0, "%");
-        assert_eq!(unit_and_range("k_a_pct_per_dps2").0, "%/(°/s²)");
-        assert_eq!(unit_and_range("k_p_per_s").0, "1/s");
-        assert_eq!(unit_and_range("kp").0, "");
-        assert!(
-            is_covariance_key("q_diag") && is_covariance_key("R") && !is_covariance_key("rate")
-        );
+/// Draws the groups of one table (after its grid of leaves).
+struct Groups<'a, 'u> {
+    ui: &'u mut egui::Ui,
+    table: &'a str,
+    path: &'a str,
+    parent_key: &'a str,
+    depth: usize,
+    changed: bool,
+    /// Whether a top-level section was drawn before (a separator goes between them).
+    after_section: &'u mut bool,
+}
+
+impl FieldVisitorMut for Groups<'_, '_> {
+    fn field(&mut self, meta: &FieldMeta, value: FieldMut<'_>) {
+        let FieldMut::Group(group) = value else {
+            return;
+        };
+        let full = join(self.path, meta.key);
+        let unit_key = meta.unit_key(self.parent_key).to_string();
+        let tip = tooltip(meta, self.table, &full);
+        let (table, depth) = (self.table, self.depth);
+        if depth == 0 {
+            // A kind's table or a shared one: a headed section, separated from the previous.
+            if *self.after_section {
+                self.ui.separator();
+            }
+            *self.after_section = true;
+            self.ui
+                .label(RichText::new(meta.label).strong())
+                .on_hover_text(tip.as_str());
+            self.changed |= block_ui(self.ui, table, &full, &unit_key, group, 1, &mut false);
+        } else {
+            let mut changed = false;
+            let response = egui::CollapsingHeader::new(meta.label)
+                .id_salt(("settings_group", full.as_str()))
+                .default_open(true)
+                .show(self.ui, |ui| {
+                    changed = block_ui(ui, table, &full, &unit_key, group, depth + 1, &mut false);
+                });
+            response.header_response.on_hover_text(tip.as_str());
+            self.changed |= changed;
+        }
     }
 }

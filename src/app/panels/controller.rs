@@ -1,11 +1,13 @@
 //! Controller panel: type selector and every setting of the running controller, applied
 //! live; snapshot/restore of the whole set, undo, reset to the scenario's values.
 //!
-//! The settings are edited through their serde form ([`value_fields_ui`]), so gains added to
-//! a controller's configuration struct show up here with their units (from the name suffix)
-//! without panel code. Must not: build or step a controller itself.
+//! The settings are edited in place through their typed fields ([`settings_ui`] over
+//! [`crate::settings::Fields`]), so a gain added to a controller's configuration struct (and
+//! its line in `settings::catalog`) shows up here with its label, tooltip and unit without
+//! panel code; data loaded from files (the duty schedule) stays in the edited copy. Must
+//! not: build or step a controller itself.
 
-use crate::app::fields::{number_ui, value_fields_ui, ERROR_COLOR};
+use crate::app::fields::{settings_ui, ERROR_COLOR};
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::control::{ControllerKind, ControllerSection};
@@ -31,14 +33,6 @@ pub struct ControllerPanel {
     last_edit_time: f64,
     snapshots: Vec<(String, ControllerSection)>,
     error: Option<String>,
-}
-
-/// Copy what the serde form does not carry (data loaded from files, `#[serde(skip)]`) from
-/// the running section to an edited one. Extend when a controller gains such a field.
-pub fn carry_loaded_data(from: &ControllerSection, to: &mut ControllerSection) {
-    if to.open_loop.csv == from.open_loop.csv {
-        to.open_loop.schedule = from.open_loop.schedule.clone();
-    }
 }
 
 impl ControllerPanel {
@@ -137,44 +131,10 @@ impl Panel for ControllerPanel {
         }
         ui.separator();
 
-        let mut next = current.clone();
-        let ceiling_changed = ui
-            .horizontal(|ui| {
-                ui.label("duty ceiling [%]");
-                number_ui(
-                    ui,
-                    "duty_ceiling_pct",
-                    &mut next.duty_ceiling_pct,
-                    50.0..=100.0,
-                    "%",
-                )
-            })
-            .inner;
-        let key = kind.as_str();
-        let mut changed = ceiling_changed;
-        match serde_json::to_value(&next) {
-            Ok(mut value) => {
-                if let Some(sub) = value.get_mut(key) {
-                    ui.label(egui::RichText::new(format!("{key} settings")).strong());
-                    changed |= value_fields_ui(ui, key, sub, &|_| false);
-                    if changed {
-                        match serde_json::from_value::<ControllerSection>(value) {
-                            Ok(mut parsed) => {
-                                parsed.duty_ceiling_pct = next.duty_ceiling_pct;
-                                carry_loaded_data(&current, &mut parsed);
-                                next = parsed;
-                            }
-                            Err(e) => self.error = Some(e.to_string()),
-                        }
-                    }
-                } else {
-                    ui.weak(format!(
-                        "`{key}` has no settings in this build (it arrives with its controller)."
-                    ));
-                }
-            }
-            Err(e) => self.error = Some(e.to_string()),
-        }
+        // Edited on a copy of the section as it runs now (a kind chosen above included),
+        // validated once when applied.
+        let mut next = session.scenario.file.controller.clone();
+        let changed = settings_ui(ui, "controller", &mut next);
         if changed {
             self.apply(ui, session, next);
         }

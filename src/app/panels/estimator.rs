@@ -1,14 +1,16 @@
 //! Estimator panel: type, every setting of the running estimator (Q and R diagonals on a log
 //! scale), reset of the filter to the current true state.
 //!
-//! Settings are edited through their serde form, like the controller's. Must not: run a
-//! filter itself.
+//! Settings are edited through their typed fields, like the controller's; each Q and R entry
+//! has its own row and unit (°² for the angles, (°/s)² for the rates). Must not: run a filter
+//! itself.
 
-use crate::app::fields::{is_covariance_key, value_fields_ui, ERROR_COLOR};
+use crate::app::fields::{settings_ui, ERROR_COLOR};
 use crate::app::loop_handle::LoopCommand;
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::estimation::{EstimatorKind, EstimatorSection};
+use crate::settings::catalog::estimator_has_own_settings;
 use crate::sim::SimCommand;
 
 /// Every estimator kind, in menu order.
@@ -63,52 +65,16 @@ impl Panel for EstimatorPanel {
             self.apply(session, next);
         }
         ui.separator();
-        let key = kind.as_str();
-        match serde_json::to_value(&current) {
-            Ok(mut value) => {
-                let mut changed = false;
-                if let Some(sub) = value.get_mut(key) {
-                    ui.label(egui::RichText::new(format!("{key} settings")).strong());
-                    if sub.as_object().is_some_and(|m| m.is_empty()) {
-                        ui.weak("no settings");
-                    }
-                    changed |= value_fields_ui(ui, key, sub, &is_covariance_key);
-                } else {
-                    ui.weak(format!(
-                        "`{key}` has no settings in this build (it arrives with its estimator)."
-                    ));
-                }
-                // Settings shared by several kinds (IMU pipeline, acceleration filter, …):
-                // every table of the section that is not named after a kind.
-                let kinds: Vec<&str> = ESTIMATOR_KINDS.iter().map(|k| k.as_str()).collect();
-                let shared: Vec<String> = value
-                    .as_object()
-                    .map(|m| {
-                        m.iter()
-                            .filter(|(k, v)| {
-                                v.is_object() && !kinds.contains(&k.as_str()) && *k != "kind"
-                            })
-                            .map(|(k, _)| k.clone())
-                            .collect()
-                    })
-                    .unwrap_or_default();
-                if kind != EstimatorKind::Truth {
-                    for k in shared {
-                        if let Some(sub) = value.get_mut(&k) {
-                            ui.separator();
-                            ui.label(egui::RichText::new(format!("{k} (shared)")).strong());
-                            changed |= value_fields_ui(ui, &k, sub, &is_covariance_key);
-                        }
-                    }
-                }
-                if changed {
-                    match serde_json::from_value::<EstimatorSection>(value) {
-                        Ok(next) => self.apply(session, next),
-                        Err(e) => self.error = Some(e.to_string()),
-                    }
-                }
-            }
-            Err(e) => self.error = Some(e.to_string()),
+        // Edited on a copy of the section as it runs now, validated once when applied.
+        let mut next = session.scenario.file.estimator.clone();
+        if !estimator_has_own_settings(next.kind) {
+            ui.weak(format!(
+                "`{}` has no settings of its own; it runs the shared IMU pipeline.",
+                next.kind.as_str()
+            ));
+        }
+        if settings_ui(ui, "estimator", &mut next) {
+            self.apply(session, next);
         }
         ui.label(
             egui::RichText::new("Q and R entries drag on a log scale; type a value to set it.")
