@@ -332,6 +332,73 @@ fn a_covariance_entry_typed_in_the_estimator_panel_reaches_the_running_filter() 
 }
 
 #[test]
+fn the_estimator_panel_labels_each_q_and_r_entry_with_its_own_unit() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Estimator").click();
+    h.run_steps(2);
+    // Angles are variances in °², rates in (°/s)² (SPEC §5.6): one row per entry.
+    for m in ["Q", "R"] {
+        for (entry, unit) in [("θ", "°²"), ("dθ/dt", "(°/s)²"), ("ψ", "°²"), ("dψ/dt", "(°/s)²")] {
+            let label = format!("  {m} {entry} [{unit}]");
+            assert!(h.query_by_label(&label).is_some(), "`{label}` is shown");
+        }
+    }
+    assert!(h.query_by_label("  R dθ/dt [°²]").is_none());
+    assert!(h.query_by_label("α — complementary blend").is_some());
+    assert!(h.query_by_label("σ_gyro — gyro rate noise [°/s]").is_some());
+}
+
+#[test]
+fn the_controller_panel_labels_gains_and_explains_them_on_hover() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    // One K_P per CFSF gain set (pitch down, pitch up, yaw).
+    assert_eq!(h.query_all_by_label("K_P — position gain [1/s]").count(), 3);
+    assert_eq!(
+        h.query_all_by_label("K_A — acceleration gain [%/(°/s²)]").count(),
+        3
+    );
+    assert!(h.query_by_label("duty ceiling [%]").is_some());
+    assert!(h.query_by_label_contains("thesis eq. 4.1,").is_none());
+    h.query_all_by_label("K_P — position gain [1/s]")
+        .next()
+        .expect("a K_P label")
+        .hover();
+    // egui shows a tooltip after a short delay.
+    h.run_steps(10);
+    assert!(
+        h.query_by_label_contains("thesis eq. 4.1,").is_some(),
+        "the tooltip cites the equation"
+    );
+    assert!(h
+        .query_by_label_contains("Scenario: controller.cfsf.pitch_down.k_p_per_s")
+        .is_some());
+}
+
+#[test]
+fn choosing_the_gravity_compensation_in_the_panel_reaches_the_running_controller() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.1);
+    h.get_by_label("cfsf.gravity").click();
+    h.run_steps(2);
+    h.get_by_label("thesis").click();
+    h.run_steps(2);
+    advance(&mut h, 0.1);
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(
+        sim.scenario().file.controller.cfsf.gravity,
+        dtras::control::GravityCompSource::Thesis
+    );
+}
+
+#[test]
 fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
     let mut h = harness(None);
     h.run_steps(2);
