@@ -339,7 +339,12 @@ fn the_estimator_panel_labels_each_q_and_r_entry_with_its_own_unit() {
     h.run_steps(2);
     // Angles are variances in °², rates in (°/s)² (SPEC §5.6): one row per entry.
     for m in ["Q", "R"] {
-        for (entry, unit) in [("θ", "°²"), ("dθ/dt", "(°/s)²"), ("ψ", "°²"), ("dψ/dt", "(°/s)²")] {
+        for (entry, unit) in [
+            ("θ", "°²"),
+            ("dθ/dt", "(°/s)²"),
+            ("ψ", "°²"),
+            ("dψ/dt", "(°/s)²"),
+        ] {
             let label = format!("  {m} {entry} [{unit}]");
             assert!(h.query_by_label(&label).is_some(), "`{label}` is shown");
         }
@@ -356,7 +361,8 @@ fn the_controller_panel_labels_gains_and_explains_them_on_hover() {
     // One K_P per CFSF gain set (pitch down, pitch up, yaw).
     assert_eq!(h.query_all_by_label("K_P — position gain [1/s]").count(), 3);
     assert_eq!(
-        h.query_all_by_label("K_A — acceleration gain [%/(°/s²)]").count(),
+        h.query_all_by_label("K_A — acceleration gain [%/(°/s²)]")
+            .count(),
         3
     );
     assert!(h.query_by_label("duty ceiling [%]").is_some());

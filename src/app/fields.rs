@@ -155,7 +155,6 @@ pub fn name_widget(ui: &egui::Ui, response: &egui::Response, name: &str) {
         .accesskit_node_builder(response.id, |node| node.set_label(name));
 }
 
-
 /// A label with its unit from the suffix: `K_P — position gain [1/s]` (no brackets without a
 /// unit).
 pub fn label_with_unit(label: &str, unit: &str) -> String {
@@ -266,20 +265,23 @@ impl FieldVisitorMut for Rows<'_, '_> {
                         .on_hover_text(tip.as_str());
                     let name = format!("{full}[{i}]");
                     ui.horizontal(|ui| {
-                        self.changed |= number_field(ui, &name, x, meta.scale, range.clone(), &unit);
+                        self.changed |=
+                            number_field(ui, &name, x, meta.scale, range.clone(), &unit);
                     });
                     ui.end_row();
                 }
                 return;
             }
             FieldMut::Number(x) => {
-                ui.label(label_with_unit(meta.label, &unit)).on_hover_text(tip.as_str());
+                ui.label(label_with_unit(meta.label, &unit))
+                    .on_hover_text(tip.as_str());
                 ui.horizontal_wrapped(|ui| {
                     self.changed |= number_field(ui, &full, x, meta.scale, range, &unit);
                 });
             }
             FieldMut::Numbers(xs) => {
-                ui.label(label_with_unit(meta.label, &unit)).on_hover_text(tip.as_str());
+                ui.label(label_with_unit(meta.label, &unit))
+                    .on_hover_text(tip.as_str());
                 ui.horizontal_wrapped(|ui| {
                     for (i, x) in xs.iter_mut().enumerate() {
                         let name = format!("{full}[{i}]");

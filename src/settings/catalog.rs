@@ -17,8 +17,8 @@ use crate::control::{
     OpenLoopConfig, PidGains,
 };
 use crate::estimation::{
-    AccelFilterConfig, EstimatorKind, EstimatorSection, FusionConfig, FusionMethod,
-    KalmanConfig, TruthConfig,
+    AccelFilterConfig, EstimatorKind, EstimatorSection, FusionConfig, FusionMethod, KalmanConfig,
+    TruthConfig,
 };
 use crate::propulsion::MotorDuties;
 use crate::{choice, fields};
@@ -577,7 +577,11 @@ mod tests {
     fn visited(f: &dyn Fields) -> BTreeSet<String> {
         let paths = leaf_paths(f);
         let set: BTreeSet<String> = paths.iter().cloned().collect();
-        assert_eq!(set.len(), paths.len(), "a field is visited twice: {paths:?}");
+        assert_eq!(
+            set.len(),
+            paths.len(),
+            "a field is visited twice: {paths:?}"
+        );
         set
     }
 
@@ -728,9 +732,15 @@ mod tests {
         };
         let all = labels(&cfsf);
         let (label, unit) = find(&all, "cfsf.pitch_down.k_p_per_s");
-        assert_eq!((label.as_str(), unit.as_str()), ("K_P — position gain", "1/s"));
+        assert_eq!(
+            (label.as_str(), unit.as_str()),
+            ("K_P — position gain", "1/s")
+        );
         let (label, unit) = find(&all, "cfsf.yaw.k_a_pct_per_dps2");
-        assert_eq!((label.as_str(), unit.as_str()), ("K_A — acceleration gain", "%/(°/s²)"));
+        assert_eq!(
+            (label.as_str(), unit.as_str()),
+            ("K_A — acceleration gain", "%/(°/s²)")
+        );
         assert_eq!(find(&all, "duty_ceiling_pct").1, "%");
 
         let pid = ControllerSection {
@@ -752,7 +762,11 @@ mod tests {
             let units: Vec<String> = (0..4)
                 .map(|i| find(&all, &format!("ekf.{m}_diag_deg2[{i}]")).1)
                 .collect();
-            assert_eq!(units, ["°²", "(°/s)²", "°²", "(°/s)²"], "{m}: angles °², rates (°/s)²");
+            assert_eq!(
+                units,
+                ["°²", "(°/s)²", "°²", "(°/s)²"],
+                "{m}: angles °², rates (°/s)²"
+            );
         }
         assert_eq!(find(&all, "ekf.r_diag_deg2[1]").0, "R dθ/dt");
         assert_eq!(find(&all, "fusion.gyro_noise_dps").1, "°/s");
@@ -769,7 +783,8 @@ mod tests {
             fn field(&mut self, meta: &FieldMeta, value: FieldRef<'_>) {
                 self.0.push(meta.label.to_string());
                 self.0.push(meta.help.to_string());
-                self.0.extend(meta.elements.iter().map(|e| e.label.to_string()));
+                self.0
+                    .extend(meta.elements.iter().map(|e| e.label.to_string()));
                 if let FieldRef::Group(g) = value {
                     g.visit(self);
                 }
