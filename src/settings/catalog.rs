@@ -17,8 +17,8 @@ use crate::control::{
     OpenLoopConfig, PidGains,
 };
 use crate::estimation::{
-    AccelFilterConfig, EstimatorKind, EstimatorSection, FusionConfig, FusionMethod, KalmanConfig,
-    TruthConfig,
+    AccelFilterConfig, AccelSource, EstimatorKind, EstimatorSection, FusionConfig, FusionMethod,
+    KalmanConfig, TruthConfig,
 };
 use crate::propulsion::MotorDuties;
 use crate::{choice, fields};
@@ -552,6 +552,18 @@ fields!(AccelFilterConfig {
         "Cut-off of the second-order low-pass on the differenced rate (thesis eq. 3.84–3.86; \
          SPEC §5.7); must stay below half the control rate.",
     ),
+    source => meta(
+        "differenced rate",
+        "Which rate the acceleration is differenced from: the filter's estimated rate \
+         (smooth, the default), or the measured gyro rate held between IMU samples, as \
+         thesis §3.10.4 does, so measurement noise reaches the controller as on the rig \
+         (SPEC §11, Table 5.2).",
+    ),
+});
+
+choice!(AccelSource {
+    EstimatedRate => "estimated_rate",
+    MeasuredRate => "measured_rate",
 });
 
 #[cfg(test)]
@@ -669,6 +681,7 @@ mod tests {
         }
         check(GravityCompSource::Model);
         check(FusionMethod::Kalman);
+        check(AccelSource::EstimatedRate);
     }
 
     /// (path, label with unit) of every leaf and vector entry, as a panel labels them.
