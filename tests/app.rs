@@ -774,3 +774,209 @@ fn the_status_bar_says_when_the_live_run_is_past_the_scenarios_end() {
             <= dtras::app::history::FULL_CAP + dtras::app::history::FULL_SLACK
     );
 }
+
+/// Issue 16: Esc is the emergency stop whatever has keyboard focus — here a gain field the
+/// user is typing into.
+#[test]
+fn escape_stops_the_run_while_a_text_field_has_focus() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.3);
+    assert!(h.state().session().handle.shared().armed());
+    h.get_by_label("cfsf.pitch_down.k_p_per_s").click();
+    h.run_steps(2);
+    h.event(egui::Event::Text("7".to_owned()));
+    h.run_steps(1);
+    assert!(
+        h.ctx.egui_wants_keyboard_input(),
+        "the gain field has keyboard focus"
+    );
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    let s = h.state().session();
+    assert!(!s.handle.shared().armed(), "the E-stop disarmed the run");
+    let records = s.handle.run_records().expect("run");
+    let last = records.last().expect("records");
+    assert_eq!(last.duties, dtras::propulsion::MotorDuties::zero());
+    assert!(h.query_by_label("DISARMED").is_some(), "the status bar says so");
+    // Space and R still type into the field instead (only Esc is taken from a focused field).
+    assert!(!h.state().paused());
+}
+
+/// Issue 16: the side bar keeps its width whatever the tab shows (wide content scrolls).
+#[test]
+fn the_side_bar_keeps_its_width_on_every_tab() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    let w0 = h.state().regions().side.width();
+    assert!(
+        (w0 - dtras::app::SIDE_WIDTH_DEFAULT).abs() < 1.0,
+        "default width: {w0}"
+    );
+    for tab in [
+        "Source",
+        "Estimator",
+        "Trajectory",
+        "Disturbances",
+        "Parameters",
+        "Metrics",
+        "Fuzzy",
+        "Recording",
+        "Controller",
+    ] {
+        h.get_by_label(tab).click();
+        h.run_steps(3);
+        let w = h.state().regions().side.width();
+        assert_eq!(w, w0, "the {tab} tab changed the side bar's width");
+    }
+}
+
+/// Issue 16: the Help overlay (F1, ?, the top-bar button) lists every shortcut; ? typed into a
+/// field stays in the field; the theme toggle switches egui's theme and is remembered.
+#[test]
+fn help_lists_the_shortcuts_and_the_theme_toggle_is_remembered() {
+    let mut h = Harness::builder()
+        .with_size([1600.0, 1000.0])
+        .build_eframe(|cc| {
+            DtrasApp::new(
+                cc,
+                AppOptions {
+                    scenario: None,
+                    clock: Clock::Manual,
+                    start_paused: false,
+                    persist: true,
+                },
+            )
+            .expect("the app starts")
+        });
+    h.run_steps(2);
+    assert!(h.query_by_label("Keyboard shortcuts").is_none());
+    h.key_press(egui::Key::F1);
+    // An anchored window is measured on its first frame and placed on the next ones.
+    h.run_steps(4);
+    assert!(h.state().help_open());
+    assert!(h.query_by_label("Keyboard shortcuts").is_some());
+    for (key, what) in dtras::app::SHORTCUTS {
+        assert!(h.query_by_label(key).is_some(), "{key} listed");
+        assert!(h.query_by_label(what).is_some(), "{what} listed");
+    }
+    h.get_by_label("Close").click();
+    h.run_steps(2);
+    assert!(!h.state().help_open());
+    h.key_press(egui::Key::Questionmark);
+    h.run_steps(2);
+    assert!(h.state().help_open(), "? opens it");
+    h.get_by_label("Help").click();
+    h.run_steps(2);
+    assert!(!h.state().help_open(), "the top-bar button closes it");
+    // "?" typed into a field is text, not the help.
+    h.get_by_label("cfsf.pitch_down.k_p_per_s").click();
+    h.run_steps(2);
+    h.key_press(egui::Key::Questionmark);
+    h.run_steps(2);
+    assert!(!h.state().help_open());
+    h.key_press(egui::Key::Enter);
+    h.run_steps(1);
+
+    assert!(h.state().dark());
+    assert_eq!(h.ctx.theme(), egui::Theme::Dark);
+    h.get_by_label("Light").click();
+    h.run_steps(2);
+    assert!(!h.state().dark());
+    assert_eq!(h.ctx.theme(), egui::Theme::Light);
+    assert!(h.query_by_label("Dark").is_some(), "the toggle now offers dark");
+    let mut store = MemoryStorage::default();
+    eframe::App::save(h.state_mut(), &mut store);
+    let saved = store.0.get(eframe::APP_KEY).expect("the layout is saved");
+    // eframe writes RON: `(tab:"Controller",…,side_width:540.0,dark:false)`.
+    let flat: String = saved.chars().filter(|c| !c.is_whitespace()).collect();
+    assert!(flat.contains("dark:false"), "{saved}");
+    assert!(
+        flat.contains(&format!("side_width:{:.1}", dtras::app::SIDE_WIDTH_DEFAULT)),
+        "{saved}"
+    );
+}
+
+/// An in-memory `eframe::Storage`.
+#[derive(Default)]
+struct MemoryStorage(std::collections::HashMap<String, String>);
+
+impl eframe::Storage for MemoryStorage {
+    fn get_string(&self, key: &str) -> Option<String> {
+        self.0.get(key).cloned()
+    }
+    fn set_string(&mut self, key: &str, value: String) {
+        self.0.insert(key.to_owned(), value);
+    }
+    fn remove_string(&mut self, key: &str) {
+        self.0.remove(key);
+    }
+    fn flush(&mut self) {}
+}
+
+/// Issue 16: connected to the emulated rig, the status bar follows the rig — its time, its
+/// link, and its arm state: disarmed, ARMED, then after Esc the E-stop fault (not "armed",
+/// which is what the simulation behind it would say). The plots name the encoder lines.
+#[cfg(feature = "hardware")]
+#[test]
+fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_some(), "connected");
+    assert!(
+        frames_until(&mut h, 5.0, |h| h.query_by_label("rig disarmed").is_some()),
+        "the status bar shows the rig disarmed"
+    );
+    assert!(
+        h.query_by_label("armed").is_none(),
+        "not the simulation's arm state"
+    );
+    assert!(frames_until(&mut h, 3.0, shows("rig link ")));
+    // The time is the rig loop's (the simulation is paused at 0.2 s).
+    assert!(frames_until(&mut h, 3.0, |h| h.state().source_status().t_s > 0.5));
+    let st = h.state().source_status();
+    let newest = h.state().session().history.records().last().map(|r| r.t_s);
+    assert_eq!(Some(st.t_s), newest);
+    assert!(h.query_by_label(&format!("t = {:.2} s", st.t_s)).is_some());
+    // No "Arm" in the top bar while the rig is connected: the Source tab's, with the risk.
+    h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
+        .click();
+    h.run_steps(2);
+    h.get_by_label("Arm").click();
+    assert!(
+        frames_until(&mut h, 3.0, |h| h.query_by_label("rig ARMED").is_some()),
+        "the status bar shows the rig armed: {:?}",
+        h.state().source_status()
+    );
+    h.key_press(egui::Key::Escape);
+    assert!(
+        frames_until(&mut h, 3.0, |h| h
+            .query_by_label("rig FAULT: emergency stop")
+            .is_some()),
+        "the status bar shows the E-stop fault"
+    );
+    h.run_steps(2);
+    assert!(h.query_by_label("rig ARMED").is_none());
+    assert!(h.query_by_label("armed").is_none());
+    // The rig's "true" lines are its encoders (no true acceleration on the rig).
+    for name in ["θ encoder", "θ̇ encoder (filtered)", "ψ̇ encoder (filtered)"] {
+        assert!(h.query_by_label(name).is_some(), "{name} in a legend");
+    }
+    for name in ["θ true", "dθ/dt true", "d²θ/dt² true"] {
+        assert!(h.query_by_label(name).is_none(), "{name} on the rig");
+    }
+    h.get_by_label("Disconnect").click();
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    assert!(h.query_by_label("armed").is_some() || h.query_by_label("DISARMED").is_some());
+    assert!(h.query_by_label("θ true").is_some(), "back to the simulation's names");
+}

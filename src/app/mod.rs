@@ -2,18 +2,19 @@
 //! and live plots.
 //!
 //! ```text
-//!  ┌ menu: File · run controls (pause, step, reset, speed, E-STOP) ──────────────┐
-//!  │ side bar (tabs, resizable):   │ plots (linked time axis, 2 × 3 grid) │ 3D rig │
-//!  │ Source Controller Estimator   │                                             │
-//!  │ Trajectory Disturbances       │                                             │
-//!  │ Parameters Metrics            │                                             │
-//!  └ status: time, speed, armed, records, skipped, messages ─────────────────────┘
+//!  ┌ menu: File · run controls (pause, step, reset, speed) · theme · Help · E-STOP ┐
+//!  │ side bar (tabs, fixed width): │ plots (linked time axis, 2 × 3 grid) │ 3D rig │
+//!  │ Source Controller Estimator   │                                      │ (whole │
+//!  │ Trajectory Disturbances       │                                      │ height)│
+//!  │ Parameters Metrics            │                                      │        │
+//!  └ status: the active source's time, run/link and arm state, records, messages ──┘
 //! ```
 //!
 //! The simulation runs on its own thread ([`loop_handle`]); the GUI drains telemetry every
-//! frame and sends settings back as messages. Keys: Space pause/resume, R reset, Esc
-//! emergency stop. Layout choices (tab, window length, recent files, panel sizes) persist
-//! through eframe's storage.
+//! frame and sends settings back as messages. Keys ([`SHORTCUTS`], the Help overlay): Esc
+//! emergency stop (read from the frame's raw input, so it works whatever has keyboard
+//! focus), Space pause/resume, R reset, F1 or ? help. Layout choices (tab, side-bar width,
+//! theme, window length, recent files) persist through eframe's storage.
 //!
 //! Must not: do physics or block on the loop.
 
@@ -61,6 +62,29 @@ impl Default for AppOptions {
     }
 }
 
+/// The keyboard shortcuts, as the Help overlay lists them (key, what it does).
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    (
+        "Esc",
+        "Emergency stop: duties zero, motors disarmed (Arm to continue). Works whatever has \
+         keyboard focus, a text field included.",
+    ),
+    (
+        "any key",
+        "On the rig while it is armed: emergency stop (SPEC §10).",
+    ),
+    ("Space", "Pause / resume the simulation (not while typing in a field)."),
+    ("R", "Restart the run from t = 0 with the current settings (not while typing)."),
+    ("F1 or ?", "Show / hide this help (? not while typing)."),
+    ("Enter", "Apply the value typed in a field."),
+];
+
+/// Side-bar width before anything is remembered [points]: the widest tab (Source's file
+/// names, the Fuzzy rule table) fits without scrolling.
+pub const SIDE_WIDTH_DEFAULT: f32 = 540.0;
+/// Side-bar widths the user can drag to [points].
+pub const SIDE_WIDTH_RANGE: std::ops::RangeInclusive<f32> = 320.0..=800.0;
+
 /// What is remembered between runs.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -69,6 +93,10 @@ struct UiState {
     plots: PlotSettings,
     recent: Vec<PathBuf>,
     speed: f64,
+    /// Side-bar width [points] (the same for every tab).
+    side_width: f32,
+    /// Dark theme (else light).
+    dark: bool,
 }
 
 impl Default for UiState {
@@ -78,6 +106,8 @@ impl Default for UiState {
             plots: PlotSettings::default(),
             recent: Vec::new(),
             speed: 1.0,
+            side_width: SIDE_WIDTH_DEFAULT,
+            dark: true,
         }
     }
 }
@@ -116,6 +146,14 @@ pub struct DtrasApp {
     show_rig: bool,
     /// Where the last frame put each part of the window.
     regions: AppRegions,
+    /// Side-bar width [points]: kept whatever the tab shows (content scrolls instead).
+    side_width: f32,
+    /// Dark theme (else light).
+    dark: bool,
+    /// The theme last handed to egui (set again only when it changes).
+    applied_dark: Option<bool>,
+    /// The Help overlay (keyboard shortcuts) is open.
+    show_help: bool,
 }
 
 /// Where the last frame drew each part of the window (points), e.g. to crop a screenshot.
@@ -138,6 +176,97 @@ impl Default for AppRegions {
             rig: None,
         }
     }
+}
+
+/// How a status-bar item is coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StatusLevel {
+    /// Plain text.
+    Normal,
+    /// Green: all is as it should be (the simulation armed).
+    Good,
+    /// Yellow/orange: worth a look (the rig armed, waiting for telemetry, past the end).
+    Warn,
+    /// Red: stopped or failed (disarmed simulation, a fault).
+    Danger,
+}
+
+impl StatusLevel {
+    /// The colour in the dark or the light theme (None: the theme's text colour). The light
+    /// theme gets darker shades: light green or yellow on white cannot be read.
+    pub fn color(self, dark: bool) -> Option<Color32> {
+        match (self, dark) {
+            (Self::Normal, _) => None,
+            (Self::Good, true) => Some(Color32::LIGHT_GREEN),
+            (Self::Good, false) => Some(Color32::from_rgb(0x1a, 0x7f, 0x37)),
+            (Self::Warn, true) => Some(Color32::from_rgb(0xff, 0xb0, 0x3c)),
+            (Self::Warn, false) => Some(Color32::from_rgb(0xa0, 0x5a, 0x00)),
+            (Self::Danger, true) => Some(Color32::from_rgb(0xff, 0x5c, 0x5c)),
+            (Self::Danger, false) => Some(Color32::from_rgb(0xb0, 0x1c, 0x1c)),
+        }
+    }
+}
+
+/// What the status bar says about the source that feeds the plots and the 3D view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceStatus {
+    /// Time of the source [s]: simulated time, or the rig loop's time of its newest record.
+    pub t_s: f64,
+    /// Run or link state: "running 1.00×", "paused", "rig link 500 Hz", "rig port lost: …".
+    pub run: String,
+    /// Colour of `run`.
+    pub run_level: StatusLevel,
+    /// Arm state: "armed" / "DISARMED" (simulation), "rig disarmed", "rig ARMED",
+    /// "rig FAULT: emergency stop", …
+    pub arm: String,
+    /// Colour of `arm`.
+    pub arm_level: StatusLevel,
+}
+
+/// The status of the rig loop from its snapshot, the newest record at `t_s`.
+#[cfg(feature = "hardware")]
+pub fn rig_status(snap: &hardware_link::LinkSnapshot, t_s: f64) -> SourceStatus {
+    use crate::hardware::supervisor::{FaultReason, SupervisorState};
+    let (run, run_level) = if snap.port_lost {
+        ("rig port lost: reconnecting".to_string(), StatusLevel::Danger)
+    } else if !snap.running {
+        ("rig loop stopped".to_string(), StatusLevel::Danger)
+    } else {
+        (format!("rig link {:.0} Hz", snap.rx_rate_hz), StatusLevel::Normal)
+    };
+    let (arm, arm_level) = match &snap.state {
+        None | Some(SupervisorState::Disconnected) => {
+            ("rig waiting for telemetry".to_string(), StatusLevel::Warn)
+        }
+        Some(SupervisorState::Disarmed) => ("rig disarmed".to_string(), StatusLevel::Normal),
+        Some(SupervisorState::Armed) => ("rig ARMED".to_string(), StatusLevel::Warn),
+        Some(SupervisorState::Fault(FaultReason::Disconnected(_))) => {
+            ("rig FAULT: port lost".to_string(), StatusLevel::Danger)
+        }
+        Some(SupervisorState::Fault(r)) => (format!("rig FAULT: {r}"), StatusLevel::Danger),
+    };
+    SourceStatus {
+        t_s,
+        run,
+        run_level,
+        arm,
+        arm_level,
+    }
+}
+
+/// Whether `events` (a frame's raw input) hold a press of the emergency-stop key, Esc, with
+/// any modifiers (a stop must not depend on Shift or Ctrl being up).
+pub fn estop_key_pressed(events: &[egui::Event]) -> bool {
+    events.iter().any(|e| {
+        matches!(
+            e,
+            egui::Event::Key {
+                key: Key::Escape,
+                pressed: true,
+                ..
+            }
+        )
+    })
 }
 
 impl DtrasApp {
@@ -190,7 +319,37 @@ impl DtrasApp {
             prompt: None,
             persist: options.persist,
             regions: AppRegions::default(),
+            side_width: if state.side_width.is_finite() {
+                state
+                    .side_width
+                    .clamp(*SIDE_WIDTH_RANGE.start(), *SIDE_WIDTH_RANGE.end())
+            } else {
+                SIDE_WIDTH_DEFAULT
+            },
+            dark: state.dark,
+            applied_dark: None,
+            show_help: false,
         })
+    }
+
+    /// Whether the dark theme is on (else light).
+    pub fn dark(&self) -> bool {
+        self.dark
+    }
+
+    /// Switch between the dark and the light theme (remembered with the layout).
+    pub fn set_dark(&mut self, dark: bool) {
+        self.dark = dark;
+    }
+
+    /// Whether the Help overlay is open.
+    pub fn help_open(&self) -> bool {
+        self.show_help
+    }
+
+    /// Open or close the Help overlay.
+    pub fn set_help_open(&mut self, open: bool) {
+        self.show_help = open;
     }
 
     /// Where the last frame drew the side bar, the plots and the 3D rig.
@@ -254,8 +413,9 @@ impl DtrasApp {
     }
 
     fn keys(&mut self, ctx: &egui::Context) {
-        // Esc stops the motors even while a field has focus.
-        if ctx.input(|i| i.key_pressed(Key::Escape)) {
+        // Esc stops the motors whatever has focus: read from the raw input of the frame, which
+        // no widget, popup or modal can consume (they take keys out of `InputState::events`).
+        if ctx.input(|i| estop_key_pressed(&i.raw.events)) {
             self.emergency_stop();
         }
         // On the real rig, any key while armed stops it (SPEC §10: an E-stop that always works).
@@ -270,8 +430,15 @@ impl DtrasApp {
             self.emergency_stop();
             return;
         }
+        // F1 types nothing, so it opens the help even from a text field.
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::F1)) {
+            self.show_help = !self.show_help;
+        }
         if ctx.egui_wants_keyboard_input() {
             return;
+        }
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::Questionmark)) {
+            self.show_help = !self.show_help;
         }
         if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::Space)) {
             self.set_paused(!self.paused);
@@ -351,6 +518,22 @@ impl DtrasApp {
             ui.separator();
             ui.checkbox(&mut self.show_rig, "3D rig");
             ui.separator();
+            let (label, tip) = if self.dark {
+                ("Light", "Switch to the light theme (remembered)")
+            } else {
+                ("Dark", "Switch to the dark theme (remembered)")
+            };
+            if ui.button(label).on_hover_text(tip).clicked() {
+                self.dark = !self.dark;
+            }
+            if ui
+                .selectable_label(self.show_help, "Help")
+                .on_hover_text("Keyboard shortcuts (F1 or ?)")
+                .clicked()
+            {
+                self.show_help = !self.show_help;
+            }
+            ui.separator();
             let estop = egui::Button::new(RichText::new("E-STOP").strong().color(Color32::WHITE))
                 .fill(Color32::from_rgb(0xb0, 0x1c, 0x1c));
             if ui
@@ -360,7 +543,11 @@ impl DtrasApp {
             {
                 self.emergency_stop();
             }
-            if !self.session.handle.shared().armed() && ui.button("Arm").clicked() {
+            // On the rig, arming needs the risk statement acknowledged in the Source tab.
+            if !self.rig_connected()
+                && !self.session.handle.shared().armed()
+                && ui.button("Arm").clicked()
+            {
                 self.session
                     .send(LoopCommand::Sim(crate::sim::SimCommand::Arm));
                 self.session.info("armed");
@@ -368,16 +555,63 @@ impl DtrasApp {
         });
     }
 
-    fn status_ui(&mut self, ui: &mut egui::Ui) {
+    /// Whether the rig (real or emulated) is the active source.
+    pub fn rig_connected(&self) -> bool {
+        #[cfg(feature = "hardware")]
+        {
+            self.session.hardware.is_some()
+        }
+        #[cfg(not(feature = "hardware"))]
+        {
+            false
+        }
+    }
+
+    /// What the status bar says about the active source: the rig's loop while it is
+    /// connected (its time, link and supervisor state), else the simulation's.
+    pub fn source_status(&self) -> SourceStatus {
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.session.hardware {
+            let t_s = self.session.history.records().last().map_or(0.0, |r| r.t_s);
+            return rig_status(&hw.snapshot(), t_s);
+        }
         let sh = self.session.handle.shared();
+        let (arm, arm_level) = if sh.armed() {
+            ("armed".to_string(), StatusLevel::Good)
+        } else {
+            ("DISARMED".to_string(), StatusLevel::Danger)
+        };
+        SourceStatus {
+            t_s: sh.sim_time_s(),
+            run: if self.paused {
+                "paused".to_string()
+            } else {
+                format!("running {:.2}×", sh.speed())
+            },
+            run_level: StatusLevel::Normal,
+            arm,
+            arm_level,
+        }
+    }
+
+    fn status_ui(&mut self, ui: &mut egui::Ui) {
+        let src = self.source_status();
+        let rig = self.rig_connected();
+        let sh = self.session.handle.shared();
+        let dark = ui.visuals().dark_mode;
+        let show = |ui: &mut egui::Ui, text: &str, level: StatusLevel| match level.color(dark) {
+            Some(c) => ui.colored_label(c, text),
+            None => ui.label(text),
+        };
         ui.horizontal(|ui| {
-            ui.monospace(format!("t = {:.2} s", sh.sim_time_s()));
+            ui.monospace(format!("t = {:.2} s", src.t_s));
             // A live run does not stop at the scenario's duration: say so once past it.
             let duration_s = self.session.scenario.file.duration_s;
-            if sh.sim_time_s() > duration_s + 1e-9 {
-                ui.colored_label(
-                    Color32::YELLOW,
-                    format!("past the scenario's end ({duration_s} s): running on"),
+            if !rig && sh.sim_time_s() > duration_s + 1e-9 {
+                show(
+                    ui,
+                    &format!("past the scenario's end ({duration_s} s): running on"),
+                    StatusLevel::Warn,
                 )
                 .on_hover_text(
                     "The live loop keeps running after duration_s (Pause stops it); \
@@ -385,34 +619,30 @@ impl DtrasApp {
                 );
             }
             ui.separator();
-            ui.label(if self.paused {
-                "paused".to_string()
-            } else {
-                format!("running {:.2}×", sh.speed())
-            });
+            show(ui, &src.run, src.run_level);
             ui.separator();
-            if sh.armed() {
-                ui.colored_label(Color32::LIGHT_GREEN, "armed");
-            } else {
-                ui.colored_label(Color32::from_rgb(0xff, 0x5c, 0x5c), "DISARMED");
-            }
+            show(ui, &src.arm, src.arm_level);
             ui.separator();
             ui.label(format!("records {}", self.session.history.records().len()))
                 .on_hover_text(
                     "Full-rate records the GUI holds of this run (bounded; the export and a \
                      recording have every record)",
                 );
-            let skipped = sh.skipped();
-            let text = format!("skipped {skipped}");
-            if skipped > 0 {
-                ui.colored_label(Color32::YELLOW, text)
-            } else {
-                ui.label(text)
-            }
-            .on_hover_text("Records the GUI fell behind on (the recorded run still has them)");
-            if sh.lag_events() > 0 {
-                ui.colored_label(Color32::YELLOW, format!("lagged {}", sh.lag_events()))
-                    .on_hover_text("Times the loop could not keep real time");
+            // The simulation's channel counters mean nothing while the rig feeds the plots.
+            if !rig {
+                let skipped = sh.skipped();
+                let level = if skipped > 0 {
+                    StatusLevel::Warn
+                } else {
+                    StatusLevel::Normal
+                };
+                show(ui, &format!("skipped {skipped}"), level).on_hover_text(
+                    "Records the GUI fell behind on (the recorded run still has them)",
+                );
+                if sh.lag_events() > 0 {
+                    show(ui, &format!("lagged {}", sh.lag_events()), StatusLevel::Warn)
+                        .on_hover_text("Times the loop could not keep real time");
+                }
             }
             ui.separator();
             if let Some(s) = &self.session.status {
@@ -435,7 +665,9 @@ impl DtrasApp {
             }
         });
         ui.separator();
-        egui::ScrollArea::vertical()
+        // Both directions: a tab wider than the side bar scrolls instead of widening it, so
+        // the bar keeps its width whatever the tab.
+        egui::ScrollArea::both()
             .auto_shrink([false, false])
             .show(ui, |ui| {
                 let session = &mut self.session;
@@ -515,22 +747,64 @@ impl DtrasApp {
 }
 
 impl DtrasApp {
+    /// The Help overlay: every keyboard shortcut ([`SHORTCUTS`]) and the mouse in the views.
+    /// A plain window, not a modal: the E-STOP button stays clickable behind it, and Esc
+    /// stays the emergency stop (it does not close the overlay).
+    fn help_ui(&mut self, ctx: &egui::Context) {
+        if !self.show_help {
+            return;
+        }
+        let mut open = true;
+        egui::Window::new("Keyboard shortcuts")
+            .collapsible(false)
+            .resizable(false)
+            .default_width(560.0)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .open(&mut open)
+            .show(ctx, |ui| {
+                egui::Grid::new("help_shortcuts")
+                    .num_columns(2)
+                    .spacing([16.0, 6.0])
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for (key, what) in SHORTCUTS {
+                            ui.strong(*key);
+                            ui.add(egui::Label::new(*what).wrap());
+                            ui.end_row();
+                        }
+                    });
+                ui.separator();
+                ui.strong("Mouse");
+                ui.label(
+                    "Plots: drag to pan, scroll to zoom (leaves Live), click a legend entry to \
+                     hide its line, hover for a readout. 3D rig and fuzzy surface: drag to \
+                     orbit, right-drag to pan, scroll to zoom, double-click to reset.",
+                );
+                ui.separator();
+                ui.horizontal(|ui| {
+                    ui.weak("F1, ? or Help closes this.");
+                    if ui.button("Close").clicked() {
+                        self.show_help = false;
+                    }
+                });
+            });
+        if !open {
+            self.show_help = false;
+        }
+    }
+
     /// The 3D rig at the latest record (true attitude, reference ghost, motor speeds, thrusts).
     fn rig_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.strong("3D rig");
             crate::render::rig_view_options_ui(ui, &mut self.rig);
         });
-        // The live run's newest record, or the replay's at its cursor.
+        // The live run's newest record, or the replay's at its cursor. The view takes the
+        // panel's whole height (a tall view widens its field of view, see render::rig_view).
         match self.session.display_record() {
             Some(r) => {
                 let pose = crate::render::RigPose::from_record(r);
-                // A landscape viewport (the rig is wide); the panel's width sets its size.
-                let w = ui.available_width();
-                let h = (w / 1.25).min(ui.available_height());
-                ui.allocate_ui(egui::vec2(w, h), |ui| {
-                    crate::render::rig_view_ui(ui, &pose, &mut self.rig);
-                });
+                crate::render::rig_view_ui(ui, &pose, &mut self.rig);
             }
             None => {
                 ui.label("waiting for the first record…");
@@ -548,15 +822,25 @@ impl DtrasApp {
         self.session.poll();
         let ctx = ui.ctx().clone();
         self.keys(&ctx);
+        if self.applied_dark != Some(self.dark) {
+            self.applied_dark = Some(self.dark);
+            ctx.set_theme(if self.dark {
+                egui::Theme::Dark
+            } else {
+                egui::Theme::Light
+            });
+        }
         egui::Panel::top("dtras_menu").show(ui, |ui| self.menu_ui(ui));
         egui::Panel::bottom("dtras_status").show(ui, |ui| self.status_ui(ui));
         self.regions.side = egui::Panel::left("dtras_tools")
             .resizable(true)
-            .default_size(400.0)
-            .size_range(280.0..=800.0)
+            .default_size(self.side_width)
+            .size_range(SIDE_WIDTH_RANGE)
             .show(ui, |ui| self.side_ui(ui))
             .response
             .rect;
+        // What the user dragged it to (remembered); the content never changes it.
+        self.side_width = self.regions.side.width();
         // Connecting the rig pauses the simulation; once the rig is gone (Disconnect in the
         // Source tab) the simulation goes back to the GUI's own Pause/Run state.
         #[cfg(feature = "hardware")]
@@ -577,6 +861,7 @@ impl DtrasApp {
             .response
             .rect;
         self.windows_ui(&ctx);
+        self.help_ui(&ctx);
         if !self.paused {
             ctx.request_repaint();
         }
@@ -603,6 +888,8 @@ impl eframe::App for DtrasApp {
             plots: self.plots.settings.clone(),
             recent: self.session.recent.clone(),
             speed: self.speed,
+            side_width: self.side_width,
+            dark: self.dark,
         };
         eframe::set_value(storage, eframe::APP_KEY, &state);
     }

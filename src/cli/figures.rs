@@ -60,6 +60,8 @@ pub fn figure_ui(ui: &mut egui::Ui, f: &Figure, panel_h: f32) {
 
 /// Run the command.
 pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
+    // Before the rayon pool below starts its threads.
+    dtras::render::offscreen::prepare_headless_environment();
     if a.list {
         for id in figures::FIGURE_IDS {
             println!("{id}");

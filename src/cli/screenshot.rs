@@ -85,6 +85,8 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 /// Run the command.
 pub fn run(a: ScreenshotArgs) -> anyhow::Result<()> {
+    // Still one thread here: nothing has started the renderer or a loop yet.
+    dtras::render::offscreen::prepare_headless_environment();
     if a.axis.is_some() && a.view != View::Fuzzy {
         bail!(
             "--axis applies to --view fuzzy only (got --view {})",

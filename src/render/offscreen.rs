@@ -11,6 +11,26 @@ use std::time::Duration;
 /// How long to wait for the GPU (a software rasteriser on two cores can be slow).
 const WAIT: Duration = Duration::from_secs(30);
 
+/// Set up the process environment for a headless wgpu instance: call it first thing in a
+/// command that renders off-screen, before any thread is started (it sets an environment
+/// variable, which is only sound while the process has one thread).
+///
+/// Why: Mesa's Vulkan device-select layer (`VK_LAYER_MESA_device_select`, an implicit layer
+/// every Vulkan instance loads) asks the Wayland compositor which GPU drives the desktop
+/// whenever the instance enables `VK_KHR_wayland_surface` — and wgpu always enables it. With
+/// no Wayland session libwayland then prints "error: XDG_RUNTIME_DIR is invalid or not set in
+/// the environment." on each adapter enumeration (twice per command). An off-screen renderer
+/// has no display and picks its adapter itself ([`create_render_state`]), so the layer has
+/// nothing to do: it is switched off with its documented variable `NODEVICE_SELECT=1`, unless
+/// the user already set that or chose a device with `MESA_VK_DEVICE_SELECT`.
+pub fn prepare_headless_environment() {
+    if std::env::var_os("NODEVICE_SELECT").is_none()
+        && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none()
+    {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
+}
+
 /// A headless wgpu render state with the renderer's resources registered.
 ///
 /// Adapter choice: a CPU (software) adapter first, then discrete, then others; Vulkan before

@@ -58,6 +58,25 @@ impl RigViewState {
     }
 }
 
+/// Narrowest view (width / height) the camera's vertical field of view is meant for: a
+/// narrower, taller view widens the field of view so that the rig keeps the width it has in a
+/// square view (a tall panel then shows more floor and sky around the whole rig instead of
+/// cutting the beams off at the sides).
+pub const FIT_ASPECT: f32 = 1.0;
+
+/// The camera as drawn into `rect`: `cam` itself, or for a view narrower than
+/// [`FIT_ASPECT`] the same eye with the vertical field of view widened until the horizontal
+/// one is what it is at [`FIT_ASPECT`].
+pub fn fitted_camera(cam: &OrbitCamera, rect: egui::Rect) -> OrbitCamera {
+    let aspect = rect.width() / rect.height().max(1.0);
+    let mut c = *cam;
+    if aspect.is_finite() && aspect > 0.0 && aspect < FIT_ASPECT {
+        let half = (c.fov_y_rad * 0.5).tan() * FIT_ASPECT / aspect;
+        c.fov_y_rad = 2.0 * half.atan();
+    }
+    c
+}
+
 /// Draw the 3D rig into all the space `ui` has left; returns the view's response.
 ///
 /// Needs [`crate::render::register`] once at start-up, else a notice is shown.
@@ -66,6 +85,7 @@ pub fn rig_view_ui(ui: &mut egui::Ui, pose: &RigPose, state: &mut RigViewState) 
     let size = ui.available_size().max(egui::vec2(64.0, 64.0));
     let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
     state.camera.handle_input(ui, &response);
+    let camera = fitted_camera(&state.camera, rect);
     let id = response.id;
     let dark = ui.visuals().dark_mode;
     let (top, bottom) = if dark {
@@ -89,11 +109,11 @@ pub fn rig_view_ui(ui: &mut egui::Ui, pose: &RigPose, state: &mut RigViewState) 
         text,
     );
     let mesh = build_rig_scene(&state.geometry, pose, Some(&state.trail), &state.options);
-    let mut frame = SceneFrame::new(id, rect, &state.camera, top, bottom);
+    let mut frame = SceneFrame::new(id, rect, &camera, top, bottom);
     frame.push_mesh(&mesh);
     painter.add(frame.into_shape());
     if state.show_overlay {
-        overlay(&painter, rect, pose, state, dark);
+        overlay(&painter, rect, pose, state, &camera, dark);
     }
     response
 }
@@ -138,6 +158,7 @@ fn overlay(
     rect: egui::Rect,
     pose: &RigPose,
     st: &RigViewState,
+    camera: &OrbitCamera,
     dark: bool,
 ) {
     use super::hud::{self, HintForm, HudSizes};
@@ -284,7 +305,7 @@ fn overlay(
     let tip = g.main_tip(pose.theta_rad, pose.psi_rad);
     let tail = g.tail_tip(pose.theta_rad, pose.psi_rad);
     for (p, label) in [(tip, "pitch unit"), (tail, "yaw unit")] {
-        if let Some(s) = st.camera.project([p[0], p[1], p[2] + 0.075], rect) {
+        if let Some(s) = camera.project([p[0], p[1], p[2] + 0.075], rect) {
             let g = galley(label.to_owned(), &small, text);
             let r = egui::Align2::CENTER_BOTTOM.anchor_size(s, g.size());
             if rect.contains_rect(r) && !blocks.iter().any(|b| b.intersects(r)) {
@@ -312,4 +333,40 @@ pub fn rig_view_options_ui(ui: &mut egui::Ui, state: &mut RigViewState) {
             state.trail.clear();
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tall_view_keeps_the_horizontal_extent_of_a_square_one() {
+        let cam = OrbitCamera::rig_default();
+        let square = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(400.0, 400.0));
+        let tall = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(400.0, 900.0));
+        assert_eq!(fitted_camera(&cam, square), cam, "square and wider views unchanged");
+        // A point at the side of the target lands at the same fraction of the width.
+        let (r, _, _) = {
+            let e = cam.eye();
+            let f = nalgebra::Vector3::new(
+                cam.target[0] - e[0],
+                cam.target[1] - e[1],
+                cam.target[2] - e[2],
+            );
+            let r = f.cross(&nalgebra::Vector3::z()).normalize();
+            (r, 0, 0)
+        };
+        let p = [
+            cam.target[0] + 0.3 * r.x,
+            cam.target[1] + 0.3 * r.y,
+            cam.target[2],
+        ];
+        let in_square = cam.project(p, square).expect("in front").x / square.width();
+        let fitted = fitted_camera(&cam, tall);
+        let in_tall = fitted.project(p, tall).expect("in front").x / tall.width();
+        assert!((in_square - in_tall).abs() < 1e-4, "{in_square} vs {in_tall}");
+        // Without the fit the point would leave the tall view.
+        let unfitted = cam.project(p, tall).expect("in front").x / tall.width();
+        assert!(unfitted > 1.0, "{unfitted}");
+    }
 }

@@ -12,5 +12,5 @@
 pub mod encoder;
 pub mod imu;
 
-pub use encoder::{EncoderConfig, EncoderReading};
+pub use encoder::{EncoderConfig, EncoderRate, EncoderReading};
 pub use imu::{ImuCalibration, ImuConfig, ImuModel, ImuSample, SensorAxes};

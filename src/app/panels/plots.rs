@@ -4,7 +4,8 @@
 //! The view follows the newest data ("live") with a window of 5–60 s, or is free: drag or
 //! zoom a plot, or use the scroll bar, to look back over the whole run. Each line is drawn
 //! min/max-decimated to about two points per pixel column; the history keeps every record.
-//! Click a legend entry to hide or show its line; hover for a readout.
+//! Click a legend entry to hide or show its line; hover for a readout. On the rig the "true"
+//! lines are the encoders' and are named so ([`RigName`]).
 //!
 //! With a recording open for replay the plots show it instead of the live run, with a
 //! vertical cursor line at the replay time (the view follows the cursor while "Live" is on)
@@ -29,10 +30,25 @@ pub struct SeriesContext {
     pub yaw_rad_per_count: f64,
 }
 
+/// What a series is called when the data come from the rig, where the "true" state is the
+/// encoders' (angles quantised, rates differentiated and low-passed in the hardware loop) and
+/// there is no true acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RigName {
+    /// The same name as in the simulation.
+    Same,
+    /// Another name (what the line is on the rig).
+    Named(&'static str),
+    /// Not drawn: the rig has no such signal.
+    Hidden,
+}
+
 /// One line of a plot.
 pub struct Series {
-    /// Legend name.
+    /// Legend name (simulation).
     pub name: &'static str,
+    /// Legend name on the rig.
+    pub rig: RigName,
     /// Colour.
     pub color: Color32,
     /// Dashed (references).
@@ -68,6 +84,22 @@ const OVERLAY: [Color32; 4] = [
 ];
 const CURSOR: Color32 = Color32::from_rgb(0xf0, 0xf0, 0xf0);
 
+/// A line colour for the theme: the palette is made for the dark background; on the light
+/// one the near-white reference and cursor and the yellow overlay would vanish, so they
+/// get dark shades there.
+pub fn themed(c: Color32, dark: bool) -> Color32 {
+    if dark {
+        return c;
+    }
+    match c {
+        REF => Color32::from_gray(0x55),
+        CURSOR => Color32::from_gray(0x20),
+        c if c == OVERLAY[0] => Color32::from_rgb(0xb0, 0x8a, 0x00),
+        c if c == OVERLAY[3] => Color32::from_rgb(0x4a, 0x9a, 0x10),
+        c => c,
+    }
+}
+
 fn deg(v: f64) -> f64 {
     v.to_degrees()
 }
@@ -96,24 +128,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "θ measured",
+                rig: RigName::Same,
                 color: MEAS,
                 dashed: false,
                 value: meas_theta,
             },
             Series {
                 name: "θ estimate",
+                rig: RigName::Same,
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.theta_rad),
             },
             Series {
                 name: "θ true",
+                rig: RigName::Named("θ encoder"),
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth.theta_rad),
             },
             Series {
                 name: "θ_r reference",
+                rig: RigName::Same,
                 color: REF,
                 dashed: true,
                 value: |r, _| deg(r.reference.theta_rad),
@@ -127,24 +163,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "ψ measured",
+                rig: RigName::Same,
                 color: MEAS,
                 dashed: false,
                 value: meas_psi,
             },
             Series {
                 name: "ψ estimate",
+                rig: RigName::Same,
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.psi_rad),
             },
             Series {
                 name: "ψ true",
+                rig: RigName::Named("ψ encoder"),
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth.psi_rad),
             },
             Series {
                 name: "ψ_r reference",
+                rig: RigName::Same,
                 color: REF,
                 dashed: true,
                 value: |r, _| deg(r.reference.psi_rad),
@@ -158,24 +198,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "dθ/dt true",
+                rig: RigName::Named("θ̇ encoder (filtered)"),
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth.theta_rate_rad_s),
             },
             Series {
                 name: "dθ/dt estimate",
+                rig: RigName::Same,
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.theta_rate_rad_s),
             },
             Series {
                 name: "dψ/dt true",
+                rig: RigName::Named("ψ̇ encoder (filtered)"),
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.truth.psi_rate_rad_s),
             },
             Series {
                 name: "dψ/dt estimate",
+                rig: RigName::Same,
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.psi_rate_rad_s),
@@ -189,24 +233,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "d²θ/dt² true",
+                rig: RigName::Hidden,
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.truth_accel_rad_s2[0]),
             },
             Series {
                 name: "d²θ/dt² estimate",
+                rig: RigName::Same,
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.accel_rad_s2[0]),
             },
             Series {
                 name: "d²ψ/dt² true",
+                rig: RigName::Hidden,
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.truth_accel_rad_s2[1]),
             },
             Series {
                 name: "d²ψ/dt² estimate",
+                rig: RigName::Same,
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.accel_rad_s2[1]),
@@ -220,24 +268,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "down",
+                rig: RigName::Same,
                 color: TRUE,
                 dashed: false,
                 value: |r, _| r.duties.down,
             },
             Series {
                 name: "up",
+                rig: RigName::Same,
                 color: EST,
                 dashed: false,
                 value: |r, _| r.duties.up,
             },
             Series {
                 name: "left",
+                rig: RigName::Same,
                 color: MEAS,
                 dashed: false,
                 value: |r, _| r.duties.left,
             },
             Series {
                 name: "right",
+                rig: RigName::Same,
                 color: YAW2,
                 dashed: false,
                 value: |r, _| r.duties.right,
@@ -251,24 +303,28 @@ pub const PLOTS: &[PlotDef] = &[
         series: &[
             Series {
                 name: "θ_r − θ (tracking)",
+                rig: RigName::Named("θ_r − θ encoder (tracking)"),
                 color: TRUE,
                 dashed: false,
                 value: |r, _| deg(r.reference.theta_rad - r.truth.theta_rad),
             },
             Series {
                 name: "ψ_r − ψ (tracking)",
+                rig: RigName::Named("ψ_r − ψ encoder (tracking)"),
                 color: PITCH2,
                 dashed: false,
                 value: |r, _| deg(r.reference.psi_rad - r.truth.psi_rad),
             },
             Series {
                 name: "θ estimate − θ",
+                rig: RigName::Named("θ estimate − θ encoder"),
                 color: EST,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.theta_rad - r.truth.theta_rad),
             },
             Series {
                 name: "ψ estimate − ψ",
+                rig: RigName::Named("ψ estimate − ψ encoder"),
                 color: YAW2,
                 dashed: false,
                 value: |r, _| deg(r.estimate.state.psi_rad - r.truth.psi_rad),
@@ -451,11 +507,17 @@ impl PlotsPanel {
                     Vec::new(),
                 ),
             };
+        // On the rig the "true" lines are the encoders': named so (and no true acceleration).
+        let on_rig = match &session.replay {
+            Some(r) => r.session.meta.source == crate::record::Source::Hardware,
+            None => history.run_id() == crate::app::session::HARDWARE_RUN_ID,
+        };
+        let dark = ui.visuals().dark_mode;
         let end = history.end_s();
         self.controls_ui(ui, end);
         if let Some(r) = &session.replay {
             ui.colored_label(
-                CURSOR,
+                themed(CURSOR, dark),
                 format!(
                     "REPLAY {} at t = {:.3} s (Recording tab: scrub, re-estimate, back to live)",
                     r.session.dir.display(),
@@ -543,6 +605,11 @@ impl PlotsPanel {
                                 p.set_auto_bounds([false, true]);
                             }
                             for (k, s) in def.series.iter().enumerate() {
+                                let name = match (on_rig, s.rig) {
+                                    (true, RigName::Hidden) => continue,
+                                    (true, RigName::Named(n)) => n,
+                                    _ => s.name,
+                                };
                                 let values = cols
                                     .cols
                                     .get(first + k)
@@ -569,7 +636,9 @@ impl PlotsPanel {
                                 // Older than the full-rate tier: the decimated long tier.
                                 let mut points = cols.older_points(slot, t0 - window_s * 0.1, t1);
                                 points.extend_from_slice(cached);
-                                let mut line = Line::new(s.name, points).color(s.color).width(1.5);
+                                let mut line = Line::new(name, points)
+                                    .color(themed(s.color, dark))
+                                    .width(1.5);
                                 if s.dashed {
                                     line = line.style(LineStyle::dashed_loose());
                                 }
@@ -582,7 +651,7 @@ impl PlotsPanel {
                                 let (a, b) = (a.saturating_sub(1), b.max(a));
                                 let mut pts = Vec::new();
                                 decimate_min_max(&o.t[a..b], &o.v[a..b], columns, y_eps, &mut pts);
-                                let color = OVERLAY[k % OVERLAY.len()];
+                                let color = themed(OVERLAY[k % OVERLAY.len()], dark);
                                 let line = Line::new(o.name.clone(), pts)
                                     .color(color)
                                     .width(1.5)
@@ -591,7 +660,7 @@ impl PlotsPanel {
                             }
                             if let Some(c) = cursor_s {
                                 // No name: the cursor stays out of the legend.
-                                p.vline(VLine::new("", c).color(CURSOR).width(1.0));
+                                p.vline(VLine::new("", c).color(themed(CURSOR, dark)).width(1.0));
                             }
                         });
                     let r = &resp.response;

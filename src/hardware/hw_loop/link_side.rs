@@ -87,7 +87,7 @@ impl<T: Transport> HardwareLoop<T> {
                 self.decoder.resync();
                 self.rtt.new_connection();
                 self.sup.port_reopened();
-                self.prev_enc = None;
+                self.enc_rate.reset();
                 self.reset_estimator = true;
                 // A rig that stayed powered cut its motors 100 ms into our silence (watchdog);
                 // say it anyway before anything else: zero, disarm, then the handshake.
@@ -182,19 +182,14 @@ impl<T: Transport> HardwareLoop<T> {
         let x0 = sc.initial_state();
         let (th, ps) = (th + x0.theta_rad, ps + x0.psi_rad);
         let ts = f64::from(t.mcu_time_us) * 1e-6;
-        let mut x = RigState {
+        // Rates over a short window, not sample to sample: one count in 2 ms reads 176 °/s.
+        let (theta_rate_rad_s, psi_rate_rad_s) = self.enc_rate.update(ts, th, ps);
+        let x = RigState {
             theta_rad: th,
             psi_rad: ps,
-            ..self.enc_state
+            theta_rate_rad_s,
+            psi_rate_rad_s,
         };
-        if let Some((t0, prev)) = self.prev_enc {
-            let dt = ts - t0;
-            if dt > 0.0 {
-                x.theta_rate_rad_s = (th - prev.theta_rad) / dt;
-                x.psi_rate_rad_s = (ps - prev.psi_rad) / dt;
-            }
-        }
-        self.prev_enc = Some((ts, x));
         self.enc_state = x;
         if std::mem::take(&mut self.reset_estimator) {
             // A new connection: the rig may have been power-cycled (encoders zero again), and

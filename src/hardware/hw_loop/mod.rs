@@ -26,7 +26,7 @@ use crate::model::{Model, RigState};
 use crate::propulsion::MotorDuties;
 use crate::record::{RecordSink, SinkHandoff};
 use crate::scenario::Scenario;
-use crate::sensors::{EncoderReading, ImuSample};
+use crate::sensors::{EncoderRate, EncoderReading, ImuSample};
 use crate::sim::{LoopRecord, SimError};
 use crate::stage::{LoopStage, PlantReadout, Valid};
 use serde_json::json;
@@ -101,7 +101,8 @@ pub struct HardwareLoop<T: Transport> {
     cfg: HwLoopConfig,
     latest: Option<Telemetry>,
     fresh_imu: Option<ImuSample>,
-    prev_enc: Option<(f64, RigState)>,
+    /// The encoder rates of `enc_state`, low-passed (see [`EncoderRate`]).
+    enc_rate: EncoderRate,
     enc_state: RigState,
     last_duties: MotorDuties,
     pending_gains: Option<Box<Valid<ControllerSection>>>,
@@ -149,7 +150,7 @@ impl<T: Transport> HardwareLoop<T> {
             cfg,
             latest: None,
             fresh_imu: None,
-            prev_enc: None,
+            enc_rate: EncoderRate::new(),
             enc_state: RigState::default(),
             last_duties: MotorDuties::zero(),
             pending_gains: None,

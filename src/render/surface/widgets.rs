@@ -16,7 +16,8 @@ pub fn surface_view_ui(
     state: &mut SurfaceViewState,
 ) -> egui::Response {
     if state.show_controls {
-        ui.horizontal(|ui| {
+        // Wrapped: in a narrow panel the row folds instead of widening the panel.
+        ui.horizontal_wrapped(|ui| {
             ui.selectable_value(&mut state.mode, SurfaceMode::Surface3d, "3D surface");
             ui.selectable_value(&mut state.mode, SurfaceMode::HeatMap, "Heat map");
             ui.separator();
@@ -60,13 +61,22 @@ pub fn surface_view_ui(
         SurfaceMotor::Negative => &[false],
         SurfaceMotor::Both => &[true, false],
     };
-    let w = plots.width() / motors.len() as f32;
+    // Two motors side by side in a wide area, one above the other in a tall one (a side
+    // panel): each surface then gets a landscape box, which its camera fills.
+    let n = motors.len() as f32;
+    let stacked = motors.len() > 1 && plots.height() > plots.width();
+    let cell = if stacked {
+        egui::vec2(plots.width(), plots.height() / n)
+    } else {
+        egui::vec2(plots.width() / n, plots.height())
+    };
     for (k, &positive) in motors.iter().enumerate() {
-        let r = egui::Rect::from_min_size(
-            plots.min + egui::vec2(w * k as f32, 0.0),
-            egui::vec2(w, plots.height()),
-        )
-        .shrink(2.0);
+        let offset = if stacked {
+            egui::vec2(0.0, cell.y * k as f32)
+        } else {
+            egui::vec2(cell.x * k as f32, 0.0)
+        };
+        let r = egui::Rect::from_min_size(plots.min + offset, cell).shrink(2.0);
         let name = if positive {
             &surface.positive_motor
         } else {
