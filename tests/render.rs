@@ -331,6 +331,30 @@ fn the_app_and_each_panel_match_snapshots() {
     results.unwrap();
 }
 
+/// The whole window in the light theme (the top-bar toggle), and the Help overlay (F1) over
+/// the dark window.
+#[test]
+fn the_light_theme_and_the_help_overlay_match_snapshots() {
+    let mut results = SnapshotResults::new();
+    let mut h = app_harness(3.0, |_| {});
+    h.get_by_label("Light").click();
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(2);
+    assert!(!h.state().dark());
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(&image, "app/main_window_light"));
+
+    let mut h = app_harness(3.0, |_| {});
+    h.key_press(egui::Key::F1);
+    // The anchored window is measured on its first frame, placed on the next.
+    h.run_steps(4);
+    assert!(h.state().help_open());
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(&image, "app/help_overlay"));
+    results.unwrap();
+}
+
 /// Compare `image` with a copy of the baseline `screenshots/<name>.png` (same thresholds as
 /// kittest.toml, nothing rewritten): 0 when it passes, else how many pixels fail.
 fn failing_pixels_against_baseline(image: &image::RgbaImage, name: &str) -> i32 {
@@ -468,6 +492,30 @@ fn screenshot_command_writes_every_view() {
             diff, 0,
             "`dtras screenshot --view app` differs from the snapshot test's window"
         );
+    }
+}
+
+/// Issue 16: a headless command prints nothing on stderr, even without a desktop session
+/// (no XDG_RUNTIME_DIR: Mesa's Vulkan device-select layer used to make libwayland print
+/// "XDG_RUNTIME_DIR is invalid or not set" twice).
+#[test]
+fn a_headless_screenshot_prints_nothing_on_stderr_without_a_desktop_session() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for view in ["rig", "app"] {
+        let out = dir.path().join(format!("{view}.png"));
+        let r = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+            .args(["screenshot", "--scenario", "assets/scenarios/default.toml"])
+            .args(["--at", "0.5", "--view", view, "--size", "640x400", "--out"])
+            .arg(&out)
+            .env_remove("XDG_RUNTIME_DIR")
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("NODEVICE_SELECT")
+            .output()
+            .expect("runs dtras");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{view}: {err}");
+        assert!(out.exists());
+        assert!(err.is_empty(), "{view}: stderr is not empty: {err}");
     }
 }
 
