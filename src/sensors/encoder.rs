@@ -76,7 +76,8 @@ pub const ENCODER_RATE_WINDOW_S: f64 = 0.15;
 /// calls the beam still and lets it be armed: a resting beam must not read as moving.
 ///
 /// A sample not later than the last one (the rig's clock restarted or wrapped) or after a gap
-/// longer than the window starts the window afresh (rate 0 until the next sample).
+/// longer than the window starts the window afresh (rate 0 until the next sample); a
+/// non-finite sample is ignored (rate 0).
 #[derive(Debug, Clone, Default)]
 pub struct EncoderRate {
     /// (t [s], θ [rad], ψ [rad]) of the window, oldest first.
@@ -96,11 +97,15 @@ impl EncoderRate {
 
     /// Add the angles (θ, ψ) [rad] measured at `t_s` [s]; returns (θ̇, ψ̇) [rad/s].
     pub fn update(&mut self, t_s: f64, theta_rad: f64, psi_rad: f64) -> (f64, f64) {
-        let restart = match self.samples.back() {
-            Some(&(t, _, _)) => !(t_s > t) || t_s - t > ENCODER_RATE_WINDOW_S,
-            None => false,
-        };
-        if restart || !t_s.is_finite() {
+        if !(t_s.is_finite() && theta_rad.is_finite() && psi_rad.is_finite()) {
+            // Nothing to differentiate; keep the window for the next good sample.
+            return (0.0, 0.0);
+        }
+        let restart = self
+            .samples
+            .back()
+            .is_some_and(|&(t, _, _)| t_s <= t || t_s - t > ENCODER_RATE_WINDOW_S);
+        if restart {
             self.samples.clear();
         }
         self.samples.push_back((t_s, theta_rad, psi_rad));
