@@ -775,6 +775,80 @@ fn the_status_bar_says_when_the_live_run_is_past_the_scenarios_end() {
     );
 }
 
+/// Issue 15 item 4: the Source panel takes the IMU from an (emulated) UM7 on its own port,
+/// shows its samples, and "Zero gyros" removes the emulated UM7's gyro bias, with the UM7's
+/// answer shown.
+#[cfg(all(unix, feature = "hardware"))]
+#[test]
+fn the_source_panel_takes_the_imu_from_a_um7_on_its_own_port_and_zeroes_its_gyros() {
+    use dtras::app::hardware_link::{EMULATED_UM7_GYRO_BIAS_DPS, EMULATED_UM7_PORT};
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("UM7 on port").click();
+    h.run_steps(2);
+    h.get_by_label("UM7 port").click();
+    h.run_steps(2);
+    h.get_by_label(EMULATED_UM7_PORT).click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().session().imu_source.choice(),
+        dtras::hardware::ImuSourceChoice::Um7Port {
+            path: EMULATED_UM7_PORT.into(),
+            baud_bd: 115_200
+        },
+        "the panel wrote the choice through the session"
+    );
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_some(), "connected");
+    assert!(
+        frames_until(&mut h, 5.0, shows("UM7 on /dev/")),
+        "the IMU row names the UM7's port"
+    );
+    assert!(
+        frames_until(&mut h, 5.0, |h| h
+            .state()
+            .session()
+            .history
+            .records()
+            .iter()
+            .filter(|r| r.imu_fresh)
+            .count()
+            > 20),
+        "UM7 samples reach the loop"
+    );
+    let biased = |h: &Harness<'static, DtrasApp>| {
+        h.state()
+            .session()
+            .history
+            .records()
+            .iter()
+            .rev()
+            .find(|r| r.imu_fresh)
+            .map(|r| r.imu.gyro_dps)
+    };
+    let g = biased(&h).expect("a sample");
+    for (a, b) in g.iter().zip(EMULATED_UM7_GYRO_BIAS_DPS) {
+        assert!((a - b).abs() < 1e-5, "{g:?}: the emulated UM7's bias");
+    }
+    h.get_by_label("Zero gyros").click();
+    assert!(
+        frames_until(&mut h, 5.0, shows("UM7 zero gyros: done in")),
+        "the UM7's answer is shown"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    h.run_steps(2);
+    let g = biased(&h).expect("a sample");
+    assert!(g.iter().all(|v| v.abs() < 1e-5), "{g:?} after zeroing");
+    h.get_by_label("Disconnect").click();
+    h.run_steps(2);
+    assert!(h.state().session().hardware.is_none());
+}
+
 /// Issue 16: Esc is the emergency stop whatever has keyboard focus — here a gain field the
 /// user is typing into.
 #[test]
@@ -947,6 +1021,16 @@ fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
     let newest = h.state().session().history.records().last().map(|r| r.t_s);
     assert_eq!(Some(st.t_s), newest);
     assert!(h.query_by_label(&format!("t = {:.2} s", st.t_s)).is_some());
+    // The default scenario starts level; the beam falls to its rest angle (−11.21°) and the
+    // loop arms only a still beam (encoder rates under 0.05 rad/s): wait for that.
+    let still = |h: &Harness<'static, DtrasApp>| {
+        let recs = h.state().session().history.records();
+        recs.len() > 200
+            && recs[recs.len() - 200..].iter().all(|r| {
+                r.truth.theta_rate_rad_s.abs() < 0.04 && r.truth.psi_rate_rad_s.abs() < 0.04
+            })
+    };
+    assert!(frames_until(&mut h, 20.0, still), "the beam comes to rest");
     // No "Arm" in the top bar while the rig is connected: the Source tab's, with the risk.
     h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
         .click();

@@ -78,11 +78,15 @@ use dtras::scenario::Scenario;
 use std::time::Duration;
 
 fn open_loop(down: f64, up: f64) -> Scenario {
+    // The beam starts at its rest angle with the identified parameters (−11.21°): from level it
+    // would fall for the first second, and the loop rightly refuses to arm a moving beam.
     common::scenario_from(&format!(
         r#"
 name = "hw"
 params = "../params/default.toml"
 duration_s = 60.0
+[initial]
+theta_deg = -11.2133
 [controller]
 kind = "open_loop"
 [controller.open_loop.duties_pct]
@@ -301,7 +305,7 @@ duration_s = 60.0
 [rates]
 control_hz = 500.0
 [initial]
-theta_deg = -1.3324
+theta_deg = -11.2133
 [trajectory.pitch]
 type = "step"
 initial_deg = 0.0

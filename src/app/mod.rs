@@ -97,6 +97,8 @@ struct UiState {
     side_width: f32,
     /// Dark theme (else light).
     dark: bool,
+    /// The Source panel's IMU choice (rig link or UM7 port, baud, rate).
+    imu_source: session::ImuSourceSettings,
 }
 
 impl Default for UiState {
@@ -108,6 +110,7 @@ impl Default for UiState {
             speed: 1.0,
             side_width: SIDE_WIDTH_DEFAULT,
             dark: true,
+            imu_source: session::ImuSourceSettings::default(),
         }
     }
 }
@@ -301,6 +304,8 @@ impl DtrasApp {
         };
         let mut session = Session::start(scenario, options.clock, options.start_paused)?;
         session.recent = state.recent.clone();
+        // Remembered settings that no longer pass (hand-edited storage) fall back to defaults.
+        let _ = session.set_imu_source(state.imu_source.clone());
         if let Some(p) = &options.scenario {
             session.recent.retain(|q| q != p);
             session.recent.insert(0, p.clone());
@@ -890,6 +895,7 @@ impl eframe::App for DtrasApp {
             speed: self.speed,
             side_width: self.side_width,
             dark: self.dark,
+            imu_source: self.session.imu_source.clone(),
         };
         eframe::set_value(storage, eframe::APP_KEY, &state);
     }

@@ -57,8 +57,10 @@ impl<T: Transport> HardwareLoop<T> {
                 let idle = still && self.last_duties.to_array().iter().all(|d| *d <= 50.0);
                 if let Err(e) = self.sup.request_arm(&ack, idle) {
                     self.log(now_s, "arm_refused", json!({"reason": e.to_string()}));
+                    self.arm_error = Some(e.clone());
                     return Err(e);
                 }
+                self.arm_error = None;
                 self.log(now_s, "arm", json!({}));
                 self.stage.reset_controller();
                 self.armed_at_s = Some(now_s);
@@ -115,6 +117,7 @@ impl<T: Transport> HardwareLoop<T> {
                 }
             }
             HwCommand::StopRecording => self.set_recording(None, now_s),
+            HwCommand::Um7(c) => self.um7_command(c, now_s),
             HwCommand::Stop => {
                 self.log(now_s, "stop", json!({"duties_zeroed": true}));
                 self.sup.disarm();

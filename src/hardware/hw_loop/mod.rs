@@ -15,9 +15,9 @@
 //!
 //! Files: this one holds the loop and its tick; `link_side.rs` the port (sending, reading,
 //! the handshake, reconnecting); `commands.rs` what the app asks (arming, settings,
-//! recording).
+//! recording); `um7_side.rs` the IMU from a UM7 on its own port ([`ImuSourceChoice`]).
 
-use super::supervisor::{Supervisor, SupervisorState};
+use super::supervisor::{ArmError, Supervisor, SupervisorState};
 use super::transport::{Transport, TransportError};
 use crate::control::ControllerSection;
 use crate::estimation::{EstimatorSection, Measurement};
@@ -34,7 +34,12 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 
 mod commands;
 mod link_side;
+mod um7_side;
 use std::time::{Duration, Instant};
+pub use um7_side::{
+    ImuSourceChoice, Um7Command, Um7CommandError, Um7CommandReport, Um7Status,
+    UM7_REGISTER_REPLY_TIMEOUT_S, UM7_STALE_S, UM7_ZERO_GYROS_REPLY_TIMEOUT_S,
+};
 
 /// Hardware-loop settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,6 +92,8 @@ pub enum HwCommand {
     StartRecording(SinkHandoff),
     /// End the recording.
     StopRecording,
+    /// A command for the UM7 on its own port (its outcome: [`HardwareLoop::um7_status`]).
+    Um7(Um7Command),
     /// End the loop.
     Stop,
 }
@@ -134,6 +141,11 @@ pub struct HardwareLoop<T: Transport> {
     pub hello_ack: Option<(u8, u16, u16)>,
     /// Why the last live setting was refused (nothing changed then); `None` after an accepted one.
     pub setting_error: Option<String>,
+    /// The UM7 on its own port, when the IMU comes from there ([`HardwareLoop::use_um7`]).
+    um7: Option<um7_side::Um7Side>,
+    /// Why the last arm request was refused; `None` after an accepted one (a headless run has
+    /// no dialog to show the refusal in, so it reads it here).
+    pub arm_error: Option<ArmError>,
 }
 
 impl<T: Transport> HardwareLoop<T> {
@@ -165,12 +177,14 @@ impl<T: Transport> HardwareLoop<T> {
             reconnects: 0,
             reset_estimator: false,
             recording: None,
-            last_state: SupervisorState::Disarmed,
+            last_state: SupervisorState::Disconnected,
             port_error: None,
             reopen_error: None,
             last_disconnect: None,
             hello_ack: None,
             setting_error: None,
+            um7: None,
+            arm_error: None,
         })
     }
 
@@ -185,6 +199,11 @@ impl<T: Transport> HardwareLoop<T> {
             rtt: self.rtt.summary(),
             ..self.decoder.stats()
         }
+    }
+    /// The round-trip tracker (its `total` and `latest` are cheap enough for every tick;
+    /// [`HardwareLoop::link_stats`] sorts).
+    pub fn rtt(&self) -> &RttTracker {
+        &self.rtt
     }
     /// Whether the port is lost (the loop is trying to reopen it).
     pub fn port_lost(&self) -> bool {
@@ -214,6 +233,7 @@ impl<T: Transport> HardwareLoop<T> {
         self.now_s = now_s;
         self.try_reopen(now_s);
         self.poll_port(now_s);
+        self.poll_um7(now_s);
         if self.hello_ack.is_none() && self.last_hello_s.is_none_or(|t| now_s - t >= HELLO_RETRY_S)
         {
             self.hello();
