@@ -78,11 +78,15 @@ use dtras::scenario::Scenario;
 use std::time::Duration;
 
 fn open_loop(down: f64, up: f64) -> Scenario {
+    // The beam starts at its rest angle with the identified parameters (−11.21°): from level it
+    // would fall for the first second, and the loop rightly refuses to arm a moving beam.
     common::scenario_from(&format!(
         r#"
 name = "hw"
 params = "../params/default.toml"
 duration_s = 60.0
+[initial]
+theta_deg = -11.2133
 [controller]
 kind = "open_loop"
 [controller.open_loop.duties_pct]

@@ -14,5 +14,5 @@ pub mod encoder;
 pub mod imu;
 
 pub use calibration::RigCalibration;
-pub use encoder::{EncoderConfig, EncoderReading};
+pub use encoder::{EncoderConfig, EncoderRate, EncoderReading};
 pub use imu::{ImuCalibration, ImuConfig, ImuModel, ImuSample, SensorAxes};
