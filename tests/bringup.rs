@@ -23,6 +23,9 @@ fn scenario() -> Scenario {
 name = "bring-up"
 params = "../params/default.toml"
 duration_s = 60.0
+# The beam at rest (the identified parameters' idle rest angle): arming needs a still rig.
+[initial]
+theta_deg = -11.2133
 [controller]
 kind = "open_loop"
 [controller.open_loop.duties_pct]
