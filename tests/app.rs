@@ -947,7 +947,10 @@ fn escape_stops_the_run_while_a_text_field_has_focus() {
     let records = s.handle.run_records().expect("run");
     let last = records.last().expect("records");
     assert_eq!(last.duties, dtras::propulsion::MotorDuties::zero());
-    assert!(h.query_by_label("DISARMED").is_some(), "the status bar says so");
+    assert!(
+        h.query_by_label("DISARMED").is_some(),
+        "the status bar says so"
+    );
     // Space and R still type into the field instead (only Esc is taken from a focused field).
     assert!(!h.state().paused());
 }
@@ -1034,7 +1037,10 @@ fn help_lists_the_shortcuts_and_the_theme_toggle_is_remembered() {
     h.run_steps(2);
     assert!(!h.state().dark());
     assert_eq!(h.ctx.theme(), egui::Theme::Light);
-    assert!(h.query_by_label("Dark").is_some(), "the toggle now offers dark");
+    assert!(
+        h.query_by_label("Dark").is_some(),
+        "the toggle now offers dark"
+    );
     let mut store = MemoryStorage::default();
     eframe::App::save(h.state_mut(), &mut store);
     let saved = store.0.get(eframe::APP_KEY).expect("the layout is saved");
@@ -1136,5 +1142,8 @@ fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
     h.run_steps(2);
     advance(&mut h, 0.2);
     assert!(h.query_by_label("armed").is_some() || h.query_by_label("DISARMED").is_some());
-    assert!(h.query_by_label("θ true").is_some(), "back to the simulation's names");
+    assert!(
+        h.query_by_label("θ true").is_some(),
+        "back to the simulation's names"
+    );
 }

@@ -514,8 +514,10 @@ fn the_rig_calibration_corrects_every_imu_sample_before_the_estimator_and_applie
 
 #[test]
 fn probing_an_emulated_rig_reports_its_handshake_without_connecting() {
-    let mut cfg = EmulatorConfig::default();
-    cfg.duty_ceiling_pct = 70.0;
+    let cfg = EmulatorConfig {
+        duty_ceiling_pct: 70.0,
+        ..EmulatorConfig::default()
+    };
     let rig = PtyRig::new(&scenario(), cfg).expect("rig");
     let path = rig.path().display().to_string();
     let ports = dtras::hardware::probe::candidate_ports();

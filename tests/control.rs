@@ -449,7 +449,11 @@ fn cli_compare_prints_table_5_1_in_the_thesis_columns() {
     ]);
     assert!(ok, "{err}");
     assert!(out.starts_with("axis,controller,r,ise,ise_ratio,thesis_ise,thesis_ise_ratio,"));
-    assert_eq!(out.lines().count(), 1 + 2 * 4 * 5, "2 axes × 4 controllers × 5 levels");
+    assert_eq!(
+        out.lines().count(),
+        1 + 2 * 4 * 5,
+        "2 axes × 4 controllers × 5 levels"
+    );
 }
 
 #[test]

@@ -150,7 +150,11 @@ fn every_table_3_4_row_settles_within_its_fit_residual() {
         "Table 3.4 angle RMS {} > 1.5°",
         rep.angle_residual_rms_deg
     );
-    assert_eq!(rep.readings.len(), 3, "both readings of SPEC §11 and the old one");
+    assert_eq!(
+        rep.readings.len(),
+        3,
+        "both readings of SPEC §11 and the old one"
+    );
     for (i, row) in t.rows.iter().enumerate() {
         if rep.excluded_rows.contains(&(i + 1)) {
             continue;

@@ -840,7 +840,11 @@ fn fused_measurement_noise_has_the_scenarios_variance_and_replays_after_a_reset(
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let sd = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
         assert!(mean.abs() < 0.1, "component {k}: mean {mean}");
-        assert!((sd / var.sqrt() - 1.0).abs() < 0.06, "component {k}: σ {sd}, want {}", var.sqrt());
+        assert!(
+            (sd / var.sqrt() - 1.0).abs() < 0.06,
+            "component {k}: σ {sd}, want {}",
+            var.sqrt()
+        );
     }
     // Deterministic: the same scenario again gives the same noisy measurements, bit for bit.
     assert_eq!(fused(&noisy_sc), noisy);

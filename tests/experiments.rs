@@ -139,12 +139,8 @@ fn table_5_1_beside_the_thesis_settles_every_row_the_thesis_has_a_number_for() {
     let xs = thesis_tables::table_5_1_experiments(&[EstimatorKind::Kf, EstimatorKind::Ekf]);
     let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
     let thesis = ThesisTable::read(&asset("data/table_5_1_step_metrics.csv"), 3).expect("table");
-    let md = thesis_tables::format_table_5_1(
-        &xs,
-        &outs,
-        &thesis,
-        thesis_tables::TableFormat::Markdown,
-    );
+    let md =
+        thesis_tables::format_table_5_1(&xs, &outs, &thesis, thesis_tables::TableFormat::Markdown);
     let mut with_number = 0;
     for (x, o) in xs.iter().zip(&outs) {
         let key = [
@@ -175,7 +171,10 @@ fn table_5_1_beside_the_thesis_settles_every_row_the_thesis_has_a_number_for() {
             .next()
             .and_then(|v| v.parse().ok())
             .unwrap_or_else(|| panic!("settling cell of {line}"));
-        assert!((ours - s.settling_time_final_s.unwrap_or(f64::NAN)).abs() < 0.006, "{line}");
+        assert!(
+            (ours - s.settling_time_final_s.unwrap_or(f64::NAN)).abs() < 0.006,
+            "{line}"
+        );
     }
     assert_eq!(with_number, 12, "thesis rows with a settling time");
 }

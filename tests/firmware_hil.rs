@@ -32,7 +32,9 @@ static REAL_TIME: Mutex<()> = Mutex::new(());
 
 /// Hold while a simavr test runs (a panicking test poisons the lock; the next one goes on).
 fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
-    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+    REAL_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// Attempts for a run that this process's stalls may spoil.
@@ -962,7 +964,7 @@ fn atmega2560_cfsf_pitch_step_closes_the_loop_through_the_simulated_mcu() {
     on_armed_rig(
         "atmega2560",
         "atmega2560 CFSF step",
-        |d| cfsf_step(d),
+        cfsf_step,
         |lp, since| {
             // 0.5 s to the step, then 3.5 s to settle (CFSF settles in ~2 s in tests/control.rs).
             assert!(

@@ -327,7 +327,9 @@ static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// Hold while a real-time test runs (a panicking test poisons the lock; the next one goes on).
 #[cfg(all(unix, feature = "hardware"))]
 fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
-    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+    REAL_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 #[cfg(all(unix, feature = "hardware"))]

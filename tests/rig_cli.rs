@@ -35,7 +35,9 @@ use std::time::{Duration, Instant};
 static REAL_TIME: Mutex<()> = Mutex::new(());
 
 fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
-    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+    REAL_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 fn dtras_bin() -> PathBuf {

@@ -24,7 +24,9 @@ use std::time::{Duration, Instant};
 static REAL_TIME: Mutex<()> = Mutex::new(());
 
 fn real_time_slot() -> std::sync::MutexGuard<'static, ()> {
-    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+    REAL_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// The rig at rest, motors off (the loop stays disarmed: these tests are about the IMU).
@@ -621,7 +623,7 @@ fn a_lost_um7_port_fails_its_command_is_reopened_and_feeds_samples_again() {
     assert!(st.port_lost && st.port_error.is_some(), "{st:?}");
     match st.last_command.map(|r| r.result) {
         Some(Err(Um7CommandError::Port { command, .. })) => {
-            assert_eq!(command, Um7Command::ZeroGyros)
+            assert_eq!(command, Um7Command::ZeroGyros);
         }
         other => panic!("{other:?}"),
     }

@@ -73,8 +73,14 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
         "any key",
         "On the rig while it is armed: emergency stop (SPEC §10).",
     ),
-    ("Space", "Pause / resume the simulation (not while typing in a field)."),
-    ("R", "Restart the run from t = 0 with the current settings (not while typing)."),
+    (
+        "Space",
+        "Pause / resume the simulation (not while typing in a field).",
+    ),
+    (
+        "R",
+        "Restart the run from t = 0 with the current settings (not while typing).",
+    ),
     ("F1 or ?", "Show / hide this help (? not while typing)."),
     ("Enter", "Apply the value typed in a field."),
 ];
@@ -231,11 +237,17 @@ pub struct SourceStatus {
 pub fn rig_status(snap: &hardware_link::LinkSnapshot, t_s: f64) -> SourceStatus {
     use crate::hardware::supervisor::{FaultReason, SupervisorState};
     let (run, run_level) = if snap.port_lost {
-        ("rig port lost: reconnecting".to_string(), StatusLevel::Danger)
+        (
+            "rig port lost: reconnecting".to_string(),
+            StatusLevel::Danger,
+        )
     } else if !snap.running {
         ("rig loop stopped".to_string(), StatusLevel::Danger)
     } else {
-        (format!("rig link {:.0} Hz", snap.rx_rate_hz), StatusLevel::Normal)
+        (
+            format!("rig link {:.0} Hz", snap.rx_rate_hz),
+            StatusLevel::Normal,
+        )
     };
     let (arm, arm_level) = match &snap.state {
         None | Some(SupervisorState::Disconnected) => {
@@ -425,7 +437,11 @@ impl DtrasApp {
         }
         // On the real rig, any key while armed stops it (SPEC §10: an E-stop that always works).
         #[cfg(feature = "hardware")]
-        if self.session.hardware.as_ref().is_some_and(|h| h.armed())
+        if self
+            .session
+            .hardware
+            .as_ref()
+            .is_some_and(hardware_link::HardwareLink::armed)
             && ctx.input(|i| {
                 i.events
                     .iter()

@@ -8,10 +8,6 @@
 //! Must not: use the encoders or the true state, or allocate inside `step`.
 
 use super::accel_iir::{AccelFilter, AccelSource};
-use super::FusedNoise;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use super::covariance::{joseph_update_identity, CovarianceFault, KalmanConfig, UpdateReport};
 use super::ekf::ekf_predict;
 use super::fusion::{FusedMeasurement, ImuFusion};
@@ -19,12 +15,16 @@ use super::kf::{kf_predict, Linearization};
 use super::process::{ProcessModel, ThrustInput};
 use super::state::{state_from_vector, StateAndCovariance, StateMatrix, StateVector};
 use super::ukf::{ukf_predict, UkfWeights};
+use super::FusedNoise;
 use super::{
     Estimate, EstimationError, Estimator, EstimatorContext, EstimatorKind, EstimatorSection,
     Measurement,
 };
 use crate::model::RigState;
 use crate::propulsion::MotorDuties;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 /// Largest |angle| a fused measurement may report [rad] (beyond the ±85° stop by a margin).
 const MAX_ANGLE_RAD: f64 = 1.6;

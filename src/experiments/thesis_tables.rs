@@ -347,8 +347,7 @@ pub fn noise_sweep(
 /// controller (the rows come grouped by axis and controller, levels in order).
 fn ratio_to_first(xs: &[Experiment], vals: &[Option<f64>], i: usize) -> Option<f64> {
     let x = xs[i];
-    let first = (0..=i)
-        .find(|&j| xs[j].axis == x.axis && xs[j].controller == x.controller)?;
+    let first = (0..=i).find(|&j| xs[j].axis == x.axis && xs[j].controller == x.controller)?;
     let (v, v0) = (vals[i]?, vals[first]?);
     (v0 > 0.0).then(|| v / v0)
 }
@@ -367,7 +366,11 @@ pub fn format_noise_sweep(
         .iter()
         .map(|x| {
             thesis
-                .row(&[axis_name(x.axis), x.controller.as_str(), &format!("{}", x.noise_r)])
+                .row(&[
+                    axis_name(x.axis),
+                    x.controller.as_str(),
+                    &format!("{}", x.noise_r),
+                ])
                 .and_then(|v| v.first())
                 .and_then(|c| c.parse().ok())
         })

@@ -101,7 +101,10 @@ pub(super) fn thrust_speed_vs_throttle(assets: &Assets) -> Result<Vec<Panel>, Fi
         cols: [cu, cd, cf, cr],
     } = thrust_rows(assets)?;
     // The thrust stand's curves (Table 3.2), without the rig's ESC offsets (SPEC §11).
-    let (up_curve, down_curve) = (params.motors.up.bench_curve(), params.motors.down.bench_curve());
+    let (up_curve, down_curve) = (
+        params.motors.up.bench_curve(),
+        params.motors.down.bench_curve(),
+    );
     let mut thrust = Vec::new();
     let mut speed = Vec::new();
     for (name, rows, col, curve) in [

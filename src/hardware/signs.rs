@@ -228,10 +228,10 @@ mod tests {
     #[test]
     fn tilting_up_passes_the_theta_check_and_tilting_down_fails_it() {
         let up: Vec<_> = (0..100)
-            .map(|i| rec(i as f64 * 0.01, -9.0 + i as f64 * 0.1, 0.0, None))
+            .map(|i| rec(f64::from(i) * 0.01, -9.0 + f64::from(i) * 0.1, 0.0, None))
             .collect();
         let down: Vec<_> = (0..100)
-            .map(|i| rec(i as f64 * 0.01, -9.0 - i as f64 * 0.1, 0.0, None))
+            .map(|i| rec(f64::from(i) * 0.01, -9.0 - f64::from(i) * 0.1, 0.0, None))
             .collect();
         let check = SIGN_CHECKS[0];
         assert!(
@@ -240,7 +240,7 @@ mod tests {
         assert!(matches!(evaluate(check, &down), Verdict::Fail { change } if change < -2.9));
         // A small wobble decides nothing.
         let still: Vec<_> = (0..100)
-            .map(|i| rec(0.0, (i as f64).sin(), 0.0, None))
+            .map(|i| rec(0.0, f64::from(i).sin(), 0.0, None))
             .collect();
         assert_eq!(evaluate(check, &still), Verdict::Waiting);
     }

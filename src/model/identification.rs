@@ -799,7 +799,10 @@ pub fn report(id: &Identification) -> String {
             .zip(&r.readings_worst_deg)
         {
             let mark = if *name == r.reading { "used" } else { "    " };
-            let _ = writeln!(s, "  {mark} {name}: angle RMS {rms:.3} deg, worst {worst:+.3} deg");
+            let _ = writeln!(
+                s,
+                "  {mark} {name}: angle RMS {rms:.3} deg, worst {worst:+.3} deg"
+            );
         }
         let _ = writeln!(
             s,

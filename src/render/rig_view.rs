@@ -344,7 +344,11 @@ mod tests {
         let cam = OrbitCamera::rig_default();
         let square = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(400.0, 400.0));
         let tall = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(400.0, 900.0));
-        assert_eq!(fitted_camera(&cam, square), cam, "square and wider views unchanged");
+        assert_eq!(
+            fitted_camera(&cam, square),
+            cam,
+            "square and wider views unchanged"
+        );
         // A point at the side of the target lands at the same fraction of the width.
         let (r, _, _) = {
             let e = cam.eye();
@@ -364,7 +368,10 @@ mod tests {
         let in_square = cam.project(p, square).expect("in front").x / square.width();
         let fitted = fitted_camera(&cam, tall);
         let in_tall = fitted.project(p, tall).expect("in front").x / tall.width();
-        assert!((in_square - in_tall).abs() < 1e-4, "{in_square} vs {in_tall}");
+        assert!(
+            (in_square - in_tall).abs() < 1e-4,
+            "{in_square} vs {in_tall}"
+        );
         // Without the fit the point would leave the tall view.
         let unfitted = cam.project(p, tall).expect("in front").x / tall.width();
         assert!(unfitted > 1.0, "{unfitted}");

@@ -218,7 +218,7 @@ fn check_rest(
             need: MIN_REST_SAMPLES,
         });
     }
-    if let Some(axis) = (0..3).find(|&i| !(spread[i] <= limit)) {
+    if let Some(axis) = (0..3).find(|&i| spread[i].is_nan() || spread[i] > limit) {
         return Err(CalibrationError::NotAtRest {
             what: what.into(),
             quantity,
@@ -315,7 +315,8 @@ pub fn accel_position_mean(
     )?;
     let (axis, up) = position.axis_up();
     let expected = if up { g_mps2 } else { -g_mps2 };
-    if !(mean[axis] * expected.signum() > 0.5 * g_mps2) {
+    let along = mean[axis] * expected.signum();
+    if along.is_nan() || along <= 0.5 * g_mps2 {
         return Err(CalibrationError::WrongOrientation {
             position,
             axis,

@@ -153,7 +153,7 @@ mod tests {
             };
             let (th, ps) = e.angles_rad(&e.read(&x));
             let (r_th, r_ps) = f.update(t, th, ps);
-            if k as f64 * dt >= ENCODER_RATE_WINDOW_S {
+            if f64::from(k) * dt >= ENCODER_RATE_WINDOW_S {
                 worst = worst.max(r_th.abs()).max(r_ps.abs());
             }
             if let Some(p) = prev {

@@ -623,7 +623,11 @@ mod tests {
             .map(String::as_str)
             .collect();
         let mut expected_top: BTreeSet<&str> = ["kind", "duty_ceiling_pct"].into();
-        expected_top.extend(CONTROLLER_KINDS.iter().map(|k| k.as_str()));
+        expected_top.extend(
+            CONTROLLER_KINDS
+                .iter()
+                .map(crate::control::ControllerKind::as_str),
+        );
         assert_eq!(top, expected_top);
         for kind in CONTROLLER_KINDS {
             let section = ControllerSection {
@@ -646,7 +650,11 @@ mod tests {
             .map(String::as_str)
             .collect();
         let mut expected_top: BTreeSet<&str> = ["kind"].into();
-        expected_top.extend(ESTIMATOR_KINDS.iter().map(|k| k.as_str()));
+        expected_top.extend(
+            ESTIMATOR_KINDS
+                .iter()
+                .map(crate::estimation::EstimatorKind::as_str),
+        );
         expected_top.extend(ESTIMATOR_SHARED);
         // `complementary` has no table of its own.
         expected_top.remove("complementary");

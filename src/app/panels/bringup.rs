@@ -318,7 +318,10 @@ impl BringupPanel {
             use crate::hardware::hw_loop::{MOTOR_TEST_AUTO_STOP_S, MOTOR_TEST_INTERLOCK};
             use crate::hardware::supervisor::SupervisorState;
             use crate::hardware::MotorTestCommand as C;
-            let snap = session.hardware.as_ref().map(|h| h.snapshot());
+            let snap = session
+                .hardware
+                .as_ref()
+                .map(super::super::hardware_link::HardwareLink::snapshot);
             let Some(snap) = snap else {
                 self.interlock = false;
                 ui.weak("Connect the rig (or the emulated rig) in the Source tab first.");
@@ -369,7 +372,7 @@ impl BringupPanel {
                 }
                 ui.horizontal(|ui| {
                     ui.label(format!("{name:>5}"));
-                    let r = ui.name_inputs(&format!("motor_test.{name}"), |ui| {
+                    let r = ui.name_inputs(format!("motor_test.{name}"), |ui| {
                         ui.add_enabled(
                             active && armed,
                             egui::Slider::new(&mut self.sliders[i], NOMINAL_ZERO_THROTTLE_PCT..=ceiling)
@@ -558,7 +561,7 @@ impl BringupPanel {
             for (i, name) in MOTOR_NAMES.iter().enumerate() {
                 ui.label(*name);
                 let (lo, hi) = ESC_ZERO_RANGE_PCT;
-                let r = ui.name_inputs(&format!("calibration.esc_zero_duty_pct[{i}]"), |ui| {
+                let r = ui.name_inputs(format!("calibration.esc_zero_duty_pct[{i}]"), |ui| {
                     ui.add(
                         egui::DragValue::new(&mut draft.esc_zero_duty_pct[i])
                             .range(lo..=hi)

@@ -23,7 +23,8 @@ impl FuzzyRulesPanel {
     /// The surface of the shown table, recomputed only when the axis or the table changed.
     fn surface(&mut self, table: &RuleTable) -> FuzzySurface {
         let yaw = self.yaw;
-        let fresh = match &self.surface {
+
+        match &self.surface {
             Some((y, t, s)) if *y == yaw && t == table => s.clone(),
             _ => {
                 let (title, pos, neg) = if yaw {
@@ -32,11 +33,10 @@ impl FuzzyRulesPanel {
                     ("Pitch FLC", "down motor", "up motor")
                 };
                 let s = FuzzySurface::from_rule_table(title, pos, neg, table, GRID);
-                self.surface = Some((yaw, table.clone(), s.clone()));
+                self.surface = Some((yaw, *table, s.clone()));
                 s
             }
-        };
-        fresh
+        }
     }
 }
 
@@ -86,7 +86,7 @@ impl Panel for FuzzyRulesPanel {
                     ui.end_row();
                 }
             });
-        let table = table.clone();
+        let table = *table;
         if changed {
             match session.apply_controller(c) {
                 Ok(()) => session.info("rule table applied to the running controller"),

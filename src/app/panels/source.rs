@@ -253,7 +253,7 @@ impl SourcePanel {
                     ui.label("rig");
                     ui.label(format!(
                         "protocol v{v}, ceiling {:.2} %, {hz} Hz",
-                        ceil as f64 / 100.0
+                        f64::from(ceil) / 100.0
                     ));
                     ui.end_row();
                 }
@@ -283,7 +283,7 @@ impl SourcePanel {
                     .on_hover_text("A freshly powered-up rig at the same path; the link reopens it and comes back disarmed.")
                     .clicked()
                 {
-                    let res = session.hardware.as_mut().map(|hw| hw.plug_emulator());
+                    let res = session.hardware.as_mut().map(super::super::hardware_link::HardwareLink::plug_emulator);
                     match res {
                         Some(Err(e)) => session.error(format!("plugging the emulated rig in failed: {e:#}")),
                         _ => session.info("emulated rig plugged in"),
@@ -526,7 +526,7 @@ fn rtt_text(r: &crate::link::RttSummary) -> String {
     if r.window == 0 {
         return "—".into();
     }
-    let ms = |us: u32| us as f64 / 1000.0;
+    let ms = |us: u32| f64::from(us) / 1000.0;
     format!(
         "last {:.2} · mean {:.2} · p99 {:.2} · max {:.2}",
         ms(r.last_us),

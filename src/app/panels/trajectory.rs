@@ -323,7 +323,7 @@ fn preview_ui(ui: &mut egui::Ui, session: &Session) {
     let sample = |t: &Trajectory| -> Vec<[f64; 2]> {
         (0..=n)
             .map(|i| {
-                let x = end * i as f64 / n as f64;
+                let x = end * f64::from(i) / f64::from(n);
                 [x, rad_to_deg(t.eval(x).0)]
             })
             .collect()

@@ -252,7 +252,7 @@ impl Session {
                 history.push(super::loop_handle::Telemetry {
                     run_id: HARDWARE_RUN_ID,
                     record,
-                })
+                });
             });
             self.handle.drain_telemetry(|_| {});
             return;

@@ -38,7 +38,11 @@ impl Session {
 
     /// Whether a replay is loading or re-estimating.
     pub fn replay_busy(&self) -> bool {
-        self.replay_loading.is_some() || self.replay.as_ref().is_some_and(|r| r.busy())
+        self.replay_loading.is_some()
+            || self
+                .replay
+                .as_ref()
+                .is_some_and(super::super::replay::Replay::busy)
     }
 
     /// Back to the live run in the plots and the 3D view.
