@@ -16,17 +16,22 @@
 //! focus), Space pause/resume, R reset, F1 or ? help. Layout choices (tab, side-bar width,
 //! theme, window length, recent files) persist through eframe's storage.
 //!
+//! Files: `keys.rs` (shortcuts, Help overlay), `status.rs` (the status bar), `panels/` (the
+//! side-bar tabs and the plots), `session/` (what the GUI writes to the loops).
+//!
 //! Must not: do physics or block on the loop.
 
 pub mod fields;
 #[cfg(feature = "hardware")]
 pub mod hardware_link;
 pub mod history;
+mod keys;
 pub mod loop_handle;
 pub mod panel;
 pub mod panels;
 pub mod replay;
 pub mod session;
+mod status;
 
 use anyhow::Context as _;
 use egui::{Color32, Key, RichText};
@@ -36,7 +41,11 @@ use panels::plots::{PlotSettings, PlotsPanel};
 use session::Session;
 use std::path::PathBuf;
 
+pub use keys::{estop_key_pressed, SHORTCUTS};
 pub use session::{default_scenario, embedded_default_scenario};
+#[cfg(feature = "hardware")]
+pub use status::rig_status;
+pub use status::{SourceStatus, StatusLevel};
 
 /// How to start the app.
 #[derive(Debug, Clone)]
@@ -61,29 +70,6 @@ impl Default for AppOptions {
         }
     }
 }
-
-/// The keyboard shortcuts, as the Help overlay lists them (key, what it does).
-pub const SHORTCUTS: &[(&str, &str)] = &[
-    (
-        "Esc",
-        "Emergency stop: duties zero, motors disarmed (Arm to continue). Works whatever has \
-         keyboard focus, a text field included.",
-    ),
-    (
-        "any key",
-        "On the rig while it is armed: emergency stop (SPEC §10).",
-    ),
-    (
-        "Space",
-        "Pause / resume the simulation (not while typing in a field).",
-    ),
-    (
-        "R",
-        "Restart the run from t = 0 with the current settings (not while typing).",
-    ),
-    ("F1 or ?", "Show / hide this help (? not while typing)."),
-    ("Enter", "Apply the value typed in a field."),
-];
 
 /// Side-bar width before anything is remembered [points]: the widest tab (Source's file
 /// names, the Fuzzy rule table) fits without scrolling.
@@ -185,103 +171,6 @@ impl Default for AppRegions {
             rig: None,
         }
     }
-}
-
-/// How a status-bar item is coloured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StatusLevel {
-    /// Plain text.
-    Normal,
-    /// Green: all is as it should be (the simulation armed).
-    Good,
-    /// Yellow/orange: worth a look (the rig armed, waiting for telemetry, past the end).
-    Warn,
-    /// Red: stopped or failed (disarmed simulation, a fault).
-    Danger,
-}
-
-impl StatusLevel {
-    /// The colour in the dark or the light theme (None: the theme's text colour). The light
-    /// theme gets darker shades: light green or yellow on white cannot be read.
-    pub fn color(self, dark: bool) -> Option<Color32> {
-        match (self, dark) {
-            (Self::Normal, _) => None,
-            (Self::Good, true) => Some(Color32::LIGHT_GREEN),
-            (Self::Good, false) => Some(Color32::from_rgb(0x1a, 0x7f, 0x37)),
-            (Self::Warn, true) => Some(Color32::from_rgb(0xff, 0xb0, 0x3c)),
-            (Self::Warn, false) => Some(Color32::from_rgb(0xa0, 0x5a, 0x00)),
-            (Self::Danger, true) => Some(Color32::from_rgb(0xff, 0x5c, 0x5c)),
-            (Self::Danger, false) => Some(Color32::from_rgb(0xb0, 0x1c, 0x1c)),
-        }
-    }
-}
-
-/// What the status bar says about the source that feeds the plots and the 3D view.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SourceStatus {
-    /// Time of the source [s]: simulated time, or the rig loop's time of its newest record.
-    pub t_s: f64,
-    /// Run or link state: "running 1.00×", "paused", "rig link 500 Hz", "rig port lost: …".
-    pub run: String,
-    /// Colour of `run`.
-    pub run_level: StatusLevel,
-    /// Arm state: "armed" / "DISARMED" (simulation), "rig disarmed", "rig ARMED",
-    /// "rig FAULT: emergency stop", …
-    pub arm: String,
-    /// Colour of `arm`.
-    pub arm_level: StatusLevel,
-}
-
-/// The status of the rig loop from its snapshot, the newest record at `t_s`.
-#[cfg(feature = "hardware")]
-pub fn rig_status(snap: &hardware_link::LinkSnapshot, t_s: f64) -> SourceStatus {
-    use crate::hardware::supervisor::{FaultReason, SupervisorState};
-    let (run, run_level) = if snap.port_lost {
-        (
-            "rig port lost: reconnecting".to_string(),
-            StatusLevel::Danger,
-        )
-    } else if !snap.running {
-        ("rig loop stopped".to_string(), StatusLevel::Danger)
-    } else {
-        (
-            format!("rig link {:.0} Hz", snap.rx_rate_hz),
-            StatusLevel::Normal,
-        )
-    };
-    let (arm, arm_level) = match &snap.state {
-        None | Some(SupervisorState::Disconnected) => {
-            ("rig waiting for telemetry".to_string(), StatusLevel::Warn)
-        }
-        Some(SupervisorState::Disarmed) => ("rig disarmed".to_string(), StatusLevel::Normal),
-        Some(SupervisorState::Armed) => ("rig ARMED".to_string(), StatusLevel::Warn),
-        Some(SupervisorState::Fault(FaultReason::Disconnected(_))) => {
-            ("rig FAULT: port lost".to_string(), StatusLevel::Danger)
-        }
-        Some(SupervisorState::Fault(r)) => (format!("rig FAULT: {r}"), StatusLevel::Danger),
-    };
-    SourceStatus {
-        t_s,
-        run,
-        run_level,
-        arm,
-        arm_level,
-    }
-}
-
-/// Whether `events` (a frame's raw input) hold a press of the emergency-stop key, Esc, with
-/// any modifiers (a stop must not depend on Shift or Ctrl being up).
-pub fn estop_key_pressed(events: &[egui::Event]) -> bool {
-    events.iter().any(|e| {
-        matches!(
-            e,
-            egui::Event::Key {
-                key: Key::Escape,
-                pressed: true,
-                ..
-            }
-        )
-    })
 }
 
 impl DtrasApp {
@@ -429,46 +318,6 @@ impl DtrasApp {
             .error("EMERGENCY STOP: duties zeroed, motors disarmed (Arm to continue)");
     }
 
-    fn keys(&mut self, ctx: &egui::Context) {
-        // Esc stops the motors whatever has focus: read from the raw input of the frame, which
-        // no widget, popup or modal can consume (they take keys out of `InputState::events`).
-        if ctx.input(|i| estop_key_pressed(&i.raw.events)) {
-            self.emergency_stop();
-        }
-        // On the real rig, any key while armed stops it (SPEC §10: an E-stop that always works).
-        #[cfg(feature = "hardware")]
-        if self
-            .session
-            .hardware
-            .as_ref()
-            .is_some_and(hardware_link::HardwareLink::armed)
-            && ctx.input(|i| {
-                i.events
-                    .iter()
-                    .any(|e| matches!(e, egui::Event::Key { pressed: true, .. }))
-            })
-        {
-            self.emergency_stop();
-            return;
-        }
-        // F1 types nothing, so it opens the help even from a text field.
-        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::F1)) {
-            self.show_help = !self.show_help;
-        }
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::Questionmark)) {
-            self.show_help = !self.show_help;
-        }
-        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::Space)) {
-            self.set_paused(!self.paused);
-        }
-        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::R)) {
-            self.session.restart();
-        }
-    }
-
     fn menu_ui(&mut self, ui: &mut egui::Ui) {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
@@ -588,94 +437,6 @@ impl DtrasApp {
         }
     }
 
-    /// What the status bar says about the active source: the rig's loop while it is
-    /// connected (its time, link and supervisor state), else the simulation's.
-    pub fn source_status(&self) -> SourceStatus {
-        #[cfg(feature = "hardware")]
-        if let Some(hw) = &self.session.hardware {
-            let t_s = self.session.history.records().last().map_or(0.0, |r| r.t_s);
-            return rig_status(&hw.snapshot(), t_s);
-        }
-        let sh = self.session.handle.shared();
-        let (arm, arm_level) = if sh.armed() {
-            ("armed".to_string(), StatusLevel::Good)
-        } else {
-            ("DISARMED".to_string(), StatusLevel::Danger)
-        };
-        SourceStatus {
-            t_s: sh.sim_time_s(),
-            run: if self.paused {
-                "paused".to_string()
-            } else {
-                format!("running {:.2}×", sh.speed())
-            },
-            run_level: StatusLevel::Normal,
-            arm,
-            arm_level,
-        }
-    }
-
-    fn status_ui(&mut self, ui: &mut egui::Ui) {
-        let src = self.source_status();
-        let rig = self.rig_connected();
-        let sh = self.session.handle.shared();
-        let dark = ui.visuals().dark_mode;
-        let show = |ui: &mut egui::Ui, text: &str, level: StatusLevel| match level.color(dark) {
-            Some(c) => ui.colored_label(c, text),
-            None => ui.label(text),
-        };
-        ui.horizontal(|ui| {
-            ui.monospace(format!("t = {:.2} s", src.t_s));
-            // A live run does not stop at the scenario's duration: say so once past it.
-            let duration_s = self.session.scenario.file.duration_s;
-            if !rig && sh.sim_time_s() > duration_s + 1e-9 {
-                show(
-                    ui,
-                    &format!("past the scenario's end ({duration_s} s): running on"),
-                    StatusLevel::Warn,
-                )
-                .on_hover_text(
-                    "The live loop keeps running after duration_s (Pause stops it); \
-                     the GUI keeps the latest 25 s (at 200 Hz) at full rate and the whole run decimated",
-                );
-            }
-            ui.separator();
-            show(ui, &src.run, src.run_level);
-            ui.separator();
-            show(ui, &src.arm, src.arm_level);
-            ui.separator();
-            ui.label(format!("records {}", self.session.history.records().len()))
-                .on_hover_text(
-                    "Full-rate records the GUI holds of this run (bounded; the export and a \
-                     recording have every record)",
-                );
-            // The simulation's channel counters mean nothing while the rig feeds the plots.
-            if !rig {
-                let skipped = sh.skipped();
-                let level = if skipped > 0 {
-                    StatusLevel::Warn
-                } else {
-                    StatusLevel::Normal
-                };
-                show(ui, &format!("skipped {skipped}"), level).on_hover_text(
-                    "Records the GUI fell behind on (the recorded run still has them)",
-                );
-                if sh.lag_events() > 0 {
-                    show(ui, &format!("lagged {}", sh.lag_events()), StatusLevel::Warn)
-                        .on_hover_text("Times the loop could not keep real time");
-                }
-            }
-            ui.separator();
-            if let Some(s) = &self.session.status {
-                if s.is_error {
-                    ui.colored_label(fields::ERROR_COLOR, &s.text);
-                } else {
-                    ui.label(&s.text);
-                }
-            }
-        });
-    }
-
     fn side_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             for p in &self.panels {
@@ -768,52 +529,6 @@ impl DtrasApp {
 }
 
 impl DtrasApp {
-    /// The Help overlay: every keyboard shortcut ([`SHORTCUTS`]) and the mouse in the views.
-    /// A plain window, not a modal: the E-STOP button stays clickable behind it, and Esc
-    /// stays the emergency stop (it does not close the overlay).
-    fn help_ui(&mut self, ctx: &egui::Context) {
-        if !self.show_help {
-            return;
-        }
-        let mut open = true;
-        egui::Window::new("Keyboard shortcuts")
-            .collapsible(false)
-            .resizable(false)
-            .default_width(560.0)
-            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
-            .open(&mut open)
-            .show(ctx, |ui| {
-                egui::Grid::new("help_shortcuts")
-                    .num_columns(2)
-                    .spacing([16.0, 6.0])
-                    .striped(true)
-                    .show(ui, |ui| {
-                        for (key, what) in SHORTCUTS {
-                            ui.strong(*key);
-                            ui.add(egui::Label::new(*what).wrap());
-                            ui.end_row();
-                        }
-                    });
-                ui.separator();
-                ui.strong("Mouse");
-                ui.label(
-                    "Plots: drag to pan, scroll to zoom (leaves Live), click a legend entry to \
-                     hide its line, hover for a readout. 3D rig and fuzzy surface: drag to \
-                     orbit, right-drag to pan, scroll to zoom, double-click to reset.",
-                );
-                ui.separator();
-                ui.horizontal(|ui| {
-                    ui.weak("F1, ? or Help closes this.");
-                    if ui.button("Close").clicked() {
-                        self.show_help = false;
-                    }
-                });
-            });
-        if !open {
-            self.show_help = false;
-        }
-    }
-
     /// The 3D rig at the latest record (true attitude, reference ghost, motor speeds, thrusts).
     fn rig_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
