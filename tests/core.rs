@@ -502,3 +502,24 @@ fn issue_12_a_missing_log_or_session_file_says_its_cause_once() {
     assert!(whole.starts_with(&want), "{whole}");
     assert_eq!(whole.matches("expected").count(), 1, "{whole}");
 }
+
+/// The rest angle the rig tests start from (`common::REST_THETA_DEG`, also `rig_still.toml`'s
+/// `[initial]`) is the model's: with the motors idle the beam stays there. A regenerated
+/// parameter file that moves it fails here, naming the new angle.
+#[test]
+fn the_rig_tests_rest_angle_is_the_models_idle_equilibrium() {
+    let sc = open_loop_scenario(0.0, 0.0, common::REST_THETA_DEG, 1, 20.0);
+    let recs = Simulation::new(&sc).expect("sim").run_collect();
+    let last = recs.last().expect("records").truth.theta_rad.to_degrees();
+    let span = recs
+        .iter()
+        .map(|r| r.truth.theta_rad.to_degrees())
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    assert!(
+        (last - common::REST_THETA_DEG).abs() < 0.01 && span.1 - span.0 < 0.02,
+        "the idle beam settles at {last:.4}°, not {}° (span {span:?}): update REST_THETA_DEG and the scenarios that start at rest",
+        common::REST_THETA_DEG
+    );
+    let still = Scenario::load(&asset("scenarios/rig_still.toml")).expect("rig_still");
+    assert_eq!(still.file.initial.theta_deg, common::REST_THETA_DEG);
+}

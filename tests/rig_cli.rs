@@ -48,41 +48,13 @@ fn dtras_bin() -> PathBuf {
 
 /// A scenario file in `dir` (parameters: the shipped default set), and the scenario loaded.
 fn scenario_file(dir: &Path, name: &str, body: &str) -> (PathBuf, Scenario) {
-    let params = common::asset("params/default.toml");
-    let text = format!(
-        "name = \"{name}\"\nparams = \"{}\"\nduration_s = 3600.0\nseed = 3\n{body}",
-        params.display()
-    );
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).expect("write scenario");
-    let sc = Scenario::load(&path).expect("scenario loads");
-    (path, sc)
+    common::rig_scenario_file(dir, name, body)
 }
 
 /// The CFSF pitch step of tests/hardware.rs and tests/firmware_hil.rs (20° at 0.5 s after
 /// arming, EKF, 500 Hz), the beam starting at rest on its stop.
 fn cfsf_step(dir: &Path) -> (PathBuf, Scenario) {
-    scenario_file(
-        dir,
-        "rig_cfsf_step",
-        r#"
-[rates]
-plant_hz = 1000.0
-imu_hz = 110.0
-control_hz = 500.0
-[initial]
-theta_deg = -11.2133
-[trajectory.pitch]
-type = "step"
-initial_deg = 0.0
-final_deg = 20.0
-at_s = 0.5
-[controller]
-kind = "cfsf"
-[estimator]
-kind = "ekf"
-"#,
-    )
+    scenario_file(dir, "rig_cfsf_step", common::CFSF_PITCH_STEP)
 }
 
 // ---------------------------------------------------------------------------------------

@@ -26,3 +26,46 @@ pub fn scenario_from(text: &str) -> dtras::scenario::Scenario {
     dtras::scenario::Scenario::from_toml_str(text, &asset("scenarios/test.toml"))
         .expect("scenario parses")
 }
+
+/// The beam's idle rest angle with the shipped parameters [deg] (motors below their dead zone:
+/// gravity against the cable spring). Rig tests start here because arming needs a still beam;
+/// `tests/core.rs` checks it against the model, so a regenerated parameter file says so.
+pub const REST_THETA_DEG: f64 = -11.2133;
+
+/// Body of the CFSF pitch step the rig tests share (20° at 0.5 s after arming, EKF, 500 Hz
+/// control), the beam starting at rest ([`REST_THETA_DEG`]).
+pub const CFSF_PITCH_STEP: &str = r#"
+[rates]
+plant_hz = 1000.0
+imu_hz = 110.0
+control_hz = 500.0
+[initial]
+theta_deg = -11.2133
+[trajectory.pitch]
+type = "step"
+initial_deg = 0.0
+final_deg = 20.0
+at_s = 0.5
+[controller]
+kind = "cfsf"
+[estimator]
+kind = "ekf"
+"#;
+
+/// Write a rig-test scenario `name` into `dir` (the shipped parameters by absolute path, an
+/// hour long, seed 3) from a TOML `body`, and load it.
+pub fn rig_scenario_file(
+    dir: &std::path::Path,
+    name: &str,
+    body: &str,
+) -> (PathBuf, dtras::scenario::Scenario) {
+    let params = asset("params/default.toml");
+    let text = format!(
+        "name = \"{name}\"\nparams = \"{}\"\nduration_s = 3600.0\nseed = 3\n{body}",
+        params.display()
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write scenario");
+    let sc = dtras::scenario::Scenario::load(&path).expect("scenario loads");
+    (path, sc)
+}
