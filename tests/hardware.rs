@@ -932,6 +932,11 @@ fn pty_replug_run() -> Result<(), String> {
             return Err(format!("a fault before the disconnect: {other:?}"));
         }
     }
+    // The loop can see the port close a moment before the emulator's thread has returned.
+    let t0 = std::time::Instant::now();
+    while rig.plugged() && t0.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     assert!(!rig.plugged(), "the emulator ended by itself");
     assert!(
         std::fs::symlink_metadata(&path).is_err(),
