@@ -44,64 +44,9 @@ fn firmware_dir() -> PathBuf {
     common::root().join("firmware")
 }
 
-fn on_path(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-/// Whether the firmware in the loop can run here, building it once. `false` (after one line
-/// on stderr) only when the AVR toolchain or simavr is missing and nothing is built; a build
-/// that fails with the tools present is a failure, not a skip.
+/// Whether the firmware in the loop can run here (see `common::firmware_ready`).
 fn firmware_ready() -> bool {
-    static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    let r = READY.get_or_init(|| {
-        let fw = firmware_dir();
-        let built = [
-            "build/dtras-hil",
-            "build/dtras-atmega2560.elf",
-            "build/dtras-atmega128.elf",
-        ]
-        .iter()
-        .all(|p| fw.join(p).is_file());
-        let tools = on_path("avr-gcc")
-            && on_path("make")
-            && Path::new("/usr/include/simavr/sim_avr.h").is_file();
-        if !tools {
-            return if built {
-                Ok(())
-            } else {
-                Err(
-                    "firmware-in-the-loop tests skipped: avr-gcc, avr-libc or simavr is missing \
-                     and firmware/build is not built; install them with \
-                     `sudo apt-get install gcc-avr avr-libc simavr libsimavr-dev` \
-                     (then `make -C firmware`)"
-                        .into(),
-                )
-            };
-        }
-        let o = Command::new("make")
-            .arg("-s")
-            .arg("-C")
-            .arg(&fw)
-            .output()
-            .expect("run make");
-        assert!(
-            o.status.success(),
-            "make -C firmware failed although the tools are installed:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        Ok(())
-    });
-    match r {
-        Ok(()) => true,
-        Err(msg) => {
-            eprintln!("{msg}");
-            false
-        }
-    }
+    common::firmware_ready()
 }
 
 /// A scenario file in `dir` (parameters: the shipped default set), and the scenario loaded.

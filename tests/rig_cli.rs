@@ -779,57 +779,9 @@ fn an_unknown_port_a_file_and_a_missing_scenario_are_one_error_line_each() {
 // ---------------------------------------------------------------------------------------
 // Against the firmware in simavr.
 
-fn on_path(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-/// Whether the firmware in the loop can run here (as tests/firmware_hil.rs decides): false,
-/// after one line on stderr, only when the AVR tools are missing and nothing is built.
+/// Whether the firmware in the loop can run here (see `common::firmware_ready`).
 fn firmware_ready() -> bool {
-    static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    let r = READY.get_or_init(|| {
-        let fw = common::root().join("firmware");
-        let built = ["build/dtras-hil", "build/dtras-atmega2560.elf"]
-            .iter()
-            .all(|p| fw.join(p).is_file());
-        let tools = on_path("avr-gcc")
-            && on_path("make")
-            && Path::new("/usr/include/simavr/sim_avr.h").is_file();
-        if !tools {
-            return if built {
-                Ok(())
-            } else {
-                Err(
-                    "dtras rig on the firmware in simavr skipped: avr-gcc, avr-libc or simavr \
-                     is missing and firmware/build is not built; install them with \
-                     `sudo apt-get install gcc-avr avr-libc simavr libsimavr-dev`"
-                        .into(),
-                )
-            };
-        }
-        let o = Command::new("make")
-            .args(["-s", "-C"])
-            .arg(&fw)
-            .output()
-            .expect("run make");
-        assert!(
-            o.status.success(),
-            "make -C firmware failed although the tools are installed:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        Ok(())
-    });
-    match r {
-        Ok(()) => true,
-        Err(msg) => {
-            eprintln!("{msg}");
-            false
-        }
-    }
+    common::firmware_ready()
 }
 
 /// `firmware/hil/run atmega2560 --plant "dtras plant --scenario S" --trace-pins F` while it runs.
