@@ -82,7 +82,7 @@ pub(super) struct Reading {
 /// doubtful row i (it repeats row i−1's duties with another angle), (A) row i read at the
 /// midpoint of its neighbours' swept duties, (B) row i kept and row i+1 dropped when its angle
 /// repeats row i's (SPEC §11: row 10 as 56 %, or row 11 dropped).
-pub(super) fn readings_of(stat: &Table, path: &Path) -> Result<Vec<Reading>, FileError> {
+pub(super) fn readings_of(stat: &Table) -> Vec<Reading> {
     let (su, sd, sp) = (
         stat.col("pwm_up_pct"),
         stat.col("pwm_down_pct"),
@@ -95,12 +95,12 @@ pub(super) fn readings_of(stat: &Table, path: &Path) -> Result<Vec<Reading>, Fil
             && (rows[i][sp] - rows[i - 1][sp]).abs() > 1.0
     });
     let Some(i) = doubtful else {
-        return Ok(vec![Reading {
+        return vec![Reading {
             name: "every row as printed".into(),
             excluded: Vec::new(),
             reasons: Vec::new(),
             reread: Vec::new(),
-        }]);
+        }];
     };
     let (r, p) = (&rows[i], &rows[i - 1]);
     let mut out = Vec::new();
@@ -154,10 +154,7 @@ pub(super) fn readings_of(stat: &Table, path: &Path) -> Result<Vec<Reading>, Fil
         )],
         reread: Vec::new(),
     });
-    if out.is_empty() {
-        return Err(FileError::whole(path, "no reading of the static table"));
-    }
-    Ok(out)
+    out
 }
 
 /// The static balance fitted on one reading.

@@ -141,7 +141,7 @@ pub fn identify_tables(
 
     // Static moment balance per row of Table 3.4: l_m U + a cos θ + b sin θ + c θ = 0, with
     // U from the ESC-offset curves (SPEC §11): fitted for both readings of the doubtful rows.
-    let readings = readings_of(stat, static_path)?;
+    let readings = readings_of(stat);
     let fits: Vec<BalanceFit> = readings
         .iter()
         .map(|r| fit_balance(stat, static_path, r, &up.curve, &down.curve))
