@@ -72,7 +72,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("jacobian_only", |b| {
         b.iter(|| black_box(pm.jacobian(black_box(&prior.x), &u, dt)));
     });
-    let w = UkfWeights::default();
+    let w: UkfWeights = UkfWeights::default();
     c.bench_function("ukf_predict_update_maths", |b| {
         b.iter(|| {
             let p = ukf_predict(&pm, &w, black_box(&prior), &u, dt, &q).expect("chol");

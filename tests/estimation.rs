@@ -516,6 +516,46 @@ fn replay_of_a_sim_log_reproduces_the_in_loop_estimates() {
     }
 }
 
+/// SPEC §11: the thesis's EKF knows the duties but not the hand on the beam, and drifts from
+/// the encoder while the beam is held; with a disturbance state per axis (6 states) the EKF
+/// and the UKF stay within 1° of the encoder until the release, and after it.
+#[test]
+fn while_the_beam_is_held_the_six_state_ekf_and_ukf_stay_within_a_degree_of_the_encoder() {
+    let base = load("hold_release.toml");
+    assert!(
+        base.file.estimator.ekf.disturbance_states,
+        "hold_release.toml uses the 6-state filter"
+    );
+    let release_s = 3.0;
+    let worst = |sc: &Scenario| {
+        let enc = &sc.file.sensors.encoders;
+        let (mut held, mut after) = (0.0f64, 0.0f64);
+        for r in run(sc) {
+            let (theta_enc, _) = enc.angles_rad(&r.encoders);
+            let err = (r.estimate.state.theta_rad - theta_enc).to_degrees().abs();
+            if r.t_s < release_s {
+                held = held.max(err);
+            } else {
+                after = after.max(err);
+            }
+        }
+        (held, after)
+    };
+    for kind in [EstimatorKind::Ekf, EstimatorKind::Ukf] {
+        let mut sc = base.clone();
+        sc.file.estimator.kind = kind;
+        sc.file.estimator.ukf = sc.file.estimator.ekf.clone();
+        let (held, after) = worst(&sc);
+        assert!(held < 1.0, "{kind:?}: {held:.2}° from the encoder while held");
+        assert!(after < 2.0, "{kind:?}: {after:.2}° from the encoder after release");
+        // The 4-state filter on the same run drifts (what the disturbance states are for).
+        sc.file.estimator.ekf.disturbance_states = false;
+        sc.file.estimator.ukf.disturbance_states = false;
+        let (held4, _) = worst(&sc);
+        assert!(held4 > 5.0, "{kind:?} without disturbance states: {held4:.2}°");
+    }
+}
+
 #[test]
 fn no_estimator_allocates_inside_step() {
     // The counter sees allocations at all.
@@ -555,6 +595,29 @@ fn no_estimator_allocates_inside_step() {
             duties = r.duties;
         }
         assert_eq!(allocations() - before, 0, "{kind:?} allocated inside step");
+    }
+    // The 6-state variants too.
+    for kind in [EstimatorKind::Kf, EstimatorKind::Ekf, EstimatorKind::Ukf] {
+        let mut section = sc.file.estimator.clone();
+        section.kind = kind;
+        section.kf.disturbance_states = true;
+        section.ekf.disturbance_states = true;
+        section.ukf.disturbance_states = true;
+        let mut est = estimation::build(&section, &ctx).expect("builds");
+        est.reset(&ctx.x0);
+        let before = allocations();
+        let mut duties = MotorDuties::zero();
+        for r in &recs {
+            let m = Measurement {
+                t_s: r.t_s,
+                imu: r.imu_fresh.then_some(r.imu),
+                encoders: Some(r.encoders),
+                truth: None,
+            };
+            std::hint::black_box(est.step(dt, &m, &duties));
+            duties = r.duties;
+        }
+        assert_eq!(allocations() - before, 0, "6-state {kind:?} allocated");
     }
 }
 

@@ -6,7 +6,7 @@
 
 use super::state::{diag_deg2_to_si, StateAndCovariance, StateMatrix, StateVector, N_STATES};
 use crate::error::SettingError;
-use nalgebra::Cholesky;
+use nalgebra::{Cholesky, SMatrix};
 use serde::{Deserialize, Serialize};
 
 /// Process and measurement noise of a model-based filter, in the thesis's degree units.
@@ -27,6 +27,13 @@ pub struct KalmanConfig {
     pub equilibrium_theta_deg: f64,
     /// Thrust input through the motor lag τ_m (true) or at steady motor speed (false).
     pub motor_lag: bool,
+    /// Add a random-walk disturbance state per axis (a 6-state filter, `disturbance.rs`;
+    /// SPEC §11): the filter then follows a hand or a push the model cannot know.
+    pub disturbance_states: bool,
+    /// Diagonal of the disturbance states' Q [(deg/s²)², (deg/s²)²] per IMU period.
+    pub disturbance_q_diag_dps2_sq: [f64; 2],
+    /// Standard deviation of the disturbance states after a reset [deg/s²].
+    pub disturbance_initial_std_dps2: f64,
 }
 
 impl Default for KalmanConfig {
@@ -38,9 +45,17 @@ impl Default for KalmanConfig {
             gate_sigma: 0.0,
             equilibrium_theta_deg: 0.0,
             motor_lag: true,
+            disturbance_states: false,
+            disturbance_q_diag_dps2_sq: [DEFAULT_DISTURBANCE_Q_DPS2_SQ; 2],
+            disturbance_initial_std_dps2: DEFAULT_DISTURBANCE_STD_DPS2,
         }
     }
 }
+
+/// Default Q of a disturbance state per IMU period [(deg/s²)²] (docs/estimation.md).
+pub const DEFAULT_DISTURBANCE_Q_DPS2_SQ: f64 = 100.0;
+/// Default initial standard deviation of a disturbance state [deg/s²].
+pub const DEFAULT_DISTURBANCE_STD_DPS2: f64 = 100.0;
 
 impl KalmanConfig {
     /// Check the settings; the error's field is relative to this value.
@@ -82,7 +97,33 @@ impl KalmanConfig {
                 ),
             ));
         }
+        for (i, v) in self.disturbance_q_diag_dps2_sq.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(SettingError::new(
+                    format!("disturbance_q_diag_dps2_sq[{i}]"),
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        let d0 = self.disturbance_initial_std_dps2;
+        if !(d0.is_finite() && d0 > 0.0) {
+            return Err(SettingError::new(
+                "disturbance_initial_std_dps2",
+                format!("must be finite and > 0, got {d0}"),
+            ));
+        }
         Ok(())
+    }
+
+    /// Q of the disturbance states per IMU period, SI [(rad/s²)²].
+    pub fn disturbance_q_si(&self) -> [f64; 2] {
+        let k = (std::f64::consts::PI / 180.0).powi(2);
+        self.disturbance_q_diag_dps2_sq.map(|v| v * k)
+    }
+
+    /// Initial variance of the disturbance states, SI [(rad/s²)²].
+    pub fn disturbance_p0_si(&self) -> [f64; 2] {
+        [self.disturbance_initial_std_dps2.to_radians().powi(2); 2]
     }
 
     /// Q per IMU period in SI units.
@@ -127,7 +168,7 @@ pub struct UpdateReport {
 
 /// Make P exactly symmetric: ½(P + Pᵀ).
 #[inline]
-pub fn symmetrize(p: &StateMatrix) -> StateMatrix {
+pub fn symmetrize<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     (p + p.transpose()) * 0.5
 }
 
@@ -144,7 +185,11 @@ pub fn is_positive_definite(p: &StateMatrix) -> bool {
 
 /// Covariance prediction P⁻ = F P Fᵀ + Q (thesis eq. 3.72), symmetrised.
 #[inline]
-pub fn predict_covariance(f: &StateMatrix, p: &StateMatrix, q: &StateMatrix) -> StateMatrix {
+pub fn predict_covariance<const N: usize>(
+    f: &SMatrix<f64, N, N>,
+    p: &SMatrix<f64, N, N>,
+    q: &SMatrix<f64, N, N>,
+) -> SMatrix<f64, N, N> {
     symmetrize(&(f * p * f.transpose() + q))
 }
 
@@ -203,11 +248,11 @@ pub fn joseph_update(
 /// arithmetic whenever P⁻ is PSD and R is PD; this catches numerical breakdown without a
 /// Cholesky factorisation per step (the tests check full positive definiteness).
 #[inline]
-fn plausibly_positive_definite(sc: &StateAndCovariance) -> bool {
+fn plausibly_positive_definite<const N: usize>(sc: &StateAndCovariance<N>) -> bool {
     if !sc.is_finite() {
         return false;
     }
-    for i in 0..N_STATES {
+    for i in 0..N {
         if sc.p[(i, i)] <= 0.0 {
             return false;
         }
@@ -220,13 +265,13 @@ fn plausibly_positive_definite(sc: &StateAndCovariance) -> bool {
     true
 }
 
-/// Lower Cholesky factor L (S = L Lᵀ) of a 4 × 4 matrix, written out for the fixed size (the
-/// generic factorisation costs several times more per step). `None` unless S is positive
-/// definite (every pivot > 0 and finite).
+/// Lower Cholesky factor L (S = L Lᵀ) of an N × N matrix (4 for the measurement, 4 or 6 for
+/// the UKF's state), written out for the fixed size (the generic factorisation costs several
+/// times more per step). `None` unless S is positive definite (every pivot > 0 and finite).
 #[inline]
-pub fn cholesky4(s: &StateMatrix) -> Option<StateMatrix> {
-    let mut l = StateMatrix::zeros();
-    for j in 0..N_STATES {
+pub fn cholesky<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let mut l = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
         let mut d = s[(j, j)];
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
@@ -237,7 +282,7 @@ pub fn cholesky4(s: &StateMatrix) -> Option<StateMatrix> {
         let ljj = d.sqrt();
         l[(j, j)] = ljj;
         let inv = 1.0 / ljj;
-        for i in (j + 1)..N_STATES {
+        for i in (j + 1)..N {
             let mut v = s[(i, j)];
             for k in 0..j {
                 v -= l[(i, k)] * l[(j, k)];
@@ -248,12 +293,20 @@ pub fn cholesky4(s: &StateMatrix) -> Option<StateMatrix> {
     Some(l)
 }
 
-/// Solve L Lᵀ X = B for X given the factor from [`cholesky4`].
+/// [`cholesky`] of a 4 × 4 matrix (the innovation covariance S).
 #[inline]
-pub fn cholesky4_solve(l: &StateMatrix, b: &StateMatrix) -> StateMatrix {
+pub fn cholesky4(s: &StateMatrix) -> Option<StateMatrix> {
+    cholesky(s)
+}
+
+/// Solve L Lᵀ X = B for X (4 × C) given the 4 × 4 factor from [`cholesky4`].
+#[inline]
+pub fn cholesky4_solve<const C: usize>(
+    l: &StateMatrix,
+    b: &SMatrix<f64, N_STATES, C>,
+) -> SMatrix<f64, N_STATES, C> {
     let mut x = *b;
-    for c in 0..N_STATES {
-        // Forward: L y = b.
+    for c in 0..C {
         for i in 0..N_STATES {
             let mut v = x[(i, c)];
             for k in 0..i {
@@ -261,7 +314,6 @@ pub fn cholesky4_solve(l: &StateMatrix, b: &StateMatrix) -> StateMatrix {
             }
             x[(i, c)] = v / l[(i, i)];
         }
-        // Backward: Lᵀ x = y.
         for i in (0..N_STATES).rev() {
             let mut v = x[(i, c)];
             for k in (i + 1)..N_STATES {
@@ -273,17 +325,22 @@ pub fn cholesky4_solve(l: &StateMatrix, b: &StateMatrix) -> StateMatrix {
     x
 }
 
-/// [`joseph_update`] specialised to H = I (the fused measurement z = x + v, SPEC §5.6) and a
-/// diagonal R given by `r_diag`: the same result with the identity products left out.
-pub fn joseph_update_identity(
-    prior: &StateAndCovariance,
+/// [`joseph_update`] specialised to H = [I₄ 0] (the fused measurement z = x_{0..4} + v, SPEC
+/// §5.6; N = 4 is H = I, N = 6 adds the unmeasured disturbance states) and a diagonal R given
+/// by `r_diag`: the same result with the identity products left out.
+pub fn joseph_update_identity<const N: usize>(
+    prior: &StateAndCovariance<N>,
     z: &StateVector,
     r_diag: &StateVector,
     gate_sigma: f64,
-) -> (StateAndCovariance, UpdateReport, Option<CovarianceFault>) {
+) -> (
+    StateAndCovariance<N>,
+    UpdateReport,
+    Option<CovarianceFault>,
+) {
     let p = &prior.p;
-    let y = z - prior.x;
-    let mut s = *p;
+    let y: StateVector = z - prior.x.fixed_rows::<N_STATES>(0);
+    let mut s: StateMatrix = p.fixed_view::<N_STATES, N_STATES>(0, 0).into_owned();
     for i in 0..N_STATES {
         s[(i, i)] += r_diag[i];
     }
@@ -305,19 +362,28 @@ pub fn joseph_update_identity(
     if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
         return (*prior, report, Some(CovarianceFault::Gated));
     }
-    // K = P S⁻¹: solve S Kᵀ = P (both symmetric) with the factor.
-    let k = cholesky4_solve(&l, p).transpose();
+    // K = P Hᵀ S⁻¹ (N × 4), via S Kᵀ = H P.
+    let hp: SMatrix<f64, N_STATES, N> = p.fixed_view::<N_STATES, N>(0, 0).into_owned();
+    let k: SMatrix<f64, N, N_STATES> = cholesky4_solve(&l, &hp).transpose();
     let x = prior.x + k * y;
-    let ik = StateMatrix::identity() - k;
-    // K R Kᵀ with R diagonal: scale K's columns, then one product.
+    // I − K H: K H is K in the first four columns.
+    let mut ik = SMatrix::<f64, N, N>::identity();
+    for j in 0..N_STATES {
+        for i in 0..N {
+            ik[(i, j)] -= k[(i, j)];
+        }
+    }
     let mut kr = k;
     for j in 0..N_STATES {
-        for i in 0..N_STATES {
+        for i in 0..N {
             kr[(i, j)] *= r_diag[j];
         }
     }
-    let pn = symmetrize(&(ik * p * ik.transpose() + kr * k.transpose()));
-    let post = StateAndCovariance { x, p: pn };
+    let pn = ik * p * ik.transpose() + kr * k.transpose();
+    let post = StateAndCovariance {
+        x,
+        p: symmetrize(&pn),
+    };
     if !plausibly_positive_definite(&post) {
         return (
             *prior,

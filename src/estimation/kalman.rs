@@ -9,6 +9,7 @@
 
 use super::accel_iir::{AccelFilter, AccelSource};
 use super::covariance::{joseph_update_identity, CovarianceFault, KalmanConfig, UpdateReport};
+use super::disturbance::{self, Augmented, AugmentedMatrix, AugmentedUkfWeights};
 use super::ekf::ekf_predict;
 use super::fusion::{FusedMeasurement, ImuFusion};
 use super::kf::{kf_predict, Linearization};
@@ -80,6 +81,23 @@ pub struct KalmanEstimator {
     noise_rng: ChaCha8Rng,
     /// Last fused rates [θ̇, ψ̇] [rad/s] (the accelerometer source `measured_rate`).
     measured_rate: [f64; 2],
+    /// The 6-state estimate when the disturbance states are on (`sc` is then its marginal).
+    aug: Option<Augmented>,
+    /// Q of the 6-state filter per IMU period (SI).
+    q6_per_imu: AugmentedMatrix,
+    /// Sigma-point weights of the 6-state UKF.
+    w6: AugmentedUkfWeights,
+}
+
+/// Q of the 6-state filter: the rig states' Q and the disturbances' on the diagonal (SI).
+fn augmented_q(kc: &KalmanConfig) -> AugmentedMatrix {
+    let q4 = kc.q_si();
+    let qd = kc.disturbance_q_si();
+    let mut q = AugmentedMatrix::zeros();
+    q.fixed_view_mut::<4, 4>(0, 0).copy_from(&q4);
+    q[(disturbance::D_THETA, disturbance::D_THETA)] = qd[0];
+    q[(disturbance::D_PSI, disturbance::D_PSI)] = qd[1];
+    q
 }
 
 /// Stream tag of the fused-measurement noise (apart from the plant's streams).
@@ -132,6 +150,9 @@ impl KalmanEstimator {
             fusion,
             accel: AccelFilter::new(&cfg.accel, [0.0; 2]),
             q_per_imu: kc.q_si(),
+            q6_per_imu: augmented_q(&kc),
+            w6: AugmentedUkfWeights::default(),
+            aug: None,
             r: kc.r_si().diagonal(),
             imu_rate_hz: ctx.imu_rate_hz,
             cfg: kc,
@@ -172,7 +193,21 @@ impl KalmanEstimator {
             ));
         }
         self.sc = sc;
+        if let Some(a) = &self.aug {
+            // The disturbance estimate carries over, uncorrelated with the new state.
+            let d = disturbance::disturbance(a);
+            let d_var = [
+                a.p[(disturbance::D_THETA, disturbance::D_THETA)],
+                a.p[(disturbance::D_PSI, disturbance::D_PSI)],
+            ];
+            self.aug = Some(disturbance::augment(&sc, d, d_var));
+        }
         Ok(())
+    }
+
+    /// The disturbance estimate [d_θ, d_ψ] [rad/s²] when the disturbance states are on.
+    pub fn disturbance_rad_s2(&self) -> Option<[f64; 2]> {
+        self.aug.as_ref().map(disturbance::disturbance)
     }
 
     /// What the last step did.
@@ -191,6 +226,25 @@ impl KalmanEstimator {
         }
         let u = self.process.input_over_step(duties, dt_s);
         // Q is given per IMU period (the thesis's EKF step); scale to this step's length.
+        if let Some(a) = &self.aug {
+            let q6 = self.q6_per_imu * (dt_s * self.imu_rate_hz);
+            return match disturbance::predict(
+                &self.variant,
+                &self.w6,
+                &self.process,
+                a,
+                &u,
+                dt_s,
+                &q6,
+            ) {
+                Some(n) if n.is_finite() => {
+                    self.sc = disturbance::marginal(&n);
+                    self.aug = Some(n);
+                    true
+                }
+                _ => false,
+            };
+        }
         let q = self.q_per_imu * (dt_s * self.imu_rate_hz);
         let next = match &self.variant {
             KalmanVariant::Linear(lin) => {
@@ -206,6 +260,26 @@ impl KalmanEstimator {
             }
             _ => false,
         }
+    }
+}
+
+impl KalmanEstimator {
+    /// The measurement update with H = I (or [I 0] with the disturbance states): x̂ and P
+    /// change only when it is applied.
+    fn update(&mut self, z: &StateVector) -> (UpdateReport, Option<CovarianceFault>) {
+        if let Some(a) = &self.aug {
+            let (post, up, fault) = joseph_update_identity(a, z, &self.r, self.cfg.gate_sigma);
+            if fault.is_none() {
+                self.sc = disturbance::marginal(&post);
+                self.aug = Some(post);
+            }
+            return (up, fault);
+        }
+        let (post, up, fault) = joseph_update_identity(&self.sc, z, &self.r, self.cfg.gate_sigma);
+        if fault.is_none() {
+            self.sc = post;
+        }
+        (up, fault)
     }
 }
 
@@ -243,11 +317,10 @@ impl Estimator for KalmanEstimator {
                     fused_z = Some(fm.z);
                     self.measured_rate = [fm.z[1], fm.z[3]];
                     let z = StateVector::from(fm.z);
-                    let (post, up, fault) =
-                        joseph_update_identity(&self.sc, &z, &self.r, self.cfg.gate_sigma);
+                    let (up, fault) = self.update(&z);
                     report.update = Some(up);
                     match fault {
-                        None => self.sc = post,
+                        None => {}
                         Some(
                             CovarianceFault::Gated
                             | CovarianceFault::InnovationNotPositiveDefinite
@@ -288,6 +361,10 @@ impl Estimator for KalmanEstimator {
 
     fn reset(&mut self, x0: &RigState) {
         self.sc = StateAndCovariance::new(x0, self.cfg.p0_diag_si());
+        self.aug = self
+            .cfg
+            .disturbance_states
+            .then(|| disturbance::augment(&self.sc, [0.0; 2], self.cfg.disturbance_p0_si()));
         self.fusion.reset(x0);
         self.process
             .reset_motors(crate::propulsion::PerMotor::splat(0.0));
@@ -322,7 +399,21 @@ impl Estimator for KalmanEstimator {
             ThrustInput::SteadyState
         });
         self.q_per_imu = kc.q_si();
+        self.q6_per_imu = augmented_q(&kc);
         self.r = kc.r_si().diagonal();
+        // Turning the disturbance states on starts them at zero from the current estimate;
+        // turning them off keeps the rig-state marginal.
+        match (&self.aug, kc.disturbance_states) {
+            (None, true) => {
+                self.aug = Some(disturbance::augment(
+                    &self.sc,
+                    [0.0; 2],
+                    kc.disturbance_p0_si(),
+                ));
+            }
+            (Some(_), false) => self.aug = None,
+            _ => {}
+        }
         self.cfg = kc;
         self.fusion.set_config(cfg.fusion.clone());
         self.accel.set_config(&cfg.accel);

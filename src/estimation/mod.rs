@@ -9,6 +9,7 @@ pub mod attitude;
 pub mod calibration;
 pub mod complementary;
 pub mod covariance;
+pub mod disturbance;
 pub mod ekf;
 pub mod fusion;
 pub mod kalman;

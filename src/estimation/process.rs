@@ -139,6 +139,13 @@ impl ProcessModel {
     #[inline]
     pub fn predict(&self, x: &StateVector, u: &ProcessInput, dt_s: f64) -> StateVector {
         let mut n = self.predict_unconstrained(x, u, dt_s);
+        self.apply_stops(&mut n);
+        n
+    }
+
+    /// The pitch stops on a predicted state: θ held at ±θ_max, the rate into the stop zeroed.
+    #[inline]
+    pub fn apply_stops(&self, n: &mut StateVector) {
         let lim = self.model.theta_max;
         if n[THETA] >= lim {
             n[THETA] = lim;
@@ -147,7 +154,6 @@ impl ProcessModel {
             n[THETA] = -lim;
             n[THETA_RATE] = n[THETA_RATE].max(0.0);
         }
-        n
     }
 
     /// Euler-forward step without the pitch stop (what the Jacobian differentiates).

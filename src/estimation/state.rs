@@ -35,13 +35,14 @@ pub fn state_from_vector(v: &StateVector) -> RigState {
     RigState::from_array([v[THETA], v[THETA_RATE], v[PSI], v[PSI_RATE]])
 }
 
-/// An estimate and its covariance: everything a Kalman filter remembers.
+/// An estimate and its covariance: everything a Kalman filter remembers. `N` is 4 for the
+/// rig state, 6 with the disturbance states of `disturbance.rs`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StateAndCovariance {
+pub struct StateAndCovariance<const N: usize = N_STATES> {
     /// x̂ (SI).
-    pub x: StateVector,
+    pub x: SVector<f64, N>,
     /// P (SI: rad², (rad/s)², …).
-    pub p: StateMatrix,
+    pub p: SMatrix<f64, N, N>,
 }
 
 impl StateAndCovariance {
@@ -53,9 +54,12 @@ impl StateAndCovariance {
         }
     }
 
+}
+
+impl<const N: usize> StateAndCovariance<N> {
     /// Standard deviation of each component √P_ii (SI; NaN-free: negative variances give 0).
-    pub fn std_dev(&self) -> [f64; N_STATES] {
-        let mut s = [0.0; N_STATES];
+    pub fn std_dev(&self) -> [f64; N] {
+        let mut s = [0.0; N];
         for (i, v) in s.iter_mut().enumerate() {
             *v = self.p[(i, i)].max(0.0).sqrt();
         }

@@ -7,30 +7,32 @@
 //!
 //! Must not: allocate (sigma points live in a fixed array).
 
-use super::covariance::{cholesky4, symmetrize};
+use super::covariance::{cholesky, symmetrize};
 use super::process::{ProcessInput, ProcessModel};
-use super::state::{StateAndCovariance, StateMatrix, StateVector, N_STATES};
+use super::state::{StateAndCovariance, StateMatrix, N_STATES};
+use nalgebra::{SMatrix, SVector};
 
-/// Number of sigma points.
+/// Number of sigma points of the 4-state filter.
 pub const N_SIGMA: usize = 2 * N_STATES + 1;
 
-/// Sigma-point weights and spread.
+/// Sigma-point weights and spread for an `N`-state filter with `S` = 2N + 1 points.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UkfWeights {
+pub struct UkfWeights<const N: usize = N_STATES, const S: usize = N_SIGMA> {
     /// Mean weights.
-    pub wm: [f64; N_SIGMA],
+    pub wm: [f64; S],
     /// Covariance weights.
-    pub wc: [f64; N_SIGMA],
+    pub wc: [f64; S],
     /// Spread γ = √(n + λ).
     pub gamma: f64,
 }
 
-impl UkfWeights {
+impl<const N: usize, const S: usize> UkfWeights<N, S> {
     /// Scaled unscented transform weights for (α, β, κ).
     pub fn new(alpha: f64, beta: f64, kappa: f64) -> Self {
-        let n = N_STATES as f64;
+        assert_eq!(S, 2 * N + 1, "a UKF of N states has 2N + 1 sigma points");
+        let n = N as f64;
         let lambda = alpha * alpha * (n + kappa) - n;
-        let mut wm = [0.5 / (n + lambda); N_SIGMA];
+        let mut wm = [0.5 / (n + lambda); S];
         let mut wc = wm;
         wm[0] = lambda / (n + lambda);
         wc[0] = wm[0] + (1.0 - alpha * alpha + beta);
@@ -42,7 +44,7 @@ impl UkfWeights {
     }
 }
 
-impl Default for UkfWeights {
+impl<const N: usize, const S: usize> Default for UkfWeights<N, S> {
     fn default() -> Self {
         Self::new(1.0, 2.0, 0.0)
     }
@@ -57,15 +59,26 @@ pub fn ukf_predict(
     dt_s: f64,
     q: &StateMatrix,
 ) -> Option<StateAndCovariance> {
-    let l = cholesky4(&prior.p)?;
-    let mut chi = [StateVector::zeros(); N_SIGMA];
-    chi[0] = pm.predict(&prior.x, u, dt_s);
-    for i in 0..N_STATES {
+    unscented_transform(|x| pm.predict(x, u, dt_s), w, prior, q)
+}
+
+/// The unscented transform of `prior` through `f` plus `q`: the sigma points, their weighted
+/// mean and covariance. `None` when P has no Cholesky factor.
+pub fn unscented_transform<const N: usize, const S: usize>(
+    f: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    w: &UkfWeights<N, S>,
+    prior: &StateAndCovariance<N>,
+    q: &SMatrix<f64, N, N>,
+) -> Option<StateAndCovariance<N>> {
+    let l = cholesky(&prior.p)?;
+    let mut chi = [SVector::<f64, N>::zeros(); S];
+    chi[0] = f(&prior.x);
+    for i in 0..N {
         let d = l.column(i) * w.gamma;
-        chi[1 + i] = pm.predict(&(prior.x + d), u, dt_s);
-        chi[1 + N_STATES + i] = pm.predict(&(prior.x - d), u, dt_s);
+        chi[1 + i] = f(&(prior.x + d));
+        chi[1 + N + i] = f(&(prior.x - d));
     }
-    let mut mean = StateVector::zeros();
+    let mut mean = SVector::<f64, N>::zeros();
     for (c, wm) in chi.iter().zip(&w.wm) {
         mean += c * *wm;
     }
@@ -83,12 +96,13 @@ pub fn ukf_predict(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimation::state::StateVector;
     use crate::estimation::ekf::ekf_predict;
     use crate::model::{Model, ParamSet};
 
     #[test]
     fn weights_sum_to_one() {
-        let w = UkfWeights::default();
+        let w: UkfWeights = UkfWeights::default();
         assert!((w.wm.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         assert!(w.wc.iter().all(|v| *v >= 0.0));
     }

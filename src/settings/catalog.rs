@@ -508,7 +508,35 @@ fields!(KalmanConfig {
         "The filter's model takes the thrust through the motor lag τ_m (SPEC §3); off: at \
          steady motor speed.",
     ),
+    disturbance_states => meta(
+        "disturbance states (6-state filter)",
+        "Add a random-walk disturbance d_θ, d_ψ (torque over inertia) to the model's \
+         accelerations, θ̈ = f_θ(x, u) + d_θ (SPEC §11): the estimate then follows a hand or \
+         a push the model cannot know, instead of drifting from the encoder.",
+    ),
+    disturbance_q_diag_dps2_sq => meta(
+        "Q_d — disturbance random walk per IMU period",
+        "Diagonal of the disturbance states' process noise (SPEC §11): larger follows a \
+         changing disturbance faster, and lets more gyro noise into d.",
+    )
+    .log()
+    .elements(&QD_ENTRIES),
+    disturbance_initial_std_dps2 => meta(
+        "σ_d0 — disturbance initial std. dev.",
+        "Standard deviation of d_θ and d_ψ after a reset, in °/s².",
+    ),
 });
+
+const QD_ENTRIES: [Element; 2] = [
+    Element {
+        key: "theta_dps2_sq",
+        label: "Q d_θ",
+    },
+    Element {
+        key: "psi_dps2_sq",
+        label: "Q d_ψ",
+    },
+];
 
 choice!(FusionMethod {
     Complementary => "complementary",

@@ -12,6 +12,8 @@ const UNIT_TABLE: &[(&str, &str, f64, f64)] = &[
     ("_pct", "%", 0.0, 100.0),
     // A variance of a rate, (deg/s)² (Q and R entries of θ̇ and ψ̇, SPEC §5.6).
     ("_dps_sq", "(°/s)²", 0.0, 1.0e6),
+    // A variance of an angular acceleration (the disturbance states' Q, SPEC §11).
+    ("_dps2_sq", "(°/s²)²", 0.0, 1.0e8),
     ("_dps2", "°/s²", -1.0e5, 1.0e5),
     ("_dps", "°/s", -1.0e4, 1.0e4),
     ("_deg2", "°²", 0.0, 1.0e6),

@@ -196,13 +196,22 @@ impl PlantSim {
         }
     }
 
-    /// True angular accelerations [θ̈, ψ̈] now.
+    /// True angular accelerations [θ̈, ψ̈] now. A held axis does not accelerate: the hand
+    /// supplies whatever torque holds it (so the IMU's accelerometer sees no tangential
+    /// acceleration there either).
     pub fn accel_rad_s2(&self) -> [f64; 2] {
         let (ut, up) = self
             .model
             .net_thrusts_n(&self.motor_cmd, &self.state.motor_rad_s);
-        self.model
-            .accelerations(&self.state.body, ut, up, &self.torques_at(self.time_s()))
+        let mut a = self
+            .model
+            .accelerations(&self.state.body, ut, up, &self.torques_at(self.time_s()));
+        match self.hold_at(self.time_s()) {
+            Some((Axis::Pitch, _)) => a[0] = 0.0,
+            Some((Axis::Yaw, _)) => a[1] = 0.0,
+            None => {}
+        }
+        a
     }
 
     /// One RK4 plant step; then holds, and an IMU sample if the IMU clock ticked.
