@@ -20,7 +20,7 @@ pub struct FuzzyArgs {
 enum AxisArg {
     /// Table 4.3: down motor (e, ė), up motor (−e, −ė).
     Pitch,
-    /// Table 4.4: left motor (e, ė), right motor (−e, −ė).
+    /// Table 4.4: right motor (e, ė), left motor (−e, −ė) (SPEC §11).
     Yaw,
 }
 
@@ -71,7 +71,7 @@ fn table(axis: AxisArg, rules: &Option<PathBuf>) -> anyhow::Result<RuleTable> {
 fn motor_names(axis: AxisArg) -> (&'static str, &'static str) {
     match axis {
         AxisArg::Pitch => ("down", "up"),
-        AxisArg::Yaw => ("left", "right"),
+        AxisArg::Yaw => ("right", "left"),
     }
 }
 

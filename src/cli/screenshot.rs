@@ -214,12 +214,12 @@ fn render_sim_view(
             FuzzyAxis::Pitch => (
                 FuzzySurface::thesis_pitch(61),
                 rec.reference.theta_rad - rec.truth.theta_rad,
-                rec.reference.theta_rate_rad_s - rec.truth.theta_rate_rad_s,
+                rec.truth.theta_rate_rad_s - rec.reference.theta_rate_rad_s,
             ),
             FuzzyAxis::Yaw => (
                 FuzzySurface::thesis_yaw(61),
                 rec.reference.psi_rad - rec.truth.psi_rad,
-                rec.reference.psi_rate_rad_s - rec.truth.psi_rate_rad_s,
+                rec.truth.psi_rate_rad_s - rec.reference.psi_rate_rad_s,
             ),
         };
         let op = OperatingPoint {

@@ -261,12 +261,12 @@ fields!(FuzzyAxisConfig {
     e_scale_per_deg => meta(
         "k_e — error input scale",
         "Maps e = r − y [°] into the input universe of the nine sets VNL … VPL centred at \
-         −90 … 90 (SPEC §6; thesis eq. 4.18).",
+         −90 … 90 (SPEC §6; thesis eq. 4.18). Negative mirrors the table's position action.",
     ),
     edot_scale_per_dps => meta(
         "k_ė — error-rate input scale",
-        "Maps the error rate [°/s] into the input universe (SPEC §6). Negative: the rate \
-         input is dy/dt − dr/dt, the sign SPEC §11 fixes for Table 4.3.",
+        "Maps the error rate ė = dy/dt − dr/dt [°/s] (the sign SPEC §11 fixes) into the input \
+         universe (SPEC §6). Negative mirrors the table's rate action.",
     ),
     k_out_pct => meta(
         "k_out — output gain",
@@ -274,8 +274,8 @@ fields!(FuzzyAxisConfig {
     ),
     rate_demand_per_s => meta(
         "λ — velocity demand",
-        "The rate input becomes ė + λ e, the rate error against the velocity demand λ e \
-         (SPEC §11, beyond the thesis; 0 is SPEC §6 exactly).",
+        "The rate input becomes ė − λ e = dy/dt − (dr/dt + λ e), the rate error against the \
+         velocity demand λ e (SPEC §11, beyond the thesis; 0 is the thesis's controller).",
     ),
 });
 

@@ -28,7 +28,7 @@ impl FuzzyRulesPanel {
             Some((y, t, s)) if *y == yaw && t == table => s.clone(),
             _ => {
                 let (title, pos, neg) = if yaw {
-                    ("Yaw FLC", "left motor", "right motor")
+                    ("Yaw FLC", "right motor", "left motor")
                 } else {
                     ("Pitch FLC", "down motor", "up motor")
                 };
@@ -57,7 +57,7 @@ impl Panel for FuzzyRulesPanel {
             &mut c.fuzzy.pitch_rules
         };
         let mut changed = false;
-        ui.label("rows: e = r − y, columns: ė; cells: output set of the down/left motor's FLC");
+        ui.label("rows: e = r − y, columns: ė; cells: output set of the down/right motor's FLC");
         egui::Grid::new(("fuzzy_rules", self.yaw))
             .spacing([2.0, 2.0])
             .show(ui, |ui| {
@@ -98,12 +98,12 @@ impl Panel for FuzzyRulesPanel {
             let (e, ed) = if self.yaw {
                 (
                     r.reference.psi_rad - r.estimate.state.psi_rad,
-                    r.reference.psi_rate_rad_s - r.estimate.state.psi_rate_rad_s,
+                    r.estimate.state.psi_rate_rad_s - r.reference.psi_rate_rad_s,
                 )
             } else {
                 (
                     r.reference.theta_rad - r.estimate.state.theta_rad,
-                    r.reference.theta_rate_rad_s - r.estimate.state.theta_rate_rad_s,
+                    r.estimate.state.theta_rate_rad_s - r.reference.theta_rate_rad_s,
                 )
             };
             OperatingPoint {

@@ -95,8 +95,8 @@ pub fn infer(table: &RuleTable, e: f64, edot: f64) -> f64 {
     centroid(&firing(table, e, edot))
 }
 
-/// Both FLCs of an axis: (positive motor DC, negative motor DC) — down/left read (e, ė),
-/// up/right read (−e, −ė) (SPEC §6).
+/// Both FLCs of an axis: (positive motor DC, negative motor DC) — down/right read (e, ė),
+/// up/left read (−e, −ė) (SPEC §6, §11).
 #[inline]
 pub fn infer_pair(table: &RuleTable, e: f64, edot: f64) -> (f64, f64) {
     (infer(table, e, edot), infer(table, -e, -edot))
@@ -109,9 +109,9 @@ pub struct SurfacePoint {
     pub e_deg: f64,
     /// ė [deg/s].
     pub edot_deg_s: f64,
-    /// Positive (down / left) motor DC [0, 100].
+    /// Positive (down / right) motor DC [0, 100].
     pub positive_motor_dc: f64,
-    /// Negative (up / right) motor DC [0, 100].
+    /// Negative (up / left) motor DC [0, 100].
     pub negative_motor_dc: f64,
 }
 

@@ -1,6 +1,8 @@
 //! Mamdani fuzzy control (thesis §4.3; SPEC §6 exactly): two FLCs per axis.
 //!
-//! - Inputs e = r − y [deg] and ė = ṙ − ẏ [deg/s] (times the input scaling gains, default 1),
+//! - Inputs e = r − y [deg] and ė = ẏ − ṙ [deg/s] (SPEC §11: the thesis's "error rate
+//!   negatively high (moving downward)"; the only sign with which Table 4.3 damps), times the
+//!   input scaling gains (default 1; negative allowed),
 //!   nine triangular sets VNL … VPL centred at −90, −67.5, …, 90 with half-width 22.5
 //!   (neighbours cross at 0.5); VNL and VPL are shoulders that stay at 1 beyond ±90.
 //! - Output universe [0, 100] with six triangular sets QT, VS, S, M, F, VF centred at 0, 20,
@@ -8,8 +10,11 @@
 //! - AND = min, implication = min, aggregation = max, and the exact continuous centroid of the
 //!   aggregated set (computed piecewise-linearly, no sampling; see [`centroid`]).
 //! - Rule tables: Table 4.3 (pitch) and 4.4 (yaw), loaded from the CSV copies in
-//!   `assets/data/` (or a CSV named in the scenario). The down (left) motor reads the table
-//!   with (e, ė), the up (right) motor with (−e, −ė).
+//!   `assets/data/` (or a CSV named in the scenario). Pitch: the down motor reads Table 4.3
+//!   with (e, ė), the up motor with (−e, −ė) (e = NL, ė = PL, above the reference and rising,
+//!   gives the up motor F and the down motor S). Yaw: the right (−ψ) motor reads Table 4.4
+//!   with (e, ė), the left with (−e, −ė): the assignment with which the yaw loop damps
+//!   (SPEC §11; docs/control.md). Optional velocity demand λ: the rate input is ė − λe.
 //! - Duty = Γ(θ) + k_out · DC / 100 (k_out default 24 duty points); yaw starts from the
 //!   motors' dead-zone edges. With the centroid, ZE/ZE (QT) gives DC = 20/3 on both motors of
 //!   an axis, whose thrusts then cancel (kept, as SPEC §6 says).
@@ -46,18 +51,18 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FuzzyAxisConfig {
-    /// Input scaling of e [universe units per deg] (default 1).
+    /// Input scaling of e [universe units per deg] (default 1; negative allowed: it mirrors
+    /// the table's position action).
     pub e_scale_per_deg: f64,
-    /// Input scaling of ė [universe units per deg/s] (SPEC default 1). A negative value
-    /// feeds ẏ − ṙ instead of ṙ − ẏ: the reading of Table 4.3 the thesis's own narrative
-    /// implies (NL/PL = "crossed the reference and moving away", docs/control.md).
+    /// Input scaling of ė = ẏ − ṙ [universe units per deg/s] (SPEC default 1; negative
+    /// allowed, as for e).
     pub edot_scale_per_dps: f64,
     /// Output gain k_out [duty points at DC = 100] (default 24).
     pub k_out_pct: f64,
-    /// λ [1/s]: the rate input becomes ė + λ e, the rate error against the velocity demand
-    /// λ e (as CFSF's K_P, eq. 4.1). 0 is SPEC §6 exactly; with Tables 4.3/4.4 and λ = 0 the
-    /// FLC pair has no position action at rest (the ZE column is symmetric), so the default
-    /// is > 0 (docs/control.md).
+    /// λ [1/s]: the rate input becomes ė − λ e = ẏ − (ṙ + λ e), the rate error against the
+    /// velocity demand ṙ + λ e (as CFSF's K_P, eq. 4.1; an option beyond the thesis, SPEC §11).
+    /// 0 is the thesis's controller, whose tables have no position action at rest (the ZE
+    /// column is symmetric, docs/control.md).
     pub rate_demand_per_s: f64,
 }
 
@@ -69,8 +74,9 @@ impl FuzzyAxisConfig {
             ("k_out_pct", self.k_out_pct),
             ("rate_demand_per_s", self.rate_demand_per_s),
         ] {
-            // A negative rate scale flips the rate convention (docs/control.md).
-            if !v.is_finite() || (v < 0.0 && n != "edot_scale_per_dps") {
+            // Negative input scales mirror the table (SPEC §11); gains are ≥ 0.
+            let may_be_negative = matches!(n, "e_scale_per_deg" | "edot_scale_per_dps");
+            if !v.is_finite() || (v < 0.0 && !may_be_negative) {
                 return Err(SettingError::new(
                     n,
                     format!("must be a finite number ≥ 0, got {v}"),
@@ -110,12 +116,12 @@ impl Default for FuzzyConfig {
         Self {
             pitch: FuzzyAxisConfig {
                 e_scale_per_deg: 8.0,
-                edot_scale_per_dps: -9.5,
+                edot_scale_per_dps: 9.5,
                 k_out_pct: 30.0,
                 rate_demand_per_s: 5.0,
             },
             yaw: FuzzyAxisConfig {
-                e_scale_per_deg: 1.4,
+                e_scale_per_deg: -1.4,
                 edot_scale_per_dps: 5.8,
                 k_out_pct: 14.7,
                 rate_demand_per_s: 4.3,
@@ -189,16 +195,16 @@ impl Controller for FuzzyController {
             return MotorDuties::zero();
         };
         let (cp, cy) = (&self.cfg.pitch, &self.cfg.yaw);
-        // ė = ṙ − ẏ = −v, plus the optional velocity demand λ e.
+        // ė = ẏ − ṙ = v (SPEC §11), less the optional velocity demand λ e.
         let (down, up) = infer_pair(
             &self.cfg.pitch_rules,
             s.pitch.e_deg * cp.e_scale_per_deg,
-            (cp.rate_demand_per_s * s.pitch.e_deg - s.pitch.v_dps) * cp.edot_scale_per_dps,
+            (s.pitch.v_dps - cp.rate_demand_per_s * s.pitch.e_deg) * cp.edot_scale_per_dps,
         );
-        let (left, right) = infer_pair(
+        let (right, left) = infer_pair(
             &self.cfg.yaw_rules,
             s.yaw.e_deg * cy.e_scale_per_deg,
-            (cy.rate_demand_per_s * s.yaw.e_deg - s.yaw.v_dps) * cy.edot_scale_per_dps,
+            (s.yaw.v_dps - cy.rate_demand_per_s * s.yaw.e_deg) * cy.edot_scale_per_dps,
         );
         let g = self.gravity.pitch_duties(if self.cfg.gravity_at_reference {
             r.theta_rad

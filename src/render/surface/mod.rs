@@ -42,7 +42,7 @@ pub struct FuzzySurface {
 pub struct OperatingPoint {
     /// e = r − y [deg].
     pub e_deg: f64,
-    /// ė = ṙ − ẏ [deg/s].
+    /// ė = ẏ − ṙ [deg/s] (SPEC §11).
     pub edot_deg_s: f64,
 }
 
@@ -141,7 +141,7 @@ impl FuzzySurface {
     }
 
     /// Both FLCs of an axis from a rule table, by the controller's own inference
-    /// (`control::fuzzy::infer_pair`: down/left motor at (e, ė), up/right at (−e, −ė)), on an
+    /// (`control::fuzzy::infer_pair`: down/right motor at (e, ė), up/left at (−e, −ė)), on an
     /// n×n grid over [−90, 90]², DC before the output gain (thesis Fig. 4.11/4.12).
     pub fn from_rule_table(
         title: &str,
@@ -172,12 +172,12 @@ impl FuzzySurface {
         )
     }
 
-    /// The yaw FLCs of thesis Table 4.4 (left / right motor) on an n×n grid.
+    /// The yaw FLCs of thesis Table 4.4 (right / left motor) on an n×n grid.
     pub fn thesis_yaw(n: usize) -> Self {
         Self::from_rule_table(
             "Yaw FLC",
-            "left motor",
             "right motor",
+            "left motor",
             &RuleTable::thesis_yaw(),
             n,
         )
