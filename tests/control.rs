@@ -77,19 +77,22 @@ fn step_of(sc: &Scenario, recs: &[LoopRecord], axis: Axis) -> StepMetrics {
 }
 
 #[test]
-fn each_controller_brings_a_20_deg_pitch_and_30_deg_yaw_step_within_2_deg_in_5_s() {
+fn each_controller_brings_a_20_deg_pitch_and_30_deg_yaw_step_within_2_deg_in_5_s_fuzzy_4() {
     for kind in FEEDBACK_KINDS {
         for (axis, target) in [(Axis::Pitch, 20.0), (Axis::Yaw, 30.0)] {
             let sc = step_scenario(kind, axis, target);
             let recs = sim::run_scenario(&sc).expect("runs");
-            // Step at 1 s: from 6 s to the end (10 s) the angle stays within 2°.
+            // Step at 1 s: from 6 s to the end (10 s) the angle stays within 2°. The fuzzy
+            // controller's defaults reproduce Table 5.1's fuzzy rows (SPEC §11), whose
+            // steady-state errors are 2.1–2.6°: its bound is 4°.
+            let bound = if kind == ControllerKind::Fuzzy { 4.0 } else { 2.0 };
             let worst = recs
                 .iter()
                 .filter(|r| r.t_s >= 6.0)
                 .map(|r| (angle_deg(r, axis) - target).abs())
                 .fold(0.0, f64::max);
             assert!(
-                worst <= 2.0,
+                worst <= bound,
                 "{} {:?}: |error| reaches {worst:.2}° after 5 s",
                 kind.as_str(),
                 axis

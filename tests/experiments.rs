@@ -178,3 +178,49 @@ fn table_5_1_beside_the_thesis_settles_every_row_the_thesis_has_a_number_for() {
     }
     assert_eq!(with_number, 12, "thesis rows with a settling time");
 }
+
+/// SPEC §11 (fuzzy): with ė = ẏ − ṙ and the shipped defaults, the fuzzy rows of Table 5.1
+/// come within 2× of the thesis's overshoot, peak time, settling time (about the final value)
+/// and steady-state error, on both axes, with the KF and with the EKF in the loop.
+#[test]
+fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
+    let thesis = ThesisTable::read(&asset("data/table_5_1_step_metrics.csv"), 3).expect("table");
+    let dir = thesis_tables::shipped_scenarios();
+    let xs: Vec<Experiment> = thesis_tables::table_5_1_experiments(&[
+        EstimatorKind::Kf,
+        EstimatorKind::Ekf,
+    ])
+    .into_iter()
+    .filter(|x| x.controller == ControllerKind::Fuzzy)
+    .collect();
+    assert_eq!(xs.len(), 4, "pitch and yaw, KF and EKF");
+    let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
+    for (x, o) in xs.iter().zip(&outs) {
+        let key = [
+            thesis_tables::axis_name(x.axis),
+            x.controller.as_str(),
+            x.estimator.as_str(),
+        ];
+        let row = thesis.row(&key).expect("thesis row");
+        let s = o.step.expect("axis stepped");
+        let ours = [
+            s.overshoot_pct,
+            s.peak_time_s,
+            s.settling_time_final_s.unwrap_or(f64::INFINITY),
+            s.steady_state_error_deg,
+        ];
+        for (i, name) in ["overshoot", "peak time", "settling time", "steady-state error"]
+            .iter()
+            .enumerate()
+        {
+            let theirs: f64 = row[i].parse().expect("thesis number");
+            let ratio = ours[i] / theirs;
+            assert!(
+                (0.5..=2.0).contains(&ratio),
+                "{key:?} {name}: ours {:.3} vs thesis {theirs} (×{ratio:.2})",
+                ours[i]
+            );
+        }
+    }
+}
+

@@ -194,10 +194,11 @@ pub fn variants(base: &Scenario, plan: &SweepPlan) -> Vec<Result<Scenario, Strin
 }
 
 /// Metric columns of a sweep row.
-pub const METRIC_COLUMNS: [&str; 16] = [
+pub const METRIC_COLUMNS: [&str; 18] = [
     "pitch_overshoot_pct",
     "pitch_peak_time_s",
     "pitch_settling_time_s",
+    "pitch_settling_time_final_s",
     "pitch_steady_state_error_deg",
     "pitch_ise",
     "pitch_iae",
@@ -205,6 +206,7 @@ pub const METRIC_COLUMNS: [&str; 16] = [
     "yaw_overshoot_pct",
     "yaw_peak_time_s",
     "yaw_settling_time_s",
+    "yaw_settling_time_final_s",
     "yaw_steady_state_error_deg",
     "yaw_ise",
     "yaw_iae",
@@ -227,6 +229,7 @@ pub fn metrics_row(sc: &Scenario) -> Result<Vec<String>, ExperimentError> {
         row.push(f(s.map(|s| s.overshoot_pct)));
         row.push(f(s.map(|s| s.peak_time_s)));
         row.push(f(s.and_then(|s| s.settling_time_s)));
+        row.push(f(s.and_then(|s| s.settling_time_final_s)));
         row.push(f(s.map(|s| s.steady_state_error_deg)));
         row.push(format!("{:.8}", am.ise));
         row.push(format!("{:.8}", am.iae));

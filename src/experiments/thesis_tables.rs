@@ -312,7 +312,10 @@ pub fn format_table_5_1(
                     t(2),
                     fmt_opt(s.map(|s| s.steady_state_error_deg), 2),
                     t(3),
-                    settled(s.and_then(|s| s.settling_time_s)),
+                    // About r a steady-state error wider than the band never settles; say
+                    // why rather than "not settled" beside a thesis number (SPEC §11).
+                    s.and_then(|s| s.settling_time_s)
+                        .map_or_else(|| "e_ss > band".to_string(), |v| format!("{v:.2}")),
                 );
             }
         }

@@ -112,19 +112,20 @@ pub struct FuzzyConfig {
 
 impl Default for FuzzyConfig {
     fn default() -> Self {
-        // Tuned on the default model (docs/control.md).
+        // Chosen so Table 5.1's fuzzy rows come within 2× of the thesis (SPEC §11;
+        // docs/control.md has the search).
         Self {
             pitch: FuzzyAxisConfig {
-                e_scale_per_deg: 8.0,
+                e_scale_per_deg: 1.2,
                 edot_scale_per_dps: 9.5,
-                k_out_pct: 30.0,
-                rate_demand_per_s: 5.0,
+                k_out_pct: 22.0,
+                rate_demand_per_s: 2.8,
             },
             yaw: FuzzyAxisConfig {
-                e_scale_per_deg: -1.4,
-                edot_scale_per_dps: 5.8,
-                k_out_pct: 14.7,
-                rate_demand_per_s: 4.3,
+                e_scale_per_deg: -0.85,
+                edot_scale_per_dps: 6.4,
+                k_out_pct: 8.0,
+                rate_demand_per_s: 1.55,
             },
             pitch_rules: RuleTable::thesis_pitch(),
             yaw_rules: RuleTable::thesis_yaw(),
