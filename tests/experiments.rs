@@ -224,3 +224,41 @@ fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
     }
 }
 
+
+/// SPEC §11 (Table 5.2): with R the only measurement noise, the filter's R matched to it and
+/// 16 seeds per level, the post-transient ISE rises with R for these five rows. The other three
+/// (pitch fuzzy, yaw CFSF, yaw PID) miss the target for reasons docs/table_5_2.md gives.
+#[test]
+fn table_5_2_ise_rises_with_r_where_the_noise_dominates() {
+    let dir = thesis_tables::shipped_scenarios();
+    let rising = [
+        (Axis::Pitch, ControllerKind::Cfsf),
+        (Axis::Pitch, ControllerKind::Pid),
+        (Axis::Pitch, ControllerKind::Lqr),
+        (Axis::Yaw, ControllerKind::Fuzzy),
+        (Axis::Yaw, ControllerKind::Lqr),
+    ];
+    let xs: Vec<Experiment> = thesis_tables::noise_sweep_experiments(EstimatorKind::Ekf)
+        .into_iter()
+        .filter(|x| rising.contains(&(x.axis, x.controller)))
+        .collect();
+    assert_eq!(xs.len(), rising.len() * thesis_tables::NOISE_LEVELS.len());
+    let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
+    for (axis, controller) in rising {
+        let ise: Vec<(f64, f64)> = xs
+            .iter()
+            .zip(&outs)
+            .filter(|(x, _)| (x.axis, x.controller) == (axis, controller))
+            .map(|(x, o)| (x.noise_r, o.ise_post_transient))
+            .collect();
+        assert_eq!(ise.len(), thesis_tables::NOISE_LEVELS.len());
+        for w in ise.windows(2) {
+            assert!(
+                w[1].0 > w[0].0 && w[1].1 > w[0].1,
+                "{axis:?} {}: ISE {:?}",
+                controller.as_str(),
+                ise
+            );
+        }
+    }
+}

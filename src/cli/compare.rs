@@ -18,7 +18,8 @@ pub struct CompareArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
-    /// Print Table 5.2 (ISE at R = 0.1, 0.3, 0.5) instead of Table 5.1.
+    /// Print Table 5.2 instead of Table 5.1: ISE at R = 0.1, 0.3, 0.5, 1, 2 (noise on the fused
+    /// measurement, the filter's R matched; mean of 16 seeds; docs/table_5_2.md).
     #[arg(long)]
     pub noise_sweep: bool,
     /// Folder of the step scenarios (default: the shipped assets/scenarios).

@@ -25,6 +25,9 @@ pub const NOISE_LEVELS: [f64; 5] = [0.1, 0.3, 0.5, 1.0, 2.0];
 /// Seconds after the step from which Table 5.2's ISE is integrated, to the end of the run
 /// (SPEC §11: a fixed post-transient window).
 pub const POST_TRANSIENT_AFTER_STEP_S: f64 = 3.0;
+/// Runs (seeds 1 ..= this) averaged per level in Table 5.2's noise path: the noise's effect on
+/// the ISE is small beside one run's seed-to-seed spread (docs/table_5_2.md).
+pub const NOISE_SEEDS: u64 = 16;
 /// R at which the IMU runs at its nominal (datasheet) noise.
 pub const NOMINAL_R: f64 = 0.1;
 /// Controllers in the thesis tables, then ours.
@@ -147,23 +150,55 @@ pub fn experiment_scenario(dir: &Path, x: &Experiment) -> Result<Scenario, FileE
             k.r_diag_deg2 = r;
         }
         e.accel.source = AccelSource::MeasuredRate;
+        // R is all the measurement noise there is, so the filter's R matches it exactly.
+        sc.file.sensors.imu.noise_scale = 0.0;
     } else {
         sc.file.sensors.imu.noise_scale = (x.noise_r / NOMINAL_R).sqrt();
     }
     Ok(sc)
 }
 
-/// Run one experiment.
+/// Run one experiment: one run, or in Table 5.2's noise path the mean over seeds
+/// 1 ..= [`NOISE_SEEDS`] of the ISEs (the step metrics of seed 1).
 pub fn run_experiment(dir: &Path, x: &Experiment) -> Result<Outcome, ExperimentError> {
     let sc = experiment_scenario(dir, x)?;
-    let recs = run(&sc, || {
+    if !x.noise_at_filter {
+        return run_one(&sc, x);
+    }
+    let mut mean = None::<Outcome>;
+    for seed in 1..=NOISE_SEEDS {
+        let mut s = sc.clone();
+        s.file.seed = seed;
+        let o = run_one(&s, x)?;
+        let k = 1.0 / NOISE_SEEDS as f64;
+        match &mut mean {
+            None => {
+                mean = Some(Outcome {
+                    ise: o.ise * k,
+                    ise_late: o.ise_late * k,
+                    ise_post_transient: o.ise_post_transient * k,
+                    ..o
+                });
+            }
+            Some(m) => {
+                m.ise += o.ise * k;
+                m.ise_late += o.ise_late * k;
+                m.ise_post_transient += o.ise_post_transient * k;
+            }
+        }
+    }
+    mean.ok_or_else(|| ExperimentError::Spec("no noise seeds".into()))
+}
+
+fn run_one(sc: &Scenario, x: &Experiment) -> Result<Outcome, ExperimentError> {
+    let recs = run(sc, || {
         format!(
             "controller {}, estimator {}",
             x.controller.as_str(),
             x.estimator.as_str()
         )
     })?;
-    let m = scenario_metrics(&sc, &recs);
+    let m = scenario_metrics(sc, &recs);
     let Some(am) = true_axis(&m, x.axis) else {
         return Err(ExperimentError::Spec(format!(
             "the run has no metrics for the {} axis",
