@@ -9,14 +9,44 @@ use super::{
 };
 use crate::sim::{run_scenario, LoopRecord};
 
-/// Figures 5.1–5.4: every controller's step response (EKF in the loop).
+/// Figures 5.1–5.4: every controller's step response (EKF in the loop), and Fig. 5.3's error
+/// panel: r − y of every controller on both axes.
 pub(super) fn steps(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     let mut runs = Vec::new();
     for k in CONTROLLERS {
         let sc = with_ekf(assets.scenario(&format!("step_{}.toml", k.as_str()))?);
         runs.push((k, run_scenario(&sc)?));
     }
-    Ok(axis_panels("Step response", &runs))
+    let mut panels = axis_panels("Step response", &runs);
+    for (axis, unit, f) in [
+        (
+            "pitch",
+            "θ_r − θ [deg]",
+            (|r: &LoopRecord| deg(r.reference.theta_rad - r.truth.theta_rad))
+                as fn(&LoopRecord) -> f64,
+        ),
+        ("yaw", "ψ_r − ψ [deg]", |r: &LoopRecord| {
+            deg(r.reference.psi_rad - r.truth.psi_rad)
+        }),
+    ] {
+        // The reference's error (zero) first, so each controller keeps its colour.
+        let mut s: Vec<_> = runs
+            .first()
+            .map(|(_, recs)| series("reference", recs, |_| 0.0, Style::Dashed))
+            .into_iter()
+            .collect();
+        s.extend(
+            runs.iter()
+                .map(|(k, recs)| series(k.as_str(), recs, f, Style::Line)),
+        );
+        panels.push(panel(
+            &format!("Step error (Fig. 5.3): {axis}"),
+            "time [s]",
+            unit,
+            s,
+        ));
+    }
+    Ok(panels)
 }
 
 /// Figures 5.5–5.6: every controller against a push.
@@ -35,7 +65,8 @@ pub(super) fn hold_release(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     ))
 }
 
-/// Figures 5.8–5.9: CFSF with its gains ×1, ×2, ×4.
+/// Figures 5.8–5.9: CFSF with its position gain K_P ×1, ×2, ×4 (only K_P, as the thesis
+/// did: "effect of high position gain").
 pub(super) fn high_gain(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     let base = with_ekf(assets.scenario("step_cfsf.toml")?);
     let mut runs = Vec::new();
@@ -44,7 +75,6 @@ pub(super) fn high_gain(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
         let g = &mut sc.file.controller.cfsf;
         for m in [&mut g.pitch_down, &mut g.pitch_up, &mut g.yaw] {
             m.k_p_per_s *= scale;
-            m.k_v_per_s *= scale;
         }
         runs.push((scale, run_scenario(&sc)?));
     }
@@ -67,11 +97,11 @@ pub(super) fn high_gain(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
             Style::Dashed,
         )];
         for (k, r) in &runs {
-            s.push(series(&format!("CFSF gains ×{k}"), r, f, Style::Line));
+            s.push(series(&format!("CFSF K_P ×{k}"), r, f, Style::Line));
         }
         panels.push(panel(
             &format!(
-                "High-gain effect: {}",
+                "High position gain: {}",
                 axis.split(' ').next().unwrap_or(axis)
             ),
             "time [s]",

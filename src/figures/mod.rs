@@ -167,7 +167,7 @@ pub const FIGURES: &[FigureSpec] = &[
     },
     FigureSpec {
         id: "fig_5_08_09_high_gain",
-        title: "Figures 5.8–5.9: effect of high CFSF gains",
+        title: "Figures 5.8–5.9: effect of a high CFSF position gain",
         build: control::high_gain,
     },
     FigureSpec {

@@ -44,6 +44,9 @@ impl Default for Rates {
     }
 }
 
+/// Longest pre-roll a scenario may ask for [s].
+pub const MAX_SETTLE_S: f64 = 60.0;
+
 /// Initial state (degrees, as the thesis states them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -56,6 +59,12 @@ pub struct Initial {
     pub psi_deg: f64,
     /// ψ̇(0) [deg/s].
     pub psi_rate_dps: f64,
+    /// Closed-loop pre-roll before t = 0 [s] (0 = none; SPEC §11, "start runs at the
+    /// equilibrium of their first reference"): the beam held at the initial angles for the
+    /// first second while the motors and the filter come up, then free under the controller
+    /// with the reference at its t = 0 value and no disturbances; the run (and its clock)
+    /// starts after it, so a step meets a rig already at rest. For references at rest at t = 0.
+    pub settle_s: f64,
 }
 
 /// Per-axis trajectories.
@@ -279,6 +288,15 @@ impl ScenarioFile {
                     format!("must be a finite number, got {v}"),
                 ));
             }
+        }
+        if !(i.settle_s.is_finite() && (0.0..=MAX_SETTLE_S).contains(&i.settle_s)) {
+            return Err(SettingError::new(
+                "initial.settle_s",
+                format!(
+                    "must be a duration in 0 ..= {MAX_SETTLE_S} s, got {}",
+                    i.settle_s
+                ),
+            ));
         }
         self.trajectory
             .pitch

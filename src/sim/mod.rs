@@ -92,6 +92,9 @@ pub enum SimCommand {
     },
 }
 
+/// How long a pre-roll holds the beam before letting it go [s].
+pub const PRE_ROLL_HOLD_S: f64 = 1.0;
+
 /// The running simulation: the plant and sensors around the shared [`LoopStage`].
 pub struct Simulation {
     stage: LoopStage,
@@ -104,13 +107,13 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Build from a loaded scenario.
+    /// Build from a loaded scenario (and run its pre-roll, `[initial] settle_s`).
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         let f = &scenario.file;
         let plant = PlantSim::new(scenario);
         let stage = LoopStage::new(scenario, plant.state())?;
         let steps_per_tick = (f.rates.plant_hz / f.rates.control_hz).round() as u64;
-        Ok(Self {
+        let mut sim = Self {
             stage,
             plant,
             control_ticks: 0,
@@ -118,7 +121,27 @@ impl Simulation {
             control_hz: f.rates.control_hz,
             last_imu: ImuSample::default(),
             armed: true,
-        })
+        };
+        sim.pre_roll(f.initial.settle_s);
+        Ok(sim)
+    }
+
+    /// The pre-roll (SPEC §11): held for [`PRE_ROLL_HOLD_S`], then free, with the reference at
+    /// its t = 0 value; nothing is recorded and the clocks start at 0 afterwards.
+    fn pre_roll(&mut self, settle_s: f64) {
+        let ticks = (settle_s * self.control_hz).round() as u64;
+        if ticks == 0 {
+            return;
+        }
+        let held = (PRE_ROLL_HOLD_S * self.control_hz).round() as u64;
+        self.plant.begin_pre_roll();
+        for k in 0..ticks {
+            if k == held {
+                self.plant.release_pre_roll();
+            }
+            self.tick(None);
+        }
+        self.plant.end_pre_roll();
     }
 
     /// The scenario being run (with live changes applied).
@@ -192,6 +215,15 @@ impl Simulation {
     /// Run one control tick: sense, estimate, control, record, then integrate to the next tick.
     pub fn step(&mut self) -> LoopRecord {
         let t = self.control_ticks as f64 / self.control_hz;
+        let rec = self.tick(Some(t));
+        self.control_ticks += 1;
+        rec
+    }
+
+    /// One control tick at time `t`, or (`None`) a pre-roll tick toward the t = 0 reference at
+    /// rest.
+    fn tick(&mut self, at: Option<f64>) -> LoopRecord {
+        let t = at.unwrap_or(0.0);
         let dt_c = 1.0 / self.control_hz;
         self.plant.apply_hold();
         let enc = self.plant.encoders();
@@ -203,9 +235,14 @@ impl Simulation {
             encoders: Some(enc),
             truth: None,
         };
-        let out = self
-            .stage
-            .step(&meas, Some(truth), &self.plant.duties(), t, dt_c);
+        let out = match at {
+            Some(t) => self
+                .stage
+                .step(&meas, Some(truth), &self.plant.duties(), t, dt_c),
+            None => self
+                .stage
+                .step_at_rest(&meas, Some(truth), &self.plant.duties(), dt_c),
+        };
         let ceiling = self.scenario().file.controller.duty_ceiling_pct;
         // Supervisor: clamp again before a motor sees the command; disarmed ⇒ zero.
         let duties = if self.armed {
@@ -235,7 +272,6 @@ impl Simulation {
         for _ in 0..self.steps_per_tick {
             self.plant.step();
         }
-        self.control_ticks += 1;
         rec
     }
 

@@ -35,7 +35,17 @@ pub struct PlantSim {
     disturbances: Vec<Disturbance>,
     live_push: Option<(Axis, f64, f64)>,
     live_hold: Option<(Axis, f64)>,
+    pre_roll: Option<PreRoll>,
     g: f64,
+}
+
+/// The plant during a pre-roll (`[initial] settle_s`): the scenario's disturbances are off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum PreRoll {
+    /// Both axes held at these angles (rates zero).
+    Held(RigState),
+    /// Free under the controller.
+    Free,
 }
 
 impl PlantSim {
@@ -67,6 +77,7 @@ impl PlantSim {
             disturbances: f.disturbance.clone(),
             live_push: None,
             live_hold: None,
+            pre_roll: None,
             g: scenario.params.g.value,
         }
     }
@@ -149,6 +160,9 @@ impl PlantSim {
 
     fn torques_at(&self, t: f64) -> Torques {
         let mut tq = Torques::default();
+        if self.pre_roll.is_some() {
+            return tq;
+        }
         for d in &self.disturbances {
             let (p, y) = d.torque_at(t);
             tq.pitch_nm += p;
@@ -166,6 +180,9 @@ impl PlantSim {
     }
 
     fn hold_at(&self, t: f64) -> Option<(Axis, f64)> {
+        if self.pre_roll.is_some() {
+            return None;
+        }
         if let Some(h) = self.live_hold {
             return Some(h);
         }
@@ -179,8 +196,33 @@ impl PlantSim {
         })
     }
 
+    /// Start a pre-roll: hold both axes where they are, disturbances off.
+    pub fn begin_pre_roll(&mut self) {
+        self.pre_roll = Some(PreRoll::Held(self.state.body));
+    }
+
+    /// Let the beam go during the pre-roll (disturbances still off).
+    pub fn release_pre_roll(&mut self) {
+        self.pre_roll = Some(PreRoll::Free);
+    }
+
+    /// End the pre-roll: the plant's clock (and with it the IMU's and the disturbances')
+    /// starts again at 0 from the state reached.
+    pub fn end_pre_roll(&mut self) {
+        self.pre_roll = None;
+        self.steps = 0;
+    }
+
     /// Apply a hold in force at the current time (the hand on the beam).
     pub fn apply_hold(&mut self) {
+        if let Some(PreRoll::Held(x)) = self.pre_roll {
+            self.state.body = RigState {
+                theta_rate_rad_s: 0.0,
+                psi_rate_rad_s: 0.0,
+                ..x
+            };
+            return;
+        }
         if let Some((axis, angle)) = self.hold_at(self.time_s()) {
             let b = &mut self.state.body;
             match axis {
@@ -206,6 +248,9 @@ impl PlantSim {
         let mut a = self
             .model
             .accelerations(&self.state.body, ut, up, &self.torques_at(self.time_s()));
+        if matches!(self.pre_roll, Some(PreRoll::Held(_))) {
+            return [0.0; 2];
+        }
         match self.hold_at(self.time_s()) {
             Some((Axis::Pitch, _)) => a[0] = 0.0,
             Some((Axis::Yaw, _)) => a[1] = 0.0,

@@ -152,9 +152,38 @@ impl LoopStage {
         t_ref_s: f64,
         dt_s: f64,
     ) -> StageOutput {
+        let reference = self.reference_at(t_ref_s);
+        self.step_with(meas, truth, applied, t_ref_s, reference, dt_s)
+    }
+
+    /// [`Self::step`] toward the t = 0 reference at rest (its rates zero): the pre-roll of a
+    /// simulation (`[initial] settle_s`, SPEC §11).
+    pub fn step_at_rest(
+        &mut self,
+        meas: &Measurement,
+        truth: Option<RigState>,
+        applied: &MotorDuties,
+        dt_s: f64,
+    ) -> StageOutput {
+        let reference = Reference {
+            theta_rate_rad_s: 0.0,
+            psi_rate_rad_s: 0.0,
+            ..self.reference_at(0.0)
+        };
+        self.step_with(meas, truth, applied, 0.0, reference, dt_s)
+    }
+
+    fn step_with(
+        &mut self,
+        meas: &Measurement,
+        truth: Option<RigState>,
+        applied: &MotorDuties,
+        t_ref_s: f64,
+        reference: Reference,
+        dt_s: f64,
+    ) -> StageOutput {
         let seen = meas.seen_by(self.estimator.kind(), truth);
         let estimate = self.estimator.step(dt_s, &seen, applied);
-        let reference = self.reference_at(t_ref_s);
         let command = self.controller.update(t_ref_s, &reference, &estimate, dt_s);
         StageOutput {
             estimate,
