@@ -85,7 +85,11 @@ fn each_controller_brings_a_20_deg_pitch_and_30_deg_yaw_step_within_2_deg_in_5_s
             // Step at 1 s: from 6 s to the end (10 s) the angle stays within 2°. The fuzzy
             // controller's defaults reproduce Table 5.1's fuzzy rows (SPEC §11), whose
             // steady-state errors are 2.1–2.6°: its bound is 4°.
-            let bound = if kind == ControllerKind::Fuzzy { 4.0 } else { 2.0 };
+            let bound = if kind == ControllerKind::Fuzzy {
+                4.0
+            } else {
+                2.0
+            };
             let worst = recs
                 .iter()
                 .filter(|r| r.t_s >= 6.0)

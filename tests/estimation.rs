@@ -546,13 +546,22 @@ fn while_the_beam_is_held_the_six_state_ekf_and_ukf_stay_within_a_degree_of_the_
         sc.file.estimator.kind = kind;
         sc.file.estimator.ukf = sc.file.estimator.ekf.clone();
         let (held, after) = worst(&sc);
-        assert!(held < 1.0, "{kind:?}: {held:.2}° from the encoder while held");
-        assert!(after < 2.0, "{kind:?}: {after:.2}° from the encoder after release");
+        assert!(
+            held < 1.0,
+            "{kind:?}: {held:.2}° from the encoder while held"
+        );
+        assert!(
+            after < 2.0,
+            "{kind:?}: {after:.2}° from the encoder after release"
+        );
         // The 4-state filter on the same run drifts (what the disturbance states are for).
         sc.file.estimator.ekf.disturbance_states = false;
         sc.file.estimator.ukf.disturbance_states = false;
         let (held4, _) = worst(&sc);
-        assert!(held4 > 5.0, "{kind:?} without disturbance states: {held4:.2}°");
+        assert!(
+            held4 > 5.0,
+            "{kind:?} without disturbance states: {held4:.2}°"
+        );
     }
 }
 

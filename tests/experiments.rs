@@ -186,13 +186,11 @@ fn table_5_1_beside_the_thesis_settles_every_row_the_thesis_has_a_number_for() {
 fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
     let thesis = ThesisTable::read(&asset("data/table_5_1_step_metrics.csv"), 3).expect("table");
     let dir = thesis_tables::shipped_scenarios();
-    let xs: Vec<Experiment> = thesis_tables::table_5_1_experiments(&[
-        EstimatorKind::Kf,
-        EstimatorKind::Ekf,
-    ])
-    .into_iter()
-    .filter(|x| x.controller == ControllerKind::Fuzzy)
-    .collect();
+    let xs: Vec<Experiment> =
+        thesis_tables::table_5_1_experiments(&[EstimatorKind::Kf, EstimatorKind::Ekf])
+            .into_iter()
+            .filter(|x| x.controller == ControllerKind::Fuzzy)
+            .collect();
     assert_eq!(xs.len(), 4, "pitch and yaw, KF and EKF");
     let outs = thesis_tables::run_experiments(&dir, &xs).expect("experiments run");
     for (x, o) in xs.iter().zip(&outs) {
@@ -209,9 +207,14 @@ fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
             s.settling_time_final_s.unwrap_or(f64::INFINITY),
             s.steady_state_error_deg,
         ];
-        for (i, name) in ["overshoot", "peak time", "settling time", "steady-state error"]
-            .iter()
-            .enumerate()
+        for (i, name) in [
+            "overshoot",
+            "peak time",
+            "settling time",
+            "steady-state error",
+        ]
+        .iter()
+        .enumerate()
         {
             let theirs: f64 = row[i].parse().expect("thesis number");
             let ratio = ours[i] / theirs;
@@ -223,7 +226,6 @@ fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
         }
     }
 }
-
 
 /// SPEC §11 (Table 5.2): with R the only measurement noise, the filter's R matched to it and
 /// 16 seeds per level, the post-transient ISE rises with R for these five rows. The other three

@@ -333,11 +333,7 @@ pub fn joseph_update_identity<const N: usize>(
     z: &StateVector,
     r_diag: &StateVector,
     gate_sigma: f64,
-) -> (
-    StateAndCovariance<N>,
-    UpdateReport,
-    Option<CovarianceFault>,
-) {
+) -> (StateAndCovariance<N>, UpdateReport, Option<CovarianceFault>) {
     let p = &prior.p;
     let y: StateVector = z - prior.x.fixed_rows::<N_STATES>(0);
     let mut s: StateMatrix = p.fixed_view::<N_STATES, N_STATES>(0, 0).into_owned();

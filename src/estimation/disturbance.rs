@@ -244,6 +244,8 @@ mod tests {
         assert!((d[0] - d_true[0]).abs() < 0.05, "{d:?}");
         assert!((d[1] - d_true[1]).abs() < 0.05, "{d:?}");
         assert!((est.x[0] - truth[0]).abs() < 1e-3);
-        assert!(is_positive_definite(&est.p.fixed_view::<4, 4>(0, 0).into_owned()));
+        assert!(is_positive_definite(
+            &est.p.fixed_view::<4, 4>(0, 0).into_owned()
+        ));
     }
 }

@@ -53,7 +53,6 @@ impl StateAndCovariance {
             p: StateMatrix::from_diagonal(&StateVector::from(p_diag)),
         }
     }
-
 }
 
 impl<const N: usize> StateAndCovariance<N> {

@@ -96,8 +96,8 @@ pub fn unscented_transform<const N: usize, const S: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimation::state::StateVector;
     use crate::estimation::ekf::ekf_predict;
+    use crate::estimation::state::StateVector;
     use crate::model::{Model, ParamSet};
 
     #[test]

@@ -10,7 +10,9 @@
 
 mod control;
 mod estimation;
+mod fuzzy;
 mod identification;
+mod imu;
 
 use crate::control::ControllerKind;
 use crate::error::FileError;
@@ -98,6 +100,12 @@ pub enum FigureError {
     /// A simulation failed to build.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// A scenario's IMU calibration has no inverse.
+    #[error("scenario {scenario}: the IMU calibration is singular")]
+    SingularCalibration {
+        /// The scenario file.
+        scenario: String,
+    },
     /// No figure has this id.
     #[error("unknown figure `{id}` (known: {})", FIGURE_IDS.join(", "))]
     Unknown {
@@ -136,6 +144,11 @@ pub const FIGURES: &[FigureSpec] = &[
         build: identification::pitch_vs_pwm,
     },
     FigureSpec {
+        id: "fig_3_15_17_imu",
+        title: "Figures 3.15–3.17: IMU data at home, raw, calibrated, and with the motors running",
+        build: imu::imu,
+    },
+    FigureSpec {
         id: "fig_3_19_20_estimators",
         title: "Figures 3.19–3.20: complementary filter vs KF vs EKF",
         build: estimation::estimators,
@@ -149,6 +162,11 @@ pub const FIGURES: &[FigureSpec] = &[
         id: "fig_3_23_acceleration_iir",
         title: "Figure 3.23: angular acceleration, raw differentiation and IIR low-pass",
         build: estimation::acceleration_iir,
+    },
+    FigureSpec {
+        id: "fig_4_08_10_membership",
+        title: "Figures 4.8–4.10: fuzzy input and output partitions",
+        build: fuzzy::membership,
     },
     FigureSpec {
         id: "fig_5_01_04_steps",
@@ -376,14 +394,46 @@ mod tests {
     }
 
     #[test]
-    fn step_figure_shows_every_controller_reaching_the_reference() {
+    fn step_figure_shows_every_controller_reaching_the_reference_from_rest() {
         let f = build("fig_5_01_04_steps", &Assets::shipped()).expect("figure");
         let pitch = &f.panels[0];
         assert_eq!(pitch.series.len(), 1 + CONTROLLERS.len());
         let r_final = pitch.series[0].points.last().expect("ref")[1];
         for s in &pitch.series[1..] {
             let y = s.points.last().expect("pts")[1];
-            assert!((y - r_final).abs() < 2.0, "{}: {y} vs {r_final}", s.name);
+            // The fuzzy defaults keep Table 5.1's 2–3° steady-state error (SPEC §11).
+            let bound = if s.name == "fuzzy" { 4.0 } else { 2.0 };
+            assert!((y - r_final).abs() < bound, "{}: {y} vs {r_final}", s.name);
+        }
+        // SPEC §11: no transient before the step (the scenarios' pre-roll): every response
+        // is flat until the step at 1 s.
+        for p in &f.panels[..2] {
+            for s in &p.series[1..] {
+                let before: Vec<f64> = s
+                    .points
+                    .iter()
+                    .filter(|q| q[0] < 1.0)
+                    .map(|q| q[1])
+                    .collect();
+                let lo = before.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = before.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                assert!(
+                    hi - lo < 0.1,
+                    "{}/{}: moves {:.3}° before the step",
+                    p.title,
+                    s.name,
+                    hi - lo
+                );
+            }
+        }
+        // Fig. 5.3's error panels: r − y of every controller, beside the zero reference.
+        for (p, axis) in f.panels[2..].iter().zip(["pitch", "yaw"]) {
+            assert!(
+                p.title.contains("5.3") && p.title.contains(axis),
+                "{}",
+                p.title
+            );
+            assert_eq!(p.series.len(), 1 + CONTROLLERS.len());
         }
     }
 

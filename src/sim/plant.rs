@@ -245,9 +245,9 @@ impl PlantSim {
         let (ut, up) = self
             .model
             .net_thrusts_n(&self.motor_cmd, &self.state.motor_rad_s);
-        let mut a = self
-            .model
-            .accelerations(&self.state.body, ut, up, &self.torques_at(self.time_s()));
+        let mut a =
+            self.model
+                .accelerations(&self.state.body, ut, up, &self.torques_at(self.time_s()));
         if matches!(self.pre_roll, Some(PreRoll::Held(_))) {
             return [0.0; 2];
         }
