@@ -511,7 +511,7 @@ fields!(KalmanConfig {
     disturbance_states => meta(
         "disturbance states (6-state filter)",
         "Add a random-walk disturbance d_θ, d_ψ (torque over inertia) to the model's \
-         accelerations, θ̈ = f_θ(x, u) + d_θ (SPEC §11): the estimate then follows a hand or \
+         accelerations, d²θ/dt² = f_θ(x, u) + d_θ (SPEC §11): the estimate then follows a hand or \
          a push the model cannot know, instead of drifting from the encoder.",
     ),
     disturbance_q_diag_dps2_sq => meta(
