@@ -24,6 +24,10 @@ pub struct FiguresArgs {
     /// Width of each PNG [px].
     #[arg(long, default_value_t = 1200)]
     pub width: u32,
+    /// Also write the fidelity page (thesis beside ours, written into the output folder as
+    /// fidelity.md whenever every figure is built) to this file, e.g. docs/fidelity.md.
+    #[arg(long)]
+    pub fidelity: Option<PathBuf>,
 }
 
 const PANEL_H: u32 = 420;
@@ -68,6 +72,9 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if a.fidelity.is_some() && !a.only.is_empty() {
+        anyhow::bail!("--fidelity needs every figure: leave out --only");
+    }
     let ids: Vec<&str> = if a.only.is_empty() {
         figures::FIGURE_IDS.to_vec()
     } else {
@@ -100,13 +107,17 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
             })
             .collect()
     };
+    let built = ids
+        .iter()
+        .zip(built)
+        .map(|(id, f)| f.with_context(|| format!("building {id}")))
+        .collect::<anyhow::Result<Vec<Figure>>>()?;
     let mut renderer = OffscreenRenderer::new().context("creating the off-screen renderer")?;
-    for (id, f) in ids.iter().zip(built) {
-        let f = f.with_context(|| format!("building {id}"))?;
+    for (id, f) in ids.iter().zip(&built) {
         bar.set_message(id.to_string());
         let h = 60 + f.panels.len() as u32 * (PANEL_H + 30);
         let img = renderer
-            .render(a.width, h, 1.0, 3, |ui| figure_ui(ui, &f, PANEL_H as f32))
+            .render(a.width, h, 1.0, 3, |ui| figure_ui(ui, f, PANEL_H as f32))
             .with_context(|| format!("rendering {id}"))?;
         let png = a.out.join(format!("{id}.png"));
         img.save(&png)
@@ -120,6 +131,15 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
         std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     bar.inc(1);
+    if a.only.is_empty() {
+        bar.set_message("fidelity page");
+        let page = figures::fidelity::page(&assets, &built).context("the fidelity page")?;
+        let mut targets = vec![a.out.join("fidelity.md")];
+        targets.extend(a.fidelity.clone());
+        for path in targets {
+            std::fs::write(&path, &page).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
     bar.finish_with_message(format!(
         "wrote {} figures and Tables 5.1/5.2 to {}",
         ids.len(),

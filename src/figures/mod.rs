@@ -10,6 +10,7 @@
 
 mod control;
 mod estimation;
+pub mod fidelity;
 mod fuzzy;
 mod identification;
 mod imu;
@@ -100,6 +101,9 @@ pub enum FigureError {
     /// A simulation failed to build.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// A Table 5.1/5.2 experiment failed (the fidelity page).
+    #[error(transparent)]
+    Experiment(#[from] crate::experiments::ExperimentError),
     /// A scenario's IMU calibration has no inverse.
     #[error("scenario {scenario}: the IMU calibration is singular")]
     SingularCalibration {

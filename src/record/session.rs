@@ -169,7 +169,16 @@ impl Session {
             .collect();
         zero.sort_unstable();
         zero.dedup();
+        let pre_roll = (self.meta.source == super::Source::Simulation
+            && self.meta.from_run_start
+            && self.scenario.file.initial.settle_s > 0.0)
+            .then(|| {
+                let mut sc = self.scenario.clone();
+                sc.file.estimator = section.clone();
+                Box::new(sc)
+            });
         Ok(ReplaySetup {
+            pre_roll,
             section,
             ctx,
             options: ReplayOptions {

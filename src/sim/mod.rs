@@ -144,6 +144,11 @@ impl Simulation {
         self.plant.end_pre_roll();
     }
 
+    /// The estimator as it stands now (after `new`: where the pre-roll left it).
+    pub fn into_estimator(self) -> Box<dyn crate::estimation::Estimator> {
+        self.stage.into_estimator()
+    }
+
     /// The scenario being run (with live changes applied).
     pub fn scenario(&self) -> &Scenario {
         self.stage.scenario()

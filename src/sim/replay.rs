@@ -73,15 +73,33 @@ pub struct ReplaySetup {
     pub ctx: EstimatorContext,
     /// Feeding.
     pub options: ReplayOptions,
+    /// A simulated run that began after a pre-roll (`[initial] settle_s`): the scenario, with
+    /// the replayed estimator in it, whose pre-roll is run again (it is deterministic) so the
+    /// estimator starts where the run's did.
+    pub pre_roll: Option<Box<crate::scenario::Scenario>>,
 }
 
-/// Build the estimator of `setup`, reset it to `setup.ctx.x0` and run it over `log`.
+/// Build the estimator of `setup`, reset it to `setup.ctx.x0` (or bring it through the run's
+/// pre-roll) and run it over `log`.
 pub fn reestimate(
     log: &TelemetryLog,
     setup: &ReplaySetup,
 ) -> Result<ReplayOutput, EstimationError> {
-    let mut est = estimation::build(&setup.section, &setup.ctx)?;
-    est.reset(&setup.ctx.x0);
+    let mut est = match &setup.pre_roll {
+        Some(sc) => super::Simulation::new(sc)
+            .map_err(|e| {
+                EstimationError::InvalidSetting(crate::error::SettingError::new(
+                    "initial.settle_s",
+                    format!("the pre-roll cannot be run again: {e}"),
+                ))
+            })?
+            .into_estimator(),
+        None => {
+            let mut est = estimation::build(&setup.section, &setup.ctx)?;
+            est.reset(&setup.ctx.x0);
+            est
+        }
+    };
     Ok(replay_with(
         log,
         est.as_mut(),

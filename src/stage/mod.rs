@@ -106,6 +106,11 @@ impl LoopStage {
         })
     }
 
+    /// The estimator, as it stands (a replay continues from a simulation's pre-roll).
+    pub fn into_estimator(self) -> Box<dyn Estimator> {
+        self.estimator
+    }
+
     /// The scenario as it runs (every accepted live setting applied).
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
