@@ -185,6 +185,7 @@ impl Session {
                 dt_s: Some(1.0 / self.meta.control_hz),
                 feed_truth: self.meta.feeds_truth,
                 zero_duties_rows: zero,
+                ..Default::default()
             },
         })
     }

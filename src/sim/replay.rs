@@ -51,6 +51,8 @@ pub struct ReplayOptions {
     /// Rows (0-based, sorted) before whose tick the duties were set to zero between ticks (an
     /// emergency stop or a disarm): the estimator is fed zero duties there, as in the loop.
     pub zero_duties_rows: Vec<usize>,
+    /// Duties applied before the first row (zero, except after a simulation's pre-roll).
+    pub initial_duties: MotorDuties,
 }
 
 impl Default for ReplayOptions {
@@ -59,6 +61,7 @@ impl Default for ReplayOptions {
             dt_s: None,
             feed_truth: true,
             zero_duties_rows: Vec::new(),
+            initial_duties: MotorDuties::zero(),
         }
     }
 }
@@ -85,27 +88,26 @@ pub fn reestimate(
     log: &TelemetryLog,
     setup: &ReplaySetup,
 ) -> Result<ReplayOutput, EstimationError> {
+    let mut options = setup.options.clone();
     let mut est = match &setup.pre_roll {
-        Some(sc) => super::Simulation::new(sc)
-            .map_err(|e| {
+        Some(sc) => {
+            let sim = super::Simulation::new(sc).map_err(|e| {
                 EstimationError::InvalidSetting(crate::error::SettingError::new(
                     "initial.settle_s",
                     format!("the pre-roll cannot be run again: {e}"),
                 ))
-            })?
-            .into_estimator(),
+            })?;
+            // The duties the pre-roll left applied reach the first tick, as in the run.
+            options.initial_duties = sim.plant().duties();
+            sim.into_estimator()
+        }
         None => {
             let mut est = estimation::build(&setup.section, &setup.ctx)?;
             est.reset(&setup.ctx.x0);
             est
         }
     };
-    Ok(replay_with(
-        log,
-        est.as_mut(),
-        &setup.options,
-        &setup.ctx.encoders,
-    ))
+    Ok(replay_with(log, est.as_mut(), &options, &setup.ctx.encoders))
 }
 
 /// Run `est` over the log. The caller resets the estimator first. Tick k is stepped with the
@@ -139,7 +141,7 @@ pub fn replay_with(
         rms_vs_truth: None,
         rms_vs_encoder_deg: [0.0; 2],
     };
-    let mut duties = MotorDuties::zero();
+    let mut duties = opts.initial_duties;
     let first_dt = match log.rows.get(1) {
         Some(r1) => r1.t_s - log.rows[0].t_s,
         None => 0.0,
@@ -283,6 +285,7 @@ mod tests {
             dt_s: Some(0.005),
             feed_truth: false,
             zero_duties_rows: vec![2],
+            ..Default::default()
         };
         replay_with(&log, &mut spy, &opts, &EncoderConfig::default());
         let downs: Vec<f64> = spy.0.iter().map(|(d, _)| d.down).collect();
