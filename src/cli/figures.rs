@@ -1,11 +1,11 @@
-//! `dtras figures --out DIR`: regenerate the thesis figures of SPEC §9 as PNGs (drawn with the
-//! app's own plot widgets, off-screen) plus each figure's data as CSV.
+//! `dtras figures --out DIR`: regenerate the thesis figures of SPEC §9 and §11 as publication
+//! figures (vector SVG and 300-dpi PNG, light by default; `render::publication`), each
+//! figure's data as CSV, Tables 5.1/5.2, and the fidelity page.
 
 use anyhow::Context;
-use clap::Args;
-use dtras::figures::{self, Assets, Figure, Style};
-use dtras::render::offscreen::OffscreenRenderer;
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, Points};
+use clap::{Args, ValueEnum};
+use dtras::figures::{self, Assets, Figure};
+use dtras::render::publication::{self, PublicationStyle, Theme};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -21,51 +21,56 @@ pub struct FiguresArgs {
     /// List the figure ids and exit.
     #[arg(long)]
     pub list: bool,
-    /// Width of each PNG [px].
-    #[arg(long, default_value_t = 1200)]
-    pub width: u32,
+    /// Output formats: vector SVG, PNG, or both.
+    #[arg(long, value_delimiter = ',', default_values_t = [Format::Svg, Format::Png])]
+    pub format: Vec<Format>,
+    /// Light (print, the default) or dark (the app's look).
+    #[arg(long, value_enum, default_value_t = ThemeArg::Light)]
+    pub theme: ThemeArg,
+    /// Resolution of the PNGs [dots per inch] (the figures are 6.5 in wide).
+    #[arg(long, default_value_t = 300.0)]
+    pub dpi: f64,
     /// Also write the fidelity page (thesis beside ours, written into the output folder as
     /// fidelity.md whenever every figure is built) to this file, e.g. docs/fidelity.md.
     #[arg(long)]
     pub fidelity: Option<PathBuf>,
 }
 
-const PANEL_H: u32 = 420;
+/// A figure file format.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Vector SVG.
+    Svg,
+    /// Raster PNG at --dpi.
+    Png,
+}
 
-/// Draw one figure: title, then its panels stacked.
-pub fn figure_ui(ui: &mut egui::Ui, f: &Figure, panel_h: f32) {
-    ui.vertical_centered(|ui| ui.heading(&f.title));
-    for (i, p) in f.panels.iter().enumerate() {
-        ui.label(egui::RichText::new(&p.title).strong());
-        Plot::new(format!("{}_{i}", f.id))
-            .height(panel_h)
-            .legend(Legend::default())
-            .x_axis_label(p.x_label.clone())
-            .y_axis_label(p.y_label.clone())
-            .allow_drag(false)
-            .allow_zoom(false)
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                for s in &p.series {
-                    let pts = PlotPoints::from(s.points.clone());
-                    match s.style {
-                        Style::Line => plot.line(Line::new(s.name.clone(), pts).width(1.5)),
-                        Style::Dashed => plot.line(
-                            Line::new(s.name.clone(), pts)
-                                .width(1.5)
-                                .style(LineStyle::dashed_dense()),
-                        ),
-                        Style::Points => plot.points(Points::new(s.name.clone(), pts).radius(3.0)),
-                    }
-                }
-            });
+impl std::fmt::Display for Format {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Format::Svg => "svg",
+            Format::Png => "png",
+        })
     }
+}
+
+/// The figures' theme.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ThemeArg {
+    /// White background.
+    Light,
+    /// Dark background.
+    Dark,
 }
 
 /// Run the command.
 pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
-    // Before the rayon pool below starts its threads.
-    dtras::render::offscreen::prepare_headless_environment();
+    if !(a.dpi.is_finite() && (30.0..=1200.0).contains(&a.dpi)) {
+        anyhow::bail!("--dpi must be 30 ..= 1200, got {}", a.dpi);
+    }
+    if a.format.is_empty() {
+        anyhow::bail!("--format needs svg, png or both");
+    }
     if a.list {
         for id in figures::FIGURE_IDS {
             println!("{id}");
@@ -112,26 +117,34 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
         .zip(built)
         .map(|(id, f)| f.with_context(|| format!("building {id}")))
         .collect::<anyhow::Result<Vec<Figure>>>()?;
-    let mut renderer = OffscreenRenderer::new().context("creating the off-screen renderer")?;
+    let style = PublicationStyle {
+        theme: match a.theme {
+            ThemeArg::Light => Theme::Light,
+            ThemeArg::Dark => Theme::Dark,
+        },
+        dpi: a.dpi,
+    };
     for (id, f) in ids.iter().zip(&built) {
         bar.set_message(id.to_string());
-        let h = 60 + f.panels.len() as u32 * (PANEL_H + 30);
-        let img = renderer
-            .render(a.width, h, 1.0, 3, |ui| figure_ui(ui, f, PANEL_H as f32))
-            .with_context(|| format!("rendering {id}"))?;
-        let png = a.out.join(format!("{id}.png"));
-        img.save(&png)
-            .with_context(|| format!("writing {}", png.display()))?;
+        if a.format.contains(&Format::Svg) {
+            let path = a.out.join(format!("{id}.svg"));
+            let text = publication::svg(f, &style)?;
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        }
+        if a.format.contains(&Format::Png) {
+            publication::write_png(f, &style, &a.out.join(format!("{id}.png")))?;
+        }
         std::fs::write(a.out.join(format!("{id}.csv")), f.to_csv())?;
         bar.inc(1);
     }
-    bar.set_message("tables");
-    for (name, text) in dtras::experiments::thesis_tables::thesis_table_files()? {
-        let path = a.out.join(name);
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-    bar.inc(1);
+    // The tables and the fidelity page come with the whole set (not with --only).
     if a.only.is_empty() {
+        bar.set_message("tables");
+        for (name, text) in dtras::experiments::thesis_tables::thesis_table_files()? {
+            let path = a.out.join(name);
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        }
+        bar.inc(1);
         bar.set_message("fidelity page");
         let page = figures::fidelity::page(&assets, &built).context("the fidelity page")?;
         let mut targets = vec![a.out.join("fidelity.md")];
@@ -141,7 +154,7 @@ pub fn run(a: FiguresArgs) -> anyhow::Result<()> {
         }
     }
     bar.finish_with_message(format!(
-        "wrote {} figures and Tables 5.1/5.2 to {}",
+        "wrote {} figures (and with every figure Tables 5.1/5.2 and the fidelity page) to {}",
         ids.len(),
         a.out.display()
     ));

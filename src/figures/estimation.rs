@@ -50,7 +50,7 @@ pub(super) fn estimators(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     }
     Ok(vec![
         panel("Pitch estimates", "time [s]", "pitch θ [deg]", angle),
-        panel("Estimation error", "time [s]", "θ̂ − θ [deg]", err),
+        panel("Estimation error", "time [s]", "estimate − true θ [deg]", err),
     ])
 }
 
@@ -74,7 +74,7 @@ pub(super) fn ekf_vs_encoder(assets: &Assets) -> Result<Vec<Panel>, FigureError>
         panel(
             "Pitch rate",
             "time [s]",
-            "θ̇ [deg/s]",
+            "dθ/dt [deg/s]",
             vec![
                 series("true", &r, |r| deg(r.truth.theta_rate_rad_s), Style::Dashed),
                 series(
@@ -107,7 +107,7 @@ pub(super) fn acceleration_iir(assets: &Assets) -> Result<Vec<Panel>, FigureErro
     Ok(vec![panel(
         "Pitch acceleration",
         "time [s]",
-        "θ̈ [deg/s²]",
+        "d²θ/dt² [deg/s²]",
         vec![
             Series {
                 name: "raw difference".into(),

@@ -663,7 +663,7 @@ fn step_rows(w: &mut String, figs: &[Figure]) -> Result<(), FigureError> {
         w,
         "5.13",
         "CFSF's control effort is higher than PID's",
-        &format!("RMS effort Σ(duty − 50)₊: CFSF {ec:.2} %, PID {ep:.2} %"),
+        &format!("RMS effort Σ max(duty − 50, 0): CFSF {ec:.2} %, PID {ep:.2} %"),
         shape(ec > ep),
     );
     // 5.14–5.16: CFSF tracks the slower sine better.

@@ -22,6 +22,7 @@ pub mod hud;
 pub mod mesh;
 pub mod offscreen;
 pub mod pose;
+pub mod publication;
 pub mod rig_view;
 pub mod surface;
 

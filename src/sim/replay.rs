@@ -107,7 +107,12 @@ pub fn reestimate(
             est
         }
     };
-    Ok(replay_with(log, est.as_mut(), &options, &setup.ctx.encoders))
+    Ok(replay_with(
+        log,
+        est.as_mut(),
+        &options,
+        &setup.ctx.encoders,
+    ))
 }
 
 /// Run `est` over the log. The caller resets the estimator first. Tick k is stepped with the
