@@ -120,7 +120,7 @@ fn light_figure_pngs_match_their_baselines_and_dark_is_dark() {
             .zip(want.as_raw().chunks(3))
             .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > CHANNEL_TOL))
             .count();
-        let share = differ as f64 / (w as f64 * h as f64);
+        let share = differ as f64 / (f64::from(w) * f64::from(h));
         if share > PIXEL_SHARE_TOL {
             failures.push(format!(
                 "{}: {:.2} % of the pixels differ",

@@ -140,10 +140,11 @@ fn ranges(p: &Panel) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
             y1 = y1.max(q[1]);
         }
     }
-    if !(x0 < x1) {
+    // Also true when there is no finite point (the bounds stayed infinite).
+    if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
         (x0, x1) = (x0.min(0.0) - 1.0, x1.max(0.0) + 1.0);
     }
-    if !(y0 < y1) {
+    if y0.partial_cmp(&y1) != Some(std::cmp::Ordering::Less) {
         (y0, y1) = (y0.min(0.0) - 1.0, y1.max(0.0) + 1.0);
     }
     let pad = 0.05 * (y1 - y0);
