@@ -207,4 +207,3 @@ fn every_figure_text_uses_only_glyphs_the_font_has() {
     }
     assert!(missing.is_empty(), "{}", missing.join("\n"));
 }
-

@@ -99,13 +99,7 @@ pub fn predict(
             pm.predict_unconstrained(&x4, u, dt_s),
             pm.jacobian(&x4, u, dt_s),
         ),
-        KalmanVariant::Linear(lin) => {
-            let a = super::state::StateMatrix::identity() + lin.jc * dt_s;
-            (
-                pm.predict_unconstrained(&lin.x0, u, dt_s) + a * (x4 - lin.x0),
-                a,
-            )
-        }
+        KalmanVariant::Linear(lin) => super::kf::linear_step(pm, lin, &x4, u, dt_s),
     };
     n[THETA_RATE] += dt_s * prior.x[D_THETA];
     n[PSI_RATE] += dt_s * prior.x[D_PSI];

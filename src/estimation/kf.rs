@@ -8,7 +8,7 @@
 
 use super::covariance::predict_covariance;
 use super::process::{ProcessInput, ProcessModel};
-use super::state::{StateAndCovariance, StateMatrix, StateVector, THETA};
+use super::state::{StateAndCovariance, StateMatrix, StateVector};
 
 /// The fixed linearisation: point x⁰ and the continuous-time Jacobian J⁰ (A⁰ = I + dt J⁰).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +30,23 @@ impl Linearization {
     }
 }
 
+/// The linearised step without the stops: f(x⁰, u) + A⁰ (x − x⁰) and A⁰ = I + dt J⁰ (the
+/// 6-state filter of `disturbance.rs` adds its disturbances before the stops).
+#[inline]
+pub fn linear_step(
+    pm: &ProcessModel,
+    lin: &Linearization,
+    x: &StateVector,
+    u: &ProcessInput,
+    dt_s: f64,
+) -> (StateVector, StateMatrix) {
+    let a = StateMatrix::identity() + lin.jc * dt_s;
+    (
+        pm.predict_unconstrained(&lin.x0, u, dt_s) + a * (x - lin.x0),
+        a,
+    )
+}
+
 /// Linear KF predict: x⁻ = f(x⁰, u) + A⁰ (x̂ − x⁰) with the pitch stop, P⁻ = A⁰ P A⁰ᵀ + Q.
 #[inline]
 pub fn kf_predict(
@@ -40,16 +57,8 @@ pub fn kf_predict(
     dt_s: f64,
     q: &StateMatrix,
 ) -> StateAndCovariance {
-    let a = StateMatrix::identity() + lin.jc * dt_s;
-    let mut x = pm.predict_unconstrained(&lin.x0, u, dt_s) + a * (prior.x - lin.x0);
-    let lim = pm.model().theta_max;
-    if x[THETA] >= lim {
-        x[THETA] = lim;
-        x[THETA + 1] = x[THETA + 1].min(0.0);
-    } else if x[THETA] <= -lim {
-        x[THETA] = -lim;
-        x[THETA + 1] = x[THETA + 1].max(0.0);
-    }
+    let (mut x, a) = linear_step(pm, lin, &prior.x, u, dt_s);
+    pm.apply_stops(&mut x);
     StateAndCovariance {
         x,
         p: predict_covariance(&a, &prior.p, q),

@@ -147,7 +147,12 @@ pub(super) fn error_effort(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     }
     Ok(vec![
         panel("Pitch error", "time [s]", "θ_r − θ [deg]", err),
-        panel("Control effort", "time [s]", "Σ max(duty − 50, 0) [%]", effort),
+        panel(
+            "Control effort",
+            "time [s]",
+            "Σ max(duty − 50, 0) [%]",
+            effort,
+        ),
     ])
 }
 

@@ -50,7 +50,12 @@ pub(super) fn estimators(assets: &Assets) -> Result<Vec<Panel>, FigureError> {
     }
     Ok(vec![
         panel("Pitch estimates", "time [s]", "pitch θ [deg]", angle),
-        panel("Estimation error", "time [s]", "estimate − true θ [deg]", err),
+        panel(
+            "Estimation error",
+            "time [s]",
+            "estimate − true θ [deg]",
+            err,
+        ),
     ])
 }
 

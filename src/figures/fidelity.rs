@@ -105,6 +105,18 @@ fn rms_diff(a: &Series, b: &Series, t0: f64, t1: f64) -> f64 {
     (d.iter().map(|y| y * y).sum::<f64>() / d.len().max(1) as f64).sqrt()
 }
 
+/// How far y moves (max − min) before x = `t`: a flat start shows as ≈ 0.
+pub fn span_before(s: &Series, t: f64) -> f64 {
+    let (lo, hi) = s
+        .points
+        .iter()
+        .filter(|q| q[0] < t)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q[1]), hi.max(q[1]))
+        });
+    hi - lo
+}
+
 /// Standard deviation of y over x in [t0, t1].
 fn std_dev(s: &Series, t0: f64, t1: f64) -> f64 {
     let v: Vec<f64> = s
@@ -556,18 +568,10 @@ fn row(w: &mut String, fig: &str, thesis: &str, ours: &str, verdict: impl std::f
 fn step_rows(w: &mut String, figs: &[Figure]) -> Result<(), FigureError> {
     // 5.1–5.4: from rest, every controller to the reference; numbers in Table 5.1.
     let p = find_panel(figs, "fig_5_01_04_steps", "Step response: pitch")?;
-    let mut moved: f64 = 0.0;
-    for s in &p.series[1..] {
-        let before: Vec<f64> = s
-            .points
-            .iter()
-            .filter(|q| q[0] < 1.0)
-            .map(|q| q[1])
-            .collect();
-        let lo = before.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = before.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        moved = moved.max(hi - lo);
-    }
+    let moved = p.series[1..]
+        .iter()
+        .map(|s| span_before(s, 1.0))
+        .fold(0.0, f64::max);
     row(
         w,
         "5.1–5.4",

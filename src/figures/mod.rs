@@ -413,20 +413,13 @@ mod tests {
         // is flat until the step at 1 s.
         for p in &f.panels[..2] {
             for s in &p.series[1..] {
-                let before: Vec<f64> = s
-                    .points
-                    .iter()
-                    .filter(|q| q[0] < 1.0)
-                    .map(|q| q[1])
-                    .collect();
-                let lo = before.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = before.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let moved = fidelity::span_before(s, 1.0);
                 assert!(
-                    hi - lo < 0.1,
+                    moved < 0.1,
                     "{}/{}: moves {:.3}° before the step",
                     p.title,
                     s.name,
-                    hi - lo
+                    moved
                 );
             }
         }
