@@ -9,6 +9,7 @@ use dtras::control::ControllerKind;
 use dtras::estimation::EstimatorKind;
 use dtras::experiments::thesis_tables::{self, Experiment, ThesisTable};
 use dtras::trajectory::Axis;
+use std::path::Path;
 use std::process::Command;
 
 /// Controllers of the thesis's Table 5.1 (it has no LQR rows).
@@ -265,4 +266,133 @@ fn table_5_2_ise_rises_with_r_where_the_noise_dominates() {
             );
         }
     }
+}
+
+/// Issue 14 item 7: `--shard i/n` on `sweep` and `montecarlo` runs a contiguous block of the
+/// runs with their global indices and seeds; the shards' CSVs concatenated in order are byte
+/// for byte the unsharded CSV.
+#[test]
+fn sharded_sweeps_and_monte_carlo_concatenate_to_the_unsharded_csv() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let sc = asset("scenarios/step_cfsf.toml");
+    let sc = sc.to_str().expect("utf-8");
+    for (cmd, args) in [
+        (
+            "sweep",
+            vec![
+                "--random",
+                "7",
+                "--vary",
+                "params.k_p=0.5..2",
+                "--seed",
+                "4",
+            ],
+        ),
+        (
+            "montecarlo",
+            vec!["--draws", "7", "--spread-pct", "20", "--seed", "4"],
+        ),
+    ] {
+        let run = |shard: Option<&str>, out: &Path| {
+            let mut a = vec![cmd, sc];
+            a.extend(&args);
+            let out_s = out.to_str().expect("utf-8").to_string();
+            a.extend(["--out", &out_s]);
+            if let Some(s) = shard {
+                a.extend(["--shard", s]);
+            }
+            let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+                .args(&a)
+                .output()
+                .expect("runs");
+            assert!(
+                o.status.success(),
+                "{cmd}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            std::fs::read_to_string(out).expect("written")
+        };
+        let all = run(None, &dir.path().join(format!("{cmd}.csv")));
+        assert_eq!(all.lines().count(), 1 + 7, "{cmd}: header and 7 runs");
+        let mut cat = String::new();
+        for i in 1..=3 {
+            let part = run(
+                Some(&format!("{i}/3")),
+                &dir.path().join(format!("{cmd}_{i}.csv")),
+            );
+            assert_eq!(
+                part.lines().next().is_some_and(|l| l.starts_with("run,")),
+                i == 1
+            );
+            cat.push_str(&part);
+        }
+        assert_eq!(cat, all, "{cmd}: shards concatenate to the whole");
+    }
+}
+
+/// Issue 14 item 6: `dtras montecarlo` draws the default parameters within the spread, gives
+/// every draw its own seed, and writes a histogram of every metric as SVG and PNG.
+#[test]
+fn monte_carlo_writes_its_draws_and_a_histogram_per_metric() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("mc.csv");
+    let figs = dir.path().join("figs");
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            "montecarlo",
+            asset("scenarios/step_cfsf.toml").to_str().expect("utf-8"),
+            "--draws",
+            "6",
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--figures",
+            figs.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("csv");
+    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
+    for p in [
+        "params.k_p",
+        "params.k_y",
+        "params.k_c_theta",
+        "params.k_c_psi",
+        "params.tau_m",
+        "seed",
+    ] {
+        assert!(header.contains(&p), "{p} in {header:?}");
+    }
+    let seed_col = header.iter().position(|h| *h == "seed").expect("seed");
+    let seeds: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(seed_col).expect("cell"))
+        .collect();
+    assert_eq!(
+        seeds,
+        ["1", "2", "3", "4", "5", "6"],
+        "the scenario's seed + the draw"
+    );
+    for l in text.lines().skip(1) {
+        let k_p: f64 = l.split(',').nth(1).expect("k_p").parse().expect("number");
+        assert!((0.9..=1.1).contains(&k_p), "{k_p} within ±10 %");
+        assert!(l.ends_with(','), "no error: {l}");
+    }
+    let svg = std::fs::read_to_string(figs.join("montecarlo.svg")).expect("svg");
+    let doc = roxmltree::Document::parse(&svg).expect("parses");
+    let titles: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
+    for m in [
+        "pitch_overshoot_pct",
+        "yaw_settling_time_s",
+        "control_effort",
+    ] {
+        assert!(titles.contains(&m), "a histogram of {m}");
+    }
+    assert!(figs.join("montecarlo.png").exists());
 }

@@ -7,6 +7,8 @@ mod emulate;
 mod figures;
 mod fuzzy;
 mod identify;
+#[cfg(feature = "app")]
+mod montecarlo;
 mod params;
 mod plant;
 mod replay;
@@ -59,6 +61,9 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Step metrics over random draws of the model parameters (robustness), with histograms.
+    #[cfg(feature = "app")]
+    Montecarlo(montecarlo::MonteCarloArgs),
     /// Run a scenario to a time and render one view off-screen to a PNG.
     #[cfg(feature = "app")]
     Screenshot(screenshot::ScreenshotArgs),
@@ -106,6 +111,8 @@ pub fn main() -> ExitCode {
         Some(Command::Figures(a)) => figures::run(a),
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
+        #[cfg(feature = "app")]
+        Some(Command::Montecarlo(a)) => montecarlo::run(a),
         Some(Command::App(a)) => run_app(a),
         #[cfg(feature = "app")]
         Some(Command::Screenshot(a)) => screenshot::run(a),

@@ -9,6 +9,7 @@
 
 use anyhow::{bail, Context};
 use clap::Args;
+use dtras::experiments::shard::Shard;
 use dtras::experiments::sweep::{self, SweepPlan};
 use dtras::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -37,6 +38,11 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Run only shard i of n (i from 1): a contiguous block of the runs, each with its global
+    /// index and settings; only shard 1 writes the header, so the shards' CSVs concatenated
+    /// in order are the unsharded CSV (docs/scaling.md).
+    #[arg(long)]
+    pub shard: Option<Shard>,
 }
 
 fn plan(a: &SweepArgs) -> anyhow::Result<SweepPlan> {
@@ -58,11 +64,37 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     let base = Scenario::load(&a.scenario)
         .with_context(|| format!("loading scenario {}", a.scenario.display()))?;
     let plan = plan(&a)?;
-    sweep::check_paths(&base, &plan)?;
-    let scenarios = sweep::variants(&base, &plan);
+    let (rows, failed) = run_plan(&base, &plan, a.shard, a.jobs)?;
+    let shard = a.shard.unwrap_or(Shard::ALL);
+    super::write_atomic(&a.out, |w| {
+        Ok(sweep::write_csv_shard(w, &plan, &rows, shard)?)
+    })?;
+    eprintln!(
+        "{} runs ({failed} failed) written to {}",
+        rows.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Check the plan's paths, then run this shard's part of it on `jobs` threads with a progress
+/// bar: the rows and how many failed (shared with `dtras montecarlo`).
+pub fn run_plan(
+    base: &Scenario,
+    plan: &SweepPlan,
+    shard: Option<Shard>,
+    jobs: Option<usize>,
+) -> anyhow::Result<(Vec<sweep::SweepRow>, usize)> {
+    sweep::check_paths(base, plan)?;
+    let range = shard.unwrap_or(Shard::ALL).range(plan.runs.len());
+    let part = SweepPlan {
+        paths: plan.paths.clone(),
+        runs: plan.runs[range].to_vec(),
+    };
+    let scenarios = sweep::variants(base, &part);
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(j) = a.jobs {
+        if let Some(j) = jobs {
             b = b.num_threads(j.max(1));
         }
         b.build().context("starting worker threads")?
@@ -75,11 +107,5 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     let rows = pool.install(|| sweep::run_all(&scenarios, || pb.inc(1)));
     pb.finish_and_clear();
     let failed = rows.iter().filter(|r| r.is_err()).count();
-    super::write_atomic(&a.out, |w| Ok(sweep::write_csv(w, &plan, &rows)?))?;
-    eprintln!(
-        "{} runs ({failed} failed) written to {}",
-        rows.len(),
-        a.out.display()
-    );
-    Ok(())
+    Ok((rows, failed))
 }

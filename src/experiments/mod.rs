@@ -7,6 +7,8 @@
 //! Must not: parse command lines, print, or know about progress bars (callers pass a
 //! callback).
 
+pub mod montecarlo;
+pub mod shard;
 pub mod sweep;
 pub mod thesis_tables;
 

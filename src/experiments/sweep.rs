@@ -271,12 +271,32 @@ pub fn run_all(scenarios: &[Result<Scenario, String>], on_done: impl Fn() + Sync
 
 /// Write the sweep CSV: `run`, the varied paths, [`METRIC_COLUMNS`], `error`.
 pub fn write_csv(w: &mut dyn Write, plan: &SweepPlan, rows: &[SweepRow]) -> std::io::Result<()> {
-    let mut header = vec!["run".to_string()];
-    header.extend(plan.paths.iter().cloned());
-    header.extend(METRIC_COLUMNS.iter().map(std::string::ToString::to_string));
-    header.push("error".into());
-    writeln!(w, "{}", header.join(","))?;
-    for (i, (set, row)) in plan.runs.iter().zip(rows).enumerate() {
+    write_csv_shard(w, plan, rows, super::shard::Shard::ALL)
+}
+
+/// [`write_csv`] for one shard: `rows` are the results of the shard's runs
+/// ([`super::shard::Shard::range`] of the plan), numbered with their global index; only shard
+/// 1 writes the header, so the shards' files concatenate to the unsharded one.
+pub fn write_csv_shard(
+    w: &mut dyn Write,
+    plan: &SweepPlan,
+    rows: &[SweepRow],
+    shard: super::shard::Shard,
+) -> std::io::Result<()> {
+    if shard.writes_header() {
+        let mut header = vec!["run".to_string()];
+        header.extend(plan.paths.iter().cloned());
+        header.extend(METRIC_COLUMNS.iter().map(std::string::ToString::to_string));
+        header.push("error".into());
+        writeln!(w, "{}", header.join(","))?;
+    }
+    let range = shard.range(plan.runs.len());
+    for (i, (set, row)) in plan.runs[range.clone()]
+        .iter()
+        .zip(rows)
+        .enumerate()
+        .map(|(k, x)| (range.start + k, x))
+    {
         let mut cells = vec![i.to_string()];
         cells.extend(set.iter().map(|(_, v)| v.to_string()));
         match row {

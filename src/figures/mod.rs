@@ -12,6 +12,7 @@ mod control;
 mod estimation;
 pub mod fidelity;
 mod fuzzy;
+pub mod histogram;
 mod identification;
 mod imu;
 

@@ -97,9 +97,23 @@ fn register() {
     });
 }
 
+/// Panels per row: one (stacked, as the thesis's figures) up to [`MAX_STACKED`] panels, three
+/// beyond (a batch's histograms).
+fn columns(fig: &Figure) -> usize {
+    if fig.panels.len() > MAX_STACKED {
+        3
+    } else {
+        1
+    }
+}
+
+/// Most panels drawn one above the other.
+const MAX_STACKED: usize = 8;
+
 /// The figure's size in pixels at `dpi`.
 pub fn size_px(fig: &Figure, dpi: f64) -> (u32, u32) {
-    let h = TITLE_IN + PANEL_IN * fig.panels.len() as f64;
+    let rows = fig.panels.len().div_ceil(columns(fig));
+    let h = TITLE_IN + PANEL_IN * rows as f64;
     ((WIDTH_IN * dpi).round() as u32, (h * dpi).round() as u32)
 }
 
@@ -151,9 +165,19 @@ fn ranges(p: &Panel) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     (x0..x1, (y0 - pad)..(y1 + pad))
 }
 
-/// A tick label: no trailing ".0", at most three decimals.
-fn tick(v: f64) -> String {
-    let s = format!("{v:.3}");
+/// Decimals that tell ticks over a range of `span` apart (three significant digits of the
+/// span, at most six decimals).
+fn tick_decimals(span: f64) -> usize {
+    if span > 0.0 && span.is_finite() {
+        (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize
+    } else {
+        3
+    }
+}
+
+/// A tick label with `decimals`, without trailing zeros.
+fn tick(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
         "0".into()
@@ -216,12 +240,17 @@ fn draw<DB: DrawingBackend>(
         ((WIDTH_IN * style.dpi / 2.0) as i32, (title_h / 2) as i32),
     )?;
     let line_w = px(1.0).max(1.0) as u32;
+    let cols = columns(fig);
     for (area, p) in body
-        .split_evenly((fig.panels.len(), 1))
+        .split_evenly((fig.panels.len().div_ceil(cols), cols))
         .iter()
         .zip(&fig.panels)
     {
         let (xr, yr) = ranges(p);
+        let (xd, yd) = (
+            tick_decimals(xr.end - xr.start),
+            tick_decimals(yr.end - yr.start),
+        );
         // The legend's size as fractions of the plot: 9 pt rows, the longest name at 8 pt.
         let longest = p
             .series
@@ -229,7 +258,7 @@ fn draw<DB: DrawingBackend>(
             .map(|s| s.name.chars().count())
             .max()
             .unwrap_or(0);
-        let plot_w_pt = WIDTH_IN * 72.0 - 60.0;
+        let plot_w_pt = WIDTH_IN * 72.0 / cols as f64 - 60.0;
         let plot_h_pt = PANEL_IN * 72.0 - 62.0;
         let legend = legend_corner(
             p,
@@ -254,10 +283,10 @@ fn draw<DB: DrawingBackend>(
             .axis_style(c.fg.stroke_width(line_w))
             .bold_line_style(c.grid.stroke_width((line_w / 2).max(1)))
             .light_line_style(c.bg)
-            .x_labels(8)
+            .x_labels(if cols > 1 { 4 } else { 8 })
             .y_labels(6)
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
+            .x_label_formatter(&|v| tick(*v, xd))
+            .y_label_formatter(&|v| tick(*v, yd))
             .draw()?;
         let mut k = 0;
         for s in &p.series {
