@@ -396,3 +396,56 @@ fn monte_carlo_writes_its_draws_and_a_histogram_per_metric() {
     }
     assert!(figs.join("montecarlo.png").exists());
 }
+
+/// Issue 14 item 4 (command line): `dtras tune` lowers the robust cost, reports the fresh-draw
+/// comparison and writes a `[controller]` table that a scenario accepts; a wrong controller is
+/// one line.
+#[test]
+fn tune_writes_a_controller_table_the_scenario_accepts() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("tuned.toml");
+    let sc = asset("scenarios/step_cfsf.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            "tune",
+            sc.to_str().expect("utf-8"),
+            "--controller",
+            "cfsf",
+            "--draws",
+            "2",
+            "--max-iters",
+            "4",
+            "--fresh-draws",
+            "2",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        report.contains("| controller.cfsf.yaw.k_v_per_s |"),
+        "{report}"
+    );
+    assert!(report.contains("fresh draws"), "{report}");
+    // The table replaces the scenario's [controller] and the scenario still loads.
+    let table = std::fs::read_to_string(&out).expect("written");
+    let text = std::fs::read_to_string(&sc).expect("scenario");
+    let head = &text[..text.find("[controller]").expect("a controller table")];
+    let tail = text[text.find("[estimator]").expect("an estimator table")..].to_string();
+    let merged = dir.path().join("merged.toml");
+    let head = head.replace("../params/", &format!("{}/", asset("params").display()));
+    std::fs::write(&merged, format!("{head}{table}\n{tail}")).expect("write");
+    let s = dtras::scenario::Scenario::load(&merged).expect("the tuned scenario loads");
+    assert_eq!(s.file.controller.kind, ControllerKind::Cfsf);
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args(["tune", sc.to_str().expect("utf-8"), "--controller", "nope"])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}

@@ -18,6 +18,7 @@ mod rig;
 mod screenshot;
 mod sim;
 mod sweep;
+mod tune;
 mod um7;
 
 use clap::{Parser, Subcommand};
@@ -61,6 +62,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Tune a controller's gains by Nelder–Mead, robust over random draws of the model.
+    Tune(tune::TuneArgs),
     /// Step metrics over random draws of the model parameters (robustness), with histograms.
     #[cfg(feature = "app")]
     Montecarlo(montecarlo::MonteCarloArgs),
@@ -111,6 +114,7 @@ pub fn main() -> ExitCode {
         Some(Command::Figures(a)) => figures::run(a),
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
+        Some(Command::Tune(a)) => tune::run(a),
         #[cfg(feature = "app")]
         Some(Command::Montecarlo(a)) => montecarlo::run(a),
         Some(Command::App(a)) => run_app(a),

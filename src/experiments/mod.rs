@@ -11,6 +11,7 @@ pub mod montecarlo;
 pub mod shard;
 pub mod sweep;
 pub mod thesis_tables;
+pub mod tune;
 
 use crate::error::{FileError, SettingError};
 use crate::metrics::{self, AxisMetrics, RunMetrics, Signal};

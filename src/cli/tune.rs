@@ -1,0 +1,112 @@
+//! `dtras tune SCENARIO --controller cfsf|pid|lqr|fuzzy [--draws N] [--spread-pct P]
+//! [--seed S] [--max-iters K] [--fresh-draws M] [--out FILE.toml]`: Nelder–Mead on the
+//! controller's gains, robust over Monte-Carlo draws of the model
+//! (`dtras::experiments::tune`); prints each gain before and after, the robust costs and the
+//! share of fresh draws the tuned gains win, and writes the tuned `[controller]` table.
+
+use anyhow::Context;
+use clap::Args;
+use dtras::control::ControllerKind;
+use dtras::experiments::tune::{self, TuneSpec};
+use dtras::scenario::{OverrideValue, Scenario};
+use std::path::PathBuf;
+
+/// Arguments of `dtras tune`.
+#[derive(Args, Debug)]
+pub struct TuneArgs {
+    /// Scenario TOML (its trajectories are the steps the cost measures).
+    pub scenario: PathBuf,
+    /// Controller to tune: cfsf, pid, lqr or fuzzy.
+    #[arg(long)]
+    pub controller: String,
+    /// Monte-Carlo draws per evaluation.
+    #[arg(long, default_value_t = 20)]
+    pub draws: usize,
+    /// Parameter spread of the draws [± %].
+    #[arg(long, default_value_t = 10.0)]
+    pub spread_pct: f64,
+    /// Seed of the draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Most Nelder–Mead iterations.
+    #[arg(long, default_value_t = 40)]
+    pub max_iters: u64,
+    /// Fresh draws for the before/after comparison.
+    #[arg(long, default_value_t = 50)]
+    pub fresh_draws: usize,
+    /// Write the tuned `[controller]` table (TOML) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// Run the command.
+pub fn run(a: TuneArgs) -> anyhow::Result<()> {
+    let base = Scenario::load(&a.scenario)
+        .with_context(|| format!("loading scenario {}", a.scenario.display()))?;
+    let controller = match a.controller.as_str() {
+        "cfsf" => ControllerKind::Cfsf,
+        "pid" => ControllerKind::Pid,
+        "lqr" => ControllerKind::Lqr,
+        "fuzzy" => ControllerKind::Fuzzy,
+        other => anyhow::bail!("--controller `{other}`: expected cfsf, pid, lqr or fuzzy"),
+    };
+    if a.draws == 0 || a.fresh_draws == 0 {
+        anyhow::bail!("--draws and --fresh-draws must be at least 1");
+    }
+    let spec = TuneSpec {
+        controller,
+        draws: a.draws,
+        spread_pct: a.spread_pct,
+        seed: a.seed,
+        max_iters: a.max_iters,
+        fresh_draws: a.fresh_draws,
+    };
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(j) = a.jobs {
+            b = b.num_threads(j.max(1));
+        }
+        b.build().context("starting worker threads")?
+    };
+    let t0 = std::time::Instant::now();
+    let r = pool.install(|| tune::tune(&base, &spec))?;
+    let secs = t0.elapsed().as_secs_f64();
+    println!("| gain | before | tuned |\n|---|---|---|");
+    for ((p, b), t) in r.paths.iter().zip(&r.initial).zip(&r.tuned) {
+        println!("| {p} | {b:.4} | {t:.4} |");
+    }
+    println!(
+        "\nrobust cost over {} draws (±{} %): {:.4} → {:.4} ({} evaluations, {secs:.1} s)\n\
+         tuned gains cost less on {:.0} % of {} fresh draws",
+        a.draws,
+        a.spread_pct,
+        r.cost_initial,
+        r.cost_tuned,
+        r.evaluations,
+        100.0 * r.fresh_beaten_share,
+        r.fresh_draws
+    );
+    if let Some(out) = &a.out {
+        let mut sc = base.clone();
+        sc.file.controller.kind = controller;
+        for (p, g) in r.paths.iter().zip(&r.tuned) {
+            sc = sc.with_override(p, &OverrideValue::Float(*g))?;
+        }
+        let mut t = toml::map::Map::new();
+        t.insert(
+            "controller".into(),
+            toml::Value::try_from(&sc.file.controller).context("serialising the controller")?,
+        );
+        let text = format!(
+            "# Tuned by `dtras tune` ({} draws, ±{} %): paste over the scenario's [controller].\n{}",
+            a.draws,
+            a.spread_pct,
+            toml::to_string(&toml::Value::Table(t)).context("serialising the controller")?
+        );
+        std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+    }
+    Ok(())
+}
