@@ -498,3 +498,29 @@ fn cli_sweep_runs_a_grid_and_reports_bad_runs_per_row() {
     let (ok, _, err) = dtras(&["sweep", &sc.to_string_lossy(), "--out", &fs]);
     assert!(!ok && err.contains("nothing to vary"));
 }
+
+/// Issue 14 item 1 (its core): a square-wave reference is a repeating step, and the metrics
+/// capture every completed step with its own overshoot and settling time.
+#[test]
+fn every_step_of_a_square_wave_gets_its_metrics() {
+    let mut sc = step_scenario(ControllerKind::Cfsf, Axis::Pitch, 20.0);
+    sc.file.duration_s = 17.0;
+    sc.file.trajectory.pitch = Trajectory::Square {
+        amplitude_deg: 10.0,
+        period_s: 8.0,
+        offset_deg: 10.0,
+        start_s: 1.0,
+    };
+    let recs = sim::run_scenario(&sc).expect("runs");
+    let m = experiments::scenario_metrics(&sc, &recs);
+    let steps = &experiments::true_axis(&m, Axis::Pitch)
+        .expect("pitch metrics")
+        .steps;
+    let times: Vec<f64> = steps.iter().map(|s| s.step_time_s).collect();
+    // The step at the window's very end (17 s) has no response to measure and is left out.
+    assert_eq!(times, [1.0, 5.0, 9.0, 13.0], "{steps:?}");
+    for s in steps {
+        assert!(s.settling_time_final_s.is_some(), "{s:?}");
+        assert!(s.overshoot_pct.is_finite() && s.peak_time_s > 0.0, "{s:?}");
+    }
+}

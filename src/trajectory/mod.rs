@@ -22,6 +22,11 @@ pub struct Reference {
     pub psi_rate_rad_s: f64,
 }
 
+/// Shortest square-wave period [s] (a step every 50 ms at most).
+pub const MIN_SQUARE_PERIOD_S: f64 = 0.1;
+/// Most steps of a square wave the metrics look at.
+const MAX_SQUARE_STEPS: usize = 100_000;
+
 /// One axis's trajectory (angles in degrees, times in seconds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -78,6 +83,21 @@ pub enum Trajectory {
         /// Phase [rad].
         #[serde(default)]
         phase_rad: f64,
+    },
+    /// A repeating step (square wave, the step-tuning loop of issue 14): `offset_deg` before
+    /// `start_s`, then offset + amplitude for the first half of every period and
+    /// offset − amplitude for the second, so each half period is a step of 2 · amplitude.
+    Square {
+        /// Half the peak-to-peak swing [deg].
+        amplitude_deg: f64,
+        /// Period [s] (a step every half period).
+        period_s: f64,
+        /// Centre [deg].
+        #[serde(default)]
+        offset_deg: f64,
+        /// First step [s].
+        #[serde(default)]
+        start_s: f64,
     },
     /// Piecewise-linear trajectory from a CSV with columns `t_s,value_deg` (loaded by the
     /// scenario loader into `times_s`/`values_deg`).
@@ -155,6 +175,21 @@ impl Trajectory {
                     -deg_to_rad(amplitude_deg * omega_rad_s * a.sin()),
                 )
             }
+            Trajectory::Square {
+                amplitude_deg,
+                period_s,
+                offset_deg,
+                start_s,
+            } => {
+                let v = if t_s < *start_s {
+                    *offset_deg
+                } else if ((t_s - start_s) / period_s).fract() < 0.5 {
+                    offset_deg + amplitude_deg
+                } else {
+                    offset_deg - amplitude_deg
+                };
+                (deg_to_rad(v), 0.0)
+            }
             Trajectory::Csv {
                 times_s,
                 values_deg,
@@ -231,6 +266,26 @@ impl Trajectory {
                 fin("offset_deg", *offset_deg)?;
                 fin("phase_rad", *phase_rad)
             }
+            Trajectory::Square {
+                amplitude_deg,
+                period_s,
+                offset_deg,
+                start_s,
+            } => {
+                fin("amplitude_deg", *amplitude_deg)?;
+                fin("offset_deg", *offset_deg)?;
+                fin("start_s", *start_s)?;
+                if !(period_s.is_finite() && *period_s >= MIN_SQUARE_PERIOD_S) {
+                    return Err(SettingError::new(
+                        "period_s",
+                        format!("must be a period ≥ {MIN_SQUARE_PERIOD_S} s, got {period_s}"),
+                    ));
+                }
+                if *start_s < 0.0 {
+                    return Err(SettingError::new("start_s", "must be ≥ 0"));
+                }
+                Ok(())
+            }
             Trajectory::Csv {
                 times_s,
                 values_deg,
@@ -250,6 +305,16 @@ impl Trajectory {
             Trajectory::VariableStep { times_s, .. } => {
                 times_s.iter().copied().filter(|t| *t <= end_s).collect()
             }
+            Trajectory::Square {
+                amplitude_deg,
+                period_s,
+                start_s,
+                ..
+            } if *amplitude_deg != 0.0 && *period_s > 0.0 => (0..)
+                .map(|k| start_s + 0.5 * period_s * f64::from(k))
+                .take_while(|t| *t <= end_s)
+                .take(MAX_SQUARE_STEPS)
+                .collect(),
             _ => Vec::new(),
         }
     }
@@ -403,6 +468,61 @@ impl Disturbance {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_square_wave_steps_every_half_period_about_its_offset() {
+        let t = Trajectory::Square {
+            amplitude_deg: 10.0,
+            period_s: 4.0,
+            offset_deg: 20.0,
+            start_s: 1.0,
+        };
+        t.validate().expect("valid");
+        let deg = |s: f64| t.eval(s).0.to_degrees();
+        assert!((deg(0.5) - 20.0).abs() < 1e-12, "offset before the start");
+        assert!((deg(1.0) - 30.0).abs() < 1e-12);
+        assert!((deg(2.9) - 30.0).abs() < 1e-12);
+        assert!((deg(3.0) - 10.0).abs() < 1e-12);
+        assert!((deg(5.0) - 30.0).abs() < 1e-12);
+        assert_eq!(t.eval(2.0).1, 0.0);
+        assert_eq!(t.step_times(6.0), vec![1.0, 3.0, 5.0]);
+        for (bad, field) in [
+            (
+                Trajectory::Square {
+                    amplitude_deg: 1.0,
+                    period_s: 0.0,
+                    offset_deg: 0.0,
+                    start_s: 0.0,
+                },
+                "period_s",
+            ),
+            (
+                Trajectory::Square {
+                    amplitude_deg: f64::NAN,
+                    period_s: 1.0,
+                    offset_deg: 0.0,
+                    start_s: 0.0,
+                },
+                "amplitude_deg",
+            ),
+            (
+                Trajectory::Square {
+                    amplitude_deg: 1.0,
+                    period_s: 1.0,
+                    offset_deg: 0.0,
+                    start_s: -1.0,
+                },
+                "start_s",
+            ),
+        ] {
+            let e = bad.validate().expect_err(field);
+            assert!(e.to_string().contains(field), "{e}");
+        }
+        // It reads from a scenario file as the other types do.
+        let from: Trajectory =
+            toml::from_str("type = \"square\"\namplitude_deg = 5.0\nperiod_s = 6.0").expect("toml");
+        assert_eq!(from.step_times(10.0), vec![0.0, 3.0, 6.0, 9.0]);
+    }
 
     #[test]
     fn sine_rate_is_the_derivative_of_the_value() {

@@ -12,7 +12,15 @@ use crate::units::rad_to_deg;
 use std::path::PathBuf;
 
 /// Names of the trajectory types, as in scenario files.
-const TYPES: [&str; 6] = ["constant", "step", "variable_step", "sine", "cosine", "csv"];
+const TYPES: [&str; 7] = [
+    "constant",
+    "step",
+    "variable_step",
+    "square",
+    "sine",
+    "cosine",
+    "csv",
+];
 
 fn type_name(t: &Trajectory) -> &'static str {
     match t {
@@ -21,6 +29,7 @@ fn type_name(t: &Trajectory) -> &'static str {
         Trajectory::VariableStep { .. } => "variable_step",
         Trajectory::Sine { .. } => "sine",
         Trajectory::Cosine { .. } => "cosine",
+        Trajectory::Square { .. } => "square",
         Trajectory::Csv { .. } => "csv",
     }
 }
@@ -39,6 +48,12 @@ fn switch_type(t: &Trajectory, name: &str) -> Option<Trajectory> {
             initial_deg: level,
             times_s: vec![2.0, 6.0],
             values_deg: vec![level + 10.0, level - 10.0],
+        },
+        "square" => Trajectory::Square {
+            amplitude_deg: 10.0,
+            period_s: 8.0,
+            offset_deg: level,
+            start_s: 1.0,
         },
         "sine" => Trajectory::Sine {
             amplitude_deg: 10.0,
@@ -149,6 +164,24 @@ fn params_ui(ui: &mut egui::Ui, prefix: &str, t: &mut Trajectory) -> bool {
                 row(ui, "ω", "omega_rad_s", omega_rad_s, 0.0..=100.0, "rad/s");
                 row(ui, "offset", "offset_deg", offset_deg, angle.clone(), "°");
                 row(ui, "phase", "phase_rad", phase_rad, -10.0..=10.0, "rad");
+            }
+            Trajectory::Square {
+                amplitude_deg,
+                period_s,
+                offset_deg,
+                start_s,
+            } => {
+                row(
+                    ui,
+                    "amplitude",
+                    "amplitude_deg",
+                    amplitude_deg,
+                    angle.clone(),
+                    "°",
+                );
+                row(ui, "period", "period_s", period_s, 0.1..=1.0e4, "s");
+                row(ui, "offset", "offset_deg", offset_deg, angle.clone(), "°");
+                row(ui, "first step", "start_s", start_s, 0.0..=1.0e5, "s");
             }
             Trajectory::Csv { file, times_s, .. } => {
                 ui.label("file");
