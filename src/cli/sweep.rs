@@ -77,6 +77,15 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A pool of `jobs` worker threads (default: all cores) for the batch commands.
+pub fn worker_pool(jobs: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = jobs {
+        b = b.num_threads(j.max(1));
+    }
+    b.build().context("starting worker threads")
+}
+
 /// Check the plan's paths, then run this shard's part of it on `jobs` threads with a progress
 /// bar: the rows and how many failed (shared with `dtras montecarlo`).
 pub fn run_plan(
@@ -92,13 +101,7 @@ pub fn run_plan(
         runs: plan.runs[range].to_vec(),
     };
     let scenarios = sweep::variants(base, &part);
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(j) = jobs {
-            b = b.num_threads(j.max(1));
-        }
-        b.build().context("starting worker threads")?
-    };
+    let pool = worker_pool(jobs)?;
     let pb = ProgressBar::new(scenarios.len() as u64);
     pb.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed_precise} eta {eta}")

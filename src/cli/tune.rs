@@ -64,13 +64,7 @@ pub fn run(a: TuneArgs) -> anyhow::Result<()> {
         max_iters: a.max_iters,
         fresh_draws: a.fresh_draws,
     };
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(j) = a.jobs {
-            b = b.num_threads(j.max(1));
-        }
-        b.build().context("starting worker threads")?
-    };
+    let pool = super::sweep::worker_pool(a.jobs)?;
     let t0 = std::time::Instant::now();
     let r = pool.install(|| tune::tune(&base, &spec))?;
     let secs = t0.elapsed().as_secs_f64();

@@ -94,15 +94,6 @@ pub struct TuneResult {
     pub fresh_draws: usize,
 }
 
-/// The reference values one run's cost is measured against.
-#[derive(Debug, Clone, Copy)]
-struct Reference {
-    ise: [f64; 2],
-    overshoot: [f64; 2],
-    settling: [f64; 2],
-    effort: f64,
-}
-
 /// One run's metrics that enter the cost.
 #[derive(Debug, Clone, Copy)]
 struct RunCost {
@@ -144,7 +135,8 @@ fn run_cost(sc: &Scenario) -> Result<RunCost, ExperimentError> {
     Ok(c)
 }
 
-fn cost_of(c: &RunCost, r: &Reference) -> f64 {
+/// The cost of run `c` against `r`, the scenario's gains on the nominal model.
+fn cost_of(c: &RunCost, r: &RunCost) -> f64 {
     let mut j = 0.0;
     for i in 0..2 {
         if r.ise[i] > 0.0 {
@@ -167,7 +159,7 @@ struct Problem<'a> {
     paths: &'a [String],
     initial: &'a [f64],
     draws: &'a [RunSettings],
-    reference: Reference,
+    reference: RunCost,
     evaluations: std::sync::atomic::AtomicUsize,
 }
 
@@ -259,13 +251,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec) -> Result<TuneResult, ExperimentEr
     };
     let draws = mc(spec.draws, spec.seed)?.runs;
     let fresh = mc(spec.fresh_draws.max(1), spec.seed.wrapping_add(1))?.runs;
-    let nominal = run_cost(&base)?;
-    let reference = Reference {
-        ise: nominal.ise,
-        overshoot: nominal.overshoot,
-        settling: nominal.settling,
-        effort: nominal.effort,
-    };
+    let reference = run_cost(&base)?;
     let problem = Problem {
         base: &base,
         paths: &paths,
