@@ -38,6 +38,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod settings;
 pub mod sim;
+pub mod spectrum;
 pub mod stage;
 pub mod trajectory;
 pub mod um7;

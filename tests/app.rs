@@ -6,7 +6,8 @@
 mod common;
 
 use dtras::app::loop_handle::Clock;
-use dtras::app::{AppOptions, DtrasApp};
+use dtras::app::file_dialog::FileKind;
+use dtras::app::{AppOptions, DtrasApp, PendingDiscard};
 use dtras::trajectory::Trajectory;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -44,6 +45,19 @@ fn type_into(h: &mut Harness<'static, DtrasApp>, label: &str, text: &str) {
     h.run_steps(1);
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
+}
+
+/// File menu → `entry`, then in the file dialog click `file` and the dialog's `button`.
+fn pick_in_dialog(h: &mut Harness<'static, DtrasApp>, entry: &str, file: &str, button: &str) {
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label(entry).click();
+    h.run_steps(3);
+    assert!(h.state().file_dialog_open(), "{entry} opens a file dialog");
+    h.get_by_label(&format!("🗋 {file}")).click();
+    h.run_steps(2);
+    h.get_by_label(button).click();
+    h.run_steps(3);
 }
 
 fn sim_time(h: &Harness<'static, DtrasApp>) -> f64 {
@@ -144,17 +158,12 @@ fn loading_a_broken_scenario_shows_the_error_and_keeps_the_session() {
     let name_before = h.state().session().scenario.file.name.clone();
     let run_before = h.state().session().handle.shared().run_id();
 
-    h.get_by_label("File").click();
-    h.run_steps(2);
-    h.get_by_label("Open scenario…").click();
-    h.run_steps(2);
-    h.get_by_label("path to the file").click();
-    h.run_steps(1);
-    h.get_by_label("path to the file")
-        .type_text(&bad.display().to_string());
-    h.run_steps(1);
-    h.get_by_label("OK").click();
-    h.run_steps(3);
+    // The dialog starts in the folder of the most recent scenario.
+    h.state_mut()
+        .session_mut()
+        .recent
+        .push(FileKind::Scenario, &bad);
+    pick_in_dialog(&mut h, "Open scenario…", "broken.toml", "Open");
 
     assert!(h.query_by_label("Scenario not loaded").is_some());
     let shown = h.query_all_by_label_contains("broken.toml:6: field `rates.plant_hz`");
@@ -231,6 +240,9 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Disturbances",
         "Parameters",
         "Metrics",
+        "Steps",
+        "Tune",
+        "Monte-Carlo",
         "Fuzzy",
         "Recording",
         "Controller",
@@ -973,6 +985,9 @@ fn the_side_bar_keeps_its_width_on_every_tab() {
         "Disturbances",
         "Parameters",
         "Metrics",
+        "Steps",
+        "Tune",
+        "Monte-Carlo",
         "Fuzzy",
         "Recording",
         "Controller",
@@ -1146,4 +1161,418 @@ fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
         h.query_by_label("θ true").is_some(),
         "back to the simulation's names"
     );
+}
+
+/// The real open dialog: it lists the folder's scenarios only, opens the one clicked, and the
+/// scenario joins the recent files. With a live edit, opening asks first: Cancel keeps the
+/// edit and the run, Save writes it back to the file, Discard opens without it.
+#[test]
+fn the_open_dialog_opens_a_scenario_and_unsaved_edits_are_asked_about_first() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/default.toml");
+    let text = std::fs::read_to_string(&src)
+        .expect("default scenario")
+        .replace("../params/default.toml", &default_params_path().display().to_string());
+    let mine = dir.path().join("mine.toml");
+    std::fs::write(&mine, text).expect("write");
+    std::fs::write(dir.path().join("notes.csv"), "t_s,value_deg\n").expect("write");
+
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.state_mut()
+        .session_mut()
+        .recent
+        .push(FileKind::Scenario, &mine);
+    assert!(!h.state().session().unsaved_changes());
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open scenario…").click();
+    h.run_steps(3);
+    assert!(h.query_by_label("🗋 mine.toml").is_some(), "the scenario is listed");
+    assert!(h.query_by_label("🗋 notes.csv").is_none(), "a CSV is not");
+    h.get_by_label("🗋 mine.toml").click();
+    h.run_steps(2);
+    h.get_by_label("Open").click();
+    h.run_steps(3);
+    assert!(!h.state().file_dialog_open());
+    assert_eq!(h.state().session().scenario.path.as_deref(), Some(mine.as_path()));
+    assert_eq!(h.state().session().recent.of(FileKind::Scenario)[0], mine);
+
+    // A live edit: opening again asks; Cancel keeps it.
+    type_into(&mut h, "cfsf.yaw.k_v_per_s", "17");
+    assert!(h.state().session().unsaved_changes());
+    assert_eq!(h.state().session().unsaved_sections(), vec!["controller".to_string()]);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open scenario…").click();
+    h.run_steps(3);
+    assert_eq!(h.state().pending_discard(), Some(&PendingDiscard::PickScenario));
+    assert!(h.query_by_label("Unsaved changes").is_some());
+    assert!(h.query_by_label_contains("(controller)").is_some(), "it says what differs");
+    assert!(!h.state().file_dialog_open(), "no dialog before the answer");
+    h.get_by_label("Cancel").click();
+    h.run_steps(3);
+    assert_eq!(h.state().pending_discard(), None);
+    assert!(!h.state().file_dialog_open());
+    assert_eq!(h.state().session().scenario.file.controller.cfsf.yaw.k_v_per_s, 17.0);
+
+    // Save writes the edit into the scenario's file, then the dialog opens.
+    h.state_mut()
+        .ask_discard_then(PendingDiscard::PickScenario);
+    h.run_steps(2);
+    h.get_by_label("Save").click();
+    h.run_steps(3);
+    let back = dtras::scenario::Scenario::load(&mine).expect("saved file loads");
+    assert_eq!(back.file.controller.cfsf.yaw.k_v_per_s, 17.0);
+    assert!(!h.state().session().unsaved_changes());
+    assert!(h.state().file_dialog_open(), "then the open dialog");
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+
+    // Discard: the recent scenario opens without the (new) edit.
+    type_into(&mut h, "cfsf.yaw.k_v_per_s", "23");
+    std::fs::write(&mine, std::fs::read_to_string(&mine).unwrap().replace("k_v_per_s = 17.0", "k_v_per_s = 19.0"))
+        .expect("rewrite");
+    h.state_mut()
+        .ask_discard_then(PendingDiscard::Open(mine.clone()));
+    h.run_steps(2);
+    h.get_by_label("Discard changes").click();
+    h.run_steps(3);
+    assert_eq!(h.state().session().scenario.file.controller.cfsf.yaw.k_v_per_s, 19.0);
+    assert!(!h.state().session().unsaved_changes());
+}
+
+/// Closing the window with unsaved edits is held back with the question; "Discard changes"
+/// then closes it. Without edits it closes at once.
+#[test]
+fn closing_the_window_with_unsaved_edits_asks_first() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    type_into(&mut h, "cfsf.yaw.k_v_per_s", "17");
+    // The window's close button, as the platform reports it.
+    h.input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    h.run_steps(2);
+    assert_eq!(h.state().pending_discard(), Some(&PendingDiscard::Quit));
+    assert!(!h.state().closing());
+    assert!(h.query_by_label_contains("Closing the window discards").is_some());
+    h.get_by_label("Discard changes").click();
+    h.run_steps(2);
+    assert_eq!(h.state().pending_discard(), None);
+    assert!(h.state().closing(), "the window is told to close");
+
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.state_mut().ask_discard_then(PendingDiscard::Quit);
+    assert_eq!(h.state().pending_discard(), None, "nothing unsaved: no question");
+    assert!(h.state().closing());
+}
+
+/// The parameter dialogs: Save file… writes the panel's fields as a parameter file; an
+/// edited value, Open file… brings the file's values back into the fields; the menu's
+/// "Open parameter file…" runs with a file at once.
+#[test]
+fn parameter_files_save_and_open_through_their_dialogs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Parameters").click();
+    h.run_steps(2);
+    let target = dir.path().join("mine.params.toml");
+    h.state_mut()
+        .session_mut()
+        .recent
+        .push(FileKind::Params, &target);
+    h.get_by_label("Save file…").click();
+    h.run_steps(3);
+    assert!(h.state().session().recent.of(FileKind::Params).len() == 1);
+    h.get_by_label("Save").click();
+    h.run_steps(3);
+    let saved = dtras::model::ParamSet::load(&target).expect("the saved file loads");
+    assert_eq!(saved, h.state().session().scenario.params);
+
+    // Another file with one value changed, opened from the menu: the run uses it.
+    let mut changed = saved.clone();
+    let name = changed.scalars()[0].0;
+    let v = changed.scalar_mut(name).expect("scalar").value * 1.01;
+    changed.scalar_mut(name).expect("scalar").value = v;
+    let other = dir.path().join("other.toml");
+    std::fs::write(&other, changed.to_toml_string()).expect("write");
+    pick_in_dialog(&mut h, "Open parameter file…", "other.toml", "Open");
+    let now = h
+        .state()
+        .session()
+        .scenario
+        .params
+        .scalars()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, p)| p.value);
+    assert_eq!(now, Some(v), "the run uses the opened file's {name}");
+    assert!(h.state().session().unsaved_changes(), "parameters differ from the scenario's");
+    assert!(h.state().session().unsaved_sections().contains(&"parameters".to_string()));
+}
+
+/// Cursors: A and B at two times give Δt in the controls row and, beside each legend entry,
+/// the line's change between them — the 20° pitch reference step of the default scenario.
+/// A click on a plot places cursor A at the time under the pointer.
+#[test]
+fn two_cursors_read_delta_t_and_each_lines_delta_y() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 4.0);
+    h.state_mut().set_paused(true);
+    h.run_steps(2);
+    {
+        let c = &mut h.state_mut().plots_mut().cursors;
+        c.set(dtras::app::panels::plots::cursors::Which::A, 0.5);
+        c.set(dtras::app::panels::plots::cursors::Which::B, 3.0);
+    }
+    h.run_steps(2);
+    assert!(h.query_by_label("A 0.500 s · B 3.000 s · Δt 2.500 s (0.400 Hz)").is_some());
+    // θ_r steps 0 → 20° at 1 s, ψ_r 0 → 30°.
+    assert!(h.query_by_label("Δ+20.00").is_some(), "the pitch reference's Δy");
+    assert!(h.query_by_label("Δ+30.00").is_some(), "the yaw reference's Δy");
+    h.get_by_label("clear cursors").click();
+    h.run_steps(2);
+    assert!(!h.state_mut().plots_mut().cursors.any());
+
+    // A click in the middle of the pitch plot.
+    let r = h.state().regions().plots;
+    let (t0, t1) = h.state_mut().plots_mut().shown_range().expect("a shown range");
+    let at = egui::pos2(r.left() + r.width() * 0.27, r.top() + r.height() * 0.2);
+    h.hover_at(at);
+    h.run_steps(1);
+    h.drag_at(at);
+    h.run_steps(1);
+    h.drop_at(at);
+    h.run_steps(2);
+    let a = h.state_mut().plots_mut().cursors.a_s.expect("cursor A placed by the click");
+    assert!(a > t0 && a < t1, "A = {a} inside the shown {t0}..{t1}");
+    assert_eq!(h.state_mut().plots_mut().cursors.b_s, None);
+}
+
+/// Export of the view: the CSV holds the visible range of the visible lines with units (a
+/// hidden line is left out), through the real save dialog; the image export writes a PNG
+/// of the plots and an SVG with one panel per plot.
+#[test]
+fn the_visible_range_exports_as_csv_png_and_svg() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 6.0);
+    h.state_mut().set_paused(true);
+    h.run_steps(2);
+    h.get_by_label("dθ/dt estimate").click();
+    h.run_steps(2);
+    let (t0, t1) = h.state_mut().plots_mut().shown_range().expect("shown");
+    let csv_path = dir.path().join("view.csv");
+    h.state_mut()
+        .session_mut()
+        .recent
+        .push(FileKind::ExportCsv, &csv_path);
+    h.get_by_label("CSV…").click();
+    h.run_steps(3);
+    h.get_by_label("Save").click();
+    h.run_steps(3);
+    let text = std::fs::read_to_string(&csv_path).expect("the view CSV was written");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header[0], "t [s]");
+    assert!(header.contains(&"θ true [°]"));
+    assert!(header.contains(&"dθ/dt true [°/s]"));
+    assert!(!header.contains(&"dθ/dt estimate [°/s]"), "the hidden line is not exported");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .collect();
+    assert!(rows.len() > 100);
+    assert!(rows.iter().all(|r| r.len() == header.len() && r[0] >= t0 && r[0] <= t1));
+    assert!(rows.first().unwrap()[0] - t0 < 0.05 && t1 - rows.last().unwrap()[0] < 0.05);
+
+    let png = dir.path().join("view.png");
+    let msg = h
+        .state_mut()
+        .plots_mut()
+        .export_view(false, &png, false, false)
+        .expect("png");
+    assert!(msg.contains("6 panels"), "{msg}");
+    let img = image::open(&png).expect("a PNG").to_rgb8();
+    assert!(img.width() > 900 && img.height() > 900);
+    let svg = dir.path().join("view.svg");
+    h.state_mut()
+        .plots_mut()
+        .export_view(false, &svg, false, false)
+        .expect("svg");
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+    assert!(texts.iter().any(|t| t.contains("pitch θ [°]")));
+    assert!(!texts.iter().any(|t| t.contains("dθ/dt estimate")));
+}
+
+/// After the step transient the following y range fits what is visible (not the whole run),
+/// contains the reference, and is never narrower than the plot's smallest span.
+#[test]
+fn the_y_range_stays_readable_after_the_transient() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.state_mut().plots_mut().settings.window_s = 5.0;
+    advance(&mut h, 9.5);
+    h.run_steps(3);
+    let (lo, hi) = h.state_mut().plots_mut().y_range("plot_pitch").expect("pitch range");
+    assert!(lo < 20.0 && hi > 20.0, "the reference (20°) is inside {lo}..{hi}");
+    assert!(hi - lo >= 4.0 - 1e-9, "at least the smallest span: {lo}..{hi}");
+    assert!(lo > 10.0, "the step's start (0°) has scrolled out: {lo}..{hi}");
+    let (lo, hi) = h.state_mut().plots_mut().y_range("plot_errors").expect("errors range");
+    assert!(hi - lo < 8.0, "settled errors are not stretched by the transient: {lo}..{hi}");
+}
+
+/// The step-tuning loop: a square-wave reference steps by itself; each completed step is
+/// captured (on another tab too) with its metrics and the gains in force; a gain changed
+/// between steps shows in the next step's label; "Step now" steps the reference from where
+/// it is.
+#[test]
+fn the_steps_tab_captures_each_step_with_its_gains_and_step_now_steps() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    let square = Trajectory::Square {
+        amplitude_deg: 10.0,
+        period_s: 4.0,
+        offset_deg: 10.0,
+        start_s: 0.5,
+    };
+    h.state_mut()
+        .session_mut()
+        .apply_trajectory(dtras::trajectory::Axis::Pitch, square)
+        .expect("square wave");
+    h.run_steps(2);
+    // Edges at 0.5, 2.5, 4.5 s; measured up to the next edge. The Controller tab is open.
+    for _ in 0..30 {
+        advance(&mut h, 0.1);
+    }
+    type_into(&mut h, "cfsf.pitch_down.k_p_per_s", "5.5");
+    for _ in 0..30 {
+        advance(&mut h, 0.1);
+    }
+    h.get_by_label("Steps").click();
+    h.run_steps(2);
+    let panel_steps = |h: &Harness<'static, DtrasApp>| h.state().steps_captured();
+    let steps = panel_steps(&h);
+    let pitch: Vec<_> = steps.iter().filter(|s| s.0 == "pitch").collect();
+    assert!(pitch.len() >= 2, "captured: {steps:?}");
+    assert!((pitch[0].1 - 0.5).abs() < 1e-9 && (pitch[1].1 - 2.5).abs() < 1e-9);
+    assert!(pitch[0].2.contains("pitch_down.k_p 4 "), "{}", pitch[0].2);
+    assert!(pitch[1].2.contains("pitch_down.k_p 4 "), "gains at 2.5 s: {}", pitch[1].2);
+    if let Some(third) = pitch.get(2) {
+        assert!(third.2.contains("pitch_down.k_p 5.5"), "after the change: {}", third.2);
+    }
+    assert!(h.query_by_label_contains("t = 0.5 s · cfsf:").is_some(), "overlay legend");
+
+    // Step now: +10° from the reference where it is.
+    let before = sim_time(&h);
+    h.get_by_label("Step now +").click();
+    h.run_steps(2);
+    let tr = h.state().session().scenario.file.trajectory.pitch.clone();
+    match tr {
+        Trajectory::Step {
+            initial_deg,
+            final_deg,
+            at_s,
+        } => {
+            assert!((final_deg - initial_deg - 10.0).abs() < 1e-9);
+            assert!(at_s > before && at_s < before + 0.2, "at {at_s}, now {before}");
+        }
+        other => panic!("expected a step, got {other:?}"),
+    }
+    for _ in 0..50 {
+        advance(&mut h, 0.1);
+    }
+    let steps = panel_steps(&h);
+    let last = steps.iter().rfind(|s| s.0 == "pitch").expect("a pitch step");
+    assert!(last.1 > before, "the step made here was captured: {steps:?}");
+    assert!((last.3 - 10.0).abs() < 1e-6, "Δr = {}", last.3);
+}
+
+/// The Tune tab: a small search runs on a worker thread while the GUI keeps drawing, shows
+/// its result (cost before → after, the fresh-draw share, both gain sets), "Apply tuned
+/// gains" puts the tuned gains in the running controller and "Restore previous gains"
+/// brings the old ones back.
+#[test]
+fn the_tune_tab_tunes_applies_and_restores_the_gains() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Tune").click();
+    h.run_steps(2);
+    type_into(&mut h, "tune draws", "2");
+    type_into(&mut h, "tune iterations", "3");
+    let before = h.state().session().scenario.file.controller.cfsf.clone();
+    h.get_by_label("Start tuning").click();
+    h.run_steps(2);
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while h.query_by_label("Apply tuned gains").is_none() {
+        assert!(std::time::Instant::now() < until, "the search did not finish");
+        assert!(
+            h.query_by_label_contains("not applied").is_none()
+                && h.query_by_label_contains("Nelder").is_none(),
+            "the search failed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    assert!(h.query_by_label_contains("fresh draws").is_some());
+    assert!(h.query_by_label("cfsf.pitch_down.k_p_per_s").is_some(), "the gains table");
+    h.get_by_label("Apply tuned gains").click();
+    h.run_steps(2);
+    let applied = h.state().session().scenario.file.controller.cfsf.clone();
+    assert_ne!(applied, before, "the tuned gains are in force");
+    h.get_by_label("Restore previous gains").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session().scenario.file.controller.cfsf, before);
+}
+
+/// The Monte-Carlo tab: a batch of draws runs on a worker thread with a progress bar, then
+/// every metric has a histogram with its median.
+#[test]
+fn the_monte_carlo_tab_runs_draws_and_shows_a_histogram_per_metric() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Monte-Carlo").click();
+    h.run_steps(2);
+    type_into(&mut h, "monte-carlo draws", "6");
+    h.get_by_label("Run draws").click();
+    h.run_steps(2);
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while h.query_by_label_contains("draws, 0 failed").is_none() {
+        assert!(std::time::Instant::now() < until, "the batch did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    assert!(h.query_by_label_contains("6 draws, 0 failed").is_some());
+    assert!(h.query_by_label_contains("pitch_overshoot_pct · median").is_some());
+    assert!(h.query_by_label_contains("yaw_ise · median").is_some());
+}
+
+/// The spectrum view: the Welch PSD of a plotted line over the visible range, with its
+/// sample rate, resolution and strongest peak.
+#[test]
+fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    advance(&mut h, 6.0);
+    h.state_mut().set_paused(true);
+    h.run_steps(2);
+    h.get_by_label("Spectrum").click();
+    h.run_steps(3);
+    let spectrum = &h.state_mut().plots_mut().spectrum;
+    assert!(spectrum.open);
+    let r = spectrum.result().expect("computed").clone().expect("a spectrum");
+    assert!(r.records > 1000, "{} records", r.records);
+    assert!(r.fs_hz > 100.0, "{} Hz", r.fs_hz);
+    assert!(r.peak.is_some());
+    assert!(h.query_by_label_contains("Welch PSD of the visible range").is_some());
+    assert!(h.query_by_label_contains("· peak").is_some());
 }

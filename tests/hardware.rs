@@ -1171,3 +1171,42 @@ kind = "open_loop"
         "telemetry arrived ({compared} ticks compared)"
     );
 }
+
+/// The Steps tab's "Step now" on the rig: a trajectory sent to the hardware loop becomes the
+/// reference from the next tick, on that axis only.
+#[test]
+fn a_trajectory_sent_to_the_rig_loop_is_its_reference_from_the_next_tick() {
+    use dtras::stage::Valid;
+    use dtras::trajectory::{Axis, Trajectory};
+    let sc = open_loop(50.0, 50.0);
+    let mut b = Bench::new(&sc, FaultInjection::default());
+    b.lp.hello();
+    for _ in 0..20 {
+        b.tick();
+    }
+    let step = Trajectory::Step {
+        initial_deg: 0.0,
+        final_deg: 12.0,
+        at_s: 0.0,
+    };
+    let step = Valid::<Trajectory>::new(Axis::Pitch, step).expect("a valid step");
+    b.lp.handle(
+        HwCommand::SetTrajectory {
+            axis: Axis::Pitch,
+            trajectory: Box::new(step),
+        },
+        0.1,
+    )
+    .expect("accepted");
+    let r = b.tick();
+    assert!(
+        (r.reference.theta_rad.to_degrees() - 12.0).abs() < 1e-9,
+        "θ_r = {}°",
+        r.reference.theta_rad.to_degrees()
+    );
+    assert_eq!(r.reference.psi_rad, 0.0, "the other axis keeps its reference");
+    match &b.lp.scenario().file.trajectory.pitch {
+        Trajectory::Step { final_deg, .. } => assert_eq!(*final_deg, 12.0),
+        other => panic!("the loop's scenario has {other:?}"),
+    }
+}

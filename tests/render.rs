@@ -286,7 +286,7 @@ fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
     image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
 }
 
-const TABS: [&str; 10] = [
+const TABS: [&str; 13] = [
     "Source",
     "Bring-up",
     "Controller",
@@ -295,6 +295,9 @@ const TABS: [&str; 10] = [
     "Disturbances",
     "Parameters",
     "Metrics",
+    "Steps",
+    "Tune",
+    "Monte-Carlo",
     "Fuzzy",
     "Recording",
 ];
@@ -563,4 +566,87 @@ fn screenshot_command_refuses_bad_input() {
         assert!(msg.contains(expected), "{args:?}: {msg}");
         assert!(!out.exists(), "{args:?} wrote a file");
     }
+}
+
+/// The plot area with both cursors placed (Δt in the controls row, each legend entry's Δy),
+/// zoomed in to single records around the step (the measured angle as a step line), the
+/// open-scenario dialog over the window, the unsaved-changes question and the spectrum
+/// window.
+#[test]
+fn cursors_zoomed_plots_the_file_dialog_and_the_unsaved_question_match_snapshots() {
+    use dtras::app::file_dialog::FileKind;
+    use dtras::app::panels::plots::cursors::Which;
+    let mut results = SnapshotResults::new();
+    let mut h = app_harness(3.0, |_| {});
+    {
+        let c = &mut h.state_mut().plots_mut().cursors;
+        c.set(Which::A, 0.8);
+        c.set(Which::B, 2.2);
+    }
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(2);
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(
+        &crop(&image, h.state().regions().plots),
+        "app/plots_cursors",
+    ));
+
+    let mut h = app_harness(1.3, |h| h.state_mut().set_paused(false));
+    h.state_mut().set_paused(true);
+    {
+        let p = h.state_mut().plots_mut();
+        p.settings.follow = false;
+        p.settings.window_s = 0.5;
+        p.view_end_s = 1.3;
+        p.force_bounds = true;
+    }
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(2);
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(
+        &crop(&image, h.state().regions().plots),
+        "app/plots_zoomed",
+    ));
+
+    let mut h = app_harness(3.0, |_| {});
+    h.state_mut()
+        .session_mut()
+        .recent
+        .push(FileKind::Scenario, Path::new("tests/data/dialog/a_scenario.toml"));
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Open scenario…").click();
+    h.run_steps(3);
+    h.remove_cursor();
+    h.run_steps(2);
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(&image, "app/open_dialog"));
+
+    let mut h = app_harness(3.0, |h| {
+        h.get_by_label("cfsf.pitch_down.k_p_per_s").click();
+        h.run_steps(2);
+        h.event(egui::Event::Text("5.5".to_owned()));
+        h.run_steps(1);
+        h.key_press(egui::Key::Enter);
+        h.run_steps(2);
+    });
+    h.state_mut()
+        .ask_discard_then(dtras::app::PendingDiscard::PickScenario);
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(3);
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(&image, "app/unsaved_question"));
+
+    let mut h = app_harness(6.0, |_| {});
+    h.state_mut().set_paused(true);
+    h.get_by_label("Spectrum").click();
+    h.run_steps(1);
+    h.remove_cursor();
+    h.run_steps(3);
+    let image = h.render().expect("headless render");
+    results.add(try_image_snapshot(&image, "app/spectrum"));
+    results.unwrap();
 }

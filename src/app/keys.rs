@@ -26,6 +26,10 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
         "Restart the run from t = 0 with the current settings (not while typing).",
     ),
     ("F1 or ?", "Show / hide this help (? not while typing)."),
+    (
+        "Ctrl+S",
+        "Save the scenario (live settings included) to its file; asks for a path when it has none.",
+    ),
     ("Enter", "Apply the value typed in a field."),
 ];
 
@@ -72,6 +76,9 @@ impl DtrasApp {
         if ctx.input_mut(|i| i.consume_key(egui::Modifiers::NONE, Key::F1)) {
             self.show_help = !self.show_help;
         }
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::COMMAND, Key::S)) {
+            self.save_scenario_here();
+        }
         if ctx.egui_wants_keyboard_input() {
             return;
         }
@@ -115,8 +122,10 @@ impl DtrasApp {
                 ui.separator();
                 ui.strong("Mouse");
                 ui.label(
-                    "Plots: drag to pan, scroll to zoom (leaves Live), click a legend entry to \
-                     hide its line, hover for a readout. 3D rig and fuzzy surface: drag to \
+                    "Plots: drag to pan, scroll to zoom (leaves Live), click a legend entry \
+                     (above each plot) to hide its line, hover for a readout; click a plot to \
+                     put cursor A there, Shift+click for cursor B (Δt and each line's Δy \
+                     appear). 3D rig and fuzzy surface: drag to \
                      orbit, right-drag to pan, scroll to zoom, double-click to reset.",
                 );
                 ui.separator();

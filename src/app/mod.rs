@@ -21,6 +21,8 @@
 //!
 //! Must not: do physics or block on the loop.
 
+mod file_actions;
+pub mod file_dialog;
 pub mod fields;
 #[cfg(feature = "hardware")]
 pub mod hardware_link;
@@ -32,15 +34,17 @@ pub mod panels;
 pub mod replay;
 pub mod session;
 mod status;
+pub mod step_capture;
 
 use anyhow::Context as _;
-use egui::{Color32, Key, RichText};
+use egui::{Color32, RichText};
 use loop_handle::{Clock, LoopCommand, SPEED_RANGE};
 use panel::Panel;
 use panels::plots::{PlotSettings, PlotsPanel};
 use session::Session;
 use std::path::PathBuf;
 
+pub use file_actions::PendingDiscard;
 pub use keys::{estop_key_pressed, SHORTCUTS};
 pub use session::{default_scenario, embedded_default_scenario};
 #[cfg(feature = "hardware")]
@@ -83,7 +87,10 @@ pub const SIDE_WIDTH_RANGE: std::ops::RangeInclusive<f32> = 320.0..=800.0;
 struct UiState {
     tab: String,
     plots: PlotSettings,
+    /// Recent scenarios of versions before `recent_files` (read once, then folded in).
     recent: Vec<PathBuf>,
+    /// Recent files of each kind.
+    recent_files: file_dialog::RecentFiles,
     speed: f64,
     /// Side-bar width [points] (the same for every tab).
     side_width: f32,
@@ -99,28 +106,11 @@ impl Default for UiState {
             tab: "Controller".into(),
             plots: PlotSettings::default(),
             recent: Vec::new(),
+            recent_files: file_dialog::RecentFiles::default(),
             speed: 1.0,
             side_width: SIDE_WIDTH_DEFAULT,
             dark: true,
             imu_source: session::ImuSourceSettings::default(),
-        }
-    }
-}
-
-/// A file action waiting for its path (typed into a small window).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum FileAction {
-    Open,
-    Save,
-    Export,
-}
-
-impl FileAction {
-    fn title(self) -> &'static str {
-        match self {
-            Self::Open => "Open scenario",
-            Self::Save => "Save scenario as",
-            Self::Export => "Export run CSV",
         }
     }
 }
@@ -133,7 +123,14 @@ pub struct DtrasApp {
     plots: PlotsPanel,
     paused: bool,
     speed: f64,
-    prompt: Option<(FileAction, String)>,
+    /// The open file dialog, if any.
+    files: file_actions::AppFiles,
+    /// The unsaved-changes question, while it waits for an answer.
+    pending_discard: Option<PendingDiscard>,
+    /// The user agreed to close with unsaved changes.
+    close_confirmed: bool,
+    /// Close the window on the next frame.
+    close_now: bool,
     persist: bool,
     /// The 3D rig view's camera and options.
     rig: crate::render::RigViewState,
@@ -204,12 +201,14 @@ impl DtrasApp {
             None => default_scenario()?,
         };
         let mut session = Session::start(scenario, options.clock, options.start_paused)?;
-        session.recent = state.recent.clone();
+        session.recent = state.recent_files.clone();
+        for p in state.recent.iter().rev() {
+            session.recent.push(file_dialog::FileKind::Scenario, p);
+        }
         // Remembered settings that no longer pass (hand-edited storage) fall back to defaults.
         let _ = session.set_imu_source(state.imu_source.clone());
         if let Some(p) = &options.scenario {
-            session.recent.retain(|q| q != p);
-            session.recent.insert(0, p.clone());
+            session.recent.push(file_dialog::FileKind::Scenario, p);
         }
         let speed = state.speed.clamp(*SPEED_RANGE.start(), *SPEED_RANGE.end());
         session.send(LoopCommand::SetSpeed(speed));
@@ -222,7 +221,10 @@ impl DtrasApp {
             plots: PlotsPanel::new(state.plots),
             paused: options.start_paused,
             speed,
-            prompt: None,
+            files: Default::default(),
+            pending_discard: None,
+            close_confirmed: false,
+            close_now: false,
             persist: options.persist,
             regions: AppRegions::default(),
             side_width: if state.side_width.is_finite() {
@@ -289,6 +291,21 @@ impl DtrasApp {
         &mut self.session
     }
 
+    /// The captured steps as (axis, step time [s], gains, step size [deg]), oldest first.
+    pub fn steps_captured(&self) -> Vec<(&'static str, f64, String, f64)> {
+        self.session
+            .steps
+            .captured()
+            .map(|c| {
+                let axis = match c.axis {
+                    crate::trajectory::Axis::Pitch => "pitch",
+                    crate::trajectory::Axis::Yaw => "yaw",
+                };
+                (axis, c.t_s, c.gains.clone(), c.metrics.step_deg)
+            })
+            .collect()
+    }
+
     /// The plot area (window length, follow mode).
     pub fn plots_mut(&mut self) -> &mut PlotsPanel {
         &mut self.plots
@@ -320,38 +337,7 @@ impl DtrasApp {
 
     fn menu_ui(&mut self, ui: &mut egui::Ui) {
         egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| {
-                if ui.button("Open scenario…").clicked() {
-                    self.prompt = Some((FileAction::Open, String::new()));
-                }
-                if ui.button("Save scenario as…").clicked() {
-                    let suggestion = self
-                        .session
-                        .scenario
-                        .path
-                        .as_ref()
-                        .map(|p| p.display().to_string())
-                        .unwrap_or_default();
-                    self.prompt = Some((FileAction::Save, suggestion));
-                }
-                if ui.button("Export run CSV…").clicked() {
-                    self.prompt = Some((FileAction::Export, "run.csv".into()));
-                }
-                ui.menu_button("Recent", |ui| {
-                    if self.session.recent.is_empty() {
-                        ui.weak("none yet");
-                    }
-                    let mut open = None;
-                    for p in &self.session.recent {
-                        if ui.button(p.display().to_string()).clicked() {
-                            open = Some(p.clone());
-                        }
-                    }
-                    if let Some(p) = open {
-                        self.session.open_scenario(&p);
-                    }
-                });
-            });
+            ui.menu_button("File", |ui| self.file_menu_ui(ui));
             ui.separator();
             let label = if self.paused { "Run" } else { "Pause" };
             if ui.button(label).on_hover_text("Space").clicked() {
@@ -480,51 +466,7 @@ impl DtrasApp {
                 self.session.scenario_error = None;
             }
         }
-        let Some((action, mut text)) = self.prompt.take() else {
-            return;
-        };
-        let mut keep = true;
-        let mut go = false;
-        egui::Window::new(action.title())
-            .collapsible(false)
-            .default_width(480.0)
-            .show(ctx, |ui| {
-                ui.label("Path:");
-                let r = ui.name_inputs("path to the file", |ui| {
-                    ui.add(egui::TextEdit::singleline(&mut text).desired_width(440.0))
-                });
-                if r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter)) {
-                    go = true;
-                }
-                ui.horizontal(|ui| {
-                    if ui.button("OK").clicked() {
-                        go = true;
-                    }
-                    if ui.button("Cancel").clicked() {
-                        keep = false;
-                    }
-                });
-            });
-        if go {
-            let path = PathBuf::from(text.trim());
-            match action {
-                FileAction::Open => {
-                    self.session.open_scenario(&path);
-                }
-                FileAction::Save => {
-                    if let Err(e) = self.session.save_scenario(&path) {
-                        self.session.error(format!("{e:#}"));
-                    }
-                }
-                FileAction::Export => {
-                    if let Err(e) = self.session.export_csv(&path) {
-                        self.session.error(format!("{e:#}"));
-                    }
-                }
-            }
-        } else if keep {
-            self.prompt = Some((action, text));
-        }
+        self.file_windows_ui(ctx);
     }
 }
 
@@ -622,7 +564,8 @@ impl eframe::App for DtrasApp {
         let state = UiState {
             tab: self.tab.clone(),
             plots: self.plots.settings.clone(),
-            recent: self.session.recent.clone(),
+            recent: Vec::new(),
+            recent_files: self.session.recent.clone(),
             speed: self.speed,
             side_width: self.side_width,
             dark: self.dark,

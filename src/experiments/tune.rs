@@ -94,6 +94,17 @@ pub struct TuneResult {
     pub fresh_draws: usize,
 }
 
+/// How far a search has got (what a progress display shows).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TuneProgress {
+    /// Cost evaluations so far (each runs every draw).
+    pub evaluations: usize,
+    /// The lowest robust cost so far.
+    pub best_cost: f64,
+    /// Its gains (in the order of [`gain_paths`]).
+    pub best_gains: Vec<f64>,
+}
+
 /// One run's metrics that enter the cost.
 #[derive(Debug, Clone, Copy)]
 struct RunCost {
@@ -161,6 +172,10 @@ struct Problem<'a> {
     draws: &'a [RunSettings],
     reference: RunCost,
     evaluations: std::sync::atomic::AtomicUsize,
+    /// Lowest cost seen and its ln-gains.
+    best: std::sync::Mutex<Option<(f64, Vec<f64>)>>,
+    progress: &'a (dyn Fn(&TuneProgress) + Sync),
+    cancel: &'a std::sync::atomic::AtomicBool,
 }
 
 impl Problem<'_> {
@@ -197,10 +212,26 @@ impl CostFunction for Problem<'_> {
     type Output = f64;
 
     fn cost(&self, x: &Self::Param) -> Result<f64, argmin::core::Error> {
-        self.evaluations
-            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let c = self.mean_cost(&self.gains(x), self.draws);
-        Ok(c.iter().sum::<f64>() / c.len().max(1) as f64)
+        use std::sync::atomic::Ordering;
+        // Cancelled: no more runs; a huge cost lets Nelder–Mead run out its iterations at once
+        // (an error from here would make argmin panic), and the caller reports the cancel.
+        if self.cancel.load(Ordering::Relaxed) {
+            return Ok(f64::MAX);
+        }
+        let evaluations = self.evaluations.fetch_add(1, Ordering::Relaxed) + 1;
+        let gains = self.gains(x);
+        let c = self.mean_cost(&gains, self.draws);
+        let cost = c.iter().sum::<f64>() / c.len().max(1) as f64;
+        let mut best = self.best.lock().unwrap_or_else(|e| e.into_inner());
+        if best.as_ref().is_none_or(|(b, _)| cost < *b) {
+            *best = Some((cost, x.clone()));
+            (self.progress)(&TuneProgress {
+                evaluations,
+                best_cost: cost,
+                best_gains: gains,
+            });
+        }
+        Ok(cost)
     }
 }
 
@@ -226,8 +257,33 @@ fn current(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentErro
         .collect()
 }
 
+/// `base` with `gains` at `paths` (the tuner's result applied; the controller kind set to the
+/// paths' controller by the caller).
+pub fn with_gains(base: &Scenario, paths: &[String], gains: &[f64]) -> Result<Scenario, ExperimentError> {
+    let set: RunSettings = paths
+        .iter()
+        .zip(gains)
+        .map(|(p, g)| (p.clone(), OverrideValue::Float(*g)))
+        .collect();
+    variant(base, &set)
+}
+
+/// The message of a search stopped by its cancel flag.
+pub const CANCELLED: &str = "tuning cancelled";
+
 /// Tune the gains of `spec.controller` on `base` (see the module doc).
 pub fn tune(base: &Scenario, spec: &TuneSpec) -> Result<TuneResult, ExperimentError> {
+    tune_with_progress(base, spec, &|_| {}, &std::sync::atomic::AtomicBool::new(false))
+}
+
+/// [`tune`], calling `progress` at every new best cost, and stopping with an error saying
+/// [`CANCELLED`] once `cancel` is set (checked before each evaluation).
+pub fn tune_with_progress(
+    base: &Scenario,
+    spec: &TuneSpec,
+    progress: &(dyn Fn(&TuneProgress) + Sync),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<TuneResult, ExperimentError> {
     let paths = gain_paths(spec.controller);
     if paths.is_empty() {
         return Err(ExperimentError::Spec(format!(
@@ -259,6 +315,9 @@ pub fn tune(base: &Scenario, spec: &TuneSpec) -> Result<TuneResult, ExperimentEr
         draws: &draws,
         reference,
         evaluations: std::sync::atomic::AtomicUsize::new(0),
+        best: std::sync::Mutex::new(None),
+        progress,
+        cancel,
     };
     let n = paths.len();
     let mut simplex = vec![vec![0.0; n]];
@@ -277,6 +336,9 @@ pub fn tune(base: &Scenario, spec: &TuneSpec) -> Result<TuneResult, ExperimentEr
         .configure(|s| s.max_iters(spec.max_iters))
         .run()
         .map_err(|e| ExperimentError::Spec(format!("Nelder–Mead: {e}")))?;
+    if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(ExperimentError::Spec(CANCELLED.into()));
+    }
     let problem = res
         .problem
         .problem
@@ -347,6 +409,44 @@ mod tests {
             r,
             "same spec, same result"
         );
+    }
+
+    #[test]
+    fn progress_reports_each_new_best_and_cancel_stops_the_search() {
+        let spec = TuneSpec {
+            controller: ControllerKind::Cfsf,
+            draws: 2,
+            spread_pct: 10.0,
+            seed: 3,
+            max_iters: 4,
+            fresh_draws: 2,
+        };
+        let seen = std::sync::Mutex::new(Vec::new());
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let r = tune_with_progress(
+            &base(),
+            &spec,
+            &|p| seen.lock().unwrap().push(p.clone()),
+            &never,
+        )
+        .expect("tunes");
+        let seen = seen.into_inner().unwrap();
+        assert!(seen.len() >= 2, "{} reports", seen.len());
+        assert!(seen.windows(2).all(|w| w[1].best_cost < w[0].best_cost
+            && w[1].evaluations > w[0].evaluations));
+        let last = seen.last().unwrap();
+        assert_eq!(last.best_gains.len(), r.paths.len());
+        assert!(last.best_cost <= r.cost_initial);
+
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let e = tune_with_progress(
+            &base(),
+            &spec,
+            &|_| cancel.store(true, std::sync::atomic::Ordering::Relaxed),
+            &cancel,
+        )
+        .expect_err("cancelled after the first report");
+        assert!(e.to_string().contains(CANCELLED), "{e}");
     }
 
     #[test]

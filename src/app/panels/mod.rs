@@ -7,11 +7,14 @@ pub mod disturbances;
 pub mod estimator;
 pub mod fuzzy_rules;
 pub mod metrics;
+pub mod montecarlo;
 pub mod parameters;
 pub mod plots;
 pub mod recording;
 pub mod source;
+pub mod steps;
 pub mod trajectory;
+pub mod tune;
 
 use super::panel::Panel;
 
@@ -26,6 +29,9 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(disturbances::DisturbancesPanel::default()),
         Box::new(parameters::ParametersPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
+        Box::new(steps::StepsPanel::default()),
+        Box::new(tune::TunePanel::default()),
+        Box::new(montecarlo::MonteCarloPanel::default()),
         Box::new(fuzzy_rules::FuzzyRulesPanel::default()),
         Box::new(recording::RecordingPanel::default()),
     ]

@@ -5,12 +5,26 @@
 //! Must not: fit anything itself (`model::identification` does).
 
 use crate::app::fields::{number_ui, ERROR_COLOR};
+use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::model::identification;
 use crate::model::params::Provenance;
 use crate::model::ParamSet;
 use std::path::{Path, PathBuf};
+
+/// What the panel's file dialog picks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pick {
+    /// A parameter file to load into the draft.
+    Open,
+    /// Where to write the draft.
+    Save,
+    /// The thrust table.
+    Thrust,
+    /// The static pitch table.
+    Static,
+}
 
 /// Parameters.
 #[derive(Debug)]
@@ -23,6 +37,7 @@ pub struct ParametersPanel {
     static_csv: String,
     report: Option<String>,
     error: Option<String>,
+    files: FilePicker<Pick>,
 }
 
 impl Default for ParametersPanel {
@@ -49,6 +64,7 @@ impl Default for ParametersPanel {
                 .to_string(),
             report: None,
             error: None,
+            files: FilePicker::default(),
         }
     }
 }
@@ -143,16 +159,45 @@ impl Panel for ParametersPanel {
                 *draft = session.loaded.params.clone();
             }
         });
+        ui.horizontal(|ui| {
+            if ui
+                .button("Open file…")
+                .on_hover_text("Load a parameter file into the fields (review, then Apply)")
+                .clicked()
+            {
+                let start = session.recent.of(FileKind::Params).first().cloned();
+                self.files.open(Pick::Open, FileKind::Params, Mode::Open, "Open parameter file", start.as_deref());
+            }
+            if ui
+                .button("Save file…")
+                .on_hover_text("Write the fields as a parameter file")
+                .clicked()
+            {
+                let start = session
+                    .recent
+                    .of(FileKind::Params)
+                    .first()
+                    .cloned()
+                    .unwrap_or_else(|| PathBuf::from("params.toml"));
+                self.files.open(Pick::Save, FileKind::Params, Mode::Save, "Save parameter file", Some(&start));
+            }
+        });
         ui.separator();
         ui.label(egui::RichText::new("Re-identify from static tests").strong());
         egui::Grid::new("identify_grid")
             .num_columns(2)
             .show(ui, |ui| {
                 ui.label("thrust CSV");
-                ui.add(egui::TextEdit::singleline(&mut self.thrust_csv).desired_width(220.0));
+                ui.horizontal(|ui| {
+                    ui.add(egui::TextEdit::singleline(&mut self.thrust_csv).desired_width(220.0));
+                    browse_button(ui, &mut self.files, Pick::Thrust, FileKind::TableCsv, Mode::Open, "Thrust table (Table 3.2 layout)", &self.thrust_csv, &session.recent);
+                });
                 ui.end_row();
                 ui.label("static pitch CSV");
-                ui.add(egui::TextEdit::singleline(&mut self.static_csv).desired_width(220.0));
+                ui.horizontal(|ui| {
+                    ui.add(egui::TextEdit::singleline(&mut self.static_csv).desired_width(220.0));
+                    browse_button(ui, &mut self.files, Pick::Static, FileKind::TableCsv, Mode::Open, "Static pitch table (Table 3.4 layout)", &self.static_csv, &session.recent);
+                });
                 ui.end_row();
             });
         if ui
@@ -182,6 +227,25 @@ impl Panel for ParametersPanel {
         }
         if let Some(e) = &self.error {
             ui.colored_label(ERROR_COLOR, e);
+        }
+        if let Some((pick, path)) = self.files.show(ui.ctx()) {
+            match pick {
+                Pick::Open => match ParamSet::load(&path) {
+                    Ok(p) => {
+                        *draft = p;
+                        self.error = None;
+                        session.recent.push(FileKind::Params, &path);
+                        session.info(format!("{} loaded into the fields: review, then Apply", path.display()));
+                    }
+                    Err(e) => self.error = Some(format!("not loaded: {e}")),
+                },
+                Pick::Save => match session.save_params(draft, &path) {
+                    Ok(()) => self.error = None,
+                    Err(e) => self.error = Some(format!("{e:#}")),
+                },
+                Pick::Thrust => self.thrust_csv = path.display().to_string(),
+                Pick::Static => self.static_csv = path.display().to_string(),
+            }
         }
     }
 }

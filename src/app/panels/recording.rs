@@ -7,6 +7,7 @@
 //! the core do).
 
 use crate::app::fields::{number_ui, ERROR_COLOR};
+use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::panel::Panel;
 use crate::app::panels::estimator::ESTIMATOR_KINDS;
 use crate::app::session::Session;
@@ -17,11 +18,21 @@ use std::path::PathBuf;
 /// Colour of the recording indicator.
 const REC_COLOR: Color32 = Color32::from_rgb(0xe0, 0x3c, 0x3c);
 
+/// What the tab's folder dialog picks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pick {
+    /// The folder the next recording goes to.
+    RecordDir,
+    /// A recorded session to replay.
+    Replay,
+}
+
 /// The Recording tab's state.
 #[derive(Debug)]
 pub struct RecordingPanel {
     replay_dir: String,
     kind: EstimatorKind,
+    files: FilePicker<Pick>,
 }
 
 impl Default for RecordingPanel {
@@ -29,6 +40,7 @@ impl Default for RecordingPanel {
         Self {
             replay_dir: String::new(),
             kind: EstimatorKind::Ukf,
+            files: FilePicker::default(),
         }
     }
 }
@@ -151,6 +163,16 @@ impl RecordingPanel {
             if r.changed() {
                 session.set_record_dir(dir.clone());
             }
+            browse_button(
+                ui,
+                &mut self.files,
+                Pick::RecordDir,
+                FileKind::Recording,
+                Mode::Save,
+                "Folder for the next recording",
+                &dir,
+                &session.recent,
+            );
         });
         #[cfg(feature = "rerun")]
         rerun_ui(ui, session);
@@ -228,10 +250,32 @@ impl RecordingPanel {
                 ui.add(egui::TextEdit::singleline(&mut self.replay_dir).desired_width(220.0))
             });
             let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            browse_button(
+                ui,
+                &mut self.files,
+                Pick::Replay,
+                FileKind::Recording,
+                Mode::Open,
+                "Open recording",
+                &self.replay_dir,
+                &session.recent,
+            );
             if ui.button("Open session").clicked() || enter {
-                session.open_replay(&PathBuf::from(self.replay_dir.trim()));
+                let dir = PathBuf::from(self.replay_dir.trim());
+                session.recent.push(FileKind::Recording, &dir);
+                session.open_replay(&dir);
             }
         });
+        if let Some((pick, path)) = self.files.show(ui.ctx()) {
+            match pick {
+                Pick::RecordDir => session.set_record_dir(path.display().to_string()),
+                Pick::Replay => {
+                    self.replay_dir = path.display().to_string();
+                    session.recent.push(FileKind::Recording, &path);
+                    session.open_replay(&path);
+                }
+            }
+        }
         if let Some(p) = session.replay_loading() {
             ui.horizontal(|ui| {
                 ui.spinner();

@@ -4,6 +4,7 @@
 //!
 //! Must not: evaluate references for the loop (the simulation does).
 
+use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::fields::{number_ui, ERROR_COLOR};
 use crate::app::panel::Panel;
 use crate::app::session::Session;
@@ -78,12 +79,15 @@ struct AxisEditor {
     draft: Option<(Trajectory, Trajectory)>,
     error: Option<String>,
     csv_path: String,
+    /// Load `csv_path` on the next frame (picked in the file dialog).
+    load_requested: bool,
 }
 
 /// Reference trajectories.
 #[derive(Debug, Default)]
 pub struct TrajectoryPanel {
     axes: [AxisEditor; 2],
+    files: FilePicker<Axis>,
 }
 
 fn axis_name(axis: Axis) -> &'static str {
@@ -307,10 +311,21 @@ impl TrajectoryPanel {
                     .hint_text(format!("{name} reference CSV (t_s,value_deg)"))
                     .desired_width(180.0),
             );
-            if ui.button("Load").clicked() {
+            browse_button(
+                ui,
+                &mut self.files,
+                axis,
+                FileKind::TrajectoryCsv,
+                Mode::Open,
+                &format!("{name} reference CSV"),
+                &ed.csv_path,
+                &session.recent,
+            );
+            if ui.button("Load").clicked() || std::mem::take(&mut ed.load_requested) {
                 let path = PathBuf::from(ed.csv_path.trim());
                 match Trajectory::load_csv(&path) {
                     Ok((times_s, values_deg)) => {
+                        session.recent.push(FileKind::TrajectoryCsv, &path);
                         t = Trajectory::Csv {
                             file: std::fs::canonicalize(&path).unwrap_or(path),
                             times_s,
@@ -388,6 +403,12 @@ impl Panel for TrajectoryPanel {
                 .id_salt(("trajectory_axis", axis_name(axis)))
                 .default_open(true)
                 .show(ui, |ui| self.axis_ui(ui, session, axis));
+        }
+        if let Some((axis, path)) = self.files.show(ui.ctx()) {
+            let ed = &mut self.axes[usize::from(axis == Axis::Yaw)];
+            ed.csv_path = path.display().to_string();
+            ed.load_requested = true;
+            ui.ctx().request_repaint();
         }
         ui.separator();
         ui.label("Preview");

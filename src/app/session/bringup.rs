@@ -54,6 +54,7 @@ impl Session {
         let c = &self.scenario.file.calibration;
         let sc = crate::scenario::calibration_section::save_calibration(&path, c)
             .with_context(|| format!("saving the calibration into {}", path.display()))?;
+        self.saved_file.calibration = sc.file.calibration.clone();
         self.loaded.file.calibration = sc.file.calibration;
         self.info(format!("calibration saved in {}", path.display()));
         Ok(path)

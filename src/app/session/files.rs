@@ -3,7 +3,8 @@
 //!
 //! Must not: parse scenario files itself (the core's `Scenario::load` does).
 
-use super::{Session, RECENT_MAX};
+use super::Session;
+use crate::app::file_dialog::FileKind;
 use crate::model::ParamSet;
 use crate::scenario::{Scenario, ScenarioFile};
 use crate::sim::{Simulation, TelemetryWriter};
@@ -25,10 +26,12 @@ impl Session {
         match loaded {
             Ok(sc) => {
                 self.scenario = sc.clone();
+                self.saved_file = sc.file.clone();
+                self.saved_params = sc.params.clone();
                 self.loaded = sc;
                 self.params_edited = false;
                 self.scenario_error = None;
-                self.push_recent(path);
+                self.recent.push(FileKind::Scenario, path);
                 self.restart();
                 self.info(format!("opened {}", path.display()));
                 true
@@ -37,9 +40,69 @@ impl Session {
                 let text = format!("{e:#}");
                 self.error(text.clone());
                 self.scenario_error = Some(text);
+                if !path.is_file() {
+                    self.recent.remove(FileKind::Scenario, path);
+                }
                 false
             }
         }
+    }
+
+    /// Whether the scenario (with its parameter set) differs from the file it was last
+    /// opened from or saved to.
+    pub fn unsaved_changes(&self) -> bool {
+        self.scenario.file != self.saved_file || self.scenario.params != self.saved_params
+    }
+
+    /// What differs from the last opened or saved file: the scenario's top-level sections
+    /// (`controller`, `trajectory`, …) and `parameters`, in file order.
+    pub fn unsaved_sections(&self) -> Vec<String> {
+        let table = |f: &ScenarioFile| match toml::Value::try_from(f) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        };
+        let (now, then) = (table(&self.scenario.file), table(&self.saved_file));
+        let mut out: Vec<String> = now
+            .iter()
+            .filter(|(k, v)| then.get(*k) != Some(*v))
+            .map(|(k, _)| k.clone())
+            .collect();
+        out.extend(then.keys().filter(|k| !now.contains_key(*k)).cloned());
+        if self.scenario.params != self.saved_params {
+            out.push("parameters".into());
+        }
+        out
+    }
+
+    /// Load a parameter file and run with it (the run restarts). On failure the error
+    /// (file, line, field) goes to the status bar and nothing changes.
+    pub fn open_params(&mut self, path: &Path) -> bool {
+        let result = ParamSet::load(path)
+            .map_err(|e| e.to_string())
+            .and_then(|p| self.apply_params(p));
+        match result {
+            Ok(()) => {
+                self.recent.push(FileKind::Params, path);
+                self.info(format!("parameters from {}", path.display()));
+                true
+            }
+            Err(e) => {
+                self.error(format!("parameter file not loaded: {e}"));
+                if !path.is_file() {
+                    self.recent.remove(FileKind::Params, path);
+                }
+                false
+            }
+        }
+    }
+
+    /// Write a parameter set as a parameter file.
+    pub fn save_params(&mut self, params: &ParamSet, path: &Path) -> anyhow::Result<()> {
+        std::fs::write(path, params.to_toml_string())
+            .with_context(|| format!("writing parameter set {}", path.display()))?;
+        self.recent.push(FileKind::Params, path);
+        self.info(format!("saved {}", path.display()));
+        Ok(())
     }
 
     /// Save the session's scenario (with its live edits) as TOML. Relative file references
@@ -53,7 +116,7 @@ impl Session {
             .to_path_buf();
         let mut file = self.scenario.file.clone();
         rebase_paths(&mut file, &self.scenario.base_dir(), &new_base);
-        if self.params_edited {
+        if self.params_edited || self.scenario.params != self.saved_params {
             let stem = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -73,7 +136,9 @@ impl Session {
             .with_context(|| format!("writing scenario {}", path.display()))?;
         self.scenario.path = Some(path.to_path_buf());
         self.scenario.file = sc.file;
-        self.push_recent(path);
+        self.saved_file = self.scenario.file.clone();
+        self.saved_params = self.scenario.params.clone();
+        self.recent.push(FileKind::Scenario, path);
         self.info(format!("saved {}", path.display()));
         Ok(())
     }
@@ -98,13 +163,6 @@ impl Session {
             .with_context(|| format!("writing {}", path.display()))?;
         self.info(format!("exported {n} records to {}", path.display()));
         Ok(n)
-    }
-
-    pub(super) fn push_recent(&mut self, path: &Path) {
-        let p = path.to_path_buf();
-        self.recent.retain(|q| q != &p);
-        self.recent.insert(0, p);
-        self.recent.truncate(RECENT_MAX);
     }
 }
 

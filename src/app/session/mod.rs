@@ -15,6 +15,7 @@
 //!
 //! Must not: step the simulation (the loop does) or draw.
 
+use super::file_dialog::RecentFiles;
 use super::history::History;
 use super::loop_handle::{Clock, LoopCommand, LoopEvent, LoopHandle, TELEMETRY_CAPACITY};
 use super::replay::Replay;
@@ -39,9 +40,6 @@ mod um7;
 
 pub use files::{default_scenario, embedded_default_scenario};
 pub use um7::ImuSourceSettings;
-
-/// Most recent files remembered.
-pub const RECENT_MAX: usize = 8;
 
 /// A status-bar message.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,8 +72,12 @@ pub struct Session {
     pub status: Option<Status>,
     /// A scenario that failed to load: the error (file, line, field), shown until dismissed.
     pub scenario_error: Option<String>,
-    /// Recently opened or saved scenario files, newest first.
-    pub recent: Vec<PathBuf>,
+    /// Recently opened or saved files of each kind, newest first.
+    pub recent: RecentFiles,
+    /// The scenario file as last opened or saved (what "unsaved changes" compares with).
+    saved_file: crate::scenario::ScenarioFile,
+    /// The parameter set as last opened or saved.
+    saved_params: ParamSet,
     /// The real rig (or the emulated one), when the Hardware source is connected.
     #[cfg(feature = "hardware")]
     pub hardware: Option<super::hardware_link::HardwareLink>,
@@ -90,6 +92,8 @@ pub struct Session {
     /// Whether (and where) recordings also log to rerun (the Recording tab's toggle).
     #[cfg(feature = "rerun")]
     pub rerun: RerunChoice,
+    /// Every completed reference step with its metrics and gains (the Steps tab).
+    pub steps: super::step_capture::StepCapture,
     /// An opened recording: while set, the plots and the 3D view show it.
     pub replay: Option<Replay>,
     replay_loading: Option<(PathBuf, Receiver<Result<Replay, String>>)>,
@@ -194,6 +198,7 @@ pub const HARDWARE_RUN_ID: u64 = u64::MAX;
 impl Session {
     /// Start a session on `scenario` (running unless `paused`).
     pub fn start(scenario: Scenario, clock: Clock, paused: bool) -> anyhow::Result<Self> {
+        let (saved_file, saved_params) = (scenario.file.clone(), scenario.params.clone());
         let handle = LoopHandle::start(&scenario, clock, paused, TELEMETRY_CAPACITY)
             .context("starting the simulation")?;
         Ok(Self {
@@ -206,7 +211,10 @@ impl Session {
             history: History::default(),
             status: None,
             scenario_error: None,
-            recent: Vec::new(),
+            recent: RecentFiles::default(),
+            steps: Default::default(),
+            saved_file,
+            saved_params,
             #[cfg(feature = "hardware")]
             hardware: None,
             imu_source: ImuSourceSettings::default(),
@@ -244,20 +252,28 @@ impl Session {
         self.poll_replay();
         self.poll_scenario();
         let history = &mut self.history;
+        // While the rig is connected its telemetry feeds the plots; the paused simulation
+        // sends nothing.
         #[cfg(feature = "hardware")]
-        if let Some(hw) = &self.hardware {
-            // While the rig is connected its telemetry feeds the plots; the paused simulation
-            // sends nothing.
-            hw.drain(|record| {
-                history.push(super::loop_handle::Telemetry {
-                    run_id: HARDWARE_RUN_ID,
-                    record,
+        let from_rig = match &self.hardware {
+            Some(hw) => {
+                hw.drain(|record| {
+                    history.push(super::loop_handle::Telemetry {
+                        run_id: HARDWARE_RUN_ID,
+                        record,
+                    });
                 });
-            });
-            self.handle.drain_telemetry(|_| {});
-            return;
+                self.handle.drain_telemetry(|_| {});
+                true
+            }
+            None => false,
+        };
+        #[cfg(not(feature = "hardware"))]
+        let from_rig = false;
+        if !from_rig {
+            self.handle.drain_telemetry(|t| history.push(t));
         }
-        self.handle.drain_telemetry(|t| history.push(t));
+        self.steps.update(&self.history, &self.scenario.file);
     }
 
     /// Copy the scenario the running loop published (the rig's while it is connected).
@@ -396,6 +412,14 @@ impl Session {
         match axis {
             Axis::Pitch => self.scenario.file.trajectory.pitch = tr.get().clone(),
             Axis::Yaw => self.scenario.file.trajectory.yaw = tr.get().clone(),
+        }
+        // The rig follows the same reference (the Steps tab's "Step now" on the rig).
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            hw.send(crate::hardware::HwCommand::SetTrajectory {
+                axis,
+                trajectory: Box::new(tr.clone()),
+            });
         }
         self.send(LoopCommand::Sim(SimCommand::SetTrajectory {
             axis,

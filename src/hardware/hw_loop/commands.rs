@@ -107,6 +107,18 @@ impl<T: Transport> HardwareLoop<T> {
                     Err(err) => self.refuse_setting(now_s, "set_estimator", &err),
                 }
             }
+            HwCommand::SetTrajectory { axis, trajectory } => {
+                let name = match axis {
+                    crate::trajectory::Axis::Pitch => "pitch",
+                    crate::trajectory::Axis::Yaw => "yaw",
+                };
+                self.log(
+                    now_s,
+                    "set_trajectory",
+                    json!({"axis": name, "trajectory": format!("{:?}", trajectory.get())}),
+                );
+                self.stage.set_trajectory(axis, *trajectory);
+            }
             HwCommand::SetLiveApply(on) => {
                 self.log(now_s, "set_live_apply", json!({ "on": on }));
                 self.sup.live_apply = on;

@@ -91,6 +91,14 @@ pub enum HwCommand {
     SetController(Box<Valid<ControllerSection>>),
     /// New estimator settings.
     SetEstimator(Box<Valid<EstimatorSection>>),
+    /// A new reference trajectory for one axis (applied from the next tick, armed or not:
+    /// the duty ceiling and the supervisor still bound what it asks of the motors).
+    SetTrajectory {
+        /// The axis.
+        axis: crate::trajectory::Axis,
+        /// Its new reference.
+        trajectory: Box<Valid<crate::trajectory::Trajectory>>,
+    },
     /// Allow gain changes while armed.
     SetLiveApply(bool),
     /// Record from the next tick on into the sink's writer (see the module doc).
