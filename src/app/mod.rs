@@ -170,9 +170,33 @@ impl Default for AppRegions {
     }
 }
 
+/// egui's fonts plus its emoji and icon fonts as fallbacks: the file dialogs' icons (📂, 🗋,
+/// ⬆, …) are not in Ubuntu Light, and a missing glyph must not draw as tofu (or panic).
+pub fn install_fonts(ctx: &egui::Context) {
+    let mut fonts = egui::FontDefinitions::default();
+    for (name, bytes) in [
+        ("NotoEmoji-Regular", epaint_default_fonts::NOTO_EMOJI_REGULAR),
+        ("emoji-icon-font", epaint_default_fonts::EMOJI_ICON),
+    ] {
+        fonts.font_data.insert(
+            name.to_owned(),
+            std::sync::Arc::new(egui::FontData::from_static(bytes)),
+        );
+        for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+            fonts
+                .families
+                .entry(family)
+                .or_default()
+                .push(name.to_owned());
+        }
+    }
+    ctx.set_fonts(fonts);
+}
+
 impl DtrasApp {
     /// Build the app (starts the loop).
     pub fn new(cc: &eframe::CreationContext<'_>, options: AppOptions) -> anyhow::Result<Self> {
+        install_fonts(&cc.egui_ctx);
         let state: UiState = if options.persist {
             cc.storage
                 .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
