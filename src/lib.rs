@@ -5,8 +5,8 @@
 //! Tiers (left never imports right):
 //!
 //! ```text
-//! units → error → files → propulsion → model → sensors → trajectory → estimation
-//!       → control → metrics → scenario → sim → experiments → figures
+//! units → error → spectrum → files → propulsion → model → sensors → trajectory
+//!       → estimation → control → metrics → scenario → linear → sim → experiments → figures
 //!                                             (core, no GUI / serial / rerun crates)
 //! ```
 //!
@@ -25,6 +25,7 @@ pub mod experiments;
 pub mod figures;
 pub mod files;
 pub mod hardware;
+pub mod linear;
 pub mod link;
 pub mod metrics;
 pub mod model;
@@ -38,6 +39,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod settings;
 pub mod sim;
+pub mod spectrum;
 pub mod stage;
 pub mod trajectory;
 pub mod um7;

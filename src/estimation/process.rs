@@ -174,52 +174,13 @@ impl ProcessModel {
     }
 
     /// Analytic Jacobian ∂f/∂x of the Euler step at (x, u) (eq. 3.77 with every entry of the
-    /// SPEC §2 model, eq. 3.78–3.81 being its values at the equilibrium).
+    /// SPEC §2 model, eq. 3.78–3.81 being its values at the equilibrium): I + dt ∂ẋ/∂x, the
+    /// continuous part from [`Model::body_jacobian`] (shared with `crate::linear`).
     pub fn jacobian(&self, x: &StateVector, u: &ProcessInput, dt_s: f64) -> StateMatrix {
-        let m = &self.model;
-        let (th, w, ps, om) = (x[THETA], x[THETA_RATE], x[PSI], x[PSI_RATE]);
-        let (s, c) = th.sin_cos();
-        let s2 = 2.0 * s * c;
-        let c2 = c * c - s * s;
-        let dk = m.k1 - m.k2;
-        let j_psi = m.k1 * c * c + m.k2 * s * s;
-        // dJ_ψ/dθ = (K2 − K1) sin 2θ.
-        let dj_psi = -dk * s2;
-        // One division each; the entries multiply by the reciprocals.
-        let inv_jth = 1.0 / m.j_theta;
-        let inv_jpsi = 1.0 / j_psi;
-        let reaction = m.yaw_reaction * u.u_theta_n;
-        let (a_th, a_w, a_om, b_th, b_w, b_ps, b_om);
-        if m.thesis_exact {
-            // θ̈ = (g_c cos θ + g_s sin θ + l_m U_θ − D ψ̇² sin 2θ − k_p θ̇ + cable + τ)/J_θ
-            a_th = (-m.grav_cos_nm * s + m.grav_sin_nm * c
-                - 2.0 * m.d_thesis * om * om * c2
-                - m.k_c_theta)
-                * inv_jth;
-            a_w = -m.k_p * inv_jth;
-            a_om = -2.0 * m.d_thesis * om * s2 * inv_jth;
-            // ψ̈ = N/J_ψ, N = l_t cos θ U_ψ − k_y ψ̇ − k_cψ ψ + reaction
-            let nn = m.l_t * c * u.u_psi_n - m.k_y * om - m.k_c_psi * ps + reaction;
-            b_th = (-m.l_t * s * u.u_psi_n) * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
-            b_w = 0.0;
-            b_ps = -m.k_c_psi * inv_jpsi;
-            b_om = -m.k_y * inv_jpsi;
-        } else {
-            // SPEC §2: J_θ θ̈ = l_m U_θ + g_c cos θ − g_s sin θ − k_cθ(θ − θ_c0) − k_p θ̇
-            //                    − ½(K1 − K2) ψ̇² sin 2θ
-            a_th = (-m.grav_cos_nm * s - m.grav_sin_nm * c - m.k_c_theta - dk * om * om * c2)
-                * inv_jth;
-            a_w = -m.k_p * inv_jth;
-            a_om = -dk * om * s2 * inv_jth;
-            // J_ψ ψ̈ = N = l_t cos θ U_ψ − k_cψ ψ − k_y ψ̇ + (K1 − K2) sin 2θ θ̇ ψ̇ + reaction
-            let nn =
-                m.l_t * c * u.u_psi_n - m.k_c_psi * ps - m.k_y * om + dk * s2 * w * om + reaction;
-            let dn_dth = -m.l_t * s * u.u_psi_n + 2.0 * dk * c2 * w * om;
-            b_th = dn_dth * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
-            b_w = dk * s2 * om * inv_jpsi;
-            b_ps = -m.k_c_psi * inv_jpsi;
-            b_om = (-m.k_y + dk * s2 * w) * inv_jpsi;
-        }
+        let s = RigState::from_array([x[THETA], x[THETA_RATE], x[PSI], x[PSI_RATE]]);
+        let j = self.model.body_jacobian(&s, u.u_theta_n, u.u_psi_n);
+        let (a_th, a_w, a_om) = (j.theta_dd[0], j.theta_dd[1], j.theta_dd[3]);
+        let (b_th, b_w, b_ps, b_om) = (j.psi_dd[0], j.psi_dd[1], j.psi_dd[2], j.psi_dd[3]);
         let h = dt_s;
         StateMatrix::new(
             1.0,

@@ -78,6 +78,19 @@ pub struct Torques {
     pub yaw_nm: f64,
 }
 
+/// Partial derivatives of the accelerations [θ̈, ψ̈] (SPEC §2) at one state and input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyJacobian {
+    /// ∂θ̈/∂[θ, θ̇, ψ, ψ̇] [1/s², 1/s, 1/s², 1/s].
+    pub theta_dd: [f64; 4],
+    /// ∂ψ̈/∂[θ, θ̇, ψ, ψ̇] [1/s², 1/s, 1/s², 1/s].
+    pub psi_dd: [f64; 4],
+    /// ∂θ̈/∂[U_θ, U_ψ] [rad/(s² N)].
+    pub theta_dd_du: [f64; 2],
+    /// ∂ψ̈/∂[U_θ, U_ψ] [rad/(s² N)].
+    pub psi_dd_du: [f64; 2],
+}
+
 /// The model with every derived constant precomputed (no allocation, no table search per
 /// evaluation: what the RK4 inner loop needs).
 #[derive(Debug, Clone, PartialEq)]
@@ -356,6 +369,65 @@ impl Model {
         0.5 * self.j_theta * x.theta_rate_rad_s.powi(2)
             + 0.5 * self.j_psi(x.theta_rad) * x.psi_rate_rad_s.powi(2)
             + v
+    }
+
+    /// Analytic Jacobian of the accelerations [θ̈, ψ̈] of SPEC §2 (or the thesis's printed
+    /// form with `thesis_exact`) at state x and net thrusts U_θ, U_ψ, disturbances aside: the
+    /// continuous-time rows of thesis eq. 3.77 evaluated anywhere. The EKF's Euler-step
+    /// Jacobian (`estimation::process`) and the frequency-response linearisation
+    /// (`crate::linear`) both use it.
+    pub fn body_jacobian(&self, x: &RigState, u_theta_n: f64, u_psi_n: f64) -> BodyJacobian {
+        let m = self;
+        let (th, w, ps, om) = (x.theta_rad, x.theta_rate_rad_s, x.psi_rad, x.psi_rate_rad_s);
+        let (s, c) = th.sin_cos();
+        let s2 = 2.0 * s * c;
+        let c2 = c * c - s * s;
+        let dk = m.k1 - m.k2;
+        let j_psi = m.k1 * c * c + m.k2 * s * s;
+        // dJ_ψ/dθ = (K2 − K1) sin 2θ.
+        let dj_psi = -dk * s2;
+        // One division each; the entries multiply by the reciprocals.
+        let inv_jth = 1.0 / m.j_theta;
+        let inv_jpsi = 1.0 / j_psi;
+        let reaction = m.yaw_reaction * u_theta_n;
+        let (a_th, a_w, a_om, b_th, b_w, b_ps, b_om);
+        if m.thesis_exact {
+            // θ̈ = (g_c cos θ + g_s sin θ + l_m U_θ − D ψ̇² sin 2θ − k_p θ̇ + cable + τ)/J_θ
+            a_th = (-m.grav_cos_nm * s + m.grav_sin_nm * c
+                - 2.0 * m.d_thesis * om * om * c2
+                - m.k_c_theta)
+                * inv_jth;
+            a_w = -m.k_p * inv_jth;
+            a_om = -2.0 * m.d_thesis * om * s2 * inv_jth;
+            // ψ̈ = N/J_ψ, N = l_t cos θ U_ψ − k_y ψ̇ − k_cψ ψ + reaction
+            let nn = m.l_t * c * u_psi_n - m.k_y * om - m.k_c_psi * ps + reaction;
+            b_th = (-m.l_t * s * u_psi_n) * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
+            b_w = 0.0;
+            b_ps = -m.k_c_psi * inv_jpsi;
+            b_om = -m.k_y * inv_jpsi;
+        } else {
+            // SPEC §2: J_θ θ̈ = l_m U_θ + g_c cos θ − g_s sin θ − k_cθ(θ − θ_c0) − k_p θ̇
+            //                    − ½(K1 − K2) ψ̇² sin 2θ
+            a_th = (-m.grav_cos_nm * s - m.grav_sin_nm * c - m.k_c_theta - dk * om * om * c2)
+                * inv_jth;
+            a_w = -m.k_p * inv_jth;
+            a_om = -dk * om * s2 * inv_jth;
+            // J_ψ ψ̈ = N = l_t cos θ U_ψ − k_cψ ψ − k_y ψ̇ + (K1 − K2) sin 2θ θ̇ ψ̇ + reaction
+            let nn =
+                m.l_t * c * u_psi_n - m.k_c_psi * ps - m.k_y * om + dk * s2 * w * om + reaction;
+            let dn_dth = -m.l_t * s * u_psi_n + 2.0 * dk * c2 * w * om;
+            b_th = dn_dth * inv_jpsi - nn * dj_psi * (inv_jpsi * inv_jpsi);
+            b_w = dk * s2 * om * inv_jpsi;
+            b_ps = -m.k_c_psi * inv_jpsi;
+            b_om = (-m.k_y + dk * s2 * w) * inv_jpsi;
+        }
+        BodyJacobian {
+            theta_dd: [a_th, a_w, 0.0, a_om],
+            psi_dd: [b_th, b_w, b_ps, b_om],
+            // θ̈ = (l_m U_θ + …)/J_θ; ψ̈ = (l_t cos θ U_ψ + reaction U_θ + …)/J_ψ (SPEC §2, §3).
+            theta_dd_du: [m.l_m * inv_jth, 0.0],
+            psi_dd_du: [m.yaw_reaction * inv_jpsi, m.l_t * c * inv_jpsi],
+        }
     }
 
     /// Net pitch thrust that holds the beam still at θ (static balance l_m U + M_g + M_cable = 0).

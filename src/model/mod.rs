@@ -8,6 +8,6 @@ pub mod geometry;
 pub mod identification;
 pub mod params;
 
-pub use dynamics::{Model, PlantState, RigState};
+pub use dynamics::{BodyJacobian, Model, PlantState, RigState};
 pub use geometry::RigGeometry;
 pub use params::{Param, ParamSet, Provenance};

@@ -79,6 +79,21 @@ fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     ys[n - 1]
 }
 
+/// Slope of [`interp`] at x: that of the segment `interp` uses there (x = xs[i] belongs to
+/// the segment ending at xs[i]), 0 outside the table where the curve is flat.
+fn interp_slope(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    if n < 2 || !(x > xs[0] && x < xs[n - 1]) {
+        return 0.0;
+    }
+    for i in 1..n {
+        if x <= xs[i] {
+            return (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1]);
+        }
+    }
+    0.0
+}
+
 impl MotorCurve {
     /// Check shape, finiteness and monotonicity.
     pub fn validate(&self) -> Result<(), CurveError> {
@@ -126,6 +141,37 @@ impl MotorCurve {
             return 0.0;
         }
         rpm_to_rad_s(interp(&self.duty_pct, &self.speed_rpm, duty_pct))
+    }
+
+    /// d(steady speed)/d(duty) at a duty [rad/s per %]: the slope of the table segment the
+    /// duty falls in (0 in the dead zone and past saturation, where the curve is flat).
+    pub fn steady_speed_slope_rad_s_per_pct(&self, duty_pct: f64) -> f64 {
+        if !duty_pct.is_finite() {
+            return 0.0;
+        }
+        rpm_to_rad_s(interp_slope(&self.duty_pct, &self.speed_rpm, duty_pct))
+    }
+
+    /// d(steady thrust)/d(duty) at a duty [N per %] (segment slope, as for the speed).
+    pub fn steady_thrust_slope_n_per_pct(&self, duty_pct: f64) -> f64 {
+        if !duty_pct.is_finite() || interp(&self.duty_pct, &self.thrust_n, duty_pct) <= 0.0 {
+            return 0.0;
+        }
+        interp_slope(&self.duty_pct, &self.thrust_n, duty_pct)
+    }
+
+    /// d/d(duty) of [`MotorCurve::local_k_thrust`] [N/(rad/s)² per %]: with k = T/ω²,
+    /// k' = T'/ω² − 2 T ω'/ω³ (0 on the fallback branch, where k is constant).
+    pub fn local_k_thrust_slope(&self, duty_pct: f64) -> f64 {
+        let w = self.steady_speed_rad_s(duty_pct);
+        if w > 1.0 {
+            let t = self.steady_thrust_n(duty_pct);
+            let dt = self.steady_thrust_slope_n_per_pct(duty_pct);
+            let dw = self.steady_speed_slope_rad_s_per_pct(duty_pct);
+            dt / (w * w) - 2.0 * t * dw / (w * w * w)
+        } else {
+            0.0
+        }
     }
 
     /// Current draw [A] at a motor speed [rad/s].
@@ -180,6 +226,24 @@ mod tests {
             thrust_n: vec![0.0, 1.2, 3.0],
             k_thrust_n_s2: 1.4e-6,
         }
+    }
+
+    #[test]
+    fn curve_slopes_match_central_differences_inside_a_segment() {
+        let c = curve();
+        for d in [53.0, 58.5, 61.0, 66.6] {
+            let h = 1e-6;
+            let fd = |f: &dyn Fn(f64) -> f64| (f(d + h) - f(d - h)) / (2.0 * h);
+            let ds = fd(&|x| c.steady_speed_rad_s(x));
+            let dt = fd(&|x| c.steady_thrust_n(x));
+            let dk = fd(&|x| c.local_k_thrust(x));
+            assert!((c.steady_speed_slope_rad_s_per_pct(d) - ds).abs() < 1e-5 * ds.abs());
+            assert!((c.steady_thrust_slope_n_per_pct(d) - dt).abs() < 1e-6 * dt.abs());
+            assert!((c.local_k_thrust_slope(d) - dk).abs() < 1e-5 * dk.abs().max(1e-12));
+        }
+        assert_eq!(c.steady_speed_slope_rad_s_per_pct(40.0), 0.0, "dead zone");
+        assert_eq!(c.steady_speed_slope_rad_s_per_pct(51.0), 0.0, "its edge");
+        assert_eq!(c.steady_thrust_slope_n_per_pct(80.0), 0.0, "saturation");
     }
 
     #[test]

@@ -16,7 +16,7 @@ use crate::estimation::EstimatorSection;
 use crate::files;
 use crate::model::ParamSet;
 use crate::sensors::{EncoderConfig, ImuConfig, RigCalibration};
-use crate::trajectory::{Disturbance, Trajectory};
+use crate::trajectory::{Chirp, Disturbance, Trajectory};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -137,6 +137,10 @@ pub struct ScenarioFile {
     /// Disturbances.
     #[serde(default)]
     pub disturbance: Vec<Disturbance>,
+    /// Frequency-response excitation (issue 14 item 2): a logarithmic chirp on one axis's
+    /// reference or one motor's duty. None: no chirp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chirp: Option<Chirp>,
     /// Sensors.
     #[serde(default)]
     pub sensors: Sensors,
@@ -308,6 +312,19 @@ impl ScenarioFile {
             .map_err(|e| e.within("trajectory.yaw"))?;
         for d in &self.disturbance {
             d.validate().map_err(|e| e.within("disturbance"))?;
+        }
+        if let Some(c) = &self.chirp {
+            c.validate().map_err(|e| e.within("chirp"))?;
+            let nyquist_hz = 0.5 * r.control_hz;
+            if c.f1_hz >= nyquist_hz {
+                return Err(SettingError::new(
+                    "chirp.f1_hz",
+                    format!(
+                        "must be below the control rate's Nyquist frequency ({nyquist_hz} Hz), got {} Hz",
+                        c.f1_hz
+                    ),
+                ));
+            }
         }
         self.sensors
             .imu

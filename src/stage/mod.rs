@@ -8,6 +8,11 @@
 //! t_ref ─▶ scenario trajectory ─▶ Reference ─┴▶ controller.update ─▶ command (duties)
 //! ```
 //!
+//! A scenario's chirp (`[chirp]`, issue 14 item 2) enters here, so the simulation and the
+//! rig run it alike: added to the reference, or to one motor's duty after the controller and
+//! clamped again to the duty ceiling; the runner's supervisor (arming, E-stop) gates it as it
+//! gates every command.
+//!
 //! The stage owns the running scenario: every live setting it accepts is written into it, so
 //! what it publishes ([`LoopStage::scenario`]) is what runs. Must not: touch a plant or a
 //! port, read clocks, gate duties for safety (the runner's supervisor does), or allocate.
@@ -25,7 +30,7 @@ use crate::propulsion::{MotorDuties, PerMotor};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderReading, ImuSample};
 use crate::sim::SimError;
-use crate::trajectory::{Axis, Reference, Trajectory};
+use crate::trajectory::{Axis, Injection, Reference, Trajectory};
 
 /// What one pass of the stage produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,8 +137,30 @@ impl LoopStage {
         self.estimator.kind()
     }
 
-    /// The reference of both axes at reference time `t_s`.
+    /// The reference of both axes at reference time `t_s`: the trajectories, plus the
+    /// scenario's chirp when it is injected at the reference (value and rate).
     pub fn reference_at(&self, t_s: f64) -> Reference {
+        let mut r = self.trajectory_at(t_s);
+        if let Some(c) = &self.scenario.file.chirp {
+            if c.inject == Injection::Reference {
+                let (v, rate) = c.eval(t_s);
+                match c.axis {
+                    Axis::Pitch => {
+                        r.theta_rad += v;
+                        r.theta_rate_rad_s += rate;
+                    }
+                    Axis::Yaw => {
+                        r.psi_rad += v;
+                        r.psi_rate_rad_s += rate;
+                    }
+                }
+            }
+        }
+        r
+    }
+
+    /// The trajectories alone at `t_s` (no chirp).
+    fn trajectory_at(&self, t_s: f64) -> Reference {
         let tr = &self.scenario.file.trajectory;
         let (theta_rad, theta_rate_rad_s) = tr.pitch.eval(t_s);
         let (psi_rad, psi_rate_rad_s) = tr.yaw.eval(t_s);
@@ -143,6 +170,24 @@ impl LoopStage {
             psi_rad,
             psi_rate_rad_s,
         }
+    }
+
+    /// The controller's duties with the scenario's output chirp added to its motor at `t_s`,
+    /// clamped again to [0, ceiling] (the allocator's clamp, SPEC §6), so the chirp never
+    /// lifts a duty past the ceiling. Zero-throttle output (a controller fault) stays zero.
+    fn with_output_chirp(&self, command: MotorDuties, t_s: f64) -> MotorDuties {
+        let Some(c) = &self.scenario.file.chirp else {
+            return command;
+        };
+        if c.inject != Injection::Output || !c.active(t_s) || command == MotorDuties::zero() {
+            return command;
+        }
+        let mut d = command.to_array();
+        d[c.motor().index()] += c.eval(t_s).0;
+        control::allocator::finish(
+            MotorDuties::from_array(d),
+            self.scenario.file.controller.duty_ceiling_pct,
+        )
     }
 
     /// One pass: estimate from `meas` (with the duties applied since the last tick), look up
@@ -173,9 +218,17 @@ impl LoopStage {
         let reference = Reference {
             theta_rate_rad_s: 0.0,
             psi_rate_rad_s: 0.0,
-            ..self.reference_at(0.0)
+            ..self.trajectory_at(0.0)
         };
-        self.step_with(meas, truth, applied, 0.0, reference, dt_s)
+        let seen = meas.seen_by(self.estimator.kind(), truth);
+        let estimate = self.estimator.step(dt_s, &seen, applied);
+        // No chirp during the pre-roll: it settles on the trajectory alone.
+        let command = self.controller.update(0.0, &reference, &estimate, dt_s);
+        StageOutput {
+            estimate,
+            reference,
+            command,
+        }
     }
 
     fn step_with(
@@ -190,6 +243,7 @@ impl LoopStage {
         let seen = meas.seen_by(self.estimator.kind(), truth);
         let estimate = self.estimator.step(dt_s, &seen, applied);
         let command = self.controller.update(t_ref_s, &reference, &estimate, dt_s);
+        let command = self.with_output_chirp(command, t_ref_s);
         StageOutput {
             estimate,
             reference,

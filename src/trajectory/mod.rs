@@ -3,6 +3,10 @@
 //! Scenario files give angles in degrees (the thesis's units); everything here returns SI.
 //! Must not: feed back on the plant state (except hold-and-release, which the runner applies).
 
+pub mod chirp;
+
+pub use chirp::{Chirp, Injection, Motor};
+
 use crate::error::{FileError, SettingError};
 use crate::files::Table;
 use crate::units::deg_to_rad;
