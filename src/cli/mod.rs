@@ -5,6 +5,7 @@ mod compare;
 mod emulate;
 #[cfg(feature = "app")]
 mod figures;
+mod frf;
 mod fuzzy;
 mod identify;
 #[cfg(feature = "app")]
@@ -62,6 +63,9 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run variations of a scenario in parallel and write one CSV row of metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Frequency response of one axis from a logarithmic chirp: Welch H1, coherence and the
+    /// linearised loop (poles, zeros, margins) as CSV and a summary.
+    Frf(frf::FrfArgs),
     /// Tune a controller's gains by Nelder–Mead, robust over random draws of the model.
     Tune(tune::TuneArgs),
     /// Step metrics over random draws of the model parameters (robustness), with histograms.
@@ -115,6 +119,7 @@ pub fn main() -> ExitCode {
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Tune(a)) => tune::run(a),
+        Some(Command::Frf(a)) => frf::run(a),
         #[cfg(feature = "app")]
         Some(Command::Montecarlo(a)) => montecarlo::run(a),
         Some(Command::App(a)) => run_app(a),

@@ -1,0 +1,218 @@
+//! Frequency response (issue 14 item 2): the chirp on the simulated rig, Welch H1 with
+//! coherence, and the linearised loop beside it (`dtras::experiments::frf`, `dtras frf`).
+
+mod common;
+
+use dtras::experiments::frf::{self, FrfResult, COHERENCE_THRESHOLD, DEFAULT_OVERLAP, FRF_COLUMNS};
+use dtras::scenario::Scenario;
+use dtras::sim::{SimCommand, Simulation};
+use dtras::trajectory::{Chirp, Injection, Motor};
+
+/// Least number of coherent frequencies a measurement must have (so the 1 dB / 5° check
+/// cannot pass on an empty set).
+const MIN_COHERENT: usize = 30;
+
+fn frf_pitch() -> Scenario {
+    Scenario::load(&common::asset("scenarios/frf_pitch.toml")).expect("frf_pitch.toml loads")
+}
+
+fn assert_matches_model(r: &FrfResult, what: &str) {
+    assert!(
+        r.coherent >= MIN_COHERENT,
+        "{what}: only {} of {} frequencies have γ² > {COHERENCE_THRESHOLD}",
+        r.coherent,
+        r.rows.len()
+    );
+    for row in r.rows.iter().filter(|row| row.coherence > COHERENCE_THRESHOLD) {
+        let dmag = row.mag_db - row.model_mag_db;
+        let dph = frf::wrap_deg(row.phase_deg - row.model_phase_deg);
+        assert!(
+            dmag.abs() <= 1.0 && dph.abs() <= 5.0,
+            "{what}: at {} Hz measured {:.3} dB {:.2}°, model {:.3} dB {:.2}° (γ² {:.4})",
+            row.freq_hz,
+            row.mag_db,
+            row.phase_deg,
+            row.model_mag_db,
+            row.model_phase_deg,
+            row.coherence
+        );
+    }
+}
+
+#[test]
+fn measured_pitch_response_matches_the_linearisation_within_1_db_and_5_deg_where_coherent() {
+    let sc = frf_pitch();
+    let r = frf::run(&sc, None, DEFAULT_OVERLAP).expect("frf runs");
+    assert_matches_model(&r, "reference chirp");
+    // The summary's worst mismatch is the same check.
+    assert!(r.worst_mag_db <= 1.0 && r.worst_phase_deg <= 5.0);
+    // The pitch loop has a gain crossover and a positive phase margin (stable loop).
+    let pitch = &r.margins[0].margins;
+    assert!(pitch.phase_margin_deg.is_some_and(|pm| pm > 0.0), "{pitch:?}");
+    // Every closed-loop pole is stable (|z| ≤ 1 ⇔ Re s ≤ 0; the yaw integrator sits at 0).
+    assert!(r.closed_loop_poles.iter().all(|s| s.re <= 1e-9), "{:?}", r.closed_loop_poles);
+}
+
+#[test]
+fn output_chirp_response_matches_the_linearisation_too() {
+    let base = frf_pitch();
+    let mut chirp = base.file.chirp.clone().expect("scenario chirp");
+    chirp.inject = Injection::Output;
+    chirp.amplitude_deg = None;
+    chirp.amplitude_pct = Some(0.1);
+    chirp.motor = Some(Motor::Down);
+    let sc = frf::with_chirp(&base, chirp).expect("valid chirp");
+    let r = frf::run(&sc, None, DEFAULT_OVERLAP).expect("frf runs");
+    assert_matches_model(&r, "output chirp");
+}
+
+#[test]
+fn same_scenario_gives_the_same_rows_bit_for_bit() {
+    let sc = frf_pitch();
+    let a = frf::run(&sc, None, DEFAULT_OVERLAP).expect("first");
+    let b = frf::run(&sc, None, DEFAULT_OVERLAP).expect("second");
+    assert_eq!(a.rows, b.rows);
+}
+
+#[test]
+fn csv_has_exactly_the_issue_columns_and_finite_numbers() {
+    let r = frf::run(&frf_pitch(), None, DEFAULT_OVERLAP).expect("frf runs");
+    let mut out = Vec::new();
+    frf::write_csv(&mut out, &r.rows).expect("csv");
+    let text = String::from_utf8(out).expect("utf8");
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg")
+    );
+    assert_eq!(FRF_COLUMNS.join(","), "freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg");
+    let mut n = 0;
+    for line in lines {
+        let cells: Vec<f64> = line
+            .split(',')
+            .map(|c| c.parse::<f64>().expect("number"))
+            .collect();
+        assert_eq!(cells.len(), 6, "{line}");
+        assert!(cells.iter().all(|v| v.is_finite()), "{line}");
+        assert!((0.0..=1.0).contains(&cells[3]), "coherence {line}");
+        n += 1;
+    }
+    assert_eq!(n, r.rows.len());
+}
+
+fn with_chirp_text(chirp: &str) -> String {
+    let text = std::fs::read_to_string(common::asset("scenarios/frf_pitch.toml")).expect("read");
+    let head = &text[..text.find("[chirp]").expect("has a chirp")];
+    format!("{head}[chirp]\n{chirp}")
+}
+
+#[test]
+fn a_bad_chirp_is_refused_with_one_line_naming_the_field() {
+    for (chirp, field) in [
+        (
+            "axis = \"pitch\"\nf0_hz = 5.0\nf1_hz = 1.0\namplitude_deg = 1.0\nduration_s = 10.0",
+            "chirp.f1_hz",
+        ),
+        (
+            "axis = \"pitch\"\nf0_hz = nan\nf1_hz = 1.0\namplitude_deg = 1.0\nduration_s = 10.0",
+            "chirp.f0_hz",
+        ),
+        (
+            "axis = \"pitch\"\nf0_hz = 0.1\nf1_hz = 150.0\namplitude_deg = 1.0\nduration_s = 10.0",
+            "chirp.f1_hz",
+        ),
+        (
+            "axis = \"pitch\"\nf0_hz = 0.1\nf1_hz = 1.0\namplitude_deg = 1.0\nduration_s = -2.0",
+            "chirp.duration_s",
+        ),
+        (
+            "axis = \"pitch\"\ninject = \"output\"\nf0_hz = 0.1\nf1_hz = 1.0\namplitude_deg = 1.0\nduration_s = 10.0",
+            "chirp.amplitude_deg",
+        ),
+        (
+            "axis = \"yaw\"\ninject = \"output\"\nmotor = \"down\"\nf0_hz = 0.1\nf1_hz = 1.0\namplitude_pct = 1.0\nduration_s = 10.0",
+            "chirp.motor",
+        ),
+    ] {
+        let text = with_chirp_text(chirp);
+        let e = Scenario::from_toml_str(&text, &common::asset("scenarios/bad_chirp.toml"))
+            .expect_err(field);
+        let msg = format!("{e:#}");
+        assert!(msg.contains(field), "{field}: {msg}");
+        assert_eq!(msg.lines().count(), 1, "{msg}");
+    }
+}
+
+#[test]
+fn an_output_chirp_stays_inside_the_duty_ceiling_and_stops_on_an_emergency_stop() {
+    let mut sc = frf_pitch();
+    let ceiling = 53.5;
+    sc.file.controller.duty_ceiling_pct = ceiling;
+    let chirp = Chirp {
+        axis: dtras::trajectory::Axis::Pitch,
+        inject: Injection::Output,
+        motor: Some(Motor::Down),
+        f0_hz: 0.5,
+        f1_hz: 2.0,
+        amplitude_deg: None,
+        amplitude_pct: Some(5.0),
+        duration_s: 6.0,
+        start_s: 1.0,
+    };
+    let sc = frf::with_chirp(&sc, chirp).expect("valid");
+    let mut sim = Simulation::new(&sc).expect("sim");
+    let mut at_ceiling = 0;
+    let mut stopped = false;
+    while !sim.finished() {
+        if !stopped && sim.time_s() >= 4.0 {
+            sim.apply(SimCommand::EmergencyStop).expect("e-stop");
+            stopped = true;
+        }
+        let r = sim.step();
+        for d in r.duties.to_array() {
+            assert!(d <= ceiling + 1e-12, "duty {d} above the ceiling at {} s", r.t_s);
+        }
+        if r.t_s < 4.0 && (r.duties.down - ceiling).abs() < 1e-12 {
+            at_ceiling += 1;
+        }
+        if stopped {
+            assert_eq!(r.duties.to_array(), [0.0; 4], "after the E-stop at {} s", r.t_s);
+        }
+    }
+    assert!(at_ceiling > 10, "the chirp should reach the ceiling ({at_ceiling} ticks)");
+}
+
+#[test]
+fn dtras_frf_writes_the_csv_and_refuses_a_bad_band() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("frf.csv");
+    let scenario = common::asset("scenarios/frf_pitch.toml");
+    let ok = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .arg("frf")
+        .arg(&scenario)
+        .args(["--axis", "pitch", "--out"])
+        .arg(&out)
+        .output()
+        .expect("dtras runs");
+    let stdout = String::from_utf8_lossy(&ok.stdout);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(stdout.contains("phase margin"), "{stdout}");
+    assert!(stdout.contains("coherence > 0.9"), "{stdout}");
+    let csv = std::fs::read_to_string(&out).expect("csv written");
+    assert_eq!(
+        csv.lines().next(),
+        Some("freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg")
+    );
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .arg("frf")
+        .arg(&scenario)
+        .args(["--f0-hz", "3", "--f1-hz", "1", "--out"])
+        .arg(dir.path().join("bad.csv"))
+        .output()
+        .expect("dtras runs");
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("chirp.f1_hz"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!dir.path().join("bad.csv").exists());
+}
