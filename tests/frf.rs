@@ -23,7 +23,11 @@ fn assert_matches_model(r: &FrfResult, what: &str) {
         r.coherent,
         r.rows.len()
     );
-    for row in r.rows.iter().filter(|row| row.coherence > COHERENCE_THRESHOLD) {
+    for row in r
+        .rows
+        .iter()
+        .filter(|row| row.coherence > COHERENCE_THRESHOLD)
+    {
         let dmag = row.mag_db - row.model_mag_db;
         let dph = frf::wrap_deg(row.phase_deg - row.model_phase_deg);
         assert!(
@@ -48,9 +52,16 @@ fn measured_pitch_response_matches_the_linearisation_within_1_db_and_5_deg_where
     assert!(r.worst_mag_db <= 1.0 && r.worst_phase_deg <= 5.0);
     // The pitch loop has a gain crossover and a positive phase margin (stable loop).
     let pitch = &r.margins[0].margins;
-    assert!(pitch.phase_margin_deg.is_some_and(|pm| pm > 0.0), "{pitch:?}");
+    assert!(
+        pitch.phase_margin_deg.is_some_and(|pm| pm > 0.0),
+        "{pitch:?}"
+    );
     // Every closed-loop pole is stable (|z| ≤ 1 ⇔ Re s ≤ 0; the yaw integrator sits at 0).
-    assert!(r.closed_loop_poles.iter().all(|s| s.re <= 1e-9), "{:?}", r.closed_loop_poles);
+    assert!(
+        r.closed_loop_poles.iter().all(|s| s.re <= 1e-9),
+        "{:?}",
+        r.closed_loop_poles
+    );
 }
 
 #[test]
@@ -85,7 +96,10 @@ fn csv_has_exactly_the_issue_columns_and_finite_numbers() {
         lines.next(),
         Some("freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg")
     );
-    assert_eq!(FRF_COLUMNS.join(","), "freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg");
+    assert_eq!(
+        FRF_COLUMNS.join(","),
+        "freq_hz,mag_db,phase_deg,coherence,model_mag_db,model_phase_deg"
+    );
     let mut n = 0;
     for line in lines {
         let cells: Vec<f64> = line
@@ -170,22 +184,35 @@ fn an_output_chirp_stays_inside_the_duty_ceiling_and_stops_on_an_emergency_stop(
         }
         let r = sim.step();
         for d in r.duties.to_array() {
-            assert!(d <= ceiling + 1e-12, "duty {d} above the ceiling at {} s", r.t_s);
+            assert!(
+                d <= ceiling + 1e-12,
+                "duty {d} above the ceiling at {} s",
+                r.t_s
+            );
         }
         if r.t_s < 4.0 && (r.duties.down - ceiling).abs() < 1e-12 {
             at_ceiling += 1;
         }
         if stopped {
-            assert_eq!(r.duties.to_array(), [0.0; 4], "after the E-stop at {} s", r.t_s);
+            assert_eq!(
+                r.duties.to_array(),
+                [0.0; 4],
+                "after the E-stop at {} s",
+                r.t_s
+            );
         }
     }
-    assert!(at_ceiling > 10, "the chirp should reach the ceiling ({at_ceiling} ticks)");
+    assert!(
+        at_ceiling > 10,
+        "the chirp should reach the ceiling ({at_ceiling} ticks)"
+    );
 }
 
 #[test]
 fn dtras_frf_writes_the_csv_and_refuses_a_bad_band() {
-    let dir = tempfile::tempdir().expect("tmp");
-    let out = dir.path().join("frf.csv");
+    let dir = std::env::temp_dir().join(format!("dtras-frf-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let out = dir.join("frf.csv");
     let scenario = common::asset("scenarios/frf_pitch.toml");
     let ok = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
         .arg("frf")
@@ -195,7 +222,11 @@ fn dtras_frf_writes_the_csv_and_refuses_a_bad_band() {
         .output()
         .expect("dtras runs");
     let stdout = String::from_utf8_lossy(&ok.stdout);
-    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
     assert!(stdout.contains("phase margin"), "{stdout}");
     assert!(stdout.contains("coherence > 0.9"), "{stdout}");
     let csv = std::fs::read_to_string(&out).expect("csv written");
@@ -207,12 +238,13 @@ fn dtras_frf_writes_the_csv_and_refuses_a_bad_band() {
         .arg("frf")
         .arg(&scenario)
         .args(["--f0-hz", "3", "--f1-hz", "1", "--out"])
-        .arg(dir.path().join("bad.csv"))
+        .arg(dir.join("bad.csv"))
         .output()
         .expect("dtras runs");
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("chirp.f1_hz"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(!dir.path().join("bad.csv").exists());
+    assert!(!dir.join("bad.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }

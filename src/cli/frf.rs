@@ -4,6 +4,8 @@
 //! simulated rig, write the H1 response, its coherence and the linearised model
 //! (`dtras::experiments::frf`), and print a one-screen summary. The scenario's `[chirp]` is
 //! the starting point; each option replaces one of its fields.
+//!
+//! Must not: compute anything the library does not (the summary only formats `FrfResult`).
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
@@ -158,11 +160,19 @@ pub fn run(a: FrfArgs) -> anyhow::Result<()> {
         .with_context(|| format!("loading scenario {}", a.scenario.display()))?;
     let chirp = chirp_from(&a, &base)?;
     let sc = frf::with_chirp(&base, chirp).context("the chirp")?;
-    let res = frf::run(&sc, a.segment_len, a.overlap)
-        .with_context(|| format!("measuring the frequency response of {}", a.scenario.display()))?;
+    let res = frf::run(&sc, a.segment_len, a.overlap).with_context(|| {
+        format!(
+            "measuring the frequency response of {}",
+            a.scenario.display()
+        )
+    })?;
     super::write_atomic(&a.out, |w| Ok(frf::write_csv(w, &res.rows)?))?;
     print_summary(&res);
-    eprintln!("{} frequencies written to {}", res.rows.len(), a.out.display());
+    eprintln!(
+        "{} frequencies written to {}",
+        res.rows.len(),
+        a.out.display()
+    );
     Ok(())
 }
 
@@ -171,7 +181,13 @@ fn fmt_root(s: nalgebra::Complex<f64>) -> String {
     if s.im.abs() < 1e-9 {
         format!("{:>10.4} (real, {:.3} Hz)", s.re, f)
     } else {
-        format!("{:>10.4} ± {:.4}j ({:.3} Hz, ζ {:.3})", s.re, s.im.abs(), f, z)
+        format!(
+            "{:>10.4} ± {:.4}j ({:.3} Hz, ζ {:.3})",
+            s.re,
+            s.im.abs(),
+            f,
+            z
+        )
     }
 }
 
@@ -220,15 +236,29 @@ fn print_summary(r: &FrfResult) {
     print_roots("plant zeros", &r.plant_zeros);
     for m in &r.margins {
         let g = &m.margins;
-        let gm = g.gain_margin_db.map_or("none in band (∞)".to_string(), |v| {
-            format!("{v:.2} dB at {:.3} Hz", g.phase_crossover_hz.unwrap_or(f64::NAN))
-        });
-        let pm = g.phase_margin_deg.map_or("no gain crossover (∞)".to_string(), |v| {
-            format!("{v:.2}° at {:.3} Hz", g.gain_crossover_hz.unwrap_or(f64::NAN))
-        });
+        let gm = g
+            .gain_margin_db
+            .map_or("none in band (∞)".to_string(), |v| {
+                format!(
+                    "{v:.2} dB at {:.3} Hz",
+                    g.phase_crossover_hz.unwrap_or(f64::NAN)
+                )
+            });
+        let pm = g
+            .phase_margin_deg
+            .map_or("no gain crossover (∞)".to_string(), |v| {
+                format!(
+                    "{v:.2}° at {:.3} Hz",
+                    g.gain_crossover_hz.unwrap_or(f64::NAN)
+                )
+            });
         println!(
             "{} loop (broken at the {} duty): gain margin {gm}, phase margin {pm}",
-            if m.axis == Axis::Pitch { "pitch" } else { "yaw" },
+            if m.axis == Axis::Pitch {
+                "pitch"
+            } else {
+                "yaw"
+            },
             m.motor.as_str()
         );
     }
