@@ -1391,7 +1391,9 @@ fn the_visible_range_exports_as_csv_png_and_svg() {
         .collect();
     assert!(rows.len() > 100);
     assert!(rows.iter().all(|r| r.len() == header.len() && r[0] >= t0 && r[0] <= t1));
-    assert!(rows.first().unwrap()[0] - t0 < 0.05 && t1 - rows.last().unwrap()[0] < 0.05);
+    // The run began at 0 and has reached 6 s: the view (0 to 20 s) holds all of it.
+    assert!(rows.first().unwrap()[0] < 0.05, "{t0}..{t1}");
+    assert!(rows.last().unwrap()[0] > 5.9, "{t0}..{t1}");
 
     let png = dir.path().join("view.png");
     let msg = h

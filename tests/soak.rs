@@ -26,8 +26,12 @@ use std::time::{Duration, Instant};
 
 /// One hour of simulated time [s].
 const HOUR_S: f64 = 3600.0;
-/// Allowed growth of the resident memory over the hour [bytes].
-const GROWTH_LIMIT: u64 = 5 * 1024 * 1024;
+/// Allowed growth of the resident memory from the first minute's end to the hour's [bytes]:
+/// by then the bounded history is full, so anything more is a leak.
+const GROWTH_AFTER_WARMUP_LIMIT: u64 = 1024 * 1024;
+/// Allowed growth over the whole hour, the history's one-time fill included [bytes] (it
+/// measured 4.5–5.4 MB for the emulated rig, so a 5 MB limit on it was flaky).
+const GROWTH_LIMIT: u64 = 8 * 1024 * 1024;
 
 /// How far the driven loop may run ahead of the recording's writer [rows].
 const WRITER_LEAD: u64 = 2000;
@@ -154,6 +158,11 @@ fn inner_soak_simulated_rig() {
         "resident memory grew {} bytes over the hour",
         end - start
     );
+    assert!(
+        end.saturating_sub(after_warmup) < GROWTH_AFTER_WARMUP_LIMIT,
+        "resident memory grew {} bytes after the first minute",
+        end.saturating_sub(after_warmup)
+    );
     s.stop_recording();
     let rep = s
         .finish_recording(Duration::from_secs(300))
@@ -259,6 +268,11 @@ fn inner_soak_emulated_rig() {
         end.saturating_sub(start) < GROWTH_LIMIT,
         "resident memory grew {} bytes over the hour",
         end - start
+    );
+    assert!(
+        end.saturating_sub(after_warmup) < GROWTH_AFTER_WARMUP_LIMIT,
+        "resident memory grew {} bytes after the first minute",
+        end.saturating_sub(after_warmup)
     );
     lp.set_recording(None, t);
     let st = writer.finish();

@@ -181,12 +181,14 @@ impl DtrasApp {
                 self.session.open_scenario(&p);
             }
             PendingDiscard::PickScenario => {
+                // The most recent scenario's folder (usually the open one's), else the open one's.
                 let start = self
                     .session
-                    .scenario
-                    .path
-                    .clone()
-                    .or_else(|| self.session.recent.of(FileKind::Scenario).first().cloned());
+                    .recent
+                    .of(FileKind::Scenario)
+                    .first()
+                    .cloned()
+                    .or_else(|| self.session.scenario.path.clone());
                 self.files.open(
                     FileAction::OpenScenario,
                     FileKind::Scenario,

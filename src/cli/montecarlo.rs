@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use dtras::experiments::montecarlo::{self, MonteCarloSpec, DEFAULT_PARAMS};
 use dtras::experiments::shard::Shard;
-use dtras::experiments::{sweep, METRIC_COLUMNS};
+use dtras::experiments::sweep;
 use dtras::figures::histogram::histograms;
 use dtras::render::publication::{self, PublicationStyle};
 use dtras::scenario::Scenario;
@@ -66,18 +66,7 @@ pub fn run(a: MonteCarloArgs) -> anyhow::Result<()> {
     })?;
     if let Some(dir) = &a.figures {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let columns: Vec<(String, Vec<f64>)> = METRIC_COLUMNS
-            .iter()
-            .enumerate()
-            .map(|(i, name)| {
-                let vals = rows
-                    .iter()
-                    .filter_map(|r| r.as_ref().ok())
-                    .filter_map(|cells| cells.get(i).and_then(|c| c.parse::<f64>().ok()))
-                    .collect();
-                ((*name).to_string(), vals)
-            })
-            .collect();
+        let columns = sweep::metric_columns(&rows);
         let fig = histograms(
             "montecarlo",
             &format!(

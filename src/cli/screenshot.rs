@@ -148,6 +148,8 @@ fn render_app(
     a: &ScreenshotArgs,
     renderer: &mut OffscreenRenderer,
 ) -> anyhow::Result<(image::RgbaImage, f64)> {
+    // The window's fonts (the emoji fallbacks change the row height), as `DtrasApp::new`.
+    dtras::app::install_fonts(renderer.context());
     let mut app = DtrasApp::headless(AppOptions {
         scenario: Some(a.scenario.clone()),
         clock: Clock::Manual,

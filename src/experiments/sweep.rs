@@ -269,6 +269,24 @@ pub fn run_all(scenarios: &[Result<Scenario, String>], on_done: impl Fn() + Sync
         .collect()
 }
 
+/// Each [`METRIC_COLUMNS`] entry with its finite values over the rows that ran (what the
+/// histograms of a batch are made of).
+pub fn metric_columns(rows: &[SweepRow]) -> Vec<(String, Vec<f64>)> {
+    METRIC_COLUMNS
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let vals = rows
+                .iter()
+                .filter_map(|r| r.as_ref().ok())
+                .filter_map(|cells| cells.get(i).and_then(|c| c.parse::<f64>().ok()))
+                .filter(|v| v.is_finite())
+                .collect();
+            ((*name).to_string(), vals)
+        })
+        .collect()
+}
+
 /// Write the sweep CSV: `run`, the varied paths, [`METRIC_COLUMNS`], `error`.
 pub fn write_csv(w: &mut dyn Write, plan: &SweepPlan, rows: &[SweepRow]) -> std::io::Result<()> {
     write_csv_shard(w, plan, rows, super::shard::Shard::ALL)

@@ -398,8 +398,13 @@ mod tests {
                 r.h[i]
             );
             // Not exactly 1: each segment's edges cut the filter's two-sample memory, which
-            // shows most where |H| is small (H(e^{jπ}) = 0).
-            let floor = if exact.norm() > 0.2 { 0.995 } else { 0.95 };
+            // shows most where |H| is small; at its zero (H(e^{jπ}) = 0, the last bins) the
+            // output is leakage alone and γ² says nothing.
+            let floor = match exact.norm() {
+                m if m > 0.2 => 0.995,
+                m if m > 0.05 => 0.95,
+                _ => continue,
+            };
             assert!(r.coherence[i] > floor, "{f} Hz: γ² {}", r.coherence[i]);
         }
     }

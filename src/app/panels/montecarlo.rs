@@ -8,7 +8,7 @@
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::experiments::montecarlo::{self, MonteCarloSpec, DEFAULT_PARAMS};
-use crate::experiments::{sweep, METRIC_COLUMNS};
+use crate::experiments::sweep;
 use crate::figures::{histogram::histograms, Figure};
 use egui_plot::{Line, LineStyle, Plot};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -109,18 +109,7 @@ fn run_batch(
         return Err("cancelled".into());
     }
     let failed = rows.iter().filter(|r| r.is_err()).count();
-    let columns: Vec<(String, Vec<f64>)> = METRIC_COLUMNS
-        .iter()
-        .enumerate()
-        .map(|(i, name)| {
-            let vals = rows
-                .iter()
-                .filter_map(|r| r.as_ref().ok())
-                .filter_map(|cells| cells.get(i).and_then(|c| c.parse::<f64>().ok()))
-                .collect();
-            ((*name).to_string(), vals)
-        })
-        .collect();
+    let columns = sweep::metric_columns(&rows);
     let figure = histograms(
         "montecarlo",
         &format!(

@@ -125,7 +125,7 @@ impl Panel for ParametersPanel {
                     let edited = original.is_some_and(|v| v != p.value);
                     let prov = provenance_text(p.provenance);
                     if edited {
-                        ui.label(format!("{prov} → edited"))
+                        ui.label(format!("{prov}, edited"))
                     } else {
                         ui.label(prov)
                     }

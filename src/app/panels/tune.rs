@@ -320,8 +320,8 @@ impl Panel for TunePanel {
         let r = &f.result;
         ui.separator();
         ui.label(format!(
-            "cost {:.3} → {:.3} after {} evaluations; the tuned gains cost less on {:.0} % of \
-             {} fresh draws",
+            "cost {:.3} with the scenario's gains, {:.3} tuned, after {} evaluations; the tuned \
+             gains cost less on {:.0} % of {} fresh draws",
             r.cost_initial,
             r.cost_tuned,
             r.evaluations,

@@ -66,7 +66,13 @@ pub fn view_figure(t: &[f64], lines: &[ViewLine<'_>], t0: f64, t1: f64) -> Figur
     for l in lines {
         let mut points = Vec::new();
         let values = l.values.get(a..b.min(l.values.len())).unwrap_or(&[]);
-        decimate_min_max(&t[a..a + values.len()], values, FIGURE_COLUMNS, 0.0, &mut points);
+        decimate_min_max(
+            &t[a..a + values.len()],
+            values,
+            FIGURE_COLUMNS,
+            0.0,
+            &mut points,
+        );
         let series = Series {
             name: l.name.to_string(),
             points,
@@ -136,7 +142,10 @@ mod tests {
         assert_eq!(fig.panels[1].series[0].style, Style::Dashed);
         let pts = &fig.panels[0].series[0].points;
         assert!(pts.len() <= 2 * FIGURE_COLUMNS + 2, "{} points", pts.len());
-        assert!(pts.iter().any(|p| p[1] == 100.0), "the peak survives decimation");
+        assert!(
+            pts.iter().any(|p| p[1] == 100.0),
+            "the peak survives decimation"
+        );
         assert!(pts.iter().all(|p| (1.0..=9.0).contains(&p[0])));
     }
 }

@@ -113,7 +113,6 @@ struct DecimationKey {
     y_eps_bits: u32,
 }
 
-
 /// One line ready to draw in a plot.
 struct Drawn {
     name: String,
@@ -250,7 +249,8 @@ impl PlotsPanel {
                     series_index += def.series.len();
                     // Half a pixel at last frame's scale; 0 (no merging) before the first.
                     let y_eps = self.y_per_px.get(def.id).copied().unwrap_or(0.0) * 0.5;
-                    let lines = self.lines_of(def, first, &range, columns, y_eps, on_rig, dark, t0, t1);
+                    let lines =
+                        self.lines_of(def, first, &range, columns, y_eps, on_rig, dark, t0, t1);
                     let overlay_lines: Vec<Drawn> = overlays
                         .iter()
                         .filter(|o| o.plot_id == def.id)
@@ -286,7 +286,9 @@ impl PlotsPanel {
                             .iter()
                             .filter(|o| o.plot_id == def.id)
                             .enumerate()
-                            .map(|(k, o)| (o.name.clone(), themed(OVERLAY[k % OVERLAY.len()], dark)))
+                            .map(|(k, o)| {
+                                (o.name.clone(), themed(OVERLAY[k % OVERLAY.len()], dark))
+                            })
                             .collect();
                         if let Some(name) =
                             self.legend_ui(ui, def, first, on_rig, dark, cursors, &overlay_names)
@@ -330,8 +332,9 @@ impl PlotsPanel {
                                     }
                                 }
                                 for d in lines.into_iter().chain(overlay_lines) {
-                                    let mut line =
-                                        Line::new(d.name.as_str(), d.points).color(d.color).width(1.5);
+                                    let mut line = Line::new(d.name.as_str(), d.points)
+                                        .color(d.color)
+                                        .width(1.5);
                                     if d.dashed {
                                         line = line.style(if d.overlay {
                                             LineStyle::dashed_dense()
@@ -342,10 +345,9 @@ impl PlotsPanel {
                                     p.line(line);
                                 }
                                 let top_y = p.plot_bounds().max()[1];
-                                for (t, label, color) in [
-                                    (cursors.a_s, "A", CURSOR_A),
-                                    (cursors.b_s, "B", CURSOR_B),
-                                ] {
+                                for (t, label, color) in
+                                    [(cursors.a_s, "A", CURSOR_A), (cursors.b_s, "B", CURSOR_B)]
+                                {
                                     if let Some(t) = t {
                                         p.vline(VLine::new("", t).color(color).width(1.5));
                                         p.text(
@@ -357,7 +359,9 @@ impl PlotsPanel {
                                 }
                                 if let Some(c) = cursor_s {
                                     // No name: the cursor stays out of the hover readout.
-                                    p.vline(VLine::new("", c).color(themed(CURSOR, dark)).width(1.0));
+                                    p.vline(
+                                        VLine::new("", c).color(themed(CURSOR, dark)).width(1.0),
+                                    );
                                 }
                             });
                         let r = &resp.response;
@@ -558,8 +562,10 @@ impl PlotsPanel {
                 if s.dashed {
                     for i in 0..2 {
                         let x = rect.left() + 1.0 + i as f32 * 7.0;
-                        ui.painter()
-                            .line_segment([egui::pos2(x, y), egui::pos2(x + 4.0, y)], (2.0, swatch));
+                        ui.painter().line_segment(
+                            [egui::pos2(x, y), egui::pos2(x + 4.0, y)],
+                            (2.0, swatch),
+                        );
                     }
                 } else {
                     ui.painter().line_segment(
@@ -569,9 +575,11 @@ impl PlotsPanel {
                 }
                 let text = RichText::new(name).small();
                 let text = if hidden { text.weak() } else { text };
-                let r = ui
-                    .selectable_label(!hidden, text)
-                    .on_hover_text(if hidden { "show this line" } else { "hide this line" });
+                let r = ui.selectable_label(!hidden, text).on_hover_text(if hidden {
+                    "show this line"
+                } else {
+                    "hide this line"
+                });
                 if r.clicked() {
                     clicked = Some(s.name.to_string());
                 }
@@ -597,7 +605,11 @@ impl PlotsPanel {
             }
             for (name, color) in overlays {
                 let hidden = self.is_hidden(name);
-                let swatch = if hidden { color.gamma_multiply(0.3) } else { *color };
+                let swatch = if hidden {
+                    color.gamma_multiply(0.3)
+                } else {
+                    *color
+                };
                 let (rect, _) =
                     ui.allocate_exact_size(egui::vec2(14.0, 10.0), egui::Sense::hover());
                 let y = rect.center().y;
@@ -683,8 +695,13 @@ impl PlotsPanel {
                 .clicked()
             {
                 let p = start(FileKind::ExportCsv, "view.csv");
-                self.files
-                    .open(Export::Csv, FileKind::ExportCsv, Mode::Save, "Export view as CSV", Some(&p));
+                self.files.open(
+                    Export::Csv,
+                    FileKind::ExportCsv,
+                    Mode::Save,
+                    "Export view as CSV",
+                    Some(&p),
+                );
             }
             if ui
                 .button("PNG/SVG…")
@@ -778,13 +795,23 @@ impl PlotsPanel {
     }
 
     /// Write the visible range to `path` (CSV, or PNG/SVG by its extension).
-    pub fn export_view(&self, csv: bool, path: &Path, on_rig: bool, dark: bool) -> anyhow::Result<String> {
+    pub fn export_view(
+        &self,
+        csv: bool,
+        path: &Path,
+        on_rig: bool,
+        dark: bool,
+    ) -> anyhow::Result<String> {
         use anyhow::Context as _;
         let (t, lines, t0, t1) = self.view_lines(on_rig);
         if csv {
             let (text, rows) = export::view_csv(t, &lines, t0, t1);
             std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
-            return Ok(format!("wrote {} ({rows} rows, {} lines)", path.display(), lines.len()));
+            return Ok(format!(
+                "wrote {} ({rows} rows, {} lines)",
+                path.display(),
+                lines.len()
+            ));
         }
         let fig = export::view_figure(t, &lines, t0, t1);
         if fig.panels.is_empty() {
@@ -804,10 +831,20 @@ impl PlotsPanel {
         } else {
             publication::write_png(&fig, &style, path)?;
         }
-        Ok(format!("wrote {} ({} panels)", path.display(), fig.panels.len()))
+        Ok(format!(
+            "wrote {} ({} panels)",
+            path.display(),
+            fig.panels.len()
+        ))
     }
 
-    fn export(&self, what: Export, path: &Path, on_rig: bool, dark: bool) -> anyhow::Result<String> {
+    fn export(
+        &self,
+        what: Export,
+        path: &Path,
+        on_rig: bool,
+        dark: bool,
+    ) -> anyhow::Result<String> {
         self.export_view(what == Export::Csv, path, on_rig, dark)
     }
 }

@@ -356,4 +356,3 @@ pub const PLOTS: &[PlotDef] = &[
         ],
     },
 ];
-

@@ -87,7 +87,10 @@ pub struct SpectrumView {
     /// Samples per Welch segment.
     pub segment_len: usize,
     /// The last result and what it was computed from (slot, segment, run, first index, range).
-    cache: Option<((usize, usize, u64, u64, usize, usize), Result<SpectrumLine, String>)>,
+    cache: Option<(
+        (usize, usize, u64, u64, usize, usize),
+        Result<SpectrumLine, String>,
+    )>,
 }
 
 impl Default for SpectrumView {
@@ -208,8 +211,12 @@ mod tests {
     fn uneven_short_or_non_finite_samples_say_why() {
         let t: Vec<f64> = (0..200).map(|i| (i * i) as f64 * 1e-4).collect();
         let v = vec![0.0f32; 200];
-        assert!(spectrum_of(&t, &v, 256).unwrap_err().contains("not evenly spaced"));
-        assert!(spectrum_of(&t[..10], &v[..10], 256).unwrap_err().contains("10 samples"));
+        assert!(spectrum_of(&t, &v, 256)
+            .unwrap_err()
+            .contains("not evenly spaced"));
+        assert!(spectrum_of(&t[..10], &v[..10], 256)
+            .unwrap_err()
+            .contains("10 samples"));
         let t: Vec<f64> = (0..200).map(|i| i as f64 * 1e-3).collect();
         let mut v = vec![0.0f32; 200];
         v[7] = f32::NAN;

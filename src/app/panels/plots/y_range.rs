@@ -20,7 +20,11 @@ const SHRINK_BELOW: f64 = 0.6;
 
 /// The range `[lo, hi]` for `values` (any order, non-finite ones skipped), always containing
 /// `must` (e.g. the reference's extremes), at least `min_span` wide. None without data.
-pub fn robust_range(values: &mut Vec<f64>, must: Option<(f64, f64)>, min_span: f64) -> Option<(f64, f64)> {
+pub fn robust_range(
+    values: &mut Vec<f64>,
+    must: Option<(f64, f64)>,
+    min_span: f64,
+) -> Option<(f64, f64)> {
     values.retain(|v| v.is_finite());
     let (mut lo, mut hi) = if values.is_empty() {
         must?
@@ -52,7 +56,9 @@ pub fn robust_range(values: &mut Vec<f64>, must: Option<(f64, f64)>, min_span: f
 pub fn steady(previous: Option<(f64, f64)>, next: (f64, f64)) -> (f64, f64) {
     match previous {
         Some((plo, phi))
-            if next.0 >= plo && next.1 <= phi && (next.1 - next.0) >= SHRINK_BELOW * (phi - plo) =>
+            if next.0 >= plo
+                && next.1 <= phi
+                && (next.1 - next.0) >= SHRINK_BELOW * (phi - plo) =>
         {
             (plo, phi)
         }
@@ -70,12 +76,17 @@ mod tests {
         v[700] = 500.0;
         let (lo, hi) = robust_range(&mut v, None, 0.1).unwrap();
         assert!(hi < 1.5 && lo > -1.5, "{lo}..{hi}");
-        assert!(hi > 1.0 && lo < -1.0, "the sine itself is inside: {lo}..{hi}");
+        assert!(
+            hi > 1.0 && lo < -1.0,
+            "the sine itself is inside: {lo}..{hi}"
+        );
     }
 
     #[test]
     fn steady_noise_is_not_stretched_over_the_plot() {
-        let mut v: Vec<f64> = (0..1000).map(|i| 20.0 + 0.01 * ((i % 7) as f64 - 3.0)).collect();
+        let mut v: Vec<f64> = (0..1000)
+            .map(|i| 20.0 + 0.01 * ((i % 7) as f64 - 3.0))
+            .collect();
         let (lo, hi) = robust_range(&mut v, None, 4.0).unwrap();
         assert!((hi - lo - 4.0).abs() < 1e-9 && (lo + hi) / 2.0 > 19.9);
     }
