@@ -36,6 +36,9 @@ use crate::scenario::Scenario;
 use crate::trajectory::{Axis, Injection, Motor, Reference};
 use nalgebra::{Complex, DMatrix};
 
+/// Log-spaced frequencies the margins are searched on (≈ 90 per decade at 200 Hz control).
+pub const MARGIN_GRID_POINTS: usize = 500;
+
 /// Why a linearisation or a linear model failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinearError {
@@ -298,11 +301,12 @@ impl Linearisation {
     }
 
     /// Gain and phase margins of the loop broken at `motor` (0.001 Hz up to just below the
-    /// Nyquist frequency).
+    /// Nyquist frequency, [`MARGIN_GRID_POINTS`] log-spaced points, crossovers refined by
+    /// bisection).
     pub fn margins(&self, motor: Motor) -> Result<Margins, LinearError> {
         let l = self.loop_transfer(motor)?;
         let nyquist = 0.5 / self.dt_s;
-        Ok(margins(&l, 1e-3, 0.999 * nyquist, 2000))
+        Ok(margins(&l, 1e-3, 0.999 * nyquist, MARGIN_GRID_POINTS))
     }
 
     /// Eigenvalues of the whole closed loop (z-plane), every loop closed.
