@@ -7,6 +7,7 @@
 //! Must not: parse command lines, print, or know about progress bars (callers pass a
 //! callback).
 
+pub mod identify;
 pub mod montecarlo;
 pub mod shard;
 pub mod sweep;

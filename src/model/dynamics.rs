@@ -86,13 +86,13 @@ pub struct Model {
     pub l_m: f64,
     /// Tail beam length l_t [m].
     pub l_t: f64,
-    /// J_θ [kg·m²] (eq. 3.9).
+    /// J_θ [kg·m²] (eq. 3.9, times the parameter set's inertia scale s_θ).
     pub j_theta: f64,
     /// 1/J_θ [1/(kg·m²)] (a multiply is cheaper than a divide in the integrator).
     pub inv_j_theta: f64,
-    /// K1 = F l_m² + E l_t² [kg·m²] (eq. 3.16).
+    /// K1 = F l_m² + E l_t² [kg·m²] (eq. 3.16, times the yaw inertia scale s_ψ).
     pub k1: f64,
-    /// K2 = G l_c² [kg·m²] (eq. 3.16).
+    /// K2 = G l_c² [kg·m²] (eq. 3.16, times s_ψ).
     pub k2: f64,
     /// Thesis D constant of eq. 3.13 [kg·m²] (used only with `thesis_exact`).
     pub d_thesis: f64,
@@ -140,14 +140,20 @@ impl Model {
                 + p.m_ms.value * l_m * l_m)
                 / 2.0;
         let prop = p.propulsion();
+        // Inertia corrections of a dynamic fit (1 when the file has none; x · 1 = x exactly).
+        // J_ψ(θ) scales as a whole, K1 and K2 together, so the centrifugal and Coriolis terms
+        // (from the same J_ψ) keep the energy balance of SPEC §2.
+        let s_theta = p.inertia_scale_theta_value();
+        let s_psi = p.inertia_scale_psi_value();
+        let j_theta = (e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c) * s_theta;
         Self {
             l_m,
             l_t,
-            j_theta: e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c,
-            inv_j_theta: 1.0 / (e * l_t * l_t + f * l_m * l_m + gg * l_c * l_c),
-            k1: f * l_m * l_m + e * l_t * l_t,
-            k2: gg * l_c * l_c,
-            d_thesis,
+            j_theta,
+            inv_j_theta: 1.0 / j_theta,
+            k1: (f * l_m * l_m + e * l_t * l_t) * s_psi,
+            k2: gg * l_c * l_c * s_psi,
+            d_thesis: d_thesis * s_psi,
             grav_cos_nm: g * (a * l_t - b * l_m),
             grav_sin_nm: g * c * l_c,
             k_p: p.k_p.value,

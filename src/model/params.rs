@@ -32,6 +32,11 @@ pub struct Param {
     pub provenance: Provenance,
     /// Where it comes from (table, equation, reasoning).
     pub source: String,
+    /// Standard deviation of `value` in `unit` (1σ), where a fit estimated it (`dtras identify
+    /// --dynamic`); absent otherwise. `dtras montecarlo` draws a parameter that has one from a
+    /// normal distribution with it (docs/identification.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std: Option<f64>,
 }
 
 impl Param {
@@ -42,8 +47,19 @@ impl Param {
             unit: unit.into(),
             provenance,
             source: source.into(),
+            std: None,
         }
     }
+}
+
+/// Default of an inertia scale: 1 (no correction), assumed.
+pub fn unit_inertia_scale(axis: &str) -> Param {
+    Param::new(
+        1.0,
+        "1",
+        Provenance::Assumed,
+        &format!("no correction of the {axis} inertia computed from the masses"),
+    )
 }
 
 /// The static curve of one motor with its provenance.
@@ -59,6 +75,9 @@ pub struct MotorParams {
     /// by d0 − 50 (`curve`), `bench_curve` is the stand's.
     #[serde(default = "nominal_zero_throttle_pct")]
     pub esc_zero_duty_pct: f64,
+    /// Standard deviation of `esc_zero_duty_pct` [%] (1σ), where a dynamic fit estimated it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub esc_zero_duty_std_pct: Option<f64>,
     /// Duty points [%] on the thrust stand; the first is the dead-zone edge (speed 0).
     pub duty_pct: Vec<f64>,
     /// Steady speed [rpm] at each duty point.
@@ -153,6 +172,106 @@ pub struct IdentificationReport {
     pub esc_zero_duty_down_pct: f64,
 }
 
+/// One residual line of a dynamic fit: a session's axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResidualSummary {
+    /// Session (folder name).
+    pub session: String,
+    /// `pitch` or `yaw`.
+    pub axis: String,
+    /// Samples of this axis in the fit.
+    pub samples: usize,
+    /// RMS of simulated − recorded angle at the fitted values [deg].
+    pub rms_deg: f64,
+    /// The same at the start values [deg].
+    pub start_rms_deg: f64,
+}
+
+/// How `dtras identify --dynamic` fitted the dynamic parameters to recorded sessions
+/// (docs/identification.md). `fitted`, `value`, `std` and the rows and columns of
+/// `correlation` are in the same order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicIdentificationReport {
+    /// The sessions fitted (folders as given).
+    pub sessions: Vec<String>,
+    /// The parameter file the fit started from (every parameter not fitted keeps its value).
+    pub start_params: String,
+    /// How a candidate was simulated.
+    pub simulation: String,
+    /// Fitted parameters, named as `--fit` names them (`k_p`, `motors.down.esc_zero_duty_pct`).
+    pub fitted: Vec<String>,
+    /// Their start values, each in its parameter's unit.
+    pub start: Vec<f64>,
+    /// Their fitted values.
+    pub value: Vec<f64>,
+    /// Their standard deviations (1σ): cov = σ² (JᵀJ)⁻¹ at the optimum, σ² = SSR/(N − p).
+    pub std: Vec<f64>,
+    /// Correlation matrix of the fitted values (row-major, `fitted` order).
+    pub correlation: Vec<Vec<f64>>,
+    /// Parameters asked for but not identifiable from these sessions (kept at the start value).
+    #[serde(default)]
+    pub not_identifiable: Vec<String>,
+    /// Residual standard deviation σ = √(SSR/(N − p)) [encoder counts].
+    pub residual_sigma_counts: f64,
+    /// Samples N (both axes) and parameters p of the fit.
+    pub samples: usize,
+    /// Optimiser iterations (Nelder–Mead, then Gauss–Newton).
+    pub iterations: Vec<u64>,
+    /// Residuals per session and axis.
+    pub residual: Vec<ResidualSummary>,
+}
+
+impl DynamicIdentificationReport {
+    /// Check that the lists agree in length and every number is finite (σ ≥ 0).
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let p = self.fitted.len();
+        for (field, n) in [
+            ("start", self.start.len()),
+            ("value", self.value.len()),
+            ("std", self.std.len()),
+            ("correlation", self.correlation.len()),
+        ] {
+            if n != p {
+                return Err(SettingError::new(
+                    field,
+                    format!("has {n} entries, `fitted` has {p}"),
+                ));
+            }
+        }
+        for (i, row) in self.correlation.iter().enumerate() {
+            if row.len() != p {
+                return Err(SettingError::new(
+                    format!("correlation[{i}]"),
+                    format!("has {} entries, `fitted` has {p}", row.len()),
+                ));
+            }
+            if let Some(v) = row.iter().find(|v| !(v.is_finite() && v.abs() <= 1.0 + 1e-9)) {
+                return Err(SettingError::new(
+                    format!("correlation[{i}]"),
+                    format!("must hold finite numbers in [-1, 1], got {v}"),
+                ));
+            }
+        }
+        for (field, list) in [("start", &self.start), ("value", &self.value)] {
+            if let Some(v) = list.iter().find(|v| !v.is_finite()) {
+                return Err(SettingError::new(
+                    field,
+                    format!("must be finite numbers, got {v}"),
+                ));
+            }
+        }
+        if let Some(v) = self.std.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(SettingError::new(
+                "std",
+                format!("must be finite numbers ≥ 0, got {v}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A full parameter set (SPEC §2 table + propulsion §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -203,10 +322,20 @@ pub struct ParamSet {
     pub rho: Param,
     /// Propeller radius R [m].
     pub prop_radius: Param,
+    /// Pitch inertia scale s_θ: J_θ = s_θ (E l_t² + F l_m² + G l_c²) (dimensionless). Absent
+    /// means 1; `dtras identify --dynamic` fits it (masses alone also move gravity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_scale_theta: Option<Param>,
+    /// Yaw inertia scale s_ψ: J_ψ(θ) = s_ψ (K1 cos²θ + K2 sin²θ) (dimensionless; absent = 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_scale_psi: Option<Param>,
     /// Motor curves.
     pub motors: PerMotor<MotorParams>,
     /// How the fitted values were obtained.
     pub identification: Option<IdentificationReport>,
+    /// How the dynamic parameters were fitted to recordings, if they were.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic_identification: Option<DynamicIdentificationReport>,
 }
 
 impl ParamSet {
@@ -228,9 +357,10 @@ impl ParamSet {
         toml::to_string(self).unwrap_or_else(|e| format!("# serialisation failed: {e}\n"))
     }
 
-    /// The scalar parameters by name, in file order.
+    /// The scalar parameters by name, in file order (an inertia scale only when the file has
+    /// it).
     pub fn scalars(&self) -> Vec<(&'static str, &Param)> {
-        vec![
+        let mut v = vec![
             ("l_m", &self.l_m),
             ("l_t", &self.l_t),
             ("l_c", &self.l_c),
@@ -253,10 +383,28 @@ impl ParamSet {
             ("yaw_reaction", &self.yaw_reaction),
             ("rho", &self.rho),
             ("prop_radius", &self.prop_radius),
-        ]
+        ];
+        if let Some(p) = &self.inertia_scale_theta {
+            v.push(("inertia_scale_theta", p));
+        }
+        if let Some(p) = &self.inertia_scale_psi {
+            v.push(("inertia_scale_psi", p));
+        }
+        v
     }
 
-    /// Mutable access to a scalar parameter by name (for sweeps and the UI).
+    /// The pitch inertia scale s_θ (1 when the file has none).
+    pub fn inertia_scale_theta_value(&self) -> f64 {
+        self.inertia_scale_theta.as_ref().map_or(1.0, |p| p.value)
+    }
+
+    /// The yaw inertia scale s_ψ (1 when the file has none).
+    pub fn inertia_scale_psi_value(&self) -> f64 {
+        self.inertia_scale_psi.as_ref().map_or(1.0, |p| p.value)
+    }
+
+    /// Mutable access to a scalar parameter by name (for sweeps and the UI). An inertia scale
+    /// the file lacks is added at its default (1) first.
     pub fn scalar_mut(&mut self, name: &str) -> Option<&mut Param> {
         Some(match name {
             "l_m" => &mut self.l_m,
@@ -281,6 +429,12 @@ impl ParamSet {
             "yaw_reaction" => &mut self.yaw_reaction,
             "rho" => &mut self.rho,
             "prop_radius" => &mut self.prop_radius,
+            "inertia_scale_theta" => self
+                .inertia_scale_theta
+                .get_or_insert_with(|| unit_inertia_scale("pitch")),
+            "inertia_scale_psi" => self
+                .inertia_scale_psi
+                .get_or_insert_with(|| unit_inertia_scale("yaw")),
             _ => return None,
         })
     }
@@ -303,8 +457,23 @@ impl ParamSet {
             }
             let positive = matches!(
                 name,
-                "l_m" | "l_t" | "tau_m" | "theta_max" | "rho" | "prop_radius"
+                "l_m"
+                    | "l_t"
+                    | "tau_m"
+                    | "theta_max"
+                    | "rho"
+                    | "prop_radius"
+                    | "inertia_scale_theta"
+                    | "inertia_scale_psi"
             );
+            if let Some(sd) = p.std {
+                if !(sd.is_finite() && sd >= 0.0) {
+                    return Err(SettingError::new(
+                        format!("{name}.std"),
+                        format!("must be a finite number ≥ 0, got {sd}"),
+                    ));
+                }
+            }
             if positive && p.value <= 0.0 {
                 return Err(SettingError::new(
                     format!("{name}.value"),
@@ -317,6 +486,10 @@ impl ParamSet {
                 "theta_max.value",
                 format!("must be ≤ π/2 rad, got {}", self.theta_max.value),
             ));
+        }
+        if let Some(d) = &self.dynamic_identification {
+            d.validate()
+                .map_err(|e| e.within("dynamic_identification"))?;
         }
         for (name, m) in [
             ("down", &self.motors.down),
@@ -331,6 +504,14 @@ impl ParamSet {
                     format!("motors.{name}.esc_zero_duty_pct"),
                     format!("must be a finite duty in 40–60 %, got {d0}"),
                 ));
+            }
+            if let Some(sd) = m.esc_zero_duty_std_pct {
+                if !(sd.is_finite() && sd >= 0.0) {
+                    return Err(SettingError::new(
+                        format!("motors.{name}.esc_zero_duty_std_pct"),
+                        format!("must be a finite number ≥ 0, got {sd}"),
+                    ));
+                }
             }
             m.curve()
                 .validate()

@@ -15,6 +15,7 @@
 //! Must not: know about the UI.
 
 pub mod events;
+pub mod fit_input;
 pub mod session;
 pub mod writer;
 

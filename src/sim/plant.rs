@@ -82,6 +82,13 @@ impl PlantSim {
         }
     }
 
+    /// Put the plant in `state` (body and motor speeds) at its clock's start, motors still
+    /// commanded as before: where a replay of recorded duties begins (dynamic identification).
+    pub fn start_from(&mut self, state: PlantState) {
+        self.state = state;
+        self.steps = 0;
+    }
+
     /// The model integrated.
     pub fn model(&self) -> &Model {
         &self.model

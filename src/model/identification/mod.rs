@@ -173,6 +173,7 @@ pub fn identify_tables(
         provenance: prov,
         source: src,
         esc_zero_duty_pct: esc_zero,
+        esc_zero_duty_std_pct: None,
         duty_pct: fit.curve.duty_pct.clone(),
         speed_rpm: fit.curve.speed_rpm.clone(),
         current_a: fit.curve.current_a.clone(),
@@ -256,6 +257,8 @@ pub fn identify_tables(
             Provenance::Measured,
             "5 inch propellers (SPEC §3)",
         ),
+        inertia_scale_theta: None,
+        inertia_scale_psi: None,
         motors: PerMotor {
             down: mp(
                 &down,
@@ -303,6 +306,7 @@ pub fn identify_tables(
             esc_zero_duty_up_pct: 50.0 + shift_up,
             esc_zero_duty_down_pct: 50.0 + shift_down,
         }),
+        dynamic_identification: None,
     };
     Ok(Identification { params, up, down })
 }

@@ -1,0 +1,153 @@
+//! The least-squares problem as argmin sees it: optimiser coordinates x (see `fit_param`)
+//! → residuals r(x), every included axis of every session at every row after the first,
+//! simulated − recorded angle in encoder counts of that axis (so both axes weigh alike, and
+//! σ reads in counts); the cost for Nelder–Mead is Σ r²; the Jacobian for Gauss–Newton and
+//! the covariance is by central differences (each column two simulations of every session,
+//! columns in parallel, results in column order: deterministic).
+//!
+//! Must not: print, or keep state beyond an evaluation counter.
+
+use super::fit_param::FitParam;
+use super::matrix::Matrix;
+use super::open_loop::simulate;
+use super::recording::Recording;
+use super::IdentifyError;
+use crate::model::ParamSet;
+use argmin::core::{CostFunction, Jacobian, Operator};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// Central-difference step in optimiser coordinates (0.01 % of a positive parameter).
+pub const FD_STEP: f64 = 1e-4;
+
+/// The fit problem: recordings, the start set, the fitted parameters, the axes per recording.
+pub struct Problem<'a> {
+    /// Recordings fitted.
+    pub recs: &'a [Recording],
+    /// Start parameter set (everything not fitted keeps its value).
+    pub base: &'a ParamSet,
+    /// Fitted parameters.
+    pub fit: Vec<FitParam>,
+    /// Which axes (pitch, yaw) of each recording enter the residual.
+    pub axes: &'a [[bool; 2]],
+    /// Residual evaluations so far (each simulates every recording).
+    pub evaluations: Arc<AtomicUsize>,
+}
+
+impl Problem<'_> {
+    /// The same problem with its own evaluation counter (an argmin run takes its problem).
+    pub fn fresh(&self) -> Self {
+        Self {
+            recs: self.recs,
+            base: self.base,
+            fit: self.fit.clone(),
+            axes: self.axes,
+            evaluations: Arc::new(AtomicUsize::new(0)),
+        }
+    }
+
+    /// A handle on the evaluation counter that outlives a run that takes the problem.
+    pub fn evaluations_handle(&self) -> Arc<AtomicUsize> {
+        Arc::clone(&self.evaluations)
+    }
+
+    /// The parameter set at coordinates `x`.
+    pub fn params_at(&self, x: &[f64]) -> ParamSet {
+        let mut set = self.base.clone();
+        for (f, xi) in self.fit.iter().zip(x) {
+            f.apply(&mut set, f.value_at(*xi));
+        }
+        set
+    }
+
+    /// Every recording's simulated angles at `x` (an invalid set is an error naming the field).
+    pub fn responses(&self, x: &[f64]) -> Result<Vec<Vec<[f64; 2]>>, IdentifyError> {
+        let set = self.params_at(x);
+        set.validate().map_err(IdentifyError::Setting)?;
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        self.recs.par_iter().map(|r| simulate(r, &set)).collect()
+    }
+
+    /// The residual vector at `x` [counts].
+    pub fn residuals(&self, x: &[f64]) -> Result<Vec<f64>, IdentifyError> {
+        let sims = self.responses(x)?;
+        Ok(self.stack(&sims))
+    }
+
+    /// Stack simulated − recorded of the included axes, rows 1.., in counts.
+    pub fn stack(&self, sims: &[Vec<[f64; 2]>]) -> Vec<f64> {
+        let mut r = Vec::new();
+        for ((rec, sim), axes) in self.recs.iter().zip(sims).zip(self.axes) {
+            for (a, used) in axes.iter().enumerate() {
+                if !*used {
+                    continue;
+                }
+                let q = rec.count_rad[a];
+                r.extend(
+                    sim.iter()
+                        .zip(&rec.measured_rad)
+                        .skip(1)
+                        .map(|(s, m)| (s[a] - m[a]) / q),
+                );
+            }
+        }
+        r
+    }
+
+    /// Jacobian ∂r/∂x at `x` by central differences (N × p).
+    pub fn jacobian_at(&self, x: &[f64]) -> Result<Matrix, IdentifyError> {
+        let cols: Vec<Vec<f64>> = (0..x.len())
+            .into_par_iter()
+            .map(|j| {
+                let mut hi = x.to_vec();
+                let mut lo = x.to_vec();
+                hi[j] += FD_STEP;
+                lo[j] -= FD_STEP;
+                let (rh, rl) = (self.residuals(&hi)?, self.residuals(&lo)?);
+                Ok(rh
+                    .iter()
+                    .zip(&rl)
+                    .map(|(a, b)| (a - b) / (2.0 * FD_STEP))
+                    .collect())
+            })
+            .collect::<Result<_, IdentifyError>>()?;
+        Ok(Matrix::from_columns(&cols))
+    }
+}
+
+/// Sum of squares of `r`.
+pub fn ssr(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    /// Σ r² at x; a candidate that cannot be simulated (invalid, diverged) costs +∞, so
+    /// Nelder–Mead moves away from it.
+    fn cost(&self, x: &Self::Param) -> Result<f64, argmin::core::Error> {
+        Ok(self.residuals(x).map_or(f64::INFINITY, |r| ssr(&r)))
+    }
+}
+
+impl Operator for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = Vec<f64>;
+
+    fn apply(&self, x: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
+        self.residuals(x)
+            .map_err(|e| argmin::core::Error::msg(e.to_string()))
+    }
+}
+
+impl Jacobian for Problem<'_> {
+    type Param = Vec<f64>;
+    type Jacobian = Matrix;
+
+    fn jacobian(&self, x: &Self::Param) -> Result<Matrix, argmin::core::Error> {
+        self.jacobian_at(x)
+            .map_err(|e| argmin::core::Error::msg(e.to_string()))
+    }
+}
