@@ -5,14 +5,21 @@
 //! the batch is sharded. The draws are a [`SweepPlan`], so they run, shard and write CSV as a
 //! sweep does.
 //!
-//! The spread is the user's ± %: the parameter file holds no uncertainty yet (that comes with
-//! identification from recordings, issue 14 item 3).
+//! The spread is the user's ± %, except for a parameter the parameter file gives a standard
+//! deviation (`std`, written by `dtras identify --dynamic`, docs/identification.md): its factor
+//! is 1 + δ/value with δ drawn from N(0, std²) (seeded, a stream of its own), and parameters
+//! the file's `[dynamic_identification]` fitted together are drawn jointly with their fitted
+//! correlation (δ = L z, L the Cholesky factor of the covariance, z standard normal). A draw
+//! is cut at ±4σ; one that leaves a parameter's valid range fails as that run's error.
 //!
 //! Must not: print, or draw (the histograms are data, `figures::histogram`).
 
 use super::sweep::SweepPlan;
 use super::ExperimentError;
 use crate::scenario::{OverrideValue, Scenario};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 /// Parameters drawn by default: the dynamic ones static identification cannot pin down
 /// (friction, cable springs, motor time constant; SPEC §11).
@@ -61,6 +68,13 @@ pub fn plan(base: &Scenario, spec: &MonteCarloSpec) -> Result<SweepPlan, Experim
         .map(|p| format!("params.{p}={}..{}", 1.0 - s, 1.0 + s))
         .collect();
     let mut plan = SweepPlan::random(spec.draws, &specs, spec.seed)?;
+    // Parameters with a fitted σ: normal factors instead of the uniform ones (the uniform
+    // stream is drawn as before, so the other parameters' draws do not change).
+    for (i, factors) in normal_factors(base, spec)? {
+        for (run, f) in plan.runs.iter_mut().zip(factors) {
+            run[i].1 = OverrideValue::Float(f);
+        }
+    }
     plan.paths.push("seed".into());
     for (k, run) in plan.runs.iter_mut().enumerate() {
         let seed = base.file.seed.wrapping_add(k as u64);
@@ -71,6 +85,81 @@ pub fn plan(base: &Scenario, spec: &MonteCarloSpec) -> Result<SweepPlan, Experim
         ));
     }
     Ok(plan)
+}
+
+/// Seed offset of the normal draws' stream.
+const NORMAL_STREAM: u64 = 0x4e4f_524d;
+
+/// Largest |δ|/σ a normal draw keeps (beyond it the draw is cut to the bound).
+const NORMAL_CUT_SIGMA: f64 = 4.0;
+
+/// For each chosen parameter whose file gives a σ: its index in `spec.params` and its factor
+/// per draw (see the module doc).
+fn normal_factors(
+    base: &Scenario,
+    spec: &MonteCarloSpec,
+) -> Result<Vec<(usize, Vec<f64>)>, ExperimentError> {
+    let scalars = base.params.scalars();
+    let with_std: Vec<(usize, &str, f64, f64)> = spec
+        .params
+        .iter()
+        .enumerate()
+        .filter_map(|(i, name)| {
+            let (_, p) = scalars.iter().find(|(n, _)| *n == name.as_str())?;
+            p.std
+                .filter(|sd| *sd > 0.0)
+                .map(|sd| (i, name.as_str(), p.value, sd))
+        })
+        .collect();
+    if with_std.is_empty() {
+        return Ok(Vec::new());
+    }
+    if let Some((_, name, ..)) = with_std.iter().find(|(_, _, v, _)| *v == 0.0) {
+        return Err(ExperimentError::Spec(format!(
+            "`{name}` has a σ but the value 0: a draw is a factor of the value"
+        )));
+    }
+    let k = with_std.len();
+    // Correlations of the parameters fitted together; independent otherwise.
+    let report = base.params.dynamic_identification.as_ref();
+    let corr = |a: &str, b: &str| -> f64 {
+        if a == b {
+            return 1.0;
+        }
+        report
+            .and_then(|r| {
+                let ia = r.fitted.iter().position(|n| n == a)?;
+                let ib = r.fitted.iter().position(|n| n == b)?;
+                r.correlation.get(ia)?.get(ib).copied()
+            })
+            .unwrap_or(0.0)
+    };
+    let cov = nalgebra::DMatrix::from_fn(k, k, |a, b| {
+        let (sa, sb) = (with_std[a].3, with_std[b].3);
+        corr(with_std[a].1, with_std[b].1) * sa * sb
+    });
+    // A correlation matrix that is not positive definite (rounded in the file): independent.
+    let l = nalgebra::Cholesky::new(cov.clone()).map_or_else(
+        || nalgebra::DMatrix::from_diagonal(&cov.diagonal().map(f64::sqrt)),
+        |c| c.l(),
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ NORMAL_STREAM);
+    let mut out: Vec<(usize, Vec<f64>)> = with_std
+        .iter()
+        .map(|(i, ..)| (*i, Vec::with_capacity(spec.draws)))
+        .collect();
+    for _ in 0..spec.draws {
+        let z = nalgebra::DVector::from_fn(k, |_, _| {
+            let v: f64 = rng.sample(StandardNormal);
+            v
+        });
+        let d = &l * z;
+        for (a, (_, _, value, sd)) in with_std.iter().enumerate() {
+            let cut = NORMAL_CUT_SIGMA * sd;
+            out[a].1.push(1.0 + d[a].clamp(-cut, cut) / value);
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -115,6 +204,70 @@ mod tests {
         )
         .expect("plan");
         assert_ne!(other.runs[0][0], p.runs[0][0]);
+    }
+
+    #[test]
+    fn a_parameter_with_a_fitted_sigma_is_drawn_normally_with_its_correlation() {
+        use crate::model::params::DynamicIdentificationReport;
+        let mut b = base();
+        let (kp, tau) = (b.params.k_p.value, b.params.tau_m.value);
+        b.params.k_p.std = Some(0.1 * kp);
+        b.params.tau_m.std = Some(0.2 * tau);
+        b.params.dynamic_identification = Some(DynamicIdentificationReport {
+            sessions: vec!["s".into()],
+            start_params: "default.toml".into(),
+            simulation: String::new(),
+            fitted: vec!["tau_m".into(), "k_p".into()],
+            start: vec![tau, kp],
+            value: vec![tau, kp],
+            std: vec![0.2 * tau, 0.1 * kp],
+            correlation: vec![vec![1.0, 0.8], vec![0.8, 1.0]],
+            not_identifiable: vec![],
+            residual_sigma_counts: 0.3,
+            samples: 100,
+            iterations: vec![10, 2],
+            residual: vec![],
+        });
+        b.params.validate().expect("valid");
+        let spec = MonteCarloSpec {
+            draws: 4000,
+            spread_pct: 10.0,
+            params: vec!["k_p".into(), "k_c_theta".into(), "tau_m".into()],
+            seed: 9,
+        };
+        let p = plan(&b, &spec).expect("plan");
+        let col = |i: usize| -> Vec<f64> {
+            p.runs
+                .iter()
+                .map(|r| r[i].1.as_f64().expect("number"))
+                .collect()
+        };
+        let (fk, fc, ft) = (col(0), col(1), col(2));
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let sd = |v: &[f64]| {
+            let m = mean(v);
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+        };
+        // Normal factors with the file's relative σ (±3 standard errors for 4000 draws).
+        assert!((mean(&fk) - 1.0).abs() < 0.005, "{}", mean(&fk));
+        assert!((sd(&fk) - 0.1).abs() < 0.004, "{}", sd(&fk));
+        assert!((sd(&ft) - 0.2).abs() < 0.008, "{}", sd(&ft));
+        let c = fk
+            .iter()
+            .zip(&ft)
+            .map(|(a, b)| (a - mean(&fk)) * (b - mean(&ft)))
+            .sum::<f64>()
+            / ((fk.len() - 1) as f64 * sd(&fk) * sd(&ft));
+        assert!((c - 0.8).abs() < 0.03, "correlation {c}");
+        // The cable spring has no σ: uniform within ±10 %, as without any.
+        assert!(fc.iter().all(|f| (0.9..=1.1).contains(f)));
+        let plain = plan(&base(), &spec).expect("plan");
+        assert_eq!(
+            p.runs.iter().map(|r| r[1].clone()).collect::<Vec<_>>(),
+            plain.runs.iter().map(|r| r[1].clone()).collect::<Vec<_>>()
+        );
+        // Deterministic.
+        assert_eq!(plan(&b, &spec).expect("plan"), p);
     }
 
     #[test]
