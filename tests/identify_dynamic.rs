@@ -3,7 +3,10 @@
 //! shipped defaults, are fitted from the defaults; every fitted value must come back within
 //! its reported 2σ, closer to the truth than it started, with a σ small enough to mean
 //! something. The sensor noise the fit sees is the encoders' quantisation (the recording's
-//! IMU noise reaches it through the closed loop's duties).
+//! IMU noise reaches it through the closed loop's duties). The sessions are sine tracking
+//! runs: a beam that keeps moving makes the quantisation error close to white, which the σ
+//! assumes (docs/identification.md: on long still stretches it is not, and a level
+//! parameter's σ means little there).
 
 mod common;
 
@@ -38,8 +41,8 @@ fn record(sc: &Scenario, dir: &Path) -> PathBuf {
     dir.to_path_buf()
 }
 
-/// A 20° CFSF pitch step from the idle rest angle, 3 s.
-const PITCH_STEP: &str = r#"
+/// CFSF pitch tracking a 20° sine at 4 rad/s from the idle rest angle, 3 s.
+const PITCH_SINE: &str = r#"
 duration_s = 3.0
 [rates]
 plant_hz = 1000.0
@@ -48,15 +51,35 @@ control_hz = 200.0
 [initial]
 theta_deg = -11.2133
 [trajectory.pitch]
-type = "step"
-initial_deg = 0.0
-final_deg = 20.0
-at_s = 0.5
+type = "sine"
+amplitude_deg = 20.0
+omega_rad_s = 4.0
 [controller]
 kind = "cfsf"
 [estimator]
 kind = "ekf"
 "#;
+
+/// CFSF yaw tracking a sine of `amplitude_deg` at `omega_rad_s`, pitch held level, 3 s.
+fn yaw_sine(amplitude_deg: f64, omega_rad_s: f64) -> String {
+    format!(
+        r#"
+duration_s = 3.0
+[rates]
+plant_hz = 1000.0
+imu_hz = 110.0
+control_hz = 200.0
+[trajectory.yaw]
+type = "sine"
+amplitude_deg = {amplitude_deg}
+omega_rad_s = {omega_rad_s}
+[controller]
+kind = "cfsf"
+[estimator]
+kind = "ekf"
+"#
+    )
+}
 
 /// Check each fitted value against the truth: within 2σ, closer than the start, σ below
 /// `max_rel` of the value.
@@ -89,18 +112,24 @@ fn assert_recovered(fit: &identify::DynamicFit, truth: &[(&str, f64)], max_rel: 
 }
 
 #[test]
-fn pitch_friction_motor_lag_and_inertia_are_recovered_within_two_sigma() {
+fn pitch_friction_motor_lag_inertia_and_esc_offset_are_recovered_within_two_sigma() {
     let tmp = tempfile::tempdir().expect("tmp");
     let start = common::default_params();
     let mut truth = start.clone();
     truth.k_p.value *= 1.5;
     truth.tau_m.value = 0.07;
     truth.scalar_mut("inertia_scale_theta").expect("scale").value = 1.2;
-    let sc = scenario_with(tmp.path(), &truth, PITCH_STEP);
-    let dir = record(&sc, &tmp.path().join("pitch_step"));
+    truth.motors.down.esc_zero_duty_pct = 49.2;
+    let sc = scenario_with(tmp.path(), &truth, PITCH_SINE);
+    let dir = record(&sc, &tmp.path().join("pitch_sine"));
     let rec = fit_input::recording(&dir).expect("session reads");
     let spec = DynamicFitSpec {
-        fit: vec!["k_p".into(), "tau_m".into(), "inertia_scale_theta".into()],
+        fit: vec![
+            "k_p".into(),
+            "tau_m".into(),
+            "inertia_scale_theta".into(),
+            "motors.down.esc_zero_duty_pct".into(),
+        ],
         ..DynamicFitSpec::default()
     };
     let t0 = std::time::Instant::now();
@@ -113,72 +142,47 @@ fn pitch_friction_motor_lag_and_inertia_are_recovered_within_two_sigma() {
             ("k_p", truth.k_p.value),
             ("tau_m", 0.07),
             ("inertia_scale_theta", 1.2),
+            ("motors.down.esc_zero_duty_pct", 49.2),
         ],
         0.05,
     );
+    assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     // The yaw axis did not move: it stays out of the residual.
     assert_eq!(fit.residuals.len(), 1);
     assert_eq!(fit.residuals[0].axis, "pitch");
     assert!(fit.residuals[0].rms_deg < fit.residuals[0].start_rms_deg);
 }
 
-/// A CFSF yaw step of `deg` at 0.3 s, pitch held level, 3 s.
-fn yaw_step(deg: f64) -> String {
-    format!(
-        r#"
-duration_s = 3.0
-[rates]
-plant_hz = 1000.0
-imu_hz = 110.0
-control_hz = 200.0
-[initial]
-settle_s = 2.0
-[trajectory.yaw]
-type = "step"
-initial_deg = 0.0
-final_deg = {deg}
-at_s = 0.3
-[controller]
-kind = "cfsf"
-[estimator]
-kind = "ekf"
-"#
-    )
-}
-
 #[test]
-fn yaw_friction_inertia_and_an_esc_offset_are_recovered_from_two_sessions() {
+fn yaw_friction_inertia_and_cable_spring_are_recovered_from_two_sessions() {
     let tmp = tempfile::tempdir().expect("tmp");
     let start = common::default_params();
     let mut truth = start.clone();
     truth.k_y.value *= 0.6;
     truth.scalar_mut("inertia_scale_psi").expect("scale").value = 0.85;
-    truth.motors.left.esc_zero_duty_pct = 50.8;
+    truth.k_c_psi.value = 0.004;
     let mut recs = Vec::new();
-    for (name, deg) in [("yaw_up", 30.0), ("yaw_down", -20.0)] {
+    for (name, amplitude, omega) in [("yaw_fast", 30.0, 3.0), ("yaw_slow", 20.0, 2.0)] {
         let d = tmp.path().join(name);
         std::fs::create_dir_all(&d).expect("dir");
-        let sc = scenario_with(&d, &truth, &yaw_step(deg));
-        recs.push(fit_input::recording(&record(&sc, &d.join("session"))).expect("reads"));
+        let sc = scenario_with(&d, &truth, &yaw_sine(amplitude, omega));
+        recs.push(fit_input::recording(&record(&sc, &d.join(name))).expect("reads"));
     }
     let spec = DynamicFitSpec {
-        fit: vec![
-            "k_y".into(),
-            "inertia_scale_psi".into(),
-            "motors.left.esc_zero_duty_pct".into(),
-        ],
+        fit: vec!["k_y".into(), "inertia_scale_psi".into(), "k_c_psi".into()],
         ..DynamicFitSpec::default()
     };
     let t0 = std::time::Instant::now();
     let fit = identify::fit(&recs, &start, &spec).expect("fit");
     eprintln!("{}fit took {:?}", identify::outcome::report(&fit), t0.elapsed());
     assert!(fit.not_identifiable.is_empty(), "{:?}", fit.not_identifiable);
+    assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     assert_recovered(
         &fit,
         &[
             ("k_y", truth.k_y.value),
             ("inertia_scale_psi", 0.85),
-            ("motors.left.esc_zero_duty_pct", 50.8),
+            ("k_c_psi", 0.004),
         ],
         0.05,
     );
@@ -187,12 +191,44 @@ fn yaw_friction_inertia_and_an_esc_offset_are_recovered_from_two_sessions() {
 }
 
 #[test]
+fn a_yaw_parameter_is_not_identifiable_from_a_pitch_session_and_says_so() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let start = common::default_params();
+    let sc = scenario_with(tmp.path(), &start, &PITCH_SINE.replace("3.0", "1.5"));
+    let rec = fit_input::recording(&record(&sc, &tmp.path().join("p"))).expect("reads");
+    let spec = DynamicFitSpec {
+        fit: vec!["k_p".into(), "k_y".into()],
+        ..DynamicFitSpec::default()
+    };
+    let fit = identify::fit(std::slice::from_ref(&rec), &start, &spec).expect("fit");
+    assert_eq!(fit.fitted.len(), 1);
+    assert_eq!(fit.fitted[0].name, "k_p");
+    assert_eq!(fit.not_identifiable.len(), 1);
+    assert_eq!(fit.not_identifiable[0].0, "k_y");
+    let report = identify::outcome::report(&fit);
+    let warning: Vec<&str> = report.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(warning.len(), 1, "{report}");
+    assert!(warning[0].contains("`k_y` is not identifiable from these sessions"), "{report}");
+    // Kept at the start value, listed in the file.
+    assert_eq!(fit.params.k_y, start.k_y);
+    let d = fit.params.dynamic_identification.as_ref().expect("report");
+    assert_eq!(d.not_identifiable, ["k_y"]);
+    // A session with nothing the fit can use is refused.
+    let only_yaw = DynamicFitSpec {
+        fit: vec!["k_y".into()],
+        ..DynamicFitSpec::default()
+    };
+    let e = identify::fit(std::slice::from_ref(&rec), &start, &only_yaw).expect_err("nothing");
+    assert!(e.to_string().starts_with("nothing to fit"), "{e}");
+}
+
+#[test]
 fn the_written_file_records_the_sessions_and_sigmas_and_the_same_input_gives_the_same_fit() {
     let tmp = tempfile::tempdir().expect("tmp");
     let start = common::default_params();
     let mut truth = start.clone();
     truth.k_p.value *= 1.3;
-    let sc = scenario_with(tmp.path(), &truth, &PITCH_STEP.replace("3.0", "2.0"));
+    let sc = scenario_with(tmp.path(), &truth, &PITCH_SINE.replace("3.0", "2.0"));
     let dir = record(&sc, &tmp.path().join("short_step"));
     let rec = fit_input::recording(&dir).expect("reads");
     let spec = DynamicFitSpec {
@@ -249,7 +285,7 @@ fn a_bad_fit_name_or_session_is_one_error_line_naming_it() {
     let sc = scenario_with(
         tmp.path(),
         &common::default_params(),
-        &PITCH_STEP.replace("3.0", "0.5"),
+        &PITCH_SINE.replace("3.0", "0.5"),
     );
     let dir = record(&sc, &tmp.path().join("s"));
     let d = dir.to_str().expect("utf8");

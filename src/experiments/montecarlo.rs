@@ -221,6 +221,7 @@ mod tests {
             start: vec![tau, kp],
             value: vec![tau, kp],
             std: vec![0.2 * tau, 0.1 * kp],
+            std_white: vec![],
             correlation: vec![vec![1.0, 0.8], vec![0.8, 1.0]],
             not_identifiable: vec![],
             residual_sigma_counts: 0.3,

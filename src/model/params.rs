@@ -206,8 +206,12 @@ pub struct DynamicIdentificationReport {
     pub start: Vec<f64>,
     /// Their fitted values.
     pub value: Vec<f64>,
-    /// Their standard deviations (1σ): cov = σ² (JᵀJ)⁻¹ at the optimum, σ² = SSR/(N − p).
+    /// Their standard deviations (1σ) at the optimum, corrected for residuals correlated in
+    /// time: the sandwich (JᵀJ)⁻¹ S (JᵀJ)⁻¹ (docs/identification.md).
     pub std: Vec<f64>,
+    /// The textbook σ (JᵀJ)⁻¹ ones, σ² = SSR/(N − p), which take the residuals as independent.
+    #[serde(default)]
+    pub std_white: Vec<f64>,
     /// Correlation matrix of the fitted values (row-major, `fitted` order).
     pub correlation: Vec<Vec<f64>>,
     /// Parameters asked for but not identifiable from these sessions (kept at the start value).
@@ -262,7 +266,18 @@ impl DynamicIdentificationReport {
                 ));
             }
         }
-        if let Some(v) = self.std.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+        if !(self.std_white.is_empty() || self.std_white.len() == p) {
+            return Err(SettingError::new(
+                "std_white",
+                format!("has {} entries, `fitted` has {p}", self.std_white.len()),
+            ));
+        }
+        if let Some(v) = self
+            .std
+            .iter()
+            .chain(&self.std_white)
+            .find(|v| !(v.is_finite() && **v >= 0.0))
+        {
             return Err(SettingError::new(
                 "std",
                 format!("must be finite numbers ≥ 0, got {v}"),

@@ -33,6 +33,13 @@ pub const EXCITED_COUNTS: f64 = 4.0;
 /// positive parameter, 0.1 of a signed one's scale, 0.1 % duty of an ESC offset).
 const SIMPLEX_STEP: f64 = 0.1;
 
+/// Residual RMS [encoder counts] above which a session's axis is reported as not explained by
+/// the fit (uniform quantisation alone gives 1/√12 ≈ 0.29).
+pub const POOR_FIT_COUNTS: f64 = 1.0;
+
+/// Most restarts of Nelder–Mead from its best point.
+const NM_RESTARTS: usize = 3;
+
 /// What to fit and how hard to try.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynamicFitSpec {
@@ -151,13 +158,12 @@ pub fn fit(
     let fit_sims = problem.responses(&x)?;
     evaluations += problem.evaluations.load(Ordering::Relaxed);
     let r = problem.stack(&fit_sims);
-    let ssr_fit = ssr(&r);
     let slopes: Vec<f64> = active
         .iter()
         .zip(&x)
         .map(|(f, xi)| f.slope_at(*xi))
         .collect();
-    let unc = uncertainty(&j.0, ssr_fit, &slopes);
+    let unc = uncertainty(&j.0, &r, &problem.series(), &slopes);
     let fitted: Vec<FittedValue> = active
         .iter()
         .zip(&x)
@@ -168,9 +174,24 @@ pub fn fit(
             start: f.start,
             value: f.value_at(*xi),
             std: unc.as_ref().map(|u| u.std[i]),
+            std_white: unc.as_ref().map(|u| u.std_white[i]),
         })
         .collect();
     let residuals = summaries(recs, &axes, &start_sims, &fit_sims);
+    let mut warnings = Vec::new();
+    for r in &residuals {
+        let a = usize::from(r.axis == "yaw");
+        let Some(rec) = recs.iter().find(|rec| rec.name == r.session) else {
+            continue;
+        };
+        let counts = crate::units::deg_to_rad(r.rms_deg) / rec.count_rad[a];
+        if counts > POOR_FIT_COUNTS {
+            warnings.push(format!(
+                "{} {}: residual RMS {counts:.2} encoder counts (quantisation alone leaves 0.29): the model does not explain this recording (a local minimum, or an effect the fitted parameters cannot express), and the σ understate the uncertainty",
+                r.session, r.axis
+            ));
+        }
+    }
     let overlay = recs
         .iter()
         .zip(&axes)
@@ -190,12 +211,14 @@ pub fn fit(
         correlation: unc.as_ref().map(|u| u.correlation.clone()),
         not_identifiable: dropped,
         sigma_counts: unc.as_ref().map_or(f64::NAN, |u| u.sigma),
+        lags: unc.as_ref().map(|u| u.lags.clone()).unwrap_or_default(),
         samples: r.len(),
         iterations,
         evaluations,
         residuals,
         overlay,
         start_name: spec.start_name.clone(),
+        warnings,
     };
     out.params = outcome::fitted_params(base, &active, &out);
     Ok(out)
@@ -232,33 +255,45 @@ fn optimise(
         return Ok((x0.to_vec(), [0, 0], 0));
     }
     let n = x0.len();
-    let mut simplex = vec![x0.to_vec()];
-    for i in 0..n {
-        let mut v = x0.to_vec();
-        v[i] += SIMPLEX_STEP;
-        simplex.push(v);
-    }
     // Converged when the simplex's costs agree to 1e-12 of the start's: far below the change
     // of one σ of any parameter (≈ SSR/N) for any recording this program makes.
-    let nm = NelderMead::new(simplex)
-        .with_sd_tolerance(ssr0 * 1e-12)
-        .map_err(|e| IdentifyError::Optimiser(e.to_string()))?;
-    let res = Executor::new(problem.fresh(), nm)
-        .configure(|s| s.max_iters(spec.max_nm_iters))
-        .run()
-        .map_err(|e| IdentifyError::Optimiser(format!("Nelder–Mead: {e}")))?;
-    let nm_iters = res.state().get_iter();
-    let nm_cost = res.state().get_best_cost();
-    let x_nm = res.state().get_best_param().cloned();
-    let mut evaluations = res
-        .problem
-        .problem
-        .as_ref()
-        .map_or(0, |p| p.evaluations.load(Ordering::Relaxed));
-    let (x_nm, nm_cost) = match x_nm {
-        Some(x) if nm_cost.is_finite() && nm_cost <= ssr0 => (x, nm_cost),
-        _ => (x0.to_vec(), ssr0),
-    };
+    let tol = ssr0 * 1e-12;
+    let (mut x_nm, mut nm_cost) = (x0.to_vec(), ssr0);
+    let (mut nm_iters, mut evaluations) = (0u64, 0usize);
+    // Restarted from its best point with a fresh simplex until a restart gains < 1e-9 of the
+    // cost (at most NM_RESTARTS times): a collapsed simplex is Nelder–Mead's known failure.
+    for _ in 0..=NM_RESTARTS {
+        let mut simplex = vec![x_nm.clone()];
+        for i in 0..n {
+            let mut v = x_nm.clone();
+            v[i] += SIMPLEX_STEP;
+            simplex.push(v);
+        }
+        let solver = NelderMead::new(simplex)
+            .with_sd_tolerance(tol)
+            .map_err(|e| IdentifyError::Optimiser(e.to_string()))?;
+        let res = Executor::new(problem.fresh(), solver)
+            .configure(|s| s.max_iters(spec.max_nm_iters))
+            .run()
+            .map_err(|e| IdentifyError::Optimiser(format!("Nelder–Mead: {e}")))?;
+        nm_iters += res.state().get_iter();
+        evaluations += res
+            .problem
+            .problem
+            .as_ref()
+            .map_or(0, |p| p.evaluations.load(Ordering::Relaxed));
+        let cost = res.state().get_best_cost();
+        let gain = nm_cost - cost;
+        if let Some(x) = res.state().get_best_param() {
+            if cost.is_finite() && cost < nm_cost {
+                x_nm = x.clone();
+                nm_cost = cost;
+            }
+        }
+        if !(gain > 1e-9 * nm_cost) {
+            break;
+        }
+    }
     // Gauss–Newton polishes (its cost is ‖r‖); it stops when ‖r‖ changes by < 1e-10 of itself.
     // A failure (singular JᵀJ, a diverged candidate) keeps the Nelder–Mead point.
     let gn = GaussNewton::new()

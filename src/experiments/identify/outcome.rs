@@ -25,8 +25,11 @@ pub struct FittedValue {
     pub start: f64,
     /// Fitted value.
     pub value: f64,
-    /// Standard deviation (1σ); None when the covariance could not be formed.
+    /// Standard deviation (1σ), corrected for residuals correlated in time (the one reported
+    /// and written); None when the covariance could not be formed.
     pub std: Option<f64>,
+    /// The textbook σ (JᵀJ)⁻¹ one, which takes the residuals as independent.
+    pub std_white: Option<f64>,
 }
 
 /// Recorded and simulated responses of one session (for the overlay CSV and a panel).
@@ -60,6 +63,8 @@ pub struct DynamicFit {
     pub not_identifiable: Vec<(String, String)>,
     /// Residual standard deviation σ = √(SSR/(N − p)) [encoder counts] (NaN without a covariance).
     pub sigma_counts: f64,
+    /// Lag window of the correlation correction per residual series (session, axis) [ticks].
+    pub lags: Vec<usize>,
     /// Residuals N in the fit.
     pub samples: usize,
     /// Iterations of Nelder–Mead and of Gauss–Newton.
@@ -72,6 +77,8 @@ pub struct DynamicFit {
     pub overlay: Vec<Overlay>,
     /// The start parameter file's name.
     pub start_name: String,
+    /// Sessions and axes the fit does not explain (one line each).
+    pub warnings: Vec<String>,
 }
 
 /// The start set with the fit recorded in it (see the module doc).
@@ -100,6 +107,11 @@ pub fn fitted_params(base: &ParamSet, active: &[FitParam], fit: &DynamicFit) -> 
         value: fit.fitted.iter().map(|v| v.value).collect(),
         // Without a covariance the σ is unknown; the report then holds none (p = 0 rows).
         std: fit.fitted.iter().map(|v| v.std.unwrap_or(0.0)).collect(),
+        std_white: fit
+            .fitted
+            .iter()
+            .map(|v| v.std_white.unwrap_or(0.0))
+            .collect(),
         correlation: fit
             .correlation
             .clone()
@@ -162,26 +174,28 @@ pub fn report(fit: &DynamicFit) -> String {
             }
         }
     }
+    let lags: Vec<String> = fit.lags.iter().map(usize::to_string).collect();
     let _ = writeln!(
         s,
-        "Fitted values ± 1σ (cov = σ² (JᵀJ)⁻¹, σ² = SSR/(N − p); σ = {:.4} encoder counts):",
-        fit.sigma_counts
+        "Fitted values ± 1σ: residual σ = √(SSR/(N − p)) = {:.4} encoder counts; σ of each from the sandwich (JᵀJ)⁻¹ S (JᵀJ)⁻¹ for residuals correlated over {} ticks (the textbook σ²(JᵀJ)⁻¹ beside it, \"white\"):",
+        fit.sigma_counts,
+        lags.join("/")
     );
     for v in &fit.fitted {
-        let sd = match v.std {
-            Some(sd) => {
-                let rel = if v.value != 0.0 {
-                    format!(" ({:.2} %)", 100.0 * sd / v.value.abs())
-                } else {
-                    String::new()
-                };
-                format!("± {sd:.4e}{rel}")
+        let rel = |sd: f64| {
+            if v.value != 0.0 {
+                format!(" ({:.2} %)", 100.0 * sd / v.value.abs())
+            } else {
+                String::new()
             }
-            None => "(σ unknown)".into(),
+        };
+        let sd = match (v.std, v.std_white) {
+            (Some(sd), Some(w)) => format!("± {sd:.4e}{} [white ± {w:.2e}]", rel(sd)),
+            _ => "(σ unknown)".into(),
         };
         let _ = writeln!(
             s,
-            "  {:<32} {:>13.6e} {sd} {}   (start {:.6e})",
+            "  {:<32} {:>13.6e} {} {sd}   (start {:.6e})",
             v.name, v.value, v.unit, v.start
         );
     }
@@ -193,6 +207,9 @@ pub fn report(fit: &DynamicFit) -> String {
                 let _ = writeln!(s, "  {:<32} {}", v.name, cells.join(" "));
             }
         }
+    }
+    for w in &fit.warnings {
+        let _ = writeln!(s, "warning: {w}");
     }
     for (name, why) in &fit.not_identifiable {
         let _ = writeln!(

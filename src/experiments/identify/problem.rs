@@ -95,6 +95,23 @@ impl Problem<'_> {
         r
     }
 
+    /// Row ranges of the residual vector per session and included axis (each one series of
+    /// residuals in time), in [`Problem::stack`] order.
+    pub fn series(&self) -> Vec<std::ops::Range<usize>> {
+        let mut out = Vec::new();
+        let mut at = 0;
+        for (rec, axes) in self.recs.iter().zip(self.axes) {
+            for used in axes {
+                if *used {
+                    let n = rec.len().saturating_sub(1);
+                    out.push(at..at + n);
+                    at += n;
+                }
+            }
+        }
+        out
+    }
+
     /// Jacobian ∂r/∂x at `x` by central differences (N × p).
     pub fn jacobian_at(&self, x: &[f64]) -> Result<Matrix, IdentifyError> {
         let cols: Vec<Vec<f64>> = (0..x.len())
