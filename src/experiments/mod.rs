@@ -8,6 +8,7 @@
 //! callback).
 
 pub mod frf;
+pub mod identify;
 pub mod montecarlo;
 pub mod shard;
 pub mod sweep;
