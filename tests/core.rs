@@ -245,7 +245,7 @@ fn same_seed_gives_identical_bytes_and_another_seed_other_noise() {
 fn csv_header_names_every_column_with_a_unit() {
     let units = [
         "_s", "_deg", "_dps", "_dps2", "_mps2", "_ut", "_counts", "_pct", "_n", "_rpm", "_a",
-        "_count", "_fresh", "armed", "_sigma", "_code",
+        "_count", "_fresh", "armed", "_sigma", "_sigma2", "_code",
     ];
     for c in dtras::sim::CSV_COLUMNS {
         assert!(

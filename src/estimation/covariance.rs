@@ -164,6 +164,40 @@ pub struct UpdateReport {
     pub gate_ratio: f64,
     /// Whether the update was applied.
     pub accepted: bool,
+    /// Normalised innovation squared NIS = yᵀ S⁻¹ y with the full S (`consistency.rs`), when
+    /// S was positive definite (always for an applied update); read back from a telemetry
+    /// file only when it has the `est_nis_sigma2` column.
+    pub nis: Option<f64>,
+    /// √det S = Π L_ii of the Cholesky factor S = L Lᵀ (SI units), when S was positive
+    /// definite: the innovation likelihood's ln det S = 2 ln √det S without a logarithm per
+    /// step. Not in the telemetry.
+    pub sqrt_det_s: Option<f64>,
+}
+
+impl UpdateReport {
+    /// ln det S (SI units), when S was positive definite and √det S is known.
+    pub fn ln_det_s(&self) -> Option<f64> {
+        self.sqrt_det_s.map(|d| 2.0 * d.ln())
+    }
+}
+
+/// NIS yᵀ S⁻¹ y = |w|² with L w = y, and √det S = Π L_ii, from the lower Cholesky factor L of
+/// S (forward substitution; a few multiplies, no logarithm).
+#[inline]
+fn nis_terms(l: &StateMatrix, y: &StateVector) -> (f64, f64) {
+    let mut w = [0.0; N_STATES];
+    let (mut nis, mut sqrt_det) = (0.0, 1.0);
+    for i in 0..N_STATES {
+        let mut v = y[i];
+        for (k, wk) in w.iter().enumerate().take(i) {
+            v -= l[(i, k)] * wk;
+        }
+        let lii = l[(i, i)];
+        w[i] = v / lii;
+        nis += w[i] * w[i];
+        sqrt_det *= lii;
+    }
+    (nis, sqrt_det)
 }
 
 /// Make P exactly symmetric: ½(P + Pᵀ).
@@ -223,6 +257,9 @@ pub fn joseph_update(
             Some(CovarianceFault::InnovationNotPositiveDefinite),
         );
     };
+    let (nis, sqrt_det_s) = nis_terms(&chol.l(), &y);
+    report.nis = Some(nis);
+    report.sqrt_det_s = Some(sqrt_det_s);
     if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
         return (*prior, report, Some(CovarianceFault::Gated));
     }
@@ -355,6 +392,9 @@ pub fn joseph_update_identity<const N: usize>(
             Some(CovarianceFault::InnovationNotPositiveDefinite),
         );
     };
+    let (nis, sqrt_det_s) = nis_terms(&l, &y);
+    report.nis = Some(nis);
+    report.sqrt_det_s = Some(sqrt_det_s);
     if gate_sigma > 0.0 && report.gate_ratio > gate_sigma {
         return (*prior, report, Some(CovarianceFault::Gated));
     }
@@ -457,6 +497,54 @@ mod tests {
         assert!(is_positive_definite(&b.p));
         let (_, _, f) = joseph_update_identity(&prior, &(z * 1e3), &rd, 3.0);
         assert_eq!(f, Some(CovarianceFault::Gated));
+    }
+
+    #[test]
+    fn the_update_reports_nis_and_sqrt_det_of_the_full_innovation_covariance() {
+        let prior = StateAndCovariance {
+            x: StateVector::new(0.1, 0.2, -0.3, 0.4),
+            p: spd(),
+        };
+        let rd = StateVector::new(0.01, 0.02, 0.03, 0.04);
+        let z = StateVector::new(0.0, 0.1, 0.0, 0.5);
+        let s = prior.p + StateMatrix::from_diagonal(&rd);
+        let y = z - prior.x;
+        let nis = (y.transpose() * s.try_inverse().expect("invertible") * y)[(0, 0)];
+        let det = s.determinant();
+        let (_, a, _) = joseph_update_identity(&prior, &z, &rd, 0.0);
+        let (_, b, _) = joseph_update(
+            &prior,
+            &z,
+            &StateMatrix::identity(),
+            &StateMatrix::from_diagonal(&rd),
+            0.0,
+        );
+        for r in [a, b] {
+            let n = r.nis.expect("S is positive definite");
+            assert!((n - nis).abs() < 1e-9 * nis, "{n} vs {nis}");
+            let d = r.sqrt_det_s.expect("S is positive definite");
+            assert!((d * d - det).abs() < 1e-9 * det, "{} vs {det}", d * d);
+            assert!((r.ln_det_s().expect("known") - det.ln()).abs() < 1e-9);
+        }
+        // The off-diagonal of S matters: NIS is not the sum of the normalised squares.
+        let diag: f64 = (0..4).map(|i| y[i] * y[i] / s[(i, i)]).sum();
+        assert!((diag - nis).abs() > 1e-3 * nis);
+        // A gated update still reports its NIS; one without a Cholesky factor has none.
+        let (_, g, f) = joseph_update_identity(&prior, &(z * 1e3), &rd, 3.0);
+        assert_eq!(f, Some(CovarianceFault::Gated));
+        assert!(g.nis.is_some_and(|v| v > 9.0));
+        let zero = StateAndCovariance {
+            x: prior.x,
+            p: StateMatrix::zeros(),
+        };
+        let (_, n, _) = joseph_update(
+            &zero,
+            &z,
+            &StateMatrix::identity(),
+            &StateMatrix::zeros(),
+            0.0,
+        );
+        assert_eq!((n.nis, n.sqrt_det_s), (None, None));
     }
 
     #[test]

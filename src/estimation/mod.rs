@@ -8,6 +8,7 @@ pub mod accel_iir;
 pub mod attitude;
 pub mod calibration;
 pub mod complementary;
+pub mod consistency;
 pub mod covariance;
 pub mod disturbance;
 pub mod ekf;
@@ -77,7 +78,8 @@ pub struct Estimate {
     pub rejected_count: u64,
     /// This tick's measurement update, when one was attempted (Kalman filters): innovation
     /// y = z − H x̂⁻, the diagonal of its covariance S, the largest normalised innovation
-    /// (what the gate compares) and whether the update was applied.
+    /// (what the gate compares), whether the update was applied, and the NIS yᵀ S⁻¹ y and
+    /// √det S from the full S (`consistency.rs`).
     pub update: Option<UpdateReport>,
 }
 
@@ -172,6 +174,17 @@ impl EstimatorSection {
     }
 
     /// The Q/R settings of the selected kind (`None` for `truth` and `complementary`).
+    pub fn kalman(&self) -> Option<&KalmanConfig> {
+        match self.kind {
+            EstimatorKind::Kf => Some(&self.kf),
+            EstimatorKind::Ekf => Some(&self.ekf),
+            EstimatorKind::Ukf => Some(&self.ukf),
+            EstimatorKind::Truth | EstimatorKind::Complementary => None,
+        }
+    }
+
+    /// The Q/R settings of the selected kind, to change (`None` for `truth` and
+    /// `complementary`).
     pub fn kalman_mut(&mut self) -> Option<&mut KalmanConfig> {
         match self.kind {
             EstimatorKind::Kf => Some(&mut self.kf),

@@ -1,13 +1,15 @@
 //! The experiments the thesis reports and the sweeps a user runs, as a library: the Table 5.1
 //! step experiments and the Table 5.2 noise sweep ([`thesis_tables`]), sweeps over dotted-path
-//! overrides of a scenario ([`sweep`]), and the one call that turns a scenario and its records
-//! into metrics ([`scenario_metrics`]). The CLI (`dtras compare`, `dtras sweep`,
-//! `dtras figures`), the app and the tests call this.
+//! overrides of a scenario ([`sweep`]), the one call that turns a scenario and its records
+//! into metrics ([`scenario_metrics`]), and the fit of a Kalman filter's Q and R to a recording
+//! ([`qr_fit`]). The CLI (`dtras compare`, `dtras sweep`, `dtras figures`, `dtras replay`),
+//! the app and the tests call this.
 //!
 //! Must not: parse command lines, print, or know about progress bars (callers pass a
 //! callback).
 
 pub mod montecarlo;
+pub mod qr_fit;
 pub mod shard;
 pub mod sweep;
 pub mod thesis_tables;

@@ -13,6 +13,7 @@ pub use super::telemetry::read::*;
 use super::telemetry::CSV_COLUMNS;
 use crate::estimation::{
     self, Estimate, EstimationError, Estimator, EstimatorContext, EstimatorSection, Measurement,
+    UpdateReport,
 };
 #[cfg(test)]
 use crate::model::RigState;
@@ -38,6 +39,17 @@ pub struct ReplayOutput {
     pub rms_vs_truth: Option<[f64; 4]>,
     /// RMS angle error against the encoder angles [θ deg, ψ deg].
     pub rms_vs_encoder_deg: [f64; 2],
+}
+
+impl ReplayOutput {
+    /// Time and report of every measurement update, in order (what
+    /// [`crate::estimation::consistency::analyse`] takes).
+    pub fn updates(&self) -> impl Iterator<Item = (f64, &UpdateReport)> + '_ {
+        self.t_s
+            .iter()
+            .zip(&self.estimates)
+            .filter_map(|(t, e)| e.update.as_ref().map(|u| (*t, u)))
+    }
 }
 
 /// How a replay feeds the estimator.

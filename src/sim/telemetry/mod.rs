@@ -71,6 +71,8 @@ pub const CSV_COLUMNS: &[&str] = &[
     "est_innov_psi_rate_std_dps",
     "est_gate_sigma",
     "est_update_code",
+    // Its normalised innovation squared yᵀ S⁻¹ y (issue 14; 0 when none).
+    "est_nis_sigma2",
 ];
 
 /// `est_update_code` values: no measurement update this tick, an applied one, a refused one.
@@ -160,9 +162,10 @@ impl LoopRecord {
                     } else {
                         update_code::REFUSED
                     },
+                    u.nis.unwrap_or(0.0),
                 ]
             }
-            None => [0.0; 10],
+            None => [0.0; 11],
         };
         let all = head
             .into_iter()

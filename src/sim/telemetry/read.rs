@@ -350,7 +350,8 @@ mod at {
     pub const INNOV_STD: usize = 55;
     pub const GATE: usize = 59;
     pub const UPDATE: usize = 60;
-    pub const N: usize = 61;
+    pub const NIS: usize = 61;
+    pub const N: usize = 62;
     /// Columns holding integers (kept exact, not read through f64).
     pub const INTEGER: [usize; 6] = [IMU_FRESH, ENC, ENC + 1, REJECTED, ARMED, UPDATE];
 }
@@ -440,6 +441,9 @@ pub fn parse_records(text: &str, path: &Path) -> Result<Vec<LoopRecord>, ReplayE
                         innovation_var: [var(0), var(1), var(2), var(3)],
                         gate_ratio: f[at::GATE],
                         accepted: i[at::UPDATE] == 1,
+                        // An older file without the column has no NIS (not a zero one).
+                        nis: cols[at::NIS].map(|_| f[at::NIS]),
+                        sqrt_det_s: None,
                     }
                 }),
             },
@@ -573,6 +577,7 @@ mod tests {
             (at::INNOV_STD, "est_innov_theta_std_deg"),
             (at::GATE, "est_gate_sigma"),
             (at::UPDATE, "est_update_code"),
+            (at::NIS, "est_nis_sigma2"),
         ] {
             assert_eq!(CSV_COLUMNS[k], name);
         }
@@ -613,6 +618,8 @@ mod tests {
                     innovation_var: [1e-4, 4e-4, 9e-4, 1.6e-3],
                     gate_ratio: 2.5,
                     accepted: false,
+                    nis: Some(3.25),
+                    sqrt_det_s: Some(1e-6),
                 }),
                 ..Default::default()
             },
@@ -645,6 +652,11 @@ mod tests {
             (w.gate_ratio, w.accepted),
             (2.5, false),
             "a refused update stays refused"
+        );
+        assert_eq!(
+            (w.nis, w.sqrt_det_s),
+            (Some(3.25), None),
+            "NIS is in the file, √det S is not"
         );
         for k in 0..4 {
             assert!((w.innovation[k] - u.innovation[k]).abs() < 1e-15);
