@@ -407,18 +407,16 @@ fn report_json(r: &ConsistencyReport) -> serde_json::Value {
     let mut channels = serde_json::Map::new();
     for (i, c) in r.channels.iter().enumerate() {
         let unit = if i % 2 == 0 { "deg" } else { "dps" };
-        channels.insert(
-            CHANNEL_KEYS[i].into(),
-            json!({
-                "mean_normalised_sq": c.mean_normalised_sq,
-                "bounds": b(&c.bounds),
-                "outside_two_sigma": c.outside_two_sigma,
-                format!("rms_innovation_{unit}"): c.rms_innovation.to_degrees(),
-                format!("rms_predicted_std_{unit}"): c.rms_predicted_std.to_degrees(),
-                "lag1_autocorrelation": c.lag1_autocorrelation,
-                "verdict": c.verdict.as_str(),
-            }),
-        );
+        let mut v = json!({
+            "mean_normalised_sq": c.mean_normalised_sq,
+            "bounds": b(&c.bounds),
+            "outside_two_sigma": c.outside_two_sigma,
+            "lag1_autocorrelation": c.lag1_autocorrelation,
+            "verdict": c.verdict.as_str(),
+        });
+        v[format!("rms_innovation_{unit}")] = json!(c.rms_innovation.to_degrees());
+        v[format!("rms_predicted_std_{unit}")] = json!(c.rms_predicted_std.to_degrees());
+        channels.insert(CHANNEL_KEYS[i].into(), v);
     }
     json!({
         "updates": r.updates,
