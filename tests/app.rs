@@ -5,8 +5,8 @@
 
 mod common;
 
-use dtras::app::loop_handle::Clock;
 use dtras::app::file_dialog::FileKind;
+use dtras::app::loop_handle::Clock;
 use dtras::app::{AppOptions, DtrasApp, PendingDiscard};
 use dtras::trajectory::Trajectory;
 use egui_kittest::kittest::Queryable;
@@ -1172,7 +1172,10 @@ fn the_open_dialog_opens_a_scenario_and_unsaved_edits_are_asked_about_first() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/default.toml");
     let text = std::fs::read_to_string(&src)
         .expect("default scenario")
-        .replace("../params/default.toml", &default_params_path().display().to_string());
+        .replace(
+            "../params/default.toml",
+            &default_params_path().display().to_string(),
+        );
     let mine = dir.path().join("mine.toml");
     std::fs::write(&mine, text).expect("write");
     std::fs::write(dir.path().join("notes.csv"), "t_s,value_deg\n").expect("write");
@@ -1188,37 +1191,61 @@ fn the_open_dialog_opens_a_scenario_and_unsaved_edits_are_asked_about_first() {
     h.run_steps(2);
     h.get_by_label("Open scenario…").click();
     h.run_steps(3);
-    assert!(h.query_by_label("🗋 mine.toml").is_some(), "the scenario is listed");
+    assert!(
+        h.query_by_label("🗋 mine.toml").is_some(),
+        "the scenario is listed"
+    );
     assert!(h.query_by_label("🗋 notes.csv").is_none(), "a CSV is not");
     h.get_by_label("🗋 mine.toml").click();
     h.run_steps(2);
     h.get_by_label("Open").click();
     h.run_steps(3);
     assert!(!h.state().file_dialog_open());
-    assert_eq!(h.state().session().scenario.path.as_deref(), Some(mine.as_path()));
+    assert_eq!(
+        h.state().session().scenario.path.as_deref(),
+        Some(mine.as_path())
+    );
     assert_eq!(h.state().session().recent.of(FileKind::Scenario)[0], mine);
 
     // A live edit: opening again asks; Cancel keeps it.
     type_into(&mut h, "cfsf.yaw.k_v_per_s", "17");
     assert!(h.state().session().unsaved_changes());
-    assert_eq!(h.state().session().unsaved_sections(), vec!["controller".to_string()]);
+    assert_eq!(
+        h.state().session().unsaved_sections(),
+        vec!["controller".to_string()]
+    );
     h.get_by_label("File").click();
     h.run_steps(2);
     h.get_by_label("Open scenario…").click();
     h.run_steps(3);
-    assert_eq!(h.state().pending_discard(), Some(&PendingDiscard::PickScenario));
+    assert_eq!(
+        h.state().pending_discard(),
+        Some(&PendingDiscard::PickScenario)
+    );
     assert!(h.query_by_label("Unsaved changes").is_some());
-    assert!(h.query_by_label_contains("(controller)").is_some(), "it says what differs");
+    assert!(
+        h.query_by_label_contains("(controller)").is_some(),
+        "it says what differs"
+    );
     assert!(!h.state().file_dialog_open(), "no dialog before the answer");
     h.get_by_label("Cancel").click();
     h.run_steps(3);
     assert_eq!(h.state().pending_discard(), None);
     assert!(!h.state().file_dialog_open());
-    assert_eq!(h.state().session().scenario.file.controller.cfsf.yaw.k_v_per_s, 17.0);
+    assert_eq!(
+        h.state()
+            .session()
+            .scenario
+            .file
+            .controller
+            .cfsf
+            .yaw
+            .k_v_per_s,
+        17.0
+    );
 
     // Save writes the edit into the scenario's file, then the dialog opens.
-    h.state_mut()
-        .ask_discard_then(PendingDiscard::PickScenario);
+    h.state_mut().ask_discard_then(PendingDiscard::PickScenario);
     h.run_steps(2);
     h.get_by_label("Save").click();
     h.run_steps(3);
@@ -1231,14 +1258,29 @@ fn the_open_dialog_opens_a_scenario_and_unsaved_edits_are_asked_about_first() {
 
     // Discard: the recent scenario opens without the (new) edit.
     type_into(&mut h, "cfsf.yaw.k_v_per_s", "23");
-    std::fs::write(&mine, std::fs::read_to_string(&mine).unwrap().replace("k_v_per_s = 17.0", "k_v_per_s = 19.0"))
-        .expect("rewrite");
+    std::fs::write(
+        &mine,
+        std::fs::read_to_string(&mine)
+            .unwrap()
+            .replace("k_v_per_s = 17.0", "k_v_per_s = 19.0"),
+    )
+    .expect("rewrite");
     h.state_mut()
         .ask_discard_then(PendingDiscard::Open(mine.clone()));
     h.run_steps(2);
     h.get_by_label("Discard changes").click();
     h.run_steps(3);
-    assert_eq!(h.state().session().scenario.file.controller.cfsf.yaw.k_v_per_s, 19.0);
+    assert_eq!(
+        h.state()
+            .session()
+            .scenario
+            .file
+            .controller
+            .cfsf
+            .yaw
+            .k_v_per_s,
+        19.0
+    );
     assert!(!h.state().session().unsaved_changes());
 }
 
@@ -1259,7 +1301,9 @@ fn closing_the_window_with_unsaved_edits_asks_first() {
     h.run_steps(2);
     assert_eq!(h.state().pending_discard(), Some(&PendingDiscard::Quit));
     assert!(!h.state().closing());
-    assert!(h.query_by_label_contains("Closing the window discards").is_some());
+    assert!(h
+        .query_by_label_contains("Closing the window discards")
+        .is_some());
     h.get_by_label("Discard changes").click();
     h.run_steps(2);
     assert_eq!(h.state().pending_discard(), None);
@@ -1268,7 +1312,11 @@ fn closing_the_window_with_unsaved_edits_asks_first() {
     let mut h = harness(None);
     h.run_steps(2);
     h.state_mut().ask_discard_then(PendingDiscard::Quit);
-    assert_eq!(h.state().pending_discard(), None, "nothing unsaved: no question");
+    assert_eq!(
+        h.state().pending_discard(),
+        None,
+        "nothing unsaved: no question"
+    );
     assert!(h.state().closing());
 }
 
@@ -1313,8 +1361,15 @@ fn parameter_files_save_and_open_through_their_dialogs() {
         .find(|(n, _)| *n == name)
         .map(|(_, p)| p.value);
     assert_eq!(now, Some(v), "the run uses the opened file's {name}");
-    assert!(h.state().session().unsaved_changes(), "parameters differ from the scenario's");
-    assert!(h.state().session().unsaved_sections().contains(&"parameters".to_string()));
+    assert!(
+        h.state().session().unsaved_changes(),
+        "parameters differ from the scenario's"
+    );
+    assert!(h
+        .state()
+        .session()
+        .unsaved_sections()
+        .contains(&"parameters".to_string()));
 }
 
 /// Cursors: A and B at two times give Δt in the controls row and, beside each legend entry,
@@ -1333,17 +1388,29 @@ fn two_cursors_read_delta_t_and_each_lines_delta_y() {
         c.set(dtras::app::panels::plots::cursors::Which::B, 3.0);
     }
     h.run_steps(2);
-    assert!(h.query_by_label("A 0.500 s · B 3.000 s · Δt 2.500 s (0.400 Hz)").is_some());
+    assert!(h
+        .query_by_label("A 0.500 s · B 3.000 s · Δt 2.500 s (0.400 Hz)")
+        .is_some());
     // θ_r steps 0 → 20° at 1 s, ψ_r 0 → 30°.
-    assert!(h.query_by_label("Δ+20.00").is_some(), "the pitch reference's Δy");
-    assert!(h.query_by_label("Δ+30.00").is_some(), "the yaw reference's Δy");
+    assert!(
+        h.query_by_label("Δ+20.00").is_some(),
+        "the pitch reference's Δy"
+    );
+    assert!(
+        h.query_by_label("Δ+30.00").is_some(),
+        "the yaw reference's Δy"
+    );
     h.get_by_label("clear cursors").click();
     h.run_steps(2);
     assert!(!h.state_mut().plots_mut().cursors.any());
 
     // A click in the middle of the pitch plot.
     let r = h.state().regions().plots;
-    let (t0, t1) = h.state_mut().plots_mut().shown_range().expect("a shown range");
+    let (t0, t1) = h
+        .state_mut()
+        .plots_mut()
+        .shown_range()
+        .expect("a shown range");
     let at = egui::pos2(r.left() + r.width() * 0.27, r.top() + r.height() * 0.2);
     h.hover_at(at);
     h.run_steps(1);
@@ -1351,7 +1418,12 @@ fn two_cursors_read_delta_t_and_each_lines_delta_y() {
     h.run_steps(1);
     h.drop_at(at);
     h.run_steps(2);
-    let a = h.state_mut().plots_mut().cursors.a_s.expect("cursor A placed by the click");
+    let a = h
+        .state_mut()
+        .plots_mut()
+        .cursors
+        .a_s
+        .expect("cursor A placed by the click");
     assert!(a > t0 && a < t1, "A = {a} inside the shown {t0}..{t1}");
     assert_eq!(h.state_mut().plots_mut().cursors.b_s, None);
 }
@@ -1385,12 +1457,21 @@ fn the_visible_range_exports_as_csv_png_and_svg() {
     assert_eq!(header[0], "t [s]");
     assert!(header.contains(&"θ true [°]"));
     assert!(header.contains(&"dθ/dt true [°/s]"));
-    assert!(!header.contains(&"dθ/dt estimate [°/s]"), "the hidden line is not exported");
+    assert!(
+        !header.contains(&"dθ/dt estimate [°/s]"),
+        "the hidden line is not exported"
+    );
     let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect();
     assert!(rows.len() > 100);
-    assert!(rows.iter().all(|r| r.len() == header.len() && r[0] >= t0 && r[0] <= t1));
+    assert!(rows
+        .iter()
+        .all(|r| r.len() == header.len() && r[0] >= t0 && r[0] <= t1));
     // The run began at 0 and has reached 6 s: the view (0 to 20 s) holds all of it.
     assert!(rows.first().unwrap()[0] < 0.05, "{t0}..{t1}");
     assert!(rows.last().unwrap()[0] > 5.9, "{t0}..{t1}");
@@ -1425,12 +1506,32 @@ fn the_y_range_stays_readable_after_the_transient() {
     h.state_mut().plots_mut().settings.window_s = 5.0;
     advance(&mut h, 9.5);
     h.run_steps(3);
-    let (lo, hi) = h.state_mut().plots_mut().y_range("plot_pitch").expect("pitch range");
-    assert!(lo < 20.0 && hi > 20.0, "the reference (20°) is inside {lo}..{hi}");
-    assert!(hi - lo >= 4.0 - 1e-9, "at least the smallest span: {lo}..{hi}");
-    assert!(lo > 10.0, "the step's start (0°) has scrolled out: {lo}..{hi}");
-    let (lo, hi) = h.state_mut().plots_mut().y_range("plot_errors").expect("errors range");
-    assert!(hi - lo < 8.0, "settled errors are not stretched by the transient: {lo}..{hi}");
+    let (lo, hi) = h
+        .state_mut()
+        .plots_mut()
+        .y_range("plot_pitch")
+        .expect("pitch range");
+    assert!(
+        lo < 20.0 && hi > 20.0,
+        "the reference (20°) is inside {lo}..{hi}"
+    );
+    assert!(
+        hi - lo >= 4.0 - 1e-9,
+        "at least the smallest span: {lo}..{hi}"
+    );
+    assert!(
+        lo > 10.0,
+        "the step's start (0°) has scrolled out: {lo}..{hi}"
+    );
+    let (lo, hi) = h
+        .state_mut()
+        .plots_mut()
+        .y_range("plot_errors")
+        .expect("errors range");
+    assert!(
+        hi - lo < 8.0,
+        "settled errors are not stretched by the transient: {lo}..{hi}"
+    );
 }
 
 /// The step-tuning loop: a square-wave reference steps by itself; each completed step is
@@ -1468,11 +1569,22 @@ fn the_steps_tab_captures_each_step_with_its_gains_and_step_now_steps() {
     assert!(pitch.len() >= 2, "captured: {steps:?}");
     assert!((pitch[0].1 - 0.5).abs() < 1e-9 && (pitch[1].1 - 2.5).abs() < 1e-9);
     assert!(pitch[0].2.contains("pitch_down.k_p 4 "), "{}", pitch[0].2);
-    assert!(pitch[1].2.contains("pitch_down.k_p 4 "), "gains at 2.5 s: {}", pitch[1].2);
+    assert!(
+        pitch[1].2.contains("pitch_down.k_p 4 "),
+        "gains at 2.5 s: {}",
+        pitch[1].2
+    );
     if let Some(third) = pitch.get(2) {
-        assert!(third.2.contains("pitch_down.k_p 5.5"), "after the change: {}", third.2);
+        assert!(
+            third.2.contains("pitch_down.k_p 5.5"),
+            "after the change: {}",
+            third.2
+        );
     }
-    assert!(h.query_by_label_contains("t = 0.5 s · cfsf:").is_some(), "overlay legend");
+    assert!(
+        h.query_by_label_contains("t = 0.5 s · cfsf:").is_some(),
+        "overlay legend"
+    );
 
     // Step now: +10° from the reference where it is.
     let before = sim_time(&h);
@@ -1486,7 +1598,10 @@ fn the_steps_tab_captures_each_step_with_its_gains_and_step_now_steps() {
             at_s,
         } => {
             assert!((final_deg - initial_deg - 10.0).abs() < 1e-9);
-            assert!(at_s > before && at_s < before + 0.2, "at {at_s}, now {before}");
+            assert!(
+                at_s > before && at_s < before + 0.2,
+                "at {at_s}, now {before}"
+            );
         }
         other => panic!("expected a step, got {other:?}"),
     }
@@ -1494,8 +1609,14 @@ fn the_steps_tab_captures_each_step_with_its_gains_and_step_now_steps() {
         advance(&mut h, 0.1);
     }
     let steps = panel_steps(&h);
-    let last = steps.iter().rfind(|s| s.0 == "pitch").expect("a pitch step");
-    assert!(last.1 > before, "the step made here was captured: {steps:?}");
+    let last = steps
+        .iter()
+        .rfind(|s| s.0 == "pitch")
+        .expect("a pitch step");
+    assert!(
+        last.1 > before,
+        "the step made here was captured: {steps:?}"
+    );
     assert!((last.3 - 10.0).abs() < 1e-6, "Δr = {}", last.3);
 }
 
@@ -1516,12 +1637,18 @@ fn the_tune_tab_tunes_applies_and_restores_the_gains() {
     h.run_steps(2);
     let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
     while h.query_by_label("Apply tuned gains").is_none() {
-        assert!(std::time::Instant::now() < until, "the search did not finish");
+        assert!(
+            std::time::Instant::now() < until,
+            "the search did not finish"
+        );
         std::thread::sleep(std::time::Duration::from_millis(50));
         h.run_steps(1);
     }
     assert!(h.query_by_label_contains("fresh draws").is_some());
-    assert!(h.query_by_label("cfsf.pitch_down.k_p_per_s").is_some(), "the gains table");
+    assert!(
+        h.query_by_label("cfsf.pitch_down.k_p_per_s").is_some(),
+        "the gains table"
+    );
     h.get_by_label("Apply tuned gains").click();
     h.run_steps(2);
     let applied = h.state().session().scenario.file.controller.cfsf.clone();
@@ -1544,12 +1671,17 @@ fn the_monte_carlo_tab_runs_draws_and_shows_a_histogram_per_metric() {
     h.run_steps(2);
     let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
     while h.query_by_label_contains("draws, 0 failed").is_none() {
-        assert!(std::time::Instant::now() < until, "the batch did not finish");
+        assert!(
+            std::time::Instant::now() < until,
+            "the batch did not finish"
+        );
         std::thread::sleep(std::time::Duration::from_millis(50));
         h.run_steps(1);
     }
     assert!(h.query_by_label_contains("6 draws, 0 failed").is_some());
-    assert!(h.query_by_label_contains("pitch_overshoot_pct · median").is_some());
+    assert!(h
+        .query_by_label_contains("pitch_overshoot_pct · median")
+        .is_some());
     assert!(h.query_by_label_contains("yaw_ise · median").is_some());
 }
 
@@ -1566,10 +1698,16 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
     h.run_steps(3);
     let spectrum = &h.state_mut().plots_mut().spectrum;
     assert!(spectrum.open);
-    let r = spectrum.result().expect("computed").clone().expect("a spectrum");
+    let r = spectrum
+        .result()
+        .expect("computed")
+        .clone()
+        .expect("a spectrum");
     assert!(r.records > 1000, "{} records", r.records);
     assert!(r.fs_hz > 100.0, "{} Hz", r.fs_hz);
     assert!(r.peak.is_some());
-    assert!(h.query_by_label_contains("Welch PSD of the visible range").is_some());
+    assert!(h
+        .query_by_label_contains("Welch PSD of the visible range")
+        .is_some());
     assert!(h.query_by_label_contains("· peak").is_some());
 }

@@ -268,7 +268,7 @@ fn table_5_2_ise_rises_with_r_where_the_noise_dominates() {
     }
 }
 
-/// Issue 14 item 7: `--shard i/n` on `sweep` and `montecarlo` runs a contiguous block of the
+/// Issue 14 item 7: `--shard i/n` on `sweep`, `montecarlo` and `tune --evaluate` runs a contiguous block of the
 /// runs with their global indices and seeds; the shards' CSVs concatenated in order are byte
 /// for byte the unsharded CSV.
 #[test]
@@ -276,7 +276,40 @@ fn sharded_sweeps_and_monte_carlo_concatenate_to_the_unsharded_csv() {
     let dir = tempfile::tempdir().expect("tmp");
     let sc = asset("scenarios/step_cfsf.toml");
     let sc = sc.to_str().expect("utf-8");
+    // The tuner's check of a tuned table on fresh draws (`tune --evaluate`) shards the same way.
+    let tuned = dir.path().join("tuned.toml");
+    let tuned_s = tuned.to_str().expect("utf-8");
+    let o = Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            "tune",
+            sc,
+            "--controller",
+            "cfsf",
+            "--draws",
+            "2",
+            "--max-iters",
+            "2",
+        ])
+        .args(["--fresh-draws", "2", "--out", tuned_s])
+        .output()
+        .expect("runs");
+    assert!(
+        o.status.success(),
+        "tune: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     for (cmd, args) in [
+        (
+            "tune",
+            vec![
+                "--controller",
+                "cfsf",
+                "--evaluate",
+                tuned_s,
+                "--fresh-draws",
+                "7",
+            ],
+        ),
         (
             "sweep",
             vec![
@@ -297,7 +330,7 @@ fn sharded_sweeps_and_monte_carlo_concatenate_to_the_unsharded_csv() {
             let mut a = vec![cmd, sc];
             a.extend(&args);
             let out_s = out.to_str().expect("utf-8").to_string();
-            a.extend(["--out", &out_s]);
+            a.extend([if cmd == "tune" { "--csv" } else { "--out" }, &out_s]);
             if let Some(s) = shard {
                 a.extend(["--shard", s]);
             }
@@ -314,6 +347,16 @@ fn sharded_sweeps_and_monte_carlo_concatenate_to_the_unsharded_csv() {
         };
         let all = run(None, &dir.path().join(format!("{cmd}.csv")));
         assert_eq!(all.lines().count(), 1 + 7, "{cmd}: header and 7 runs");
+        if cmd == "tune" {
+            assert!(
+                all.starts_with("run,params.")
+                    && all
+                        .lines()
+                        .next()
+                        .is_some_and(|h| h.ends_with(",seed,cost_before,cost_after")),
+                "{all}"
+            );
+        }
         let mut cat = String::new();
         for i in 1..=3 {
             let part = run(

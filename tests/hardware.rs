@@ -1204,7 +1204,10 @@ fn a_trajectory_sent_to_the_rig_loop_is_its_reference_from_the_next_tick() {
         "θ_r = {}°",
         r.reference.theta_rad.to_degrees()
     );
-    assert_eq!(r.reference.psi_rad, 0.0, "the other axis keeps its reference");
+    assert_eq!(
+        r.reference.psi_rad, 0.0,
+        "the other axis keeps its reference"
+    );
     match &b.lp.scenario().file.trajectory.pitch {
         Trajectory::Step { final_deg, .. } => assert_eq!(*final_deg, 12.0),
         other => panic!("the loop's scenario has {other:?}"),

@@ -118,7 +118,10 @@ fn pitch_friction_motor_lag_inertia_and_esc_offset_are_recovered_within_two_sigm
     let mut truth = start.clone();
     truth.k_p.value *= 1.5;
     truth.tau_m.value = 0.07;
-    truth.scalar_mut("inertia_scale_theta").expect("scale").value = 1.2;
+    truth
+        .scalar_mut("inertia_scale_theta")
+        .expect("scale")
+        .value = 1.2;
     truth.motors.down.esc_zero_duty_pct = 49.2;
     let sc = scenario_with(tmp.path(), &truth, PITCH_SINE);
     let dir = record(&sc, &tmp.path().join("pitch_sine"));
@@ -134,8 +137,16 @@ fn pitch_friction_motor_lag_inertia_and_esc_offset_are_recovered_within_two_sigm
     };
     let t0 = std::time::Instant::now();
     let fit = identify::fit(std::slice::from_ref(&rec), &start, &spec).expect("fit");
-    eprintln!("{}fit took {:?}", identify::outcome::report(&fit), t0.elapsed());
-    assert!(fit.not_identifiable.is_empty(), "{:?}", fit.not_identifiable);
+    eprintln!(
+        "{}fit took {:?}",
+        identify::outcome::report(&fit),
+        t0.elapsed()
+    );
+    assert!(
+        fit.not_identifiable.is_empty(),
+        "{:?}",
+        fit.not_identifiable
+    );
     assert_recovered(
         &fit,
         &[
@@ -174,8 +185,16 @@ fn yaw_friction_inertia_and_cable_spring_are_recovered_from_two_sessions() {
     };
     let t0 = std::time::Instant::now();
     let fit = identify::fit(&recs, &start, &spec).expect("fit");
-    eprintln!("{}fit took {:?}", identify::outcome::report(&fit), t0.elapsed());
-    assert!(fit.not_identifiable.is_empty(), "{:?}", fit.not_identifiable);
+    eprintln!(
+        "{}fit took {:?}",
+        identify::outcome::report(&fit),
+        t0.elapsed()
+    );
+    assert!(
+        fit.not_identifiable.is_empty(),
+        "{:?}",
+        fit.not_identifiable
+    );
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     assert_recovered(
         &fit,
@@ -206,9 +225,15 @@ fn a_yaw_parameter_is_not_identifiable_from_a_pitch_session_and_says_so() {
     assert_eq!(fit.not_identifiable.len(), 1);
     assert_eq!(fit.not_identifiable[0].0, "k_y");
     let report = identify::outcome::report(&fit);
-    let warning: Vec<&str> = report.lines().filter(|l| l.starts_with("warning:")).collect();
+    let warning: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("warning:"))
+        .collect();
     assert_eq!(warning.len(), 1, "{report}");
-    assert!(warning[0].contains("`k_y` is not identifiable from these sessions"), "{report}");
+    assert!(
+        warning[0].contains("`k_y` is not identifiable from these sessions"),
+        "{report}"
+    );
     // Kept at the start value, listed in the file.
     assert_eq!(fit.params.k_y, start.k_y);
     let d = fit.params.dynamic_identification.as_ref().expect("report");
@@ -292,7 +317,10 @@ fn a_bad_fit_name_or_session_is_one_error_line_naming_it() {
     let one_line = |stderr: &str, what: &str| {
         let lines: Vec<&str> = stderr.lines().collect();
         assert_eq!(lines.len(), 1, "{stderr}");
-        assert!(lines[0].starts_with("error: ") && lines[0].contains(what), "{stderr}");
+        assert!(
+            lines[0].starts_with("error: ") && lines[0].contains(what),
+            "{stderr}"
+        );
     };
     let (ok, _, err) = dtras(&["identify", "--dynamic", d, "--fit", "k_p,k_pp"]);
     assert!(!ok);
@@ -310,19 +338,27 @@ fn a_bad_fit_name_or_session_is_one_error_line_naming_it() {
     let text = std::fs::read_to_string(&tp).expect("read");
     let broken = text.replacen("enc_pitch_counts", "enc_pitch", 1);
     std::fs::write(&tp, &broken).expect("write");
-    let e = fit_input::recording(&dir).expect_err("no column").to_string();
+    let e = fit_input::recording(&dir)
+        .expect_err("no column")
+        .to_string();
     assert!(
         e.contains("telemetry.csv:1: field `enc_pitch_counts`: missing column"),
         "{e}"
     );
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
     let header: Vec<&str> = lines[0].split(',').collect();
-    let c = header.iter().position(|h| *h == "duty_down_pct").expect("duty");
+    let c = header
+        .iter()
+        .position(|h| *h == "duty_down_pct")
+        .expect("duty");
     let mut cells: Vec<String> = lines[3].split(',').map(str::to_string).collect();
     cells[c] = "NaN".into();
     lines[3] = cells.join(",");
     std::fs::write(&tp, lines.join("\n") + "\n").expect("write");
     let (ok, _, err) = dtras(&["identify", "--dynamic", d]);
     assert!(!ok);
-    one_line(&err, "telemetry.csv:4: field `duty_down_pct`: non-finite value `NaN`");
+    one_line(
+        &err,
+        "telemetry.csv:4: field `duty_down_pct`: non-finite value `NaN`",
+    );
 }

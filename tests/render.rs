@@ -613,12 +613,11 @@ fn cursors_zoomed_plots_the_file_dialog_and_the_unsaved_question_match_snapshots
     let mut h = app_harness(3.0, |_| {});
     // The dialog starts in the folder of the scenario's file: a fixed one, not the shipped
     // scenarios (their list changes).
-    h.state_mut().session_mut().scenario.path =
-        Some("tests/data/dialog/a_scenario.toml".into());
-    h.state_mut()
-        .session_mut()
-        .recent
-        .push(FileKind::Scenario, Path::new("tests/data/dialog/a_scenario.toml"));
+    h.state_mut().session_mut().scenario.path = Some("tests/data/dialog/a_scenario.toml".into());
+    h.state_mut().session_mut().recent.push(
+        FileKind::Scenario,
+        Path::new("tests/data/dialog/a_scenario.toml"),
+    );
     h.get_by_label("File").click();
     h.run_steps(2);
     h.get_by_label("Open scenario…").click();

@@ -85,7 +85,8 @@ impl DtrasApp {
             );
         }
         if ui.button("Export run CSV…").clicked() {
-            let start = recent(self, FileKind::ExportCsv).or_else(|| Some(PathBuf::from("run.csv")));
+            let start =
+                recent(self, FileKind::ExportCsv).or_else(|| Some(PathBuf::from("run.csv")));
             self.files.open(
                 FileAction::ExportRunCsv,
                 FileKind::ExportCsv,

@@ -145,7 +145,14 @@ impl<P> Default for FilePicker<P> {
 impl<P: Copy> FilePicker<P> {
     /// Open a dialog for `purpose`, in the folder of `start` (a file or folder; else the
     /// working folder), with `start`'s file name filled in when saving.
-    pub fn open(&mut self, purpose: P, kind: FileKind, mode: Mode, title: &str, start: Option<&Path>) {
+    pub fn open(
+        &mut self,
+        purpose: P,
+        kind: FileKind,
+        mode: Mode,
+        title: &str,
+        start: Option<&Path>,
+    ) {
         let mut d = match (kind.is_folder(), mode) {
             (true, _) => FileDialog::select_folder(),
             (false, Mode::Open) => FileDialog::open_file(),

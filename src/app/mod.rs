@@ -21,9 +21,9 @@
 //!
 //! Must not: do physics or block on the loop.
 
+pub mod fields;
 mod file_actions;
 pub mod file_dialog;
-pub mod fields;
 #[cfg(feature = "hardware")]
 pub mod hardware_link;
 pub mod history;
@@ -175,7 +175,10 @@ impl Default for AppRegions {
 pub fn install_fonts(ctx: &egui::Context) {
     let mut fonts = egui::FontDefinitions::default();
     for (name, bytes) in [
-        ("NotoEmoji-Regular", epaint_default_fonts::NOTO_EMOJI_REGULAR),
+        (
+            "NotoEmoji-Regular",
+            epaint_default_fonts::NOTO_EMOJI_REGULAR,
+        ),
         ("emoji-icon-font", epaint_default_fonts::EMOJI_ICON),
     ] {
         fonts.font_data.insert(

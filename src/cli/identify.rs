@@ -73,7 +73,9 @@ fn run_dynamic(a: IdentifyArgs) -> anyhow::Result<()> {
     let recs = a
         .dynamic
         .iter()
-        .map(|d| fit_input::recording(d).with_context(|| format!("reading session {}", d.display())))
+        .map(|d| {
+            fit_input::recording(d).with_context(|| format!("reading session {}", d.display()))
+        })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let spec = DynamicFitSpec {
         fit: a.fit.clone(),

@@ -3,10 +3,17 @@
 //! controller's gains, robust over Monte-Carlo draws of the model
 //! (`dtras::experiments::tune`); prints each gain before and after, the robust costs and the
 //! share of fresh draws the tuned gains win, and writes the tuned `[controller]` table.
+//!
+//! `dtras tune SCENARIO --controller C --evaluate TUNED.toml --csv FILE.csv [--shard i/n]`
+//! runs only the before/after check of a tuned table (as `--out` wrote it) on the fresh
+//! draws, or one shard of them (docs/scaling.md): one row per draw, the shards' files
+//! concatenate to the unsharded one.
 
 use anyhow::Context;
 use clap::Args;
 use dtras::control::ControllerKind;
+use dtras::control::ControllerSection;
+use dtras::experiments::shard::Shard;
 use dtras::experiments::tune::{self, TuneSpec};
 use dtras::scenario::{OverrideValue, Scenario};
 use std::path::PathBuf;
@@ -40,6 +47,16 @@ pub struct TuneArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Do not search: compare the `[controller]` table of this file (as `--out` writes it)
+    /// with the scenario's gains on the fresh draws, writing `--csv`.
+    #[arg(long, requires = "csv")]
+    pub evaluate: Option<PathBuf>,
+    /// With `--evaluate`: the per-draw costs (run, factors, seed, cost_before, cost_after).
+    #[arg(long, requires = "evaluate")]
+    pub csv: Option<PathBuf>,
+    /// With `--evaluate`: check only shard i of n of the fresh draws (as `dtras sweep`).
+    #[arg(long, requires = "evaluate")]
+    pub shard: Option<Shard>,
 }
 
 /// Run the command.
@@ -65,6 +82,16 @@ pub fn run(a: TuneArgs) -> anyhow::Result<()> {
         fresh_draws: a.fresh_draws,
     };
     let pool = super::sweep::worker_pool(a.jobs)?;
+    if let (Some(file), Some(csv)) = (&a.evaluate, &a.csv) {
+        return evaluate(
+            &base,
+            &spec,
+            file,
+            csv,
+            a.shard.unwrap_or(Shard::ALL),
+            &pool,
+        );
+    }
     let t0 = std::time::Instant::now();
     let r = pool.install(|| tune::tune(&base, &spec))?;
     let secs = t0.elapsed().as_secs_f64();
@@ -102,5 +129,56 @@ pub fn run(a: TuneArgs) -> anyhow::Result<()> {
         );
         std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
     }
+    Ok(())
+}
+
+/// `--evaluate`: the tuned table's gains against the scenario's on (a shard of) the fresh draws.
+fn evaluate(
+    base: &Scenario,
+    spec: &TuneSpec,
+    file: &std::path::Path,
+    csv: &std::path::Path,
+    shard: Shard,
+    pool: &rayon::ThreadPool,
+) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    #[derive(serde::Deserialize)]
+    struct Tuned {
+        controller: ControllerSection,
+    }
+    let tuned: Tuned = toml::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {}",
+            file.display(),
+            e.to_string().trim_end().replace('\n', " ")
+        )
+    })?;
+    if tuned.controller.kind != spec.controller {
+        anyhow::bail!(
+            "{}: its controller is {}, not the --controller {}",
+            file.display(),
+            tuned.controller.kind.as_str(),
+            spec.controller.as_str()
+        );
+    }
+    let mut sc = base.clone();
+    sc.file.controller = tuned.controller;
+    sc.file
+        .validate()
+        .with_context(|| format!("{}: the tuned [controller]", file.display()))?;
+    let paths = tune::gain_paths(spec.controller);
+    let gains = tune::current_gains(&sc, &paths)?;
+    let (plan, rows) = pool.install(|| tune::evaluate(base, spec, &gains, shard))?;
+    let mut out = Vec::new();
+    tune::write_evaluation_csv(&mut out, &plan, &rows, shard)?;
+    std::fs::write(csv, out).with_context(|| format!("writing {}", csv.display()))?;
+    let beaten = rows.iter().filter(|r| r.cost_after < r.cost_before).count();
+    println!(
+        "tuned gains cost less on {beaten} of {} fresh draws (shard {}/{})",
+        rows.len(),
+        shard.index,
+        shard.count
+    );
     Ok(())
 }

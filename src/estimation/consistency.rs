@@ -194,9 +194,35 @@ pub fn chi_square_bounds(dof: f64, confidence: f64) -> Result<ChiSquareBounds, C
         ChiSquared::new(dof).map_err(|_| ConsistencyError::InvalidDegreesOfFreedom { got: dof })?;
     let tail = 0.5 * (1.0 - confidence);
     Ok(ChiSquareBounds {
-        lo: chi2.inverse_cdf(tail),
-        hi: chi2.inverse_cdf(1.0 - tail),
+        lo: quantile(&chi2, tail),
+        hi: quantile(&chi2, 1.0 - tail),
     })
+}
+
+/// `p`-quantile of `chi2`: statrs's own, or where that is not finite (statrs 0.18 returns
+/// NaN for the lower tail of χ²(1), whose density is unbounded at 0) the root of
+/// cdf(x) = p by bisection on statrs's cdf, to 1e-12 relative.
+fn quantile(chi2: &ChiSquared, p: f64) -> f64 {
+    let q = chi2.inverse_cdf(p);
+    if q.is_finite() {
+        return q;
+    }
+    let (mut lo, mut hi) = (0.0f64, chi2.freedom().max(1.0));
+    while chi2.cdf(hi) < p {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if chi2.cdf(mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-12 * hi {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Bounds of one update's NIS: χ²(m) for an m-dimensional measurement.
@@ -622,10 +648,11 @@ mod tests {
         let b = nis_bounds(4, 0.95).expect("dof 4");
         assert!((b.lo - 0.484_418_6).abs() < 1e-5, "{b:?}");
         assert!((b.hi - 11.143_29).abs() < 1e-4, "{b:?}");
-        // χ²(400)/100: 3.4556, 4.5656 (a window of 100 updates of a 4-d measurement).
+        // χ²(400)/100 (a window of 100 updates of a 4-d measurement): 3.4648, 4.5731 by the
+        // Wilson–Hilferty approximation, accurate to ~1e-4 at 400 degrees of freedom.
         let b = mean_nis_bounds(4, 100, 0.95).expect("dof 400");
-        assert!((b.lo - 3.4556).abs() < 2e-3, "{b:?}");
-        assert!((b.hi - 4.5656).abs() < 2e-3, "{b:?}");
+        assert!((b.lo - 3.4648).abs() < 2e-3, "{b:?}");
+        assert!((b.hi - 4.5731).abs() < 2e-3, "{b:?}");
         assert!((expected_outside_two_sigma() - 0.0455).abs() < 1e-4);
     }
 

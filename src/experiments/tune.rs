@@ -14,7 +14,8 @@
 //! Must not: print, or change the scenario it was given.
 
 use super::montecarlo::{self, MonteCarloSpec, DEFAULT_PARAMS};
-use super::sweep::{variant, RunSettings};
+use super::shard::Shard;
+use super::sweep::{variant, RunSettings, SweepPlan};
 use super::{scenario_metrics, true_axis, ExperimentError};
 use crate::control::ControllerKind;
 use crate::scenario::{OverrideValue, Scenario};
@@ -235,6 +236,11 @@ impl CostFunction for Problem<'_> {
     }
 }
 
+/// The scenario's value of each of `paths` (gains: positive numbers).
+pub fn current_gains(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentError> {
+    current(base, paths)
+}
+
 /// Read the scenario's current value of each path (they must be numbers).
 fn current(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentError> {
     let text = base.to_toml_string();
@@ -259,7 +265,11 @@ fn current(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentErro
 
 /// `base` with `gains` at `paths` (the tuner's result applied; the controller kind set to the
 /// paths' controller by the caller).
-pub fn with_gains(base: &Scenario, paths: &[String], gains: &[f64]) -> Result<Scenario, ExperimentError> {
+pub fn with_gains(
+    base: &Scenario,
+    paths: &[String],
+    gains: &[f64],
+) -> Result<Scenario, ExperimentError> {
     let set: RunSettings = paths
         .iter()
         .zip(gains)
@@ -268,12 +278,143 @@ pub fn with_gains(base: &Scenario, paths: &[String], gains: &[f64]) -> Result<Sc
     variant(base, &set)
 }
 
+/// The Monte-Carlo plan of `draws` draws with `seed` the tuner runs on.
+fn draw_plan(
+    base: &Scenario,
+    spec: &TuneSpec,
+    draws: usize,
+    seed: u64,
+) -> Result<SweepPlan, ExperimentError> {
+    montecarlo::plan(
+        base,
+        &MonteCarloSpec {
+            draws,
+            spread_pct: spec.spread_pct,
+            params: DEFAULT_PARAMS.iter().map(|s| (*s).to_string()).collect(),
+            seed,
+        },
+    )
+}
+
+/// The fresh draws the tuned gains are checked on: `spec.fresh_draws` with seed + 1.
+fn fresh_plan(base: &Scenario, spec: &TuneSpec) -> Result<SweepPlan, ExperimentError> {
+    draw_plan(
+        base,
+        spec,
+        spec.fresh_draws.max(1),
+        spec.seed.wrapping_add(1),
+    )
+}
+
+/// One fresh draw of [`evaluate`]: the scenario's and the tuned gains' cost on it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrawComparison {
+    /// Global index of the draw (independent of the shard).
+    pub run: usize,
+    /// The draw's settings (parameter factors, then its seed), as in a sweep's CSV.
+    pub settings: RunSettings,
+    /// Cost of the scenario's gains.
+    pub cost_before: f64,
+    /// Cost of the tuned gains.
+    pub cost_after: f64,
+}
+
+/// The tuner's before/after check of `tuned` (gains at [`gain_paths`] of `spec.controller`)
+/// on the fresh draws of `spec`, only `shard`'s block of them: the check [`tune`] ends with,
+/// sharded so that many fresh draws spread over a scheduler's tasks. Every draw keeps its
+/// global index and seed, so the shards' rows concatenate to the unsharded ones.
+pub fn evaluate(
+    base: &Scenario,
+    spec: &TuneSpec,
+    tuned: &[f64],
+    shard: Shard,
+) -> Result<(SweepPlan, Vec<DrawComparison>), ExperimentError> {
+    let paths = gain_paths(spec.controller);
+    if tuned.len() != paths.len() {
+        return Err(ExperimentError::Spec(format!(
+            "{} tuned gains for the {} gains of {}",
+            tuned.len(),
+            paths.len(),
+            spec.controller.as_str()
+        )));
+    }
+    if let Some((p, g)) = paths
+        .iter()
+        .zip(tuned)
+        .find(|(_, g)| !(g.is_finite() && **g > 0.0))
+    {
+        return Err(ExperimentError::Spec(format!(
+            "`{p}` = {g}: not a positive number"
+        )));
+    }
+    let mut base = base.clone();
+    base.file.controller.kind = spec.controller;
+    let initial = current(&base, &paths)?;
+    let plan = fresh_plan(&base, spec)?;
+    let range = shard.range(plan.runs.len());
+    let reference = run_cost(&base)?;
+    let problem = Problem {
+        base: &base,
+        paths: &paths,
+        initial: &initial,
+        draws: &[],
+        reference,
+        evaluations: std::sync::atomic::AtomicUsize::new(0),
+        best: std::sync::Mutex::new(None),
+        progress: &|_| {},
+        cancel: &std::sync::atomic::AtomicBool::new(false),
+    };
+    let block = &plan.runs[range.clone()];
+    let before = problem.mean_cost(&initial, block);
+    let after = problem.mean_cost(tuned, block);
+    let rows = block
+        .iter()
+        .zip(before.into_iter().zip(after))
+        .enumerate()
+        .map(|(k, (set, (b, a)))| DrawComparison {
+            run: range.start + k,
+            settings: set.clone(),
+            cost_before: b,
+            cost_after: a,
+        })
+        .collect();
+    Ok((plan, rows))
+}
+
+/// Write [`evaluate`]'s rows as CSV: `run`, the draw's settings, `cost_before`, `cost_after`;
+/// the header only from the first shard (so the shards' files concatenate).
+pub fn write_evaluation_csv(
+    w: &mut dyn std::io::Write,
+    plan: &SweepPlan,
+    rows: &[DrawComparison],
+    shard: Shard,
+) -> std::io::Result<()> {
+    if shard.writes_header() {
+        let mut header = vec!["run".to_string()];
+        header.extend(plan.paths.iter().cloned());
+        header.extend(["cost_before".to_string(), "cost_after".to_string()]);
+        writeln!(w, "{}", header.join(","))?;
+    }
+    for r in rows {
+        let mut cells = vec![r.run.to_string()];
+        cells.extend(r.settings.iter().map(|(_, v)| v.to_string()));
+        cells.extend([r.cost_before.to_string(), r.cost_after.to_string()]);
+        writeln!(w, "{}", cells.join(","))?;
+    }
+    Ok(())
+}
+
 /// The message of a search stopped by its cancel flag.
 pub const CANCELLED: &str = "tuning cancelled";
 
 /// Tune the gains of `spec.controller` on `base` (see the module doc).
 pub fn tune(base: &Scenario, spec: &TuneSpec) -> Result<TuneResult, ExperimentError> {
-    tune_with_progress(base, spec, &|_| {}, &std::sync::atomic::AtomicBool::new(false))
+    tune_with_progress(
+        base,
+        spec,
+        &|_| {},
+        &std::sync::atomic::AtomicBool::new(false),
+    )
 }
 
 /// [`tune`], calling `progress` at every new best cost, and stopping with an error saying
@@ -294,19 +435,9 @@ pub fn tune_with_progress(
     let mut base = base.clone();
     base.file.controller.kind = spec.controller;
     let initial = current(&base, &paths)?;
-    let mc = |draws: usize, seed: u64| {
-        montecarlo::plan(
-            &base,
-            &MonteCarloSpec {
-                draws,
-                spread_pct: spec.spread_pct,
-                params: DEFAULT_PARAMS.iter().map(|s| (*s).to_string()).collect(),
-                seed,
-            },
-        )
-    };
+    let mc = |draws: usize, seed: u64| draw_plan(&base, spec, draws, seed);
     let draws = mc(spec.draws, spec.seed)?.runs;
-    let fresh = mc(spec.fresh_draws.max(1), spec.seed.wrapping_add(1))?.runs;
+    let fresh = fresh_plan(&base, spec)?.runs;
     let reference = run_cost(&base)?;
     let problem = Problem {
         base: &base,
@@ -381,6 +512,37 @@ mod tests {
     }
 
     #[test]
+    fn the_sharded_evaluation_is_the_tuners_fresh_check_and_concatenates() {
+        let spec = TuneSpec {
+            controller: ControllerKind::Cfsf,
+            draws: 2,
+            spread_pct: 10.0,
+            seed: 3,
+            max_iters: 3,
+            fresh_draws: 5,
+        };
+        let r = tune(&base(), &spec).expect("tunes");
+        let (plan, all) = evaluate(&base(), &spec, &r.tuned, Shard::ALL).expect("evaluates");
+        assert_eq!(all.len(), 5);
+        let beaten = all.iter().filter(|d| d.cost_after < d.cost_before).count();
+        assert_eq!(beaten as f64 / 5.0, r.fresh_beaten_share);
+        let mut whole = Vec::new();
+        write_evaluation_csv(&mut whole, &plan, &all, Shard::ALL).expect("writes");
+        let mut parts = Vec::new();
+        for index in 1..=3 {
+            let shard = Shard { index, count: 3 };
+            let (plan, rows) = evaluate(&base(), &spec, &r.tuned, shard).expect("evaluates");
+            write_evaluation_csv(&mut parts, &plan, &rows, shard).expect("writes");
+        }
+        assert_eq!(
+            String::from_utf8(parts).expect("utf-8"),
+            String::from_utf8(whole).expect("utf-8")
+        );
+        let bad = evaluate(&base(), &spec, &r.tuned[..2], Shard::ALL).expect_err("short");
+        assert!(bad.to_string().contains("2 tuned gains for the 6"), "{bad}");
+    }
+
+    #[test]
     fn the_search_lowers_the_robust_cost_deterministically() {
         let spec = TuneSpec {
             controller: ControllerKind::Cfsf,
@@ -432,8 +594,9 @@ mod tests {
         .expect("tunes");
         let seen = seen.into_inner().unwrap();
         assert!(seen.len() >= 2, "{} reports", seen.len());
-        assert!(seen.windows(2).all(|w| w[1].best_cost < w[0].best_cost
-            && w[1].evaluations > w[0].evaluations));
+        assert!(seen
+            .windows(2)
+            .all(|w| w[1].best_cost < w[0].best_cost && w[1].evaluations > w[0].evaluations));
         let last = seen.last().unwrap();
         assert_eq!(last.best_gains.len(), r.paths.len());
         assert!(last.best_cost <= r.cost_initial);

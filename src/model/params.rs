@@ -251,7 +251,10 @@ impl DynamicIdentificationReport {
                     format!("has {} entries, `fitted` has {p}", row.len()),
                 ));
             }
-            if let Some(v) = row.iter().find(|v| !(v.is_finite() && v.abs() <= 1.0 + 1e-9)) {
+            if let Some(v) = row
+                .iter()
+                .find(|v| !(v.is_finite() && v.abs() <= 1.0 + 1e-9))
+            {
                 return Err(SettingError::new(
                     format!("correlation[{i}]"),
                     format!("must hold finite numbers in [-1, 1], got {v}"),

@@ -111,18 +111,18 @@ pub fn recording_of(session: &Session) -> Result<Recording, SessionError> {
             ..RigState::default()
         },
     };
-    let motors_at_rest = session.meta.from_run_start
-        && (hardware || session.scenario.file.initial.settle_s == 0.0);
+    let motors_at_rest =
+        session.meta.from_run_start && (hardware || session.scenario.file.initial.settle_s == 0.0);
     let live = if hardware {
         Vec::new()
     } else {
         live_events(session)?
     };
     Ok(Recording {
-        name: session
-            .dir
-            .file_name()
-            .map_or_else(|| session.dir.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        name: session.dir.file_name().map_or_else(
+            || session.dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ),
         scenario: session.scenario.clone(),
         source: if hardware {
             RecordingSource::Hardware

@@ -54,7 +54,10 @@ impl Default for MonteCarloPanel {
         Self {
             draws: 200,
             spread_pct: 10.0,
-            params: DEFAULT_PARAMS.iter().map(|p| ((*p).to_string(), true)).collect(),
+            params: DEFAULT_PARAMS
+                .iter()
+                .map(|p| ((*p).to_string(), true))
+                .collect(),
             job: None,
             batch: None,
             error: None,

@@ -166,7 +166,13 @@ impl Panel for ParametersPanel {
                 .clicked()
             {
                 let start = session.recent.of(FileKind::Params).first().cloned();
-                self.files.open(Pick::Open, FileKind::Params, Mode::Open, "Open parameter file", start.as_deref());
+                self.files.open(
+                    Pick::Open,
+                    FileKind::Params,
+                    Mode::Open,
+                    "Open parameter file",
+                    start.as_deref(),
+                );
             }
             if ui
                 .button("Save file…")
@@ -179,7 +185,13 @@ impl Panel for ParametersPanel {
                     .first()
                     .cloned()
                     .unwrap_or_else(|| PathBuf::from("params.toml"));
-                self.files.open(Pick::Save, FileKind::Params, Mode::Save, "Save parameter file", Some(&start));
+                self.files.open(
+                    Pick::Save,
+                    FileKind::Params,
+                    Mode::Save,
+                    "Save parameter file",
+                    Some(&start),
+                );
             }
         });
         ui.separator();
@@ -190,13 +202,31 @@ impl Panel for ParametersPanel {
                 ui.label("thrust CSV");
                 ui.horizontal(|ui| {
                     ui.add(egui::TextEdit::singleline(&mut self.thrust_csv).desired_width(220.0));
-                    browse_button(ui, &mut self.files, Pick::Thrust, FileKind::TableCsv, Mode::Open, "Thrust table (Table 3.2 layout)", &self.thrust_csv, &session.recent);
+                    browse_button(
+                        ui,
+                        &mut self.files,
+                        Pick::Thrust,
+                        FileKind::TableCsv,
+                        Mode::Open,
+                        "Thrust table (Table 3.2 layout)",
+                        &self.thrust_csv,
+                        &session.recent,
+                    );
                 });
                 ui.end_row();
                 ui.label("static pitch CSV");
                 ui.horizontal(|ui| {
                     ui.add(egui::TextEdit::singleline(&mut self.static_csv).desired_width(220.0));
-                    browse_button(ui, &mut self.files, Pick::Static, FileKind::TableCsv, Mode::Open, "Static pitch table (Table 3.4 layout)", &self.static_csv, &session.recent);
+                    browse_button(
+                        ui,
+                        &mut self.files,
+                        Pick::Static,
+                        FileKind::TableCsv,
+                        Mode::Open,
+                        "Static pitch table (Table 3.4 layout)",
+                        &self.static_csv,
+                        &session.recent,
+                    );
                 });
                 ui.end_row();
             });
@@ -235,7 +265,10 @@ impl Panel for ParametersPanel {
                         *draft = p;
                         self.error = None;
                         session.recent.push(FileKind::Params, &path);
-                        session.info(format!("{} loaded into the fields: review, then Apply", path.display()));
+                        session.info(format!(
+                            "{} loaded into the fields: review, then Apply",
+                            path.display()
+                        ));
                     }
                     Err(e) => self.error = Some(format!("not loaded: {e}")),
                 },

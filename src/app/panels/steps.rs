@@ -158,7 +158,13 @@ impl Panel for StepsPanel {
             .num_columns(8)
             .show(ui, |ui| {
                 for h in [
-                    "t [s]", "axis", "Δr [°]", "OS [%]", "t_peak [s]", "t_s [s]", "e_ss [°]",
+                    "t [s]",
+                    "axis",
+                    "Δr [°]",
+                    "OS [%]",
+                    "t_peak [s]",
+                    "t_s [s]",
+                    "e_ss [°]",
                     "gains",
                 ] {
                     ui.strong(h);

@@ -4,8 +4,8 @@
 //!
 //! Must not: evaluate references for the loop (the simulation does).
 
-use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::fields::{number_ui, ERROR_COLOR};
+use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::trajectory::{Axis, Trajectory};

@@ -119,12 +119,18 @@ fn responses(sc: &Scenario) -> Result<Responses, String> {
 }
 
 /// The search and the before/after runs, on the worker thread.
-fn run_job(base: Scenario, spec: TuneSpec, cancel: &AtomicBool, tx: &mpsc::Sender<Msg>) -> Result<Finished, String> {
+fn run_job(
+    base: Scenario,
+    spec: TuneSpec,
+    cancel: &AtomicBool,
+    tx: &mpsc::Sender<Msg>,
+) -> Result<Finished, String> {
     let progress = |p: &TuneProgress| {
         let _ = tx.send(Msg::Progress(p.clone()));
     };
     // One core stays with the live loop and the GUI.
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
+    let threads =
+        std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -134,7 +140,8 @@ fn run_job(base: Scenario, spec: TuneSpec, cancel: &AtomicBool, tx: &mpsc::Sende
         .map_err(|e| e.to_string())?;
     let mut before = base.clone();
     before.file.controller.kind = spec.controller;
-    let after = tune::with_gains(&before, &result.paths, &result.tuned).map_err(|e| e.to_string())?;
+    let after =
+        tune::with_gains(&before, &result.paths, &result.tuned).map_err(|e| e.to_string())?;
     Ok(Finished {
         tuned: after.file.controller.clone(),
         before: responses(&before)?,
@@ -212,33 +219,39 @@ impl TunePanel {
 
     fn settings_ui(&mut self, ui: &mut egui::Ui, running: bool) {
         ui.add_enabled_ui(!running, |ui| {
-            egui::Grid::new("tune_settings").num_columns(2).show(ui, |ui| {
-                ui.label("controller");
-                egui::ComboBox::from_id_salt("tune_kind")
-                    .selected_text(self.kind.as_str())
-                    .show_ui(ui, |ui| {
-                        for k in KINDS {
-                            ui.selectable_value(&mut self.kind, k, k.as_str());
-                        }
+            egui::Grid::new("tune_settings")
+                .num_columns(2)
+                .show(ui, |ui| {
+                    ui.label("controller");
+                    egui::ComboBox::from_id_salt("tune_kind")
+                        .selected_text(self.kind.as_str())
+                        .show_ui(ui, |ui| {
+                            for k in KINDS {
+                                ui.selectable_value(&mut self.kind, k, k.as_str());
+                            }
+                        });
+                    ui.end_row();
+                    ui.label("draws per evaluation");
+                    ui.name_inputs("tune draws", |ui| {
+                        ui.add(egui::DragValue::new(&mut self.draws).range(1..=200))
+                    })
+                    .on_hover_text("Monte-Carlo parameter draws each gain set is run on");
+                    ui.end_row();
+                    ui.label("parameter spread [± %]");
+                    ui.name_inputs("tune spread", |ui| {
+                        ui.add(
+                            egui::DragValue::new(&mut self.spread_pct)
+                                .range(0.0..=50.0)
+                                .speed(0.5),
+                        )
                     });
-                ui.end_row();
-                ui.label("draws per evaluation");
-                ui.name_inputs("tune draws", |ui| {
-                    ui.add(egui::DragValue::new(&mut self.draws).range(1..=200))
-                })
-                .on_hover_text("Monte-Carlo parameter draws each gain set is run on");
-                ui.end_row();
-                ui.label("parameter spread [± %]");
-                ui.name_inputs("tune spread", |ui| {
-                    ui.add(egui::DragValue::new(&mut self.spread_pct).range(0.0..=50.0).speed(0.5))
+                    ui.end_row();
+                    ui.label("iterations (most)");
+                    ui.name_inputs("tune iterations", |ui| {
+                        ui.add(egui::DragValue::new(&mut self.max_iters).range(1..=1000))
+                    });
+                    ui.end_row();
                 });
-                ui.end_row();
-                ui.label("iterations (most)");
-                ui.name_inputs("tune iterations", |ui| {
-                    ui.add(egui::DragValue::new(&mut self.max_iters).range(1..=1000))
-                });
-                ui.end_row();
-            });
         });
     }
 }
@@ -250,7 +263,11 @@ fn gains_grid(ui: &mut egui::Ui, r: &TuneResult, best: Option<&[f64]>) {
         .show(ui, |ui| {
             ui.strong("gain");
             ui.strong("scenario");
-            ui.strong(if best.is_some() { "best so far" } else { "tuned" });
+            ui.strong(if best.is_some() {
+                "best so far"
+            } else {
+                "tuned"
+            });
             ui.end_row();
             let tuned = best.unwrap_or(&r.tuned);
             for ((p, a), b) in r.paths.iter().zip(&r.initial).zip(tuned) {

@@ -30,27 +30,33 @@ pub fn unidentifiable(jtj: &DMatrix<f64>) -> Vec<(usize, String)> {
         .map(|i| (i, "the recorded responses do not depend on it".to_string()))
         .collect();
     loop {
-        let keep: Vec<usize> = (0..p).filter(|i| !out.iter().any(|(j, _)| j == i)).collect();
+        let keep: Vec<usize> = (0..p)
+            .filter(|i| !out.iter().any(|(j, _)| j == i))
+            .collect();
         if keep.len() < 2 {
             return out;
         }
         let c = unit_diagonal(&sub(jtj, &keep));
         let eig = SymmetricEigen::new(c);
-        let (kmin, lmin) = eig
-            .eigenvalues
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, f64::INFINITY), |a, (k, l)| if l < a.1 { (k, l) } else { a });
+        let (kmin, lmin) =
+            eig.eigenvalues
+                .iter()
+                .copied()
+                .enumerate()
+                .fold(
+                    (0, f64::INFINITY),
+                    |a, (k, l)| if l < a.1 { (k, l) } else { a },
+                );
         let lmax = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
         if lmin > RCOND_MIN * lmax {
             return out;
         }
         let v = eig.eigenvectors.column(kmin);
-        let (worst, _) = v
-            .iter()
-            .enumerate()
-            .fold((0, -1.0), |a, (k, c)| if c.abs() > a.1 { (k, c.abs()) } else { a });
+        let (worst, _) =
+            v.iter().enumerate().fold(
+                (0, -1.0),
+                |a, (k, c)| if c.abs() > a.1 { (k, c.abs()) } else { a },
+            );
         out.push((
             keep[worst],
             format!(
@@ -127,7 +133,11 @@ pub fn uncertainty(
             .unwrap_or(0);
         lags.push(m);
         for l in 0..=m {
-            let w = if l == 0 { 1.0 } else { 1.0 - l as f64 / (m + 1) as f64 };
+            let w = if l == 0 {
+                1.0
+            } else {
+                1.0 - l as f64 / (m + 1) as f64
+            };
             let mut gamma = DMatrix::<f64>::zeros(p, p);
             for k in s.start..s.end.saturating_sub(l) {
                 for a in 0..p {
@@ -223,8 +233,10 @@ mod tests {
         let t: Vec<f64> = (0..10).map(f64::from).collect();
         let j = DMatrix::from_fn(10, 2, |i, k| if k == 0 { 1.0 } else { t[i] });
         // Alternating residuals: no correlation to correct for at any lag the window takes.
-        let r: Vec<f64> = (0..10).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        let ssr = 10.0;
+        let r: Vec<f64> = (0..10)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let ssr: f64 = 10.0;
         let u = uncertainty(&j, &r, &[0..10], &[1.0, 1.0]).expect("fit");
         let s2 = ssr / 8.0;
         let sxx: f64 = t.iter().map(|v| (v - 4.5).powi(2)).sum();
@@ -243,15 +255,29 @@ mod tests {
         // runs do not average out as independent residuals would.
         let n = 400;
         let j = DMatrix::from_fn(n, 1, |_, _| 1.0);
-        let runs: Vec<f64> = (0..n).map(|i| if (i / 40) % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        let white: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let runs: Vec<f64> = (0..n)
+            .map(|i| if (i / 40) % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let white: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let ur = uncertainty(&j, &runs, &[0..n], &[1.0]).expect("runs");
         let uw = uncertainty(&j, &white, &[0..n], &[1.0]).expect("white");
         assert!((ur.std_white[0] - uw.std_white[0]).abs() < 1e-15);
         assert!(ur.lags[0] > 10, "{:?}", ur.lags);
-        assert!(ur.std[0] > 3.0 * ur.std_white[0], "{} vs {}", ur.std[0], ur.std_white[0]);
+        assert!(
+            ur.std[0] > 3.0 * ur.std_white[0],
+            "{} vs {}",
+            ur.std[0],
+            ur.std_white[0]
+        );
         // Independent-looking residuals: the two agree within the Bartlett window's effect.
-        assert!(uw.std[0] <= uw.std_white[0] * 1.05, "{} vs {}", uw.std[0], uw.std_white[0]);
+        assert!(
+            uw.std[0] <= uw.std_white[0] * 1.05,
+            "{} vs {}",
+            uw.std[0],
+            uw.std_white[0]
+        );
     }
 
     #[test]
@@ -264,7 +290,9 @@ mod tests {
         let bad = unidentifiable(&(j.transpose() * &j));
         assert_eq!(bad.iter().map(|b| b.0).collect::<Vec<_>>(), vec![1]);
         // Columns 0 and 2 the same up to a factor: one of them is flagged.
-        let j = DMatrix::from_fn(20, 2, |i, k| f64::from(i as u32) * if k == 0 { 1.0 } else { 3.0 });
+        let j = DMatrix::from_fn(20, 2, |i, k| {
+            f64::from(i as u32) * if k == 0 { 1.0 } else { 3.0 }
+        });
         let bad = unidentifiable(&(j.transpose() * &j));
         assert_eq!(bad.len(), 1, "{bad:?}");
         assert!(bad[0].1.contains("near-singular"));

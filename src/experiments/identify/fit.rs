@@ -12,6 +12,7 @@
 
 use super::covariance::{uncertainty, unidentifiable};
 use super::fit_param::{default_names, FitParam};
+use super::matrix::Matrix;
 use super::outcome::{self, DynamicFit, FittedValue, Overlay};
 use super::problem::{ssr, Problem};
 use super::recording::Recording;
@@ -145,8 +146,11 @@ pub fn fit(
         iterations[0] += it[0];
         iterations[1] += it[1];
         let j = problem.jacobian_at(&xo)?;
-        let bad = unidentifiable(&j.gram());
+        let mut bad = unidentifiable(&j.gram());
         x = xo;
+        if bad.is_empty() {
+            bad = too_uncertain(&problem, &active, &x, &j)?;
+        }
         if bad.is_empty() {
             break (x, j, problem);
         }
@@ -226,6 +230,50 @@ pub fn fit(
 
 /// Move the parameters `bad` names from `active` (and their coordinates from `x`) to
 /// `dropped`, with the reason.
+/// Largest standard deviation, relative to the fitted value, a parameter keeps: beyond it the
+/// recorded responses barely depend on it (a yaw friction seen only through the coupling of
+/// a pitch session), and the fit reports it as not identifiable instead of a number ± 10⁵ %.
+pub const REL_STD_MAX: f64 = 1.0;
+
+/// The parameter (at most one, the worst) whose σ exceeds [`REL_STD_MAX`] × its value at `x`.
+fn too_uncertain(
+    problem: &Problem<'_>,
+    active: &[FitParam],
+    x: &[f64],
+    j: &Matrix,
+) -> Result<Vec<(usize, String)>, IdentifyError> {
+    let r = problem.stack(&problem.responses(x)?);
+    let slopes: Vec<f64> = active
+        .iter()
+        .zip(x)
+        .map(|(f, xi)| f.slope_at(*xi))
+        .collect();
+    let Some(unc) = uncertainty(&j.0, &r, &problem.series(), &slopes) else {
+        return Ok(Vec::new());
+    };
+    let worst = active
+        .iter()
+        .zip(x)
+        .enumerate()
+        .map(|(i, (f, xi))| (i, unc.std[i] / f.value_at(*xi).abs().max(f64::MIN_POSITIVE)))
+        .filter(|(_, rel)| !(*rel <= REL_STD_MAX))
+        .fold(None, |a: Option<(usize, f64)>, b| match a {
+            Some(a) if a.1 >= b.1 => Some(a),
+            _ => Some(b),
+        });
+    Ok(worst
+        .map(|(i, rel)| {
+            vec![(
+                i,
+                format!(
+                    "its σ would be {:.0} % of its value: the recorded responses barely depend on it",
+                    100.0 * rel
+                ),
+            )]
+        })
+        .unwrap_or_default())
+}
+
 fn drop_params(
     active: &mut Vec<FitParam>,
     x: &mut Vec<f64>,
@@ -338,7 +386,9 @@ fn summaries(
                     .iter()
                     .zip(&rec.measured_rad)
                     .skip(1)
-                    .fold((0.0, 0usize), |(s, n), (x, m)| (s + (x[a] - m[a]).powi(2), n + 1));
+                    .fold((0.0, 0usize), |(s, n), (x, m)| {
+                        (s + (x[a] - m[a]).powi(2), n + 1)
+                    });
                 crate::units::rad_to_deg((s / n.max(1) as f64).sqrt())
             };
             v.push(ResidualSummary {

@@ -95,20 +95,18 @@ impl FitParam {
             name: name.to_string(),
             known: known_names(base).join(", "),
         };
-        let (target, start, unit) = if let Some(i) = MOTOR_NAMES
-            .iter()
-            .position(|m| esc_name(m) == name)
-        {
-            let mut probe = base.clone();
-            let d0 = motor_mut(&mut probe, i).esc_zero_duty_pct;
-            (Target::EscZero(i), d0, "%".to_string())
-        } else {
-            let stat = static_name(name).ok_or_else(unknown)?;
-            // An inertia scale the file lacks starts at its default, 1.
-            let mut probe = base.clone();
-            let p = probe.scalar_mut(stat).ok_or_else(unknown)?;
-            (Target::Scalar(stat), p.value, p.unit.clone())
-        };
+        let (target, start, unit) =
+            if let Some(i) = MOTOR_NAMES.iter().position(|m| esc_name(m) == name) {
+                let mut probe = base.clone();
+                let d0 = motor_mut(&mut probe, i).esc_zero_duty_pct;
+                (Target::EscZero(i), d0, "%".to_string())
+            } else {
+                let stat = static_name(name).ok_or_else(unknown)?;
+                // An inertia scale the file lacks starts at its default, 1.
+                let mut probe = base.clone();
+                let p = probe.scalar_mut(stat).ok_or_else(unknown)?;
+                (Target::Scalar(stat), p.value, p.unit.clone())
+            };
         let scaling = match target {
             Target::EscZero(_) => Scaling::Linear(1.0),
             Target::Scalar(n) if !SIGNED.contains(&n) && start > 0.0 => Scaling::Log,
@@ -257,7 +255,10 @@ mod tests {
     fn an_unknown_name_is_one_error_listing_the_known_ones() {
         let e = FitParam::parse("k_pp", &base()).expect_err("unknown");
         let msg = e.to_string();
-        assert!(msg.starts_with("unknown parameter `k_pp` in --fit"), "{msg}");
+        assert!(
+            msg.starts_with("unknown parameter `k_pp` in --fit"),
+            "{msg}"
+        );
         assert!(msg.contains("motors.left.esc_zero_duty_pct"), "{msg}");
         assert!(!msg.contains('\n'));
     }

@@ -112,10 +112,7 @@ pub fn fitted_params(base: &ParamSet, active: &[FitParam], fit: &DynamicFit) -> 
             .iter()
             .map(|v| v.std_white.unwrap_or(0.0))
             .collect(),
-        correlation: fit
-            .correlation
-            .clone()
-            .unwrap_or_else(|| identity(p)),
+        correlation: fit.correlation.clone().unwrap_or_else(|| identity(p)),
         not_identifiable: fit
             .not_identifiable
             .iter()
