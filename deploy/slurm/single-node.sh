@@ -35,7 +35,7 @@ timeout=${TIMEOUT_S:-1800}
 work=${WORK:-$(mktemp -d /tmp/dtras-slurm.XXXXXX)}
 mkdir -p "$work"/{munge,state,spool,out}
 work=$(cd "$work" && pwd)
-chmod 700 "$work" "$work/munge"
+chmod 711 "$work" "$work/munge" # munged wants its socket folder searchable by all
 
 if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v munged >/dev/null; then
   say "installing slurm-wlm and munge"
@@ -43,7 +43,7 @@ if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! comm
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
 fi
-say "$(slurmctld -V), munge $(munged -V 2>&1 | awk '{print $2; exit}')"
+say "$(slurmctld -V), $(munged -V 2>&1 | awk '{print $1; exit}')"
 
 started=() # pid files of the daemons started here, stopped on exit
 cleanup() {
@@ -128,16 +128,16 @@ ids=$(DTRAS_BIN=$DTRAS_BIN DTRAS_SCENARIO=$scenario DTRAS_DRAWS=$draws DTRAS_SHA
 read -r array merge <<< "$ids"
 squeue
 # Without accounting, finished jobs stay visible to scontrol for MinJobAge (300 s): enough.
-job_state() { scontrol -o show job "$1" | grep -o 'JobState=[A-Z_]*' | sort -u | cut -d= -f2 | paste -sd,; }
+job_state() { scontrol -o show job "$1" | grep -o 'JobState=[A-Z_]*' | cut -d= -f2 | sort -u | paste -sd,; }
 until [[ -z $(squeue -h -j "$array,$merge" -t PD,R,CG,CF -o %i) ]]; do
   (($(date +%s) - ${t_submit%.*} < timeout)) || die "jobs still queued or running after $timeout s"
   sleep 2
 done
 t_done=$(date +%s.%N)
-scontrol -o show job "$array" "$merge" 2>/dev/null | tr ' ' '\n' |
-  grep -E '^(JobId|ArrayTaskId|JobName|JobState|ExitCode|RunTime)=' | paste -sd' ' |
-  sed 's/ JobId=/\nJobId=/g'
-echo
+for id in "$array" "$merge"; do
+  scontrol -o show job "$id" | awk '{ for (f = 1; f <= NF; f++)
+    if ($f ~ /^(JobId|ArrayTaskId|JobName|JobState|RunTime|ExitCode)=/) printf "%s ", $f; print "" }'
+done
 [[ $(job_state "$merge") == COMPLETED ]] || die "merge job $merge ended $(job_state "$merge"); array job: $(job_state "$array")"
 
 say "unsharded run of the same arguments"
