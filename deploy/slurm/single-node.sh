@@ -47,17 +47,22 @@ say "$(slurmctld -V), $(munged -V 2>&1 | awk '{print $1; exit}')"
 
 started=() # pid files of the daemons started here, stopped on exit
 cleanup() {
-  local status=$? f
-  if [[ -n ${array:-} ]]; then scancel "$array" "${merge:-}" 2>/dev/null || true; fi
-  for ((k = ${#started[@]} - 1; k >= 0; k--)); do
-    f=${started[k]}
-    if [[ -s $f ]]; then kill "$(cat "$f")" 2>/dev/null || true; fi
-  done
+  local status=$? f pid k t
   if ((status != 0)); then
     for f in "$work"/slurmctld.log "$work"/slurmd.log "$work"/out/logs/*; do
-      [[ -e $f ]] && { echo "--- tail of $f" >&2; tail -n 15 "$f" >&2; }
+      if [[ -s $f ]]; then echo "--- tail of $f" >&2; tail -n 15 "$f" >&2; fi
     done
   fi
+  if [[ -n ${array:-} ]]; then scancel "$array" "${merge:-}" 2>/dev/null || true; fi
+  for ((k = ${#started[@]} - 1; k >= 0; k--)); do # slurmd, slurmctld, then munged
+    [[ -s ${started[k]} ]] || continue
+    pid=$(cat "${started[k]}")
+    kill "$pid" 2>/dev/null || continue
+    for ((t = 0; t < 50; t++)); do # up to 10 s for it to exit
+      kill -0 "$pid" 2>/dev/null || break
+      sleep 0.2
+    done
+  done
   say "daemons stopped; everything is in $work"
 }
 trap cleanup EXIT
