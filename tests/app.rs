@@ -1711,3 +1711,63 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
         .is_some());
     assert!(h.query_by_label_contains("· peak").is_some());
 }
+
+/// The Frequency tab (issue 14 item 2): its settings start from the scenario's `[chirp]`;
+/// "Measure on the simulated rig" runs on a worker thread and shows what `experiments::frf`
+/// measures for the same scenario and chirp (coherent bins, worst deviation from the model),
+/// the Bode plots and the margins of both loops.
+#[test]
+fn the_frequency_tab_measures_the_chirp_and_shows_the_bode_plot_and_margins() {
+    let path = common::asset("scenarios/frf_pitch.toml");
+    let mut h = harness(Some(path));
+    h.run_steps(2);
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    // A shorter sweep keeps the test quick; the rest comes from the scenario's [chirp].
+    type_into(&mut h, "frf duration", "20");
+    h.get_by_label("Measure on the simulated rig").click();
+    h.run_steps(2);
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while h.query_by_label_contains("bins with γ²").is_none() {
+        assert!(
+            std::time::Instant::now() < until,
+            "the measurement did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    let sc = h.state().session().scenario.clone();
+    let mut chirp = sc.file.chirp.clone().expect("the scenario has a chirp");
+    chirp.duration_s = 20.0;
+    let expected = dtras::experiments::frf::run(
+        &dtras::experiments::frf::with_chirp(&sc, chirp).expect("valid"),
+        None,
+        dtras::experiments::frf::DEFAULT_OVERLAP,
+    )
+    .expect("measures");
+    let shown = format!(
+        "{} of {} bins with γ² > 0.9; worst |measured − model| there: {:.2} dB, {:.1}°",
+        expected.coherent,
+        expected.rows.len(),
+        expected.worst_mag_db,
+        expected.worst_phase_deg
+    );
+    assert!(
+        h.query_by_label(&shown).is_some(),
+        "the tab shows `{shown}`"
+    );
+    assert!(
+        expected.coherent >= 5,
+        "{} coherent bins",
+        expected.coherent
+    );
+    assert!(
+        h.query_by_label_contains("pitch (down motor)").is_some(),
+        "pitch loop margins"
+    );
+    assert!(
+        h.query_by_label_contains("yaw (").is_some(),
+        "yaw loop margins"
+    );
+    assert!(h.query_by_label("Save figure…").is_some());
+}

@@ -7,6 +7,7 @@ use dtras::experiments::frf::{self, FrfResult, COHERENCE_THRESHOLD, DEFAULT_OVER
 use dtras::scenario::Scenario;
 use dtras::sim::{SimCommand, Simulation};
 use dtras::trajectory::{Chirp, Injection, Motor};
+use std::path::Path;
 
 /// Least number of coherent frequencies a measurement must have (so the 1 dB / 5° check
 /// cannot pass on an empty set).
@@ -247,4 +248,126 @@ fn dtras_frf_writes_the_csv_and_refuses_a_bad_band() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!dir.join("bad.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `dtras frf --recording DIR` measures a recorded session that ran the chirp (as a rig
+/// session is measured): recorded with `dtras sim --record`, it gives the simulated
+/// measurement's rows to the telemetry file's precision; `--figures` writes the Bode figure
+/// (magnitude, phase, coherence) as an SVG holding those series, and a PNG.
+#[test]
+fn a_recorded_chirp_session_measures_like_the_simulation_and_the_bode_figure_is_written() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let scenario = common::asset("scenarios/frf_pitch.toml");
+    let dtras = |args: &[&std::ffi::OsStr]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+            .args(args)
+            .output()
+            .expect("dtras runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    let p = |x: &Path| x.as_os_str().to_owned();
+    let s = |x: &str| std::ffi::OsString::from(x);
+    let session = dir.path().join("session");
+    dtras(&[&s("sim"), &p(&scenario), &s("--record"), &p(&session)]);
+    let (sim_csv, rec_csv, figs) = (
+        dir.path().join("sim.csv"),
+        dir.path().join("rec.csv"),
+        dir.path().join("figs"),
+    );
+    dtras(&[&s("frf"), &p(&scenario), &s("--out"), &p(&sim_csv)]);
+    dtras(&[
+        &s("frf"),
+        &s("--recording"),
+        &p(&session),
+        &s("--out"),
+        &p(&rec_csv),
+        &s("--figures"),
+        &p(&figs),
+    ]);
+    let rows = |f: &Path| -> Vec<Vec<f64>> {
+        std::fs::read_to_string(f)
+            .expect("csv")
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+            .collect()
+    };
+    let (a, b) = (rows(&sim_csv), rows(&rec_csv));
+    assert_eq!(a.len(), b.len(), "the same bins");
+    let mut coherent = 0;
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x[0], y[0], "frequency");
+        if x[3] > 0.9 {
+            coherent += 1;
+            assert!(
+                (x[1] - y[1]).abs() < 0.05,
+                "{} Hz: {} vs {} dB",
+                x[0],
+                x[1],
+                y[1]
+            );
+            assert!(
+                (x[2] - y[2]).abs() < 0.5,
+                "{} Hz: {} vs {}°",
+                x[0],
+                x[2],
+                y[2]
+            );
+            assert!(
+                (x[4] - y[4]).abs() < 0.05,
+                "model {} Hz: {} vs {} dB",
+                x[0],
+                x[4],
+                y[4]
+            );
+        }
+    }
+    assert!(coherent > 20, "{coherent} coherent bins");
+    let svg = std::fs::read_to_string(figs.join("frf.svg")).expect("svg written");
+    let doc = roxmltree::Document::parse(&svg).expect("the SVG parses");
+    let text: String = doc
+        .descendants()
+        .filter(|n| n.is_text())
+        .filter_map(|n| n.text())
+        .collect::<Vec<_>>()
+        .join(" ");
+    for label in [
+        "|H|",
+        "phase of H",
+        "coherence γ²",
+        "linearised model",
+        "frequency [Hz]",
+    ] {
+        assert!(text.contains(label), "`{label}` in the figure's text");
+    }
+    assert!(
+        std::fs::metadata(figs.join("frf.png"))
+            .expect("png written")
+            .len()
+            > 10_000,
+        "a 300-dpi PNG"
+    );
+    // A session without a chirp is refused with one line saying so.
+    let plain = dir.path().join("plain");
+    dtras(&[
+        &s("sim"),
+        &p(&common::asset("scenarios/step_cfsf.toml")),
+        &s("--record"),
+        &p(&plain),
+    ]);
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        .args([
+            s("frf"),
+            s("--recording"),
+            p(&plain),
+            s("--out"),
+            p(&dir.path().join("x.csv")),
+        ])
+        .output()
+        .expect("dtras runs");
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("no [chirp]"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }

@@ -286,7 +286,7 @@ fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
     image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
 }
 
-const TABS: [&str; 13] = [
+const TABS: [&str; 14] = [
     "Source",
     "Bring-up",
     "Controller",
@@ -296,6 +296,7 @@ const TABS: [&str; 13] = [
     "Parameters",
     "Metrics",
     "Steps",
+    "Frequency",
     "Tune",
     "Monte-Carlo",
     "Fuzzy",
@@ -651,5 +652,42 @@ fn cursors_zoomed_plots_the_file_dialog_and_the_unsaved_question_match_snapshots
     h.run_steps(3);
     let image = h.render().expect("headless render");
     results.add(try_image_snapshot(&image, "app/spectrum"));
+    results.unwrap();
+}
+
+/// The Frequency tab after a measurement of the default scenario's pitch loop (0.5° reference
+/// chirp, 0.1–10 Hz over 20 s): summary, Bode magnitude and phase with the model, coherence,
+/// margins.
+#[test]
+fn the_frequency_tab_with_a_measurement_matches_its_snapshot() {
+    let mut h = app_harness(0.5, |_| {});
+    h.state_mut().set_paused(true);
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    h.get_by_label("frf duration").click();
+    h.run_steps(2);
+    h.event(egui::Event::Text("20".to_owned()));
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    h.get_by_label("Measure on the simulated rig").click();
+    h.run_steps(2);
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while h.query_by_label_contains("bins with γ²").is_none() {
+        assert!(
+            std::time::Instant::now() < until,
+            "the measurement did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    h.remove_cursor();
+    h.run_steps(3);
+    let image = h.render().expect("headless render");
+    let side = h.state().regions().side;
+    let mut results = SnapshotResults::new();
+    results.add(try_image_snapshot(
+        &crop(&image, side),
+        "app/frequency_result",
+    ));
     results.unwrap();
 }

@@ -1,9 +1,10 @@
-//! `dtras frf SCENARIO --axis pitch|yaw --out FILE.csv [--inject reference|output]
+//! `dtras frf SCENARIO --axis pitch|yaw --out FILE.csv [--figures DIR] [--inject reference|output]
 //! [--motor M] [--f0-hz F] [--f1-hz F] [--amplitude A] [--duration-s T] [--start-s T]
 //! [--segment-len N] [--overlap F]`: run the scenario with a logarithmic chirp on the
 //! simulated rig, write the H1 response, its coherence and the linearised model
 //! (`dtras::experiments::frf`), and print a one-screen summary. The scenario's `[chirp]` is
-//! the starting point; each option replaces one of its fields.
+//! the starting point; each option replaces one of its fields. `dtras frf --recording DIR
+//! --out FILE.csv` measures a recorded session that ran a chirp (on the rig: the encoders).
 //!
 //! Must not: compute anything the library does not (the summary only formats `FrfResult`).
 
@@ -49,8 +50,17 @@ pub enum MotorArg {
 /// Arguments of `dtras frf`.
 #[derive(Args, Debug)]
 pub struct FrfArgs {
-    /// Scenario TOML (its `[chirp]` is used when it has one).
-    pub scenario: PathBuf,
+    /// Scenario TOML (its `[chirp]` is used when it has one); not with `--recording`.
+    #[arg(required_unless_present = "recording", conflicts_with = "recording")]
+    pub scenario: Option<PathBuf>,
+    /// Measure a recorded session (a folder from `dtras sim --record`, `dtras rig --record`
+    /// or the app) that ran with a `[chirp]` instead of simulating: the chirp is the
+    /// recorded scenario's; the chirp options must not be given.
+    #[arg(long, conflicts_with_all = ["axis", "inject", "motor", "f0_hz", "f1_hz", "amplitude", "duration_s", "start_s"])]
+    pub recording: Option<PathBuf>,
+    /// Also write the Bode figure (magnitude, phase, coherence) as frf.svg and frf.png here.
+    #[arg(long)]
+    pub figures: Option<PathBuf>,
     /// Axis to excite and measure (default: the scenario chirp's).
     #[arg(long, value_enum)]
     pub axis: Option<AxisArg>,
@@ -156,17 +166,40 @@ fn chirp_from(a: &FrfArgs, sc: &Scenario) -> anyhow::Result<Chirp> {
 
 /// Run the command.
 pub fn run(a: FrfArgs) -> anyhow::Result<()> {
-    let base = Scenario::load(&a.scenario)
-        .with_context(|| format!("loading scenario {}", a.scenario.display()))?;
-    let chirp = chirp_from(&a, &base)?;
-    let sc = frf::with_chirp(&base, chirp).context("the chirp")?;
-    let res = frf::run(&sc, a.segment_len, a.overlap).with_context(|| {
-        format!(
-            "measuring the frequency response of {}",
-            a.scenario.display()
-        )
-    })?;
+    let res = match (&a.recording, &a.scenario) {
+        (Some(dir), _) => {
+            let session = dtras::record::session::Session::open(dir)?;
+            let chirp = session.scenario.file.chirp.clone().ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: the recorded scenario has no [chirp]: record a session that runs one",
+                    dir.display()
+                )
+            })?;
+            let data = session.read_data()?;
+            frf::measure(
+                &session.scenario,
+                &chirp,
+                &data.records,
+                a.segment_len,
+                a.overlap,
+            )
+            .with_context(|| format!("measuring the frequency response of {}", dir.display()))?
+        }
+        (None, Some(path)) => {
+            let base = Scenario::load(path)
+                .with_context(|| format!("loading scenario {}", path.display()))?;
+            let chirp = chirp_from(&a, &base)?;
+            let sc = frf::with_chirp(&base, chirp).context("the chirp")?;
+            frf::run(&sc, a.segment_len, a.overlap).with_context(|| {
+                format!("measuring the frequency response of {}", path.display())
+            })?
+        }
+        (None, None) => anyhow::bail!("give a SCENARIO or --recording DIR"),
+    };
     super::write_atomic(&a.out, |w| Ok(frf::write_csv(w, &res.rows)?))?;
+    if let Some(dir) = &a.figures {
+        write_figures(dir, &res)?;
+    }
     print_summary(&res);
     eprintln!(
         "{} frequencies written to {}",
@@ -174,6 +207,29 @@ pub fn run(a: FrfArgs) -> anyhow::Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// The Bode figure as SVG and 300-dpi PNG (the publication renderer needs the app feature).
+#[cfg(feature = "app")]
+fn write_figures(dir: &std::path::Path, res: &FrfResult) -> anyhow::Result<()> {
+    use dtras::render::publication::{self, PublicationStyle};
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let fig = dtras::figures::bode::figure("frf", res);
+    let style = PublicationStyle::default();
+    std::fs::write(dir.join("frf.svg"), publication::svg(&fig, &style)?)
+        .with_context(|| format!("writing {}", dir.join("frf.svg").display()))?;
+    publication::write_png(&fig, &style, &dir.join("frf.png"))?;
+    eprintln!(
+        "Bode figure written to {}",
+        dir.join("frf.{svg,png}").display()
+    );
+    Ok(())
+}
+
+/// Without the app feature there is no renderer: say so instead of ignoring the option.
+#[cfg(not(feature = "app"))]
+fn write_figures(_dir: &std::path::Path, _res: &FrfResult) -> anyhow::Result<()> {
+    anyhow::bail!("--figures needs a build with the `app` feature (the figure renderer)")
 }
 
 fn fmt_root(s: nalgebra::Complex<f64>) -> String {

@@ -42,6 +42,7 @@ pub fn histograms(id: &str, title: &str, columns: &[(String, Vec<f64>)], bins: u
                 title: name.clone(),
                 x_label: name.clone(),
                 y_label: "runs [count]".into(),
+                x_log10: false,
                 series: vec![
                     Series {
                         name: format!("{} runs", v.len()),

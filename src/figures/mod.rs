@@ -8,6 +8,7 @@
 //!
 //! Must not: draw.
 
+pub mod bode;
 mod control;
 mod estimation;
 pub mod fidelity;
@@ -58,6 +59,9 @@ pub struct Panel {
     pub y_label: String,
     /// Series.
     pub series: Vec<Series>,
+    /// The x values are log₁₀ of the quantity in `x_label` (a Bode plot's frequency): the
+    /// renderers label the ticks 10^x.
+    pub x_log10: bool,
 }
 
 /// A figure: file id, thesis-style title, panels stacked vertically.
@@ -269,6 +273,7 @@ fn panel(title: &str, x: &str, y: &str, series: Vec<Series>) -> Panel {
         x_label: x.into(),
         y_label: y.into(),
         series,
+        x_log10: false,
     }
 }
 

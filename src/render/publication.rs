@@ -178,7 +178,12 @@ fn tick_decimals(span: f64) -> usize {
 /// A tick label with `decimals`, without trailing zeros.
 fn tick(v: f64, decimals: usize) -> String {
     let s = format!("{v:.decimals$}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
+    // Only a fraction's trailing zeros go ("10" stays "10", "2.50" becomes "2.5").
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        s.as_str()
+    };
     if s == "-0" {
         "0".into()
     } else {
@@ -285,7 +290,13 @@ fn draw<DB: DrawingBackend>(
             .light_line_style(c.bg)
             .x_labels(if cols > 1 { 4 } else { 8 })
             .y_labels(6)
-            .x_label_formatter(&|v| tick(*v, xd))
+            .x_label_formatter(&|v| {
+                if p.x_log10 {
+                    crate::figures::bode::log10_tick(*v)
+                } else {
+                    tick(*v, xd)
+                }
+            })
             .y_label_formatter(&|v| tick(*v, yd))
             .draw()?;
         let mut k = 0;

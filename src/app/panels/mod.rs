@@ -5,6 +5,7 @@ pub mod bringup;
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
+pub mod frf;
 pub mod fuzzy_rules;
 pub mod metrics;
 pub mod montecarlo;
@@ -30,6 +31,7 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(parameters::ParametersPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
         Box::new(steps::StepsPanel::default()),
+        Box::new(frf::FrfPanel::default()),
         Box::new(tune::TunePanel::default()),
         Box::new(montecarlo::MonteCarloPanel::default()),
         Box::new(fuzzy_rules::FuzzyRulesPanel::default()),

@@ -85,6 +85,7 @@ pub fn view_figure(t: &[f64], lines: &[ViewLine<'_>], t0: f64, t1: f64) -> Figur
                 x_label: "t [s]".into(),
                 y_label: l.plot_title.to_string(),
                 series: vec![series],
+                x_log10: false,
             }),
         }
     }
