@@ -36,6 +36,17 @@ fn advance(h: &mut Harness<'static, DtrasApp>, wall_s: f64) {
     h.run_steps(2);
 }
 
+/// Draw frames until a label containing `text` shows (a worker thread's result), at most two
+/// minutes; `what` names the job in the failure.
+fn wait_for_label(h: &mut Harness<'static, DtrasApp>, text: &str, what: &str) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while h.query_by_label_contains(text).is_none() {
+        assert!(std::time::Instant::now() < until, "{what} did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+}
+
 /// Click a number field, type `text`, press Enter.
 fn type_into(h: &mut Harness<'static, DtrasApp>, label: &str, text: &str) {
     h.get_by_label(label).click();
@@ -1635,15 +1646,7 @@ fn the_tune_tab_tunes_applies_and_restores_the_gains() {
     let before = h.state().session().scenario.file.controller.cfsf.clone();
     h.get_by_label("Start tuning").click();
     h.run_steps(2);
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while h.query_by_label("Apply tuned gains").is_none() {
-        assert!(
-            std::time::Instant::now() < until,
-            "the search did not finish"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run_steps(1);
-    }
+    wait_for_label(&mut h, "Apply tuned gains", "the search");
     assert!(h.query_by_label_contains("fresh draws").is_some());
     assert!(
         h.query_by_label("cfsf.pitch_down.k_p_per_s").is_some(),
@@ -1669,15 +1672,7 @@ fn the_monte_carlo_tab_runs_draws_and_shows_a_histogram_per_metric() {
     type_into(&mut h, "monte-carlo draws", "6");
     h.get_by_label("Run draws").click();
     h.run_steps(2);
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while h.query_by_label_contains("draws, 0 failed").is_none() {
-        assert!(
-            std::time::Instant::now() < until,
-            "the batch did not finish"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run_steps(1);
-    }
+    wait_for_label(&mut h, "draws, 0 failed", "the batch");
     assert!(h.query_by_label_contains("6 draws, 0 failed").is_some());
     assert!(h
         .query_by_label_contains("pitch_overshoot_pct · median")
@@ -1727,15 +1722,7 @@ fn the_frequency_tab_measures_the_chirp_and_shows_the_bode_plot_and_margins() {
     type_into(&mut h, "frf duration", "20");
     h.get_by_label("Measure on the simulated rig").click();
     h.run_steps(2);
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while h.query_by_label_contains("bins with γ²").is_none() {
-        assert!(
-            std::time::Instant::now() < until,
-            "the measurement did not finish"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run_steps(1);
-    }
+    wait_for_label(&mut h, "bins with γ²", "the measurement");
     let sc = h.state().session().scenario.clone();
     let mut chirp = sc.file.chirp.clone().expect("the scenario has a chirp");
     chirp.duration_s = 20.0;
