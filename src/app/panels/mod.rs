@@ -6,6 +6,7 @@ pub mod controller;
 pub mod disturbances;
 pub mod estimator;
 pub mod fuzzy_rules;
+pub mod identify;
 pub mod metrics;
 pub mod montecarlo;
 pub mod parameters;
@@ -28,6 +29,7 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(trajectory::TrajectoryPanel::default()),
         Box::new(disturbances::DisturbancesPanel::default()),
         Box::new(parameters::ParametersPanel::default()),
+        Box::new(identify::IdentifyPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
         Box::new(steps::StepsPanel::default()),
         Box::new(tune::TunePanel::default()),
