@@ -239,6 +239,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Trajectory",
         "Disturbances",
         "Parameters",
+        "Identify",
         "Metrics",
         "Steps",
         "Tune",
@@ -1710,4 +1711,185 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
         .query_by_label_contains("Welch PSD of the visible range")
         .is_some());
     assert!(h.query_by_label_contains("· peak").is_some());
+}
+
+/// A 2-s pitch sine tracked by the CFSF, recorded as `dtras sim --record` records it, from the
+/// default parameters with `k_p` × 1.3 (as tests/identify_dynamic.rs records its sessions).
+fn pitch_sine_session(dir: &Path) -> PathBuf {
+    let mut truth = common::default_params();
+    truth.k_p.value *= 1.3;
+    let pp = dir.join("truth.toml");
+    std::fs::write(&pp, truth.to_toml_string()).expect("write params");
+    let sp = dir.join("scenario.toml");
+    let text = format!(
+        "name = \"synthetic\"\nparams = \"{}\"\nseed = 5\nduration_s = 2.0\n\
+         [rates]\nplant_hz = 1000.0\nimu_hz = 110.0\ncontrol_hz = 200.0\n\
+         [initial]\ntheta_deg = -11.2133\n\
+         [trajectory.pitch]\ntype = \"sine\"\namplitude_deg = 20.0\nomega_rad_s = 4.0\n\
+         [controller]\nkind = \"cfsf\"\n[estimator]\nkind = \"ekf\"\n",
+        pp.display()
+    );
+    std::fs::write(&sp, text).expect("write scenario");
+    let sc = dtras::scenario::Scenario::load(&sp).expect("scenario loads");
+    let sd = dir.join("pitch_sine");
+    let mut rec = dtras::record::Recorder::create(&sd, &sc).expect("recorder");
+    let mut sim = dtras::sim::Simulation::new(&sc).expect("sim");
+    while !sim.finished() {
+        rec.record(&sim.step()).expect("row");
+    }
+    rec.finish().expect("finish");
+    sd
+}
+
+/// Draw frames until `done` holds, for at most `limit_s` of wall time (a worker thread is
+/// reading or fitting); whether it came.
+fn frames_until_done(
+    h: &mut Harness<'static, DtrasApp>,
+    limit_s: f64,
+    done: impl Fn(&Harness<'static, DtrasApp>) -> bool,
+) -> bool {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < limit_s {
+        h.run_steps(1);
+        if done(h) {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    false
+}
+
+/// Type a session folder into the Identify tab and add it.
+fn add_identify_session(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
+    h.get_by_label("identify session folder").click();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_label("identify session folder")
+        .type_text(&dir.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Add session").click();
+    h.run_steps(1);
+}
+
+/// The Identify tab: a recorded session is added by its folder, two parameters are fitted on a
+/// worker thread, the table shows exactly the values `identify::fit` gives for the same input,
+/// and "Use in session" puts the fitted set (provenance naming the session) into the running
+/// simulation.
+#[test]
+fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
+    use dtras::app::panels::identify::{start_name, value_text};
+    use dtras::experiments::identify::{self, DynamicFitSpec};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = pitch_sine_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Identify").click();
+    h.run_steps(2);
+    add_identify_session(&mut h, &sd);
+    // Read on a worker thread; then the pitch defaults are offered, ticked.
+    assert!(
+        frames_until_done(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
+        "the session is listed"
+    );
+    assert!(h
+        .query_by_label_contains("pitch_sine")
+        .is_some());
+    assert!(h.query_by_label("tau_m").is_some());
+    // Fit two of them: k_p and tau_m.
+    h.get_by_label("inertia_scale_theta").click();
+    h.run_steps(2);
+    h.get_by_label("Fit").click();
+    h.run_steps(1);
+    assert!(
+        frames_until_done(&mut h, 60.0, |h| h.query_by_label("Use in session").is_some()),
+        "the fit finished"
+    );
+    assert!(h.query_by_label_contains("fit failed").is_none());
+
+    let start = h.state().session().scenario.params.clone();
+    let rec = dtras::record::fit_input::recording(&sd).expect("reads");
+    let spec = DynamicFitSpec {
+        fit: vec!["k_p".into(), "tau_m".into()],
+        start_name: start_name(h.state().session()),
+        ..DynamicFitSpec::default()
+    };
+    let want = identify::fit(std::slice::from_ref(&rec), &start, &spec).expect("library fit");
+    assert_eq!(want.fitted.len(), 2, "{:?}", want.not_identifiable);
+    for v in &want.fitted {
+        assert!(
+            h.query_by_label(&value_text(v.value)).is_some(),
+            "{} = {} is shown",
+            v.name,
+            value_text(v.value)
+        );
+    }
+    // The fit moved k_p towards the truth (× 1.3).
+    let kp = &want.fitted[0];
+    assert!(kp.value > 1.1 * kp.start, "{kp:?}");
+    let r = &want.residuals[0];
+    assert!(h.query_by_label(&format!("{:.4}", r.rms_deg)).is_some());
+    assert!(h.query_by_label(&format!("{:.4}", r.start_rms_deg)).is_some());
+
+    h.get_by_label("Use in session").click();
+    h.run_steps(2);
+    let s = h.state().session();
+    assert_eq!(s.scenario.params, want.params, "the fitted set is in the session");
+    assert_ne!(s.scenario.params.k_p, start.k_p);
+    assert!(s.scenario.params.k_p.source.contains("pitch_sine"));
+    advance(&mut h, 0.1);
+    let sim = h
+        .state()
+        .session()
+        .handle
+        .simulation()
+        .expect("manual clock");
+    assert_eq!(sim.scenario().params, want.params, "the run restarted with it");
+    assert!(h.query_by_label("the session runs with this fit").is_some());
+}
+
+/// Bad input in the Identify tab is one line in the panel: a folder that is not a session, and
+/// a fit of nothing these sessions identify.
+#[test]
+fn the_identify_tab_says_why_a_folder_or_a_fit_is_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).expect("dir");
+    let sd = pitch_sine_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Identify").click();
+    h.run_steps(2);
+    add_identify_session(&mut h, &empty);
+    assert!(
+        frames_until_done(&mut h, 20.0, |h| h
+            .query_by_label_contains("not added: ")
+            .is_some()),
+        "the refusal is shown"
+    );
+    assert!(h
+        .query_by_label_contains("is not a recorded session: it has no scenario.toml")
+        .is_some());
+    add_identify_session(&mut h, &sd);
+    assert!(frames_until_done(&mut h, 20.0, |h| h
+        .query_by_label("k_p")
+        .is_some()));
+    // Only a yaw parameter from a pitch session: nothing the fit can identify.
+    h.get_by_label("add a parameter to fit").click();
+    h.run_steps(2);
+    h.get_by_label("k_y").click();
+    h.run_steps(2);
+    for n in ["k_p", "inertia_scale_theta", "tau_m"] {
+        h.get_by_label(n).click();
+        h.run_steps(1);
+    }
+    h.get_by_label("Fit").click();
+    h.run_steps(1);
+    assert!(
+        frames_until_done(&mut h, 60.0, |h| h
+            .query_by_label_contains("fit failed: nothing to fit")
+            .is_some()),
+        "the refusal is shown"
+    );
+    assert!(h.query_by_label("Use in session").is_none());
 }

@@ -14,7 +14,7 @@
 //! Must not: fit, simulate or read a session folder on the GUI thread, define what is fitted
 //! or how (the library does), or change the session's parameters without the user's click.
 
-use crate::app::fields::ERROR_COLOR;
+use crate::app::fields::{name_widget, ERROR_COLOR};
 use crate::app::file_dialog::{browse_button, FileKind, FilePicker, Mode};
 use crate::app::panel::Panel;
 use crate::app::session::Session;
@@ -466,7 +466,16 @@ impl IdentifyPanel {
     fn params_ui(&mut self, ui: &mut egui::Ui, session: &Session) {
         ui.label(RichText::new("Parameters to fit").strong());
         if self.params.is_empty() {
-            ui.weak("the list follows the axes the sessions move");
+            if self.sessions.is_empty() {
+                ui.weak("the list follows the axes the sessions move");
+            } else {
+                ui.colored_label(
+                    ERROR_COLOR,
+                    format!(
+                        "nothing to fit: no listed session moves either axis by {EXCITED_COUNTS} encoder counts or more"
+                    ),
+                );
+            }
             return;
         }
         ui.horizontal_wrapped(|ui| {
@@ -479,8 +488,10 @@ impl IdentifyPanel {
             .filter(|n| !self.params.iter().any(|(p, _)| p == n))
             .collect();
         let mut chosen = None;
-        egui::ComboBox::from_id_salt("identify_add_param")
+        let combo = egui::ComboBox::from_id_salt("identify_add_param")
             .selected_text("add another parameter…")
+            // Every fittable name at once (about 30): a scrolled list hides most of them.
+            .height(640.0)
             .show_ui(ui, |ui| {
                 for n in &others {
                     if ui.selectable_label(false, n.as_str()).clicked() {
@@ -488,6 +499,7 @@ impl IdentifyPanel {
                     }
                 }
             });
+        name_widget(ui, &combo.response, "add a parameter to fit");
         if let Some(n) = chosen {
             self.added.push(n.clone());
             self.params.push((n, true));
