@@ -991,6 +991,7 @@ fn the_side_bar_keeps_its_width_on_every_tab() {
         "Monte-Carlo",
         "Fuzzy",
         "Recording",
+        "Identify",
         "Controller",
     ] {
         h.get_by_label(tab).click();
@@ -1713,34 +1714,6 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
     assert!(h.query_by_label_contains("· peak").is_some());
 }
 
-/// A 2-s pitch sine tracked by the CFSF, recorded as `dtras sim --record` records it, from the
-/// default parameters with `k_p` × 1.3 (as tests/identify_dynamic.rs records its sessions).
-fn pitch_sine_session(dir: &Path) -> PathBuf {
-    let mut truth = common::default_params();
-    truth.k_p.value *= 1.3;
-    let pp = dir.join("truth.toml");
-    std::fs::write(&pp, truth.to_toml_string()).expect("write params");
-    let sp = dir.join("scenario.toml");
-    let text = format!(
-        "name = \"synthetic\"\nparams = \"{}\"\nseed = 5\nduration_s = 2.0\n\
-         [rates]\nplant_hz = 1000.0\nimu_hz = 110.0\ncontrol_hz = 200.0\n\
-         [initial]\ntheta_deg = -11.2133\n\
-         [trajectory.pitch]\ntype = \"sine\"\namplitude_deg = 20.0\nomega_rad_s = 4.0\n\
-         [controller]\nkind = \"cfsf\"\n[estimator]\nkind = \"ekf\"\n",
-        pp.display()
-    );
-    std::fs::write(&sp, text).expect("write scenario");
-    let sc = dtras::scenario::Scenario::load(&sp).expect("scenario loads");
-    let sd = dir.join("pitch_sine");
-    let mut rec = dtras::record::Recorder::create(&sd, &sc).expect("recorder");
-    let mut sim = dtras::sim::Simulation::new(&sc).expect("sim");
-    while !sim.finished() {
-        rec.record(&sim.step()).expect("row");
-    }
-    rec.finish().expect("finish");
-    sd
-}
-
 /// Draw frames until `done` holds, for at most `limit_s` of wall time (a worker thread is
 /// reading or fitting); whether it came.
 fn frames_until_done(
@@ -1781,7 +1754,7 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     use dtras::app::panels::identify::{start_name, value_text};
     use dtras::experiments::identify::{self, DynamicFitSpec};
     let dir = tempfile::tempdir().expect("tempdir");
-    let sd = pitch_sine_session(dir.path());
+    let sd = common::pitch_sine_session(dir.path());
     let mut h = harness(None);
     h.run_steps(2);
     h.get_by_label("Identify").click();
@@ -1855,7 +1828,7 @@ fn the_identify_tab_says_why_a_folder_or_a_fit_is_refused() {
     let dir = tempfile::tempdir().expect("tempdir");
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).expect("dir");
-    let sd = pitch_sine_session(dir.path());
+    let sd = common::pitch_sine_session(dir.path());
     let mut h = harness(None);
     h.run_steps(2);
     h.get_by_label("Identify").click();

@@ -6,6 +6,8 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test --test render` (see docs/rendering.md). Also the HUD layout
 //! and `dtras screenshot`.
 
+mod common;
+
 use dtras::app::loop_handle::Clock;
 use dtras::app::{AppOptions, DtrasApp};
 use dtras::render::hud::{self, HudSizes};
@@ -334,6 +336,43 @@ fn the_app_and_each_panel_match_snapshots() {
         let name = format!("app/panel_{}", tab.to_lowercase().replace('-', ""));
         results.add(try_image_snapshot(&crop(&image, side), name));
     }
+    results.unwrap();
+}
+
+/// The Identify tab after a fit of the synthetic pitch session (k_p and τ_m): the value table,
+/// the residuals and the overlay of recorded and simulated pitch.
+#[test]
+fn the_identify_tab_with_a_fit_matches_its_snapshot() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = common::pitch_sine_session(dir.path());
+    let mut h = app_harness(3.0, |_| {});
+    h.get_by_label("Identify").click();
+    h.run_steps(2);
+    h.get_by_label("identify session folder").click();
+    h.run_steps(1);
+    h.get_by_label("identify session folder")
+        .type_text(&sd.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Add session").click();
+    let wait = |h: &mut Harness<'static, DtrasApp>, what: &str| {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while h.query_by_label(what).is_none() {
+            assert!(std::time::Instant::now() < until, "no {what}");
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            h.run_steps(1);
+        }
+    };
+    wait(&mut h, "inertia_scale_theta");
+    h.get_by_label("inertia_scale_theta").click();
+    h.run_steps(1);
+    h.get_by_label("Fit").click();
+    wait(&mut h, "Use in session");
+    h.remove_cursor();
+    h.run_steps(2);
+    let image = h.render().expect("headless render");
+    let side = h.state().regions().side;
+    let mut results = SnapshotResults::new();
+    results.add(try_image_snapshot(&crop(&image, side), "app/panel_identify_fit"));
     results.unwrap();
 }
 

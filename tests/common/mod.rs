@@ -130,3 +130,31 @@ pub fn firmware_ready() -> bool {
         }
     }
 }
+
+/// A 2-s pitch sine tracked by the CFSF, recorded as `dtras sim --record` records it, from the
+/// default parameters with `k_p` × 1.3 (as tests/identify_dynamic.rs records its sessions).
+pub fn pitch_sine_session(dir: &std::path::Path) -> PathBuf {
+    let mut truth = default_params();
+    truth.k_p.value *= 1.3;
+    let pp = dir.join("truth.toml");
+    std::fs::write(&pp, truth.to_toml_string()).expect("write params");
+    let sp = dir.join("scenario.toml");
+    let text = format!(
+        "name = \"synthetic\"\nparams = \"{}\"\nseed = 5\nduration_s = 2.0\n\
+         [rates]\nplant_hz = 1000.0\nimu_hz = 110.0\ncontrol_hz = 200.0\n\
+         [initial]\ntheta_deg = -11.2133\n\
+         [trajectory.pitch]\ntype = \"sine\"\namplitude_deg = 20.0\nomega_rad_s = 4.0\n\
+         [controller]\nkind = \"cfsf\"\n[estimator]\nkind = \"ekf\"\n",
+        pp.display()
+    );
+    std::fs::write(&sp, text).expect("write scenario");
+    let sc = dtras::scenario::Scenario::load(&sp).expect("scenario loads");
+    let sd = dir.join("pitch_sine");
+    let mut rec = dtras::record::Recorder::create(&sd, &sc).expect("recorder");
+    let mut sim = dtras::sim::Simulation::new(&sc).expect("sim");
+    while !sim.finished() {
+        rec.record(&sim.step()).expect("row");
+    }
+    rec.finish().expect("finish");
+    sd
+}

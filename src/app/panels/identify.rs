@@ -24,9 +24,9 @@ use crate::experiments::identify::{
 };
 use crate::model::ParamSet;
 use crate::record::fit_input;
-use egui::RichText;
-use egui_plot::{Legend, Line, LineStyle, Plot};
-use std::path::{Path, PathBuf};
+use egui::{Color32, RichText};
+use egui_plot::{Line, LineStyle, Plot};
+use std::path::{Component, Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::time::Instant;
 
@@ -132,7 +132,20 @@ pub fn start_name(session: &Session) -> String {
         Some(dir) if p.is_relative() => dir.join(p),
         _ => p.clone(),
     };
-    full.display().to_string()
+    // `assets/scenarios/../params/default.toml` reads better as `assets/params/default.toml`.
+    let mut tidy = PathBuf::new();
+    for c in full.components() {
+        match c {
+            Component::ParentDir
+                if matches!(tidy.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                tidy.pop();
+            }
+            Component::CurDir => {}
+            c => tidy.push(c),
+        }
+    }
+    tidy.display().to_string()
 }
 
 /// Besides the default set, what the panel offers for an axis (unticked): the cable spring,
@@ -247,6 +260,10 @@ impl IdentifyPanel {
                     ));
                 }
                 Ok(rec) => {
+                    // The field is free for the next folder once this one is listed.
+                    if Path::new(self.typed.trim()) == dir {
+                        self.typed.clear();
+                    }
                     session.recent.push(FileKind::Recording, &dir);
                     self.sessions.push(Listed { dir, rec });
                 }
@@ -651,9 +668,21 @@ impl IdentifyPanel {
     }
 }
 
+/// Colour of the simulated response with the start parameters (dashed).
+const START_COLOR: Color32 = Color32::from_rgb(0xe0, 0x9a, 0x3c);
+/// Colour of the simulated response with the fitted parameters.
+const FITTED_COLOR: Color32 = Color32::from_rgb(0x4a, 0xa8, 0xe8);
+
 /// Recorded against simulated (start and fitted parameters) for every session and fitted axis.
 fn overlays_ui(ui: &mut egui::Ui, fit: &DynamicFit) {
     ui.label(RichText::new("Recorded and simulated responses").strong());
+    // The key sits above the plots (as the main plots' legends do), so it covers no data.
+    let recorded_color = ui.visuals().strong_text_color();
+    ui.horizontal_wrapped(|ui| {
+        ui.colored_label(recorded_color, "recorded (encoder)");
+        ui.colored_label(START_COLOR, "simulated with the start set (dashed)");
+        ui.colored_label(FITTED_COLOR, "simulated with the fitted set");
+    });
     for (k, o) in fit.overlay.iter().enumerate() {
         let step = o.t_s.len().div_ceil(OVERLAY_POINTS).max(1);
         for (a, (axis, sym)) in AXES.iter().enumerate() {
@@ -669,18 +698,27 @@ fn overlays_ui(ui: &mut egui::Ui, fit: &DynamicFit) {
                     .collect()
             };
             ui.small(format!("{} · {axis} {sym} [°]", o.session));
+            // The fitted line is wide and under the recorded one: where they agree, both show.
             Plot::new(("identify_overlay", k, a))
                 .height(140.0)
-                .legend(Legend::default().position(egui_plot::Corner::RightBottom))
                 .x_axis_label("t [s]")
                 .show(ui, |p| {
-                    p.line(Line::new("recorded (encoder)", line(&o.recorded_rad)).width(1.2));
                     p.line(
                         Line::new("simulated, start", line(&o.start_rad))
+                            .color(START_COLOR)
                             .style(LineStyle::dashed_loose())
                             .width(1.2),
                     );
-                    p.line(Line::new("simulated, fitted", line(&o.fitted_rad)).width(1.8));
+                    p.line(
+                        Line::new("simulated, fitted", line(&o.fitted_rad))
+                            .color(FITTED_COLOR)
+                            .width(3.0),
+                    );
+                    p.line(
+                        Line::new("recorded (encoder)", line(&o.recorded_rad))
+                            .color(recorded_color)
+                            .width(1.0),
+                    );
                 });
         }
     }
