@@ -7,6 +7,7 @@ pub mod disturbances;
 pub mod estimator;
 pub mod frf;
 pub mod fuzzy_rules;
+pub mod identify;
 pub mod metrics;
 pub mod montecarlo;
 pub mod parameters;
@@ -29,6 +30,7 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(trajectory::TrajectoryPanel::default()),
         Box::new(disturbances::DisturbancesPanel::default()),
         Box::new(parameters::ParametersPanel::default()),
+        Box::new(identify::IdentifyPanel::default()),
         Box::new(metrics::MetricsPanel::default()),
         Box::new(steps::StepsPanel::default()),
         Box::new(frf::FrfPanel::default()),
