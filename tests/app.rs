@@ -236,6 +236,7 @@ fn every_panel_draws_and_the_telemetry_reaches_the_plots() {
         "Source",
         "Bring-up",
         "Estimator",
+        "Consistency",
         "Trajectory",
         "Disturbances",
         "Parameters",
@@ -981,6 +982,7 @@ fn the_side_bar_keeps_its_width_on_every_tab() {
     for tab in [
         "Source",
         "Estimator",
+        "Consistency",
         "Trajectory",
         "Disturbances",
         "Parameters",
@@ -1710,4 +1712,206 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
         .query_by_label_contains("Welch PSD of the visible range")
         .is_some());
     assert!(h.query_by_label_contains("· peak").is_some());
+}
+
+/// The updates the Consistency tab judges live: those with a NIS among the history's records
+/// after `after_s`, the last `LIVE_UPDATES` of them.
+fn live_updates(
+    h: &Harness<'static, DtrasApp>,
+    after_s: f64,
+) -> Vec<(f64, dtras::estimation::covariance::UpdateReport)> {
+    use dtras::app::panels::consistency::LIVE_UPDATES;
+    let ups: Vec<_> = h
+        .state()
+        .session()
+        .history
+        .records()
+        .iter()
+        .filter(|r| r.t_s > after_s)
+        .filter_map(|r| r.estimate.update.map(|u| (r.t_s, u)))
+        .filter(|(_, u)| u.nis.is_some())
+        .collect();
+    ups[ups.len().saturating_sub(LIVE_UPDATES)..].to_vec()
+}
+
+/// The library's report of `ups` (the reference the tab must match).
+fn library_report(
+    ups: &[(f64, dtras::estimation::covariance::UpdateReport)],
+) -> dtras::estimation::consistency::ConsistencyReport {
+    use dtras::estimation::consistency::{analyse, ConsistencyConfig};
+    analyse(ups.iter().map(|(t, u)| (*t, u)), &ConsistencyConfig::default())
+        .expect("updates to judge")
+}
+
+/// The tab shows `r`'s verdict and numbers, formatted as it formats them.
+fn assert_shows_report(
+    h: &Harness<'static, DtrasApp>,
+    r: &dtras::estimation::consistency::ConsistencyReport,
+) {
+    assert!(
+        h.query_by_label(r.verdict.describe()).is_some(),
+        "verdict `{}` shown",
+        r.verdict
+    );
+    let overall = format!(
+        "mean NIS {:.2} (a {}-update mean's bounds [{:.2}, {:.2}]; consistent: 4) · NIS outside \
+         [{:.2}, {:.2}]: {:.1} %",
+        r.mean_nis,
+        r.judged_over,
+        r.mean_bounds.lo,
+        r.mean_bounds.hi,
+        r.nis_bounds.lo,
+        r.nis_bounds.hi,
+        100.0 * r.outside_fraction
+    );
+    assert!(
+        h.query_by_label_contains(&overall).is_some(),
+        "`{overall}` shown"
+    );
+    for c in &r.channels {
+        for cell in [
+            format!("{:.3}", c.mean_normalised_sq),
+            format!("[{:.2}, {:.2}]", c.bounds.lo, c.bounds.hi),
+            format!("{:.1} %", 100.0 * c.outside_two_sigma),
+            format!("{:+.2}", c.lag1_autocorrelation),
+            c.verdict.as_str().replace('_', " "),
+        ] {
+            assert!(h.query_by_label(&cell).is_some(), "cell `{cell}` shown");
+        }
+    }
+}
+
+/// Issue 14 item 5: the Consistency tab judges the running filter's innovations live with the
+/// library's statistics over its last updates (verdict, mean NIS and bounds, per-channel
+/// numbers); an estimator without updates is said to have none.
+#[test]
+fn the_consistency_tab_judges_the_live_filter_as_the_library_does() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Consistency").click();
+    h.run_steps(2);
+    assert_eq!(h.state().tab(), "Consistency");
+    advance(&mut h, 4.0);
+    let ups = live_updates(&h, f64::NEG_INFINITY);
+    assert!(ups.len() > 400, "{} updates in 4 s at 110 Hz", ups.len());
+    let r = library_report(&ups);
+    assert_eq!(r.updates, ups.len());
+    assert_shows_report(&h, &r);
+    assert!(h
+        .query_by_label_contains(&format!("{} updates over", r.updates))
+        .is_some());
+    // On past the live window: still the library's numbers over the last updates alone.
+    advance(&mut h, 7.0);
+    let ups = live_updates(&h, f64::NEG_INFINITY);
+    assert_eq!(ups.len(), dtras::app::panels::consistency::LIVE_UPDATES);
+    assert_shows_report(&h, &library_report(&ups));
+
+    let mut est = h.state().session().scenario.file.estimator.clone();
+    est.kind = dtras::estimation::EstimatorKind::Complementary;
+    h.state_mut()
+        .session_mut()
+        .apply_estimator(est)
+        .expect("valid settings");
+    advance(&mut h, 0.5);
+    assert!(h
+        .query_by_label_contains("`complementary` makes no measurement updates")
+        .is_some());
+}
+
+/// R ten times too small (set through the session's validating setter, as the Estimator tab
+/// does): the tab restarts its statistics at the change and calls the filter too tight, with
+/// the library's numbers for the updates after the change.
+#[test]
+fn r_ten_times_too_small_is_too_tight_in_the_consistency_tab() {
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Consistency").click();
+    h.run_steps(2);
+    advance(&mut h, 2.0);
+    let before = library_report(&live_updates(&h, f64::NEG_INFINITY));
+    let mut est = h.state().session().scenario.file.estimator.clone();
+    assert_eq!(est.kind, dtras::estimation::EstimatorKind::Ekf);
+    for r in &mut est.ekf.r_diag_deg2 {
+        *r /= 10.0;
+    }
+    let t_change = h.state().session().history.end_s();
+    h.state_mut()
+        .session_mut()
+        .apply_estimator(est)
+        .expect("valid settings");
+    h.run_steps(2);
+    advance(&mut h, 3.0);
+    let after = library_report(&live_updates(&h, t_change));
+    assert_eq!(
+        after.verdict,
+        dtras::estimation::consistency::Verdict::TooTight,
+        "mean NIS {} (before {})",
+        after.mean_nis,
+        before.mean_nis
+    );
+    assert!(after.mean_nis > 2.0 * before.mean_nis);
+    assert_shows_report(&h, &after);
+    assert!(h.query_by_label("Q/R too tight (NIS too high)").is_some());
+    assert!(h.query_by_label_contains("Raise R (or Q).").is_some());
+    assert!(h
+        .query_by_label_contains(&format!("since the change at t = {t_change:.1} s"))
+        .is_some());
+}
+
+/// A recording opened for replay is judged as a whole with `consistency::analyse` from its
+/// NIS columns (the filter as recorded), and a re-estimation of it gets its own verdict.
+#[test]
+fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
+    use dtras::estimation::consistency::{analyse, ConsistencyConfig};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = fixture_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Consistency").click();
+    h.run_steps(2);
+    h.state_mut().session_mut().open_replay(&sd);
+    let wait_for = |h: &mut Harness<'static, DtrasApp>, what: &str| {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        while h.query_by_label_contains(what).is_none() || h.state().session().replay_busy() {
+            assert!(std::time::Instant::now() < until, "`{what}` never shown");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            h.run_steps(1);
+        }
+        h.run_steps(2);
+    };
+    wait_for(&mut h, "recorded (ekf): ");
+    wait_for(&mut h, "every update of the recording");
+    let data = dtras::record::Session::open(&sd)
+        .expect("opens")
+        .read_data()
+        .expect("reads");
+    let recorded = analyse(
+        data.records
+            .iter()
+            .filter_map(|r| r.estimate.update.as_ref().map(|u| (r.t_s, u))),
+        &ConsistencyConfig::default(),
+    )
+    .expect("the file carries the NIS");
+    assert!(recorded.updates > 300, "{} updates", recorded.updates);
+    assert_shows_report(&h, &recorded);
+    assert!(h
+        .query_by_label_contains(&format!(
+            "strict bounds of the mean over all {} updates",
+            recorded.updates
+        ))
+        .is_some());
+
+    h.state_mut()
+        .session_mut()
+        .replay
+        .as_mut()
+        .expect("open")
+        .reestimate(dtras::estimation::EstimatorKind::Kf);
+    wait_for(&mut h, "re-estimated (kf): ");
+    h.get_by_label_contains("re-estimated (kf): ").click();
+    h.run_steps(2);
+    let s = h.state().session();
+    let o = &s.replay.as_ref().expect("open").overlays[0];
+    let kf = analyse(o.output.updates(), &ConsistencyConfig::default()).expect("kf updates");
+    assert_shows_report(&h, &kf);
 }

@@ -286,11 +286,12 @@ fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
     image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
 }
 
-const TABS: [&str; 13] = [
+const TABS: [&str; 14] = [
     "Source",
     "Bring-up",
     "Controller",
     "Estimator",
+    "Consistency",
     "Trajectory",
     "Disturbances",
     "Parameters",

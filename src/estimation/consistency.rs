@@ -495,27 +495,7 @@ pub fn analyse<'a>(
     };
     let channel_bounds =
         chi_square_bounds(judged_over as f64, cfg.confidence)?.per(judged_over as f64);
-    let channels = std::array::from_fn(|i| {
-        let nu: Vec<f64> = points.iter().map(|p| p.normalised()[i]).collect();
-        let mean_sq = nu.iter().map(|v| v * v).sum::<f64>() / nf;
-        let lag1 = if n > 1 && mean_sq > 0.0 {
-            nu.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (nf - 1.0) / mean_sq
-        } else {
-            0.0
-        };
-        let rms = |f: &dyn Fn(&UpdatePoint) -> f64| {
-            (points.iter().map(|p| f(p).powi(2)).sum::<f64>() / nf).sqrt()
-        };
-        ChannelConsistency {
-            mean_normalised_sq: mean_sq,
-            bounds: channel_bounds,
-            outside_two_sigma: nu.iter().filter(|v| v.abs() > 2.0).count() as f64 / nf,
-            rms_innovation: rms(&|p| p.innovation[i]),
-            rms_predicted_std: rms(&|p| p.innovation_std[i]),
-            lag1_autocorrelation: lag1,
-            verdict: channel_bounds.judge(mean_sq),
-        }
-    });
+    let channels = std::array::from_fn(|i| channel_consistency(&points, i, channel_bounds));
     Ok(ConsistencyReport {
         config: *cfg,
         dim: m,
@@ -536,6 +516,38 @@ pub fn analyse<'a>(
         nll,
         points,
     })
+}
+
+/// The statistics of channel `i` of z over `points` (in order), its mean (y_i/√S_ii)² judged
+/// against `bounds` (χ²(N)/N: `mean_nis_bounds(1, N, confidence)`): the per-channel part of
+/// [`analyse`], for a view that keeps its own points (the app's live window). `points` empty
+/// gives NaN means.
+pub fn channel_consistency(
+    points: &[UpdatePoint],
+    i: usize,
+    bounds: ChiSquareBounds,
+) -> ChannelConsistency {
+    let n = points.len();
+    let nf = n as f64;
+    let nu: Vec<f64> = points.iter().map(|p| p.normalised()[i]).collect();
+    let mean_sq = nu.iter().map(|v| v * v).sum::<f64>() / nf;
+    let lag1 = if n > 1 && mean_sq > 0.0 {
+        nu.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (nf - 1.0) / mean_sq
+    } else {
+        0.0
+    };
+    let rms = |f: &dyn Fn(&UpdatePoint) -> f64| {
+        (points.iter().map(|p| f(p).powi(2)).sum::<f64>() / nf).sqrt()
+    };
+    ChannelConsistency {
+        mean_normalised_sq: mean_sq,
+        bounds,
+        outside_two_sigma: nu.iter().filter(|v| v.abs() > 2.0).count() as f64 / nf,
+        rms_innovation: rms(&|p| p.innovation[i]),
+        rms_predicted_std: rms(&|p| p.innovation_std[i]),
+        lag1_autocorrelation: lag1,
+        verdict: bounds.judge(mean_sq),
+    }
 }
 
 /// The innovation negative log-likelihood of `updates` (thesis eq. 3.73's S and y; the

@@ -2,6 +2,7 @@
 //! area is [`plots::PlotsPanel`] in the centre.
 
 pub mod bringup;
+pub mod consistency;
 pub mod controller;
 pub mod disturbances;
 pub mod estimator;
@@ -25,6 +26,7 @@ pub fn all() -> Vec<Box<dyn Panel>> {
         Box::new(bringup::BringupPanel::default()),
         Box::new(controller::ControllerPanel::default()),
         Box::new(estimator::EstimatorPanel::default()),
+        Box::new(consistency::ConsistencyPanel::default()),
         Box::new(trajectory::TrajectoryPanel::default()),
         Box::new(disturbances::DisturbancesPanel::default()),
         Box::new(parameters::ParametersPanel::default()),
