@@ -1714,12 +1714,22 @@ fn the_spectrum_view_shows_the_psd_of_a_plotted_line() {
     assert!(h.query_by_label_contains("· peak").is_some());
 }
 
+/// Whether some label reads exactly `text`.
+fn shows_label(h: &Harness<'static, DtrasApp>, text: &str) -> bool {
+    h.query_all_by_label(text).next().is_some()
+}
+
+/// Whether some label contains `text`.
+fn shows_text(h: &Harness<'static, DtrasApp>, text: &str) -> bool {
+    h.query_all_by_label_contains(text).next().is_some()
+}
+
 /// The updates the Consistency tab judges live: those with a NIS among the history's records
 /// after `after_s`, the last `LIVE_UPDATES` of them.
 fn live_updates(
     h: &Harness<'static, DtrasApp>,
     after_s: f64,
-) -> Vec<(f64, dtras::estimation::covariance::UpdateReport)> {
+) -> Vec<(f64, dtras::estimation::UpdateReport)> {
     use dtras::app::panels::consistency::LIVE_UPDATES;
     let ups: Vec<_> = h
         .state()
@@ -1736,7 +1746,7 @@ fn live_updates(
 
 /// The library's report of `ups` (the reference the tab must match).
 fn library_report(
-    ups: &[(f64, dtras::estimation::covariance::UpdateReport)],
+    ups: &[(f64, dtras::estimation::UpdateReport)],
 ) -> dtras::estimation::consistency::ConsistencyReport {
     use dtras::estimation::consistency::{analyse, ConsistencyConfig};
     analyse(ups.iter().map(|(t, u)| (*t, u)), &ConsistencyConfig::default())
@@ -1749,7 +1759,7 @@ fn assert_shows_report(
     r: &dtras::estimation::consistency::ConsistencyReport,
 ) {
     assert!(
-        h.query_by_label(r.verdict.describe()).is_some(),
+        shows_label(h, r.verdict.describe()),
         "verdict `{}` shown",
         r.verdict
     );
@@ -1764,10 +1774,7 @@ fn assert_shows_report(
         r.nis_bounds.hi,
         100.0 * r.outside_fraction
     );
-    assert!(
-        h.query_by_label_contains(&overall).is_some(),
-        "`{overall}` shown"
-    );
+    assert!(shows_text(h, &overall), "`{overall}` shown");
     for c in &r.channels {
         for cell in [
             format!("{:.3}", c.mean_normalised_sq),
@@ -1776,7 +1783,7 @@ fn assert_shows_report(
             format!("{:+.2}", c.lag1_autocorrelation),
             c.verdict.as_str().replace('_', " "),
         ] {
-            assert!(h.query_by_label(&cell).is_some(), "cell `{cell}` shown");
+            assert!(shows_label(h, &cell), "cell `{cell}` shown");
         }
     }
 }
@@ -1796,10 +1803,17 @@ fn the_consistency_tab_judges_the_live_filter_as_the_library_does() {
     assert!(ups.len() > 400, "{} updates in 4 s at 110 Hz", ups.len());
     let r = library_report(&ups);
     assert_eq!(r.updates, ups.len());
+    eprintln!(
+        "default scenario, first 4 s: {} mean NIS {:.3}, channels {:?}",
+        r.verdict,
+        r.mean_nis,
+        r.channels
+            .iter()
+            .map(|c| (c.mean_normalised_sq, c.lag1_autocorrelation))
+            .collect::<Vec<_>>()
+    );
     assert_shows_report(&h, &r);
-    assert!(h
-        .query_by_label_contains(&format!("{} updates over", r.updates))
-        .is_some());
+    assert!(shows_text(&h, &format!("{} updates over", r.updates)));
     // On past the live window: still the library's numbers over the last updates alone.
     advance(&mut h, 7.0);
     let ups = live_updates(&h, f64::NEG_INFINITY);
@@ -1813,24 +1827,67 @@ fn the_consistency_tab_judges_the_live_filter_as_the_library_does() {
         .apply_estimator(est)
         .expect("valid settings");
     advance(&mut h, 0.5);
-    assert!(h
-        .query_by_label_contains("`complementary` makes no measurement updates")
-        .is_some());
+    assert!(shows_text(
+        &h,
+        "`complementary` makes no measurement updates"
+    ));
+}
+
+/// The fused-measurement noise of the matched scenario [°², (°/s)², °², (°/s)²] (as
+/// tests/qr_fit.rs).
+const R_TRUE: [f64; 4] = [0.1, 2.5, 0.15, 3.0];
+
+/// `estimators_sine` with a noiseless IMU, white noise of variance `R_TRUE` added to the
+/// filter's measurement (`fused_noise_r_diag_deg2`) and the EKF's R set to it: a filter whose
+/// R is right (docs/consistency.md, "Tested").
+fn matched_noise_scenario(dir: &Path) -> PathBuf {
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let text = std::fs::read_to_string(assets.join("estimators_sine.toml")).expect("read");
+    let r = R_TRUE.map(|v| v.to_string()).join(", ");
+    let text = text
+        .replace("../params/", &format!("{}/", assets.join("../params").display()))
+        .replace(
+            "csv = \"estimators_sine_duties.csv\"",
+            &format!(
+                "csv = \"{}\"",
+                assets.join("estimators_sine_duties.csv").display()
+            ),
+        )
+        .replace(
+            "r_diag_deg2 = [0.02, 0.5, 0.03, 0.6]",
+            &format!("r_diag_deg2 = [{r}]"),
+        );
+    let text = format!(
+        "{text}\n[sensors]\nfused_noise_r_diag_deg2 = [{r}]\n\n[sensors.imu]\nnoise_scale = 0.0\n"
+    );
+    let path = dir.join("matched.toml");
+    std::fs::write(&path, text).expect("write scenario");
+    path
 }
 
 /// R ten times too small (set through the session's validating setter, as the Estimator tab
-/// does): the tab restarts its statistics at the change and calls the filter too tight, with
-/// the library's numbers for the updates after the change.
+/// does) on a filter whose R matched the measurement noise: the tab restarts its statistics at
+/// the change and calls the filter too tight, with the library's numbers for the updates
+/// after the change.
 #[test]
 fn r_ten_times_too_small_is_too_tight_in_the_consistency_tab() {
-    let mut h = harness(None);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(Some(matched_noise_scenario(dir.path())));
     h.run_steps(2);
     h.get_by_label("Consistency").click();
     h.run_steps(2);
-    advance(&mut h, 2.0);
+    advance(&mut h, 4.0);
     let before = library_report(&live_updates(&h, f64::NEG_INFINITY));
+    assert_eq!(
+        before.verdict,
+        dtras::estimation::consistency::Verdict::Consistent,
+        "matched R: mean NIS {}",
+        before.mean_nis
+    );
+    assert_shows_report(&h, &before);
     let mut est = h.state().session().scenario.file.estimator.clone();
     assert_eq!(est.kind, dtras::estimation::EstimatorKind::Ekf);
+    assert_eq!(est.ekf.r_diag_deg2, R_TRUE);
     for r in &mut est.ekf.r_diag_deg2 {
         *r /= 10.0;
     }
@@ -1842,6 +1899,10 @@ fn r_ten_times_too_small_is_too_tight_in_the_consistency_tab() {
     h.run_steps(2);
     advance(&mut h, 3.0);
     let after = library_report(&live_updates(&h, t_change));
+    eprintln!(
+        "matched R: mean NIS {:.3}; R/10: {} mean NIS {:.3} over {} updates",
+        before.mean_nis, after.verdict, after.mean_nis, after.updates
+    );
     assert_eq!(
         after.verdict,
         dtras::estimation::consistency::Verdict::TooTight,
@@ -1849,13 +1910,13 @@ fn r_ten_times_too_small_is_too_tight_in_the_consistency_tab() {
         after.mean_nis,
         before.mean_nis
     );
-    assert!(after.mean_nis > 2.0 * before.mean_nis);
     assert_shows_report(&h, &after);
-    assert!(h.query_by_label("Q/R too tight (NIS too high)").is_some());
-    assert!(h.query_by_label_contains("Raise R (or Q).").is_some());
-    assert!(h
-        .query_by_label_contains(&format!("since the change at t = {t_change:.1} s"))
-        .is_some());
+    assert!(shows_label(&h, "Q/R too tight (NIS too high)"));
+    assert!(shows_text(&h, "Raise R (or Q)."));
+    assert!(shows_text(
+        &h,
+        &format!("since the change at t = {t_change:.1} s")
+    ));
 }
 
 /// A recording opened for replay is judged as a whole with `consistency::analyse` from its
@@ -1872,15 +1933,15 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     h.state_mut().session_mut().open_replay(&sd);
     let wait_for = |h: &mut Harness<'static, DtrasApp>, what: &str| {
         let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
-        while h.query_by_label_contains(what).is_none() || h.state().session().replay_busy() {
+        while !shows_text(h, what) || h.state().session().replay_busy() {
             assert!(std::time::Instant::now() < until, "`{what}` never shown");
             std::thread::sleep(std::time::Duration::from_millis(5));
             h.run_steps(1);
         }
         h.run_steps(2);
     };
-    wait_for(&mut h, "recorded (ekf): ");
     wait_for(&mut h, "every update of the recording");
+    wait_for(&mut h, "mean NIS");
     let data = dtras::record::Session::open(&sd)
         .expect("opens")
         .read_data()
@@ -1893,13 +1954,18 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     )
     .expect("the file carries the NIS");
     assert!(recorded.updates > 300, "{} updates", recorded.updates);
+    assert!(shows_text(
+        &h,
+        &format!("recorded (ekf): {}", recorded.verdict.as_str().replace('_', " "))
+    ));
     assert_shows_report(&h, &recorded);
-    assert!(h
-        .query_by_label_contains(&format!(
+    assert!(shows_text(
+        &h,
+        &format!(
             "strict bounds of the mean over all {} updates",
             recorded.updates
-        ))
-        .is_some());
+        )
+    ));
 
     h.state_mut()
         .session_mut()
@@ -1908,8 +1974,19 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
         .expect("open")
         .reestimate(dtras::estimation::EstimatorKind::Kf);
     wait_for(&mut h, "re-estimated (kf): ");
-    h.get_by_label_contains("re-estimated (kf): ").click();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while shows_text(&h, "re-estimated (kf): …") {
+        assert!(std::time::Instant::now() < until, "the kf statistics finish");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.run_steps(1);
+    }
+    h.get_all_by_label_contains("re-estimated (kf): ")
+        .next()
+        .expect("the kf source")
+        .click();
     h.run_steps(2);
+    assert!(shows_text(&h, "Recording "));
+    assert!(shows_text(&h, "re-estimated (kf): every update"));
     let s = h.state().session();
     let o = &s.replay.as_ref().expect("open").overlays[0];
     let kf = analyse(o.output.updates(), &ConsistencyConfig::default()).expect("kf updates");

@@ -643,9 +643,9 @@ impl Panel for ConsistencyPanel {
         self.update_recording(session);
         ui.label(
             RichText::new(
-                "Innovations y = z − x̂⁻ against their predicted ±2σ, and NIS = yᵀS⁻¹y against its \
-                 χ²(4) bounds: NIS too high, Q/R too tight; too low, too loose \
-                 (docs/consistency.md).",
+                "Innovations y (measurement − prediction) against their predicted ±2σ = ±2√S_ii, \
+                 and NIS = y' S^-1 y (normalised innovation squared) against its χ²(4) bounds: \
+                 too high, Q/R too tight; too low, too loose (docs/consistency.md).",
             )
             .small()
             .weak(),
