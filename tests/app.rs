@@ -1764,17 +1764,17 @@ fn assert_shows_report(
         r.verdict
     );
     let overall = format!(
-        "mean NIS {:.2} (a {}-update mean's bounds [{:.2}, {:.2}]; consistent: 4) · NIS outside \
-         [{:.2}, {:.2}]: {:.1} %",
-        r.mean_nis,
-        r.judged_over,
-        r.mean_bounds.lo,
-        r.mean_bounds.hi,
+        "mean NIS {:.2} (a {}-update mean's bounds [{:.2}, {:.2}]; consistent: 4)",
+        r.mean_nis, r.judged_over, r.mean_bounds.lo, r.mean_bounds.hi,
+    );
+    assert!(shows_label(h, &overall), "`{overall}` shown");
+    let outside = format!(
+        "NIS outside [{:.2}, {:.2}] (one update's bounds): {:.1} %",
         r.nis_bounds.lo,
         r.nis_bounds.hi,
         100.0 * r.outside_fraction
     );
-    assert!(shows_text(h, &overall), "`{overall}` shown");
+    assert!(shows_text(h, &outside), "`{outside}` shown");
     for c in &r.channels {
         for cell in [
             format!("{:.3}", c.mean_normalised_sq),
@@ -1992,3 +1992,4 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     let kf = analyse(o.output.updates(), &ConsistencyConfig::default()).expect("kf updates");
     assert_shows_report(&h, &kf);
 }
+

@@ -721,11 +721,13 @@ fn view_ui(ui: &mut egui::Ui, id: &str, v: &View) {
         );
     });
     ui.label(format!(
-        "mean NIS {:.2} (a {}-update mean's bounds {}; consistent: 4) · NIS outside {}: {:.1} % \
-         (expected {:.0} %)",
+        "mean NIS {:.2} (a {}-update mean's bounds {}; consistent: 4)",
         s.mean_nis,
         s.judged_over,
         b(&s.mean_bounds),
+    ));
+    ui.label(format!(
+        "NIS outside {} (one update's bounds): {:.1} % (expected {:.0} %)",
         b(&s.nis_bounds),
         100.0 * s.outside_fraction,
         100.0 * (1.0 - s.confidence),
@@ -812,11 +814,13 @@ fn plots_ui(ui: &mut egui::Ui, id: &str, v: &View) {
             .allow_scroll(false)
             .allow_boxed_zoom(false)
             .y_axis_min_width(36.0)
+            // Steps of 5^k, not 10^k: a ±0.3° band on a small plot still gets labelled ticks.
+            .y_grid_spacer(egui_plot::log_grid_spacer(5))
             .x_axis_formatter(x_fmt)
     };
     ui.small("NIS per update (blue), its window mean (orange) and their 95 % bounds (grey)");
     small_plot("nis")
-        .height(150.0)
+        .height(170.0)
         .y_axis_label("NIS")
         .include_y(0.0)
         .show(ui, |p| {
@@ -858,7 +862,7 @@ fn plots_ui(ui: &mut egui::Ui, id: &str, v: &View) {
                 let unit = CHANNEL_UNITS[i];
                 small_plot(CHANNEL_NAMES[i])
                     .width(w)
-                    .height(120.0)
+                    .height(140.0)
                     .y_axis_label(format!("y {} [{unit}]", CHANNEL_NAMES[i]))
                     .show(ui, |p| {
                         let hi = &l.band[i];
@@ -866,8 +870,17 @@ fn plots_ui(ui: &mut egui::Ui, id: &str, v: &View) {
                         if !hi.is_empty() {
                             p.add(
                                 FilledArea::new("±2σ", &l.band_t[i], &lo, hi)
-                                    .fill_color(BOUND_COLOR.gamma_multiply(0.25)),
+                                    .fill_color(BOUND_COLOR.gamma_multiply(0.15)),
                             );
+                            // The fill does not count for the automatic bounds; its edges do.
+                            for sign in [1.0, -1.0] {
+                                let edge: Vec<[f64; 2]> = l.band_t[i]
+                                    .iter()
+                                    .zip(hi)
+                                    .map(|(t, v)| [*t, sign * v])
+                                    .collect();
+                                p.line(Line::new("±2σ", edge).color(BOUND_COLOR).width(1.0));
+                            }
                         }
                         p.line(
                             Line::new(format!("y {}", CHANNEL_NAMES[i]), l.innovation[i].clone())
