@@ -1992,4 +1992,3 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     let kf = analyse(o.output.updates(), &ConsistencyConfig::default()).expect("kf updates");
     assert_shows_report(&h, &kf);
 }
-

@@ -892,3 +892,67 @@ fn plots_ui(ui: &mut egui::Ui, id: &str, v: &View) {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn channel(mean_sq: f64, outside: f64, lag1: f64) -> ChannelConsistency {
+        let bounds = mean_nis_bounds(1, 100, 0.95).expect("bounds");
+        ChannelConsistency {
+            mean_normalised_sq: mean_sq,
+            bounds,
+            outside_two_sigma: outside,
+            rms_innovation: 0.0,
+            rms_predicted_std: 0.0,
+            lag1_autocorrelation: lag1,
+            verdict: bounds.judge(mean_sq),
+        }
+    }
+
+    #[test]
+    fn each_channel_hint_names_the_entry_to_change() {
+        assert_eq!(
+            channel_hint(1, &channel(9.0, 0.4, 0.1)).as_deref(),
+            Some("dθ/dt: too tight; raise R dθ/dt (or Q dθ/dt)")
+        );
+        assert_eq!(
+            channel_hint(2, &channel(0.1, 0.0, 0.1)).as_deref(),
+            Some("ψ: too loose; lower R ψ (or Q ψ)")
+        );
+        let lagging = channel_hint(0, &channel(5.0, 0.3, 0.9)).expect("a hint");
+        assert!(
+            lagging.starts_with("θ: too tight; raise Q θ; lag-1 +0.90"),
+            "{lagging}"
+        );
+        let heavy = channel_hint(3, &channel(1.0, 0.2, 0.0)).expect("a hint");
+        assert!(heavy.contains("heavy tails"), "{heavy}");
+        assert_eq!(channel_hint(0, &channel(1.0, 0.045, 0.0)), None);
+    }
+
+    #[test]
+    fn the_lines_stay_within_two_points_per_column_whatever_the_window() {
+        let points: Vec<UpdatePoint> = (0..5000)
+            .map(|k| {
+                let t = k as f64 / 110.0;
+                UpdatePoint {
+                    t_s: t,
+                    nis: (t * 7.0).sin().abs() * 8.0,
+                    window_mean_nis: 4.0,
+                    window_len: 100,
+                    window_bounds: ChiSquareBounds { lo: 3.46, hi: 4.57 },
+                    innovation: [(t * 13.0).sin() * 1e-3; MEASUREMENT_DIM],
+                    innovation_std: [2e-3; MEASUREMENT_DIM],
+                    accepted: true,
+                }
+            })
+            .collect();
+        let l = Lines::from_points(&points);
+        assert!(l.nis.len() <= 2 * COLUMNS && l.nis.len() > COLUMNS / 2);
+        assert!(l.innovation.iter().all(|v| v.len() <= 2 * COLUMNS));
+        // Constant lines collapse to one point per column at most.
+        assert!(l.band.iter().all(|b| b.len() <= COLUMNS));
+        assert!((l.band[0][0] - 2.0 * 2e-3f64.to_degrees()).abs() < 1e-5);
+        assert!(l.mean_lo.len() <= COLUMNS);
+    }
+}
