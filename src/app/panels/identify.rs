@@ -73,6 +73,7 @@ struct Job {
 }
 
 /// The Identify tab's state.
+#[derive(Default)]
 pub struct IdentifyPanel {
     typed: String,
     sessions: Vec<Listed>,
@@ -88,23 +89,6 @@ pub struct IdentifyPanel {
     finished: Option<Finished>,
     error: Option<String>,
     files: FilePicker<Pick>,
-}
-
-impl Default for IdentifyPanel {
-    fn default() -> Self {
-        Self {
-            typed: String::new(),
-            sessions: Vec::new(),
-            loading: Vec::new(),
-            params: Vec::new(),
-            added: Vec::new(),
-            offered_for: None,
-            job: None,
-            finished: None,
-            error: None,
-            files: FilePicker::default(),
-        }
-    }
 }
 
 impl std::fmt::Debug for IdentifyPanel {
