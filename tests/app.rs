@@ -1990,5 +1990,9 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     let s = h.state().session();
     let o = &s.replay.as_ref().expect("open").overlays[0];
     let kf = analyse(o.output.updates(), &ConsistencyConfig::default()).expect("kf updates");
+    assert_ne!(
+        kf.mean_nis, recorded.mean_nis,
+        "the kf re-estimation is another filter's statistics"
+    );
     assert_shows_report(&h, &kf);
 }

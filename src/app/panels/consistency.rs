@@ -738,10 +738,14 @@ fn view_ui(ui: &mut egui::Ui, id: &str, v: &View) {
                 "strict bounds of the mean over all {} updates {}: {}",
                 s.updates,
                 b(strict),
-                if strict.contains(s.mean_nis) {
-                    "inside"
-                } else {
-                    "outside (expected for a real filter: its innovations are correlated)"
+                match (strict.contains(s.mean_nis), s.verdict) {
+                    (true, _) => "inside",
+                    // Why the verdict uses a window's bounds (docs/consistency.md).
+                    (false, Verdict::Consistent) => {
+                        "outside, as usual for a real filter (its innovations are correlated in \
+                         time)"
+                    }
+                    (false, _) => "outside",
                 }
             ))
             .small(),
@@ -814,7 +818,9 @@ fn plots_ui(ui: &mut egui::Ui, id: &str, v: &View) {
             .allow_scroll(false)
             .allow_boxed_zoom(false)
             .y_axis_min_width(36.0)
-            // Steps of 5^k, not 10^k: a ±0.3° band on a small plot still gets labelled ticks.
+            // Steps of 5^k, not 10^k: a ±0.3° band or a 6 s recording on a small plot still
+            // gets labelled ticks.
+            .x_grid_spacer(egui_plot::log_grid_spacer(5))
             .y_grid_spacer(egui_plot::log_grid_spacer(5))
             .x_axis_formatter(x_fmt)
     };
