@@ -654,4 +654,3 @@ fn cursors_zoomed_plots_the_file_dialog_and_the_unsaved_question_match_snapshots
     results.add(try_image_snapshot(&image, "app/spectrum"));
     results.unwrap();
 }
-
