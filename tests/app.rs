@@ -1749,8 +1749,11 @@ fn library_report(
     ups: &[(f64, dtras::estimation::UpdateReport)],
 ) -> dtras::estimation::consistency::ConsistencyReport {
     use dtras::estimation::consistency::{analyse, ConsistencyConfig};
-    analyse(ups.iter().map(|(t, u)| (*t, u)), &ConsistencyConfig::default())
-        .expect("updates to judge")
+    analyse(
+        ups.iter().map(|(t, u)| (*t, u)),
+        &ConsistencyConfig::default(),
+    )
+    .expect("updates to judge")
 }
 
 /// The tab shows `r`'s verdict and numbers, formatted as it formats them.
@@ -1845,7 +1848,10 @@ fn matched_noise_scenario(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(assets.join("estimators_sine.toml")).expect("read");
     let r = R_TRUE.map(|v| v.to_string()).join(", ");
     let text = text
-        .replace("../params/", &format!("{}/", assets.join("../params").display()))
+        .replace(
+            "../params/",
+            &format!("{}/", assets.join("../params").display()),
+        )
         .replace(
             "csv = \"estimators_sine_duties.csv\"",
             &format!(
@@ -1915,7 +1921,7 @@ fn r_ten_times_too_small_is_too_tight_in_the_consistency_tab() {
     assert!(shows_text(&h, "Raise R (or Q)."));
     assert!(shows_text(
         &h,
-        &format!("since the change at t = {t_change:.1} s")
+        &format!("since t = {t_change:.1} s (estimator settings changed)")
     ));
 }
 
@@ -1956,7 +1962,10 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     assert!(recorded.updates > 300, "{} updates", recorded.updates);
     assert!(shows_text(
         &h,
-        &format!("recorded (ekf): {}", recorded.verdict.as_str().replace('_', " "))
+        &format!(
+            "recorded (ekf): {}",
+            recorded.verdict.as_str().replace('_', " ")
+        )
     ));
     assert_shows_report(&h, &recorded);
     assert!(shows_text(
@@ -1976,7 +1985,10 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     wait_for(&mut h, "re-estimated (kf): ");
     let until = std::time::Instant::now() + std::time::Duration::from_secs(30);
     while shows_text(&h, "re-estimated (kf): …") {
-        assert!(std::time::Instant::now() < until, "the kf statistics finish");
+        assert!(
+            std::time::Instant::now() < until,
+            "the kf statistics finish"
+        );
         std::thread::sleep(std::time::Duration::from_millis(5));
         h.run_steps(1);
     }

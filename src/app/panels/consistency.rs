@@ -231,8 +231,8 @@ struct Live {
     last_t: f64,
     /// The estimator settings the points were produced with.
     estimator: Option<EstimatorSection>,
-    /// When the statistics last restarted inside the run (settings change, button) [s].
-    since_s: Option<f64>,
+    /// When the statistics last restarted inside the run [s], and why.
+    since_s: Option<(f64, &'static str)>,
     monitor: ConsistencyMonitor,
     points: Vec<UpdatePoint>,
     /// Points taken since the statistics restarted (drives the cache).
@@ -265,7 +265,7 @@ impl Live {
     }
 
     /// Forget the points; records up to `last_t` are not taken again.
-    fn restart(&mut self, last_t: f64, since_s: Option<f64>) {
+    fn restart(&mut self, last_t: f64, since_s: Option<(f64, &'static str)>) {
         self.monitor.clear();
         self.points.clear();
         self.last_t = last_t;
@@ -289,7 +289,7 @@ impl Live {
             let first = self.estimator.is_none();
             self.estimator = Some(est.clone());
             if !first {
-                self.restart(h.end_s(), Some(h.end_s()));
+                self.restart(h.end_s(), Some((h.end_s(), "estimator settings changed")));
             }
         }
         let recs = h.records();
@@ -397,6 +397,9 @@ impl RecSource {
     }
 }
 
+/// Time and report of each update of a source, in order (what a job judges).
+type Updates = Vec<(f64, UpdateReport)>;
+
 /// One recording source, judged on a worker thread.
 struct RecView {
     source: RecSource,
@@ -454,8 +457,7 @@ impl Recorded {
     /// Start a job for every source not judged yet (a new re-estimation replaces its kind's).
     fn update(&mut self, session: &Session, cfg: ConsistencyConfig) {
         let Some(rp) = &session.replay else { return };
-        // (source, length that identifies its data, its updates)
-        let mut wanted: Vec<(RecSource, usize, Vec<(f64, UpdateReport)>)> = Vec::new();
+        let mut wanted: Vec<(RecSource, usize, Updates)> = Vec::new();
         let recorded = RecSource::Recorded(rp.session.scenario.file.estimator.kind);
         if !self.views.iter().any(|v| v.source == recorded) {
             let recs = rp.history.records();
@@ -602,15 +604,15 @@ impl ConsistencyPanel {
         }
         live.update(session);
         ui.horizontal_wrapped(|ui| {
-            let span = live.view.as_ref().map_or(String::new(), |v| {
+            let span = live.view.as_ref().map_or("no update".to_string(), |v| {
                 let (a, b) = v.summary.span_s;
-                format!(", {} updates over {:.1} s", v.summary.updates, b - a)
+                format!("{} updates over {:.1} s", v.summary.updates, b - a)
             });
-            let since = live.since_s.map_or(String::new(), |t| {
-                format!(" since the change at t = {t:.1} s")
+            let since = live.since_s.map_or(String::new(), |(t, why)| {
+                format!(", since t = {t:.1} s ({why})")
             });
             ui.label(format!(
-                "Live ({source}, {}): the last {LIVE_UPDATES} updates at most{since}{span}.",
+                "Live ({source}, {}): {span}, the last {LIVE_UPDATES} at most{since}.",
                 kind.as_str()
             ));
             if ui
@@ -619,7 +621,7 @@ impl ConsistencyPanel {
                 .clicked()
             {
                 let end = session.history.end_s();
-                live.restart(end, Some(end));
+                live.restart(end, Some((end, "statistics restarted")));
             }
         });
         if let Some(e) = &live.error {
@@ -940,7 +942,7 @@ mod tests {
     fn the_lines_stay_within_two_points_per_column_whatever_the_window() {
         let points: Vec<UpdatePoint> = (0..5000)
             .map(|k| {
-                let t = k as f64 / 110.0;
+                let t = f64::from(k) / 110.0;
                 UpdatePoint {
                     t_s: t,
                     nis: (t * 7.0).sin().abs() * 8.0,
