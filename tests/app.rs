@@ -1816,9 +1816,7 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
         frames_until_done(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
         "the session is listed"
     );
-    assert!(h
-        .query_by_label_contains("pitch_sine")
-        .is_some());
+    assert!(h.query_by_label_contains("pitch_sine").is_some());
     assert!(h.query_by_label("tau_m").is_some());
     // Fit two of them: k_p and tau_m.
     h.get_by_label("inertia_scale_theta").click();
@@ -1826,7 +1824,9 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     h.get_by_label("Fit").click();
     h.run_steps(1);
     assert!(
-        frames_until_done(&mut h, 60.0, |h| h.query_by_label("Use in session").is_some()),
+        frames_until_done(&mut h, 60.0, |h| h
+            .query_by_label("Use in session")
+            .is_some()),
         "the fit finished"
     );
     assert!(h.query_by_label_contains("fit failed").is_none());
@@ -1853,12 +1853,17 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     assert!(kp.value > 1.1 * kp.start, "{kp:?}");
     let r = &want.residuals[0];
     assert!(h.query_by_label(&format!("{:.4}", r.rms_deg)).is_some());
-    assert!(h.query_by_label(&format!("{:.4}", r.start_rms_deg)).is_some());
+    assert!(h
+        .query_by_label(&format!("{:.4}", r.start_rms_deg))
+        .is_some());
 
     h.get_by_label("Use in session").click();
     h.run_steps(2);
     let s = h.state().session();
-    assert_eq!(s.scenario.params, want.params, "the fitted set is in the session");
+    assert_eq!(
+        s.scenario.params, want.params,
+        "the fitted set is in the session"
+    );
     assert_ne!(s.scenario.params.k_p, start.k_p);
     assert!(s.scenario.params.k_p.source.contains("pitch_sine"));
     advance(&mut h, 0.1);
@@ -1868,7 +1873,11 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
         .handle
         .simulation()
         .expect("manual clock");
-    assert_eq!(sim.scenario().params, want.params, "the run restarted with it");
+    assert_eq!(
+        sim.scenario().params,
+        want.params,
+        "the run restarted with it"
+    );
     assert!(h.query_by_label("the session runs with this fit").is_some());
 }
 

@@ -374,7 +374,10 @@ fn the_identify_tab_with_a_fit_matches_its_snapshot() {
     let image = h.render().expect("headless render");
     let side = h.state().regions().side;
     let mut results = SnapshotResults::new();
-    results.add(try_image_snapshot(&crop(&image, side), "app/panel_identify_fit"));
+    results.add(try_image_snapshot(
+        &crop(&image, side),
+        "app/panel_identify_fit",
+    ));
     results.unwrap();
 }
 

@@ -223,7 +223,10 @@ impl CostFunction for Problem<'_> {
         let gains = self.gains(x);
         let c = self.mean_cost(&gains, self.draws);
         let cost = c.iter().sum::<f64>() / c.len().max(1) as f64;
-        let mut best = self.best.lock().unwrap_or_else(|e| e.into_inner());
+        let mut best = self
+            .best
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         if best.as_ref().is_none_or(|(b, _)| cost < *b) {
             *best = Some((cost, x.clone()));
             (self.progress)(&TuneProgress {

@@ -86,7 +86,12 @@ fn unwrapped(rows: &[FrfRow]) -> (Vec<f64>, Vec<f64>) {
 pub fn figure(id: &str, r: &FrfResult) -> Figure {
     let (what, unit) = describe(r);
     let good = |row: &FrfRow| row.coherence > COHERENCE_THRESHOLD;
-    let poor = |row: &FrfRow| !(row.coherence > COHERENCE_THRESHOLD);
+    let poor = |row: &FrfRow| {
+        !matches!(
+            row.coherence.partial_cmp(&COHERENCE_THRESHOLD),
+            Some(std::cmp::Ordering::Greater)
+        )
+    };
     let x_label = "frequency [Hz]".to_string();
     let series = |name: &str, points: Vec<[f64; 2]>, style: Style| Series {
         name: name.into(),

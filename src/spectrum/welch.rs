@@ -344,7 +344,7 @@ mod tests {
         let f = 62.5; // on a bin of a 1024-sample segment: 64 · 1000 / 1024
         let amp: f64 = 3.0;
         let x: Vec<f64> = (0..20_000)
-            .map(|i| amp * (std::f64::consts::TAU * f * i as f64 / fs).sin())
+            .map(|i| amp * (std::f64::consts::TAU * f * f64::from(i) / fs).sin())
             .collect();
         let (freqs, p) = psd(&x, fs, &WelchOptions::with_segment_len(1024)).expect("psd");
         let peak = (0..p.len())

@@ -190,8 +190,7 @@ impl IdentifyPanel {
             self.error = Some("not added: type or pick a session folder first".into());
             return;
         }
-        if self.sessions.iter().any(|s| s.dir == dir) || self.loading.iter().any(|l| l.0 == dir)
-        {
+        if self.sessions.iter().any(|s| s.dir == dir) || self.loading.iter().any(|l| l.0 == dir) {
             self.error = Some(format!("{} is already in the list", dir.display()));
             return;
         }
@@ -554,7 +553,9 @@ impl IdentifyPanel {
         for (name, why) in &fit.not_identifiable {
             ui.colored_label(
                 warn,
-                format!("{name}: not identifiable from these sessions ({why}); kept at its start value"),
+                format!(
+                    "{name}: not identifiable from these sessions ({why}); kept at its start value"
+                ),
             );
         }
         ui.label(RichText::new("Residual RMS (simulated − encoder angle)").strong());

@@ -237,14 +237,14 @@ mod tests {
             .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
         let ssr: f64 = 10.0;
-        let u = uncertainty(&j, &r, &[0..10], &[1.0, 1.0]).expect("fit");
+        let u = uncertainty(&j, &r, std::slice::from_ref(&(0..10)), &[1.0, 1.0]).expect("fit");
         let s2 = ssr / 8.0;
         let sxx: f64 = t.iter().map(|v| (v - 4.5).powi(2)).sum();
         assert!((u.sigma - s2.sqrt()).abs() < 1e-15);
         assert!((u.std_white[1] - (s2 / sxx).sqrt()).abs() < 1e-14);
         assert!((u.std_white[0] - (s2 * (0.1 + 4.5 * 4.5 / sxx)).sqrt()).abs() < 1e-14);
         // A slope of 2 per coordinate doubles the standard deviation.
-        let u2 = uncertainty(&j, &r, &[0..10], &[1.0, 2.0]).expect("fit");
+        let u2 = uncertainty(&j, &r, std::slice::from_ref(&(0..10)), &[1.0, 2.0]).expect("fit");
         assert!((u2.std_white[1] - 2.0 * u.std_white[1]).abs() < 1e-14);
         assert!((u2.std[1] - 2.0 * u.std[1]).abs() < 1e-14);
     }
@@ -261,8 +261,8 @@ mod tests {
         let white: Vec<f64> = (0..n)
             .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
-        let ur = uncertainty(&j, &runs, &[0..n], &[1.0]).expect("runs");
-        let uw = uncertainty(&j, &white, &[0..n], &[1.0]).expect("white");
+        let ur = uncertainty(&j, &runs, std::slice::from_ref(&(0..n)), &[1.0]).expect("runs");
+        let uw = uncertainty(&j, &white, std::slice::from_ref(&(0..n)), &[1.0]).expect("white");
         assert!((ur.std_white[0] - uw.std_white[0]).abs() < 1e-15);
         assert!(ur.lags[0] > 10, "{:?}", ur.lags);
         assert!(

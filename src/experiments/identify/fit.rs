@@ -256,7 +256,12 @@ fn too_uncertain(
         .zip(x)
         .enumerate()
         .map(|(i, (f, xi))| (i, unc.std[i] / f.value_at(*xi).abs().max(f64::MIN_POSITIVE)))
-        .filter(|(_, rel)| !(*rel <= REL_STD_MAX))
+        .filter(|(_, rel)| {
+            !matches!(
+                rel.partial_cmp(&REL_STD_MAX),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            )
+        })
         .fold(None, |a: Option<(usize, f64)>, b| match a {
             Some(a) if a.1 >= b.1 => Some(a),
             _ => Some(b),
@@ -338,7 +343,10 @@ fn optimise(
                 nm_cost = cost;
             }
         }
-        if !(gain > 1e-9 * nm_cost) {
+        if !matches!(
+            gain.partial_cmp(&(1e-9 * nm_cost)),
+            Some(std::cmp::Ordering::Greater)
+        ) {
             break;
         }
     }

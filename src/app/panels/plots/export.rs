@@ -134,7 +134,7 @@ mod tests {
 
     #[test]
     fn the_figure_has_a_panel_per_plot_and_keeps_styles_and_peaks() {
-        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
+        let t: Vec<f64> = (0..10_000).map(|i| f64::from(i) * 1e-3).collect();
         let mut a: Vec<f32> = vec![0.0; t.len()];
         a[5000] = 100.0;
         let b: Vec<f32> = vec![1.0; t.len()];

@@ -34,7 +34,7 @@ pub fn spectrum_of(t: &[f64], v: &[f32], segment_len: usize) -> Result<SpectrumL
         return Err(format!("{n} samples in view: zoom out to at least 64"));
     }
     let span = t[n - 1] - t[0];
-    if !(span > 0.0) {
+    if !matches!(span.partial_cmp(&0.0), Some(std::cmp::Ordering::Greater)) {
         return Err("the samples in view have no time span".into());
     }
     let dt = span / (n - 1) as f64;
@@ -196,7 +196,7 @@ mod tests {
     #[test]
     fn a_sine_peaks_at_its_frequency() {
         let fs = 1000.0;
-        let t: Vec<f64> = (0..8000).map(|i| i as f64 / fs).collect();
+        let t: Vec<f64> = (0..8000).map(|i| f64::from(i) / fs).collect();
         let v: Vec<f32> = t
             .iter()
             .map(|t| (2.0 * std::f64::consts::PI * 12.5 * t).sin() as f32)
@@ -209,7 +209,7 @@ mod tests {
 
     #[test]
     fn uneven_short_or_non_finite_samples_say_why() {
-        let t: Vec<f64> = (0..200).map(|i| (i * i) as f64 * 1e-4).collect();
+        let t: Vec<f64> = (0..200).map(|i| f64::from(i * i) * 1e-4).collect();
         let v = vec![0.0f32; 200];
         assert!(spectrum_of(&t, &v, 256)
             .unwrap_err()
@@ -217,7 +217,7 @@ mod tests {
         assert!(spectrum_of(&t[..10], &v[..10], 256)
             .unwrap_err()
             .contains("10 samples"));
-        let t: Vec<f64> = (0..200).map(|i| i as f64 * 1e-3).collect();
+        let t: Vec<f64> = (0..200).map(|i| f64::from(i) * 1e-3).collect();
         let mut v = vec![0.0f32; 200];
         v[7] = f32::NAN;
         assert!(spectrum_of(&t, &v, 256).unwrap_err().contains("sample 7"));
@@ -225,7 +225,7 @@ mod tests {
 
     #[test]
     fn short_views_use_a_shorter_segment() {
-        let t: Vec<f64> = (0..300).map(|i| i as f64 * 1e-3).collect();
+        let t: Vec<f64> = (0..300).map(|i| f64::from(i) * 1e-3).collect();
         let v: Vec<f32> = (0..300).map(|i| (i as f32 * 0.3).sin()).collect();
         let s = spectrum_of(&t, &v, 4096).expect("a spectrum");
         assert_eq!(s.freqs_hz.len(), 256 / 2 + 1);

@@ -72,7 +72,7 @@ mod tests {
 
     #[test]
     fn one_spike_does_not_set_the_range() {
-        let mut v: Vec<f64> = (0..2000).map(|i| (i as f64 * 0.01).sin()).collect();
+        let mut v: Vec<f64> = (0..2000).map(|i| (f64::from(i) * 0.01).sin()).collect();
         v[700] = 500.0;
         let (lo, hi) = robust_range(&mut v, None, 0.1).unwrap();
         assert!(hi < 1.5 && lo > -1.5, "{lo}..{hi}");
@@ -85,7 +85,7 @@ mod tests {
     #[test]
     fn steady_noise_is_not_stretched_over_the_plot() {
         let mut v: Vec<f64> = (0..1000)
-            .map(|i| 20.0 + 0.01 * ((i % 7) as f64 - 3.0))
+            .map(|i| 20.0 + 0.01 * (f64::from(i % 7) - 3.0))
             .collect();
         let (lo, hi) = robust_range(&mut v, None, 4.0).unwrap();
         assert!((hi - lo - 4.0).abs() < 1e-9 && (lo + hi) / 2.0 > 19.9);
