@@ -39,12 +39,10 @@ fn advance(h: &mut Harness<'static, DtrasApp>, wall_s: f64) {
 /// Draw frames until a label containing `text` shows (a worker thread's result), at most two
 /// minutes; `what` names the job in the failure.
 fn wait_for_label(h: &mut Harness<'static, DtrasApp>, text: &str, what: &str) {
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while h.query_by_label_contains(text).is_none() {
-        assert!(std::time::Instant::now() < until, "{what} did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run_steps(1);
-    }
+    assert!(
+        frames_until(h, 120.0, |h| h.query_by_label_contains(text).is_some()),
+        "{what} did not finish"
+    );
 }
 
 /// Click a number field, type `text`, press Enter.
@@ -459,9 +457,8 @@ fn the_metrics_panel_shows_the_latest_step_and_parameters_re_identify() {
     assert!(h.query_by_label_contains("identification failed").is_none());
 }
 
-/// Draw frames (the hardware loop runs in real time on its own thread) until a label for
-/// which `shown` holds appears, for at most `limit_s` of wall time.
-#[cfg(feature = "hardware")]
+/// Draw frames (the hardware loop or a worker thread runs on its own) until `shown` holds,
+/// for at most `limit_s` of wall time; whether it came.
 fn frames_until(
     h: &mut Harness<'static, DtrasApp>,
     limit_s: f64,
@@ -1765,24 +1762,6 @@ fn the_frequency_tab_measures_the_chirp_and_shows_the_bode_plot_and_margins() {
     assert!(h.query_by_label("Save figure…").is_some());
 }
 
-/// Draw frames until `done` holds, for at most `limit_s` of wall time (a worker thread is
-/// reading or fitting); whether it came.
-fn frames_until_done(
-    h: &mut Harness<'static, DtrasApp>,
-    limit_s: f64,
-    done: impl Fn(&Harness<'static, DtrasApp>) -> bool,
-) -> bool {
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs_f64() < limit_s {
-        h.run_steps(1);
-        if done(h) {
-            return true;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    false
-}
-
 /// Type a session folder into the Identify tab and add it.
 fn add_identify_session(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
     h.get_by_label("identify session folder").click();
@@ -1813,7 +1792,7 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     add_identify_session(&mut h, &sd);
     // Read on a worker thread; then the pitch defaults are offered, ticked.
     assert!(
-        frames_until_done(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
+        frames_until(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
         "the session is listed"
     );
     assert!(h.query_by_label_contains("pitch_sine").is_some());
@@ -1824,7 +1803,7 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     h.get_by_label("Fit").click();
     h.run_steps(1);
     assert!(
-        frames_until_done(&mut h, 60.0, |h| h
+        frames_until(&mut h, 60.0, |h| h
             .query_by_label("Use in session")
             .is_some()),
         "the fit finished"
@@ -1895,7 +1874,7 @@ fn the_identify_tab_says_why_a_folder_or_a_fit_is_refused() {
     h.run_steps(2);
     add_identify_session(&mut h, &empty);
     assert!(
-        frames_until_done(&mut h, 20.0, |h| h
+        frames_until(&mut h, 20.0, |h| h
             .query_by_label_contains("not added: ")
             .is_some()),
         "the refusal is shown"
@@ -1904,7 +1883,7 @@ fn the_identify_tab_says_why_a_folder_or_a_fit_is_refused() {
         .query_by_label_contains("is not a recorded session: it has no scenario.toml")
         .is_some());
     add_identify_session(&mut h, &sd);
-    assert!(frames_until_done(&mut h, 20.0, |h| h
+    assert!(frames_until(&mut h, 20.0, |h| h
         .query_by_label("k_p")
         .is_some()));
     // Only a yaw parameter from a pitch session: nothing the fit can identify.
@@ -1919,7 +1898,7 @@ fn the_identify_tab_says_why_a_folder_or_a_fit_is_refused() {
     h.get_by_label("Fit").click();
     h.run_steps(1);
     assert!(
-        frames_until_done(&mut h, 60.0, |h| h
+        frames_until(&mut h, 60.0, |h| h
             .query_by_label_contains("fit failed: nothing to fit")
             .is_some()),
         "the refusal is shown"

@@ -278,6 +278,20 @@ fn app_harness(
     h
 }
 
+/// Draw frames until a label containing `text` shows (a worker thread's result), at most a
+/// minute.
+fn wait_for_label(h: &mut Harness<'static, DtrasApp>, text: &str) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.query_by_label_contains(text).is_none() {
+        assert!(
+            std::time::Instant::now() < until,
+            "no `{text}` within a minute"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        h.run_steps(1);
+    }
+}
+
 /// The part of a 1:1 render inside `rect` (points = pixels here).
 fn crop(image: &image::RgbaImage, rect: egui::Rect) -> image::RgbaImage {
     let x0 = rect.left().floor().max(0.0) as u32;
@@ -356,19 +370,11 @@ fn the_identify_tab_with_a_fit_matches_its_snapshot() {
         .type_text(&sd.display().to_string());
     h.run_steps(1);
     h.get_by_label("Add session").click();
-    let wait = |h: &mut Harness<'static, DtrasApp>, what: &str| {
-        let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
-        while h.query_by_label(what).is_none() {
-            assert!(std::time::Instant::now() < until, "no {what}");
-            std::thread::sleep(std::time::Duration::from_millis(10));
-            h.run_steps(1);
-        }
-    };
-    wait(&mut h, "inertia_scale_theta");
+    wait_for_label(&mut h, "inertia_scale_theta");
     h.get_by_label("inertia_scale_theta").click();
     h.run_steps(1);
     h.get_by_label("Fit").click();
-    wait(&mut h, "Use in session");
+    wait_for_label(&mut h, "Use in session");
     h.remove_cursor();
     h.run_steps(2);
     let image = h.render().expect("headless render");
@@ -715,15 +721,7 @@ fn the_frequency_tab_with_a_measurement_matches_its_snapshot() {
     h.run_steps(2);
     h.get_by_label("Measure on the simulated rig").click();
     h.run_steps(2);
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while h.query_by_label_contains("bins with γ²").is_none() {
-        assert!(
-            std::time::Instant::now() < until,
-            "the measurement did not finish"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        h.run_steps(1);
-    }
+    wait_for_label(&mut h, "bins with γ²");
     h.remove_cursor();
     h.run_steps(3);
     let image = h.render().expect("headless render");

@@ -167,24 +167,8 @@ fn chirp_from(a: &FrfArgs, sc: &Scenario) -> anyhow::Result<Chirp> {
 /// Run the command.
 pub fn run(a: FrfArgs) -> anyhow::Result<()> {
     let res = match (&a.recording, &a.scenario) {
-        (Some(dir), _) => {
-            let session = dtras::record::session::Session::open(dir)?;
-            let chirp = session.scenario.file.chirp.clone().ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{}: the recorded scenario has no [chirp]: record a session that runs one",
-                    dir.display()
-                )
-            })?;
-            let data = session.read_data()?;
-            frf::measure(
-                &session.scenario,
-                &chirp,
-                &data.records,
-                a.segment_len,
-                a.overlap,
-            )
-            .with_context(|| format!("measuring the frequency response of {}", dir.display()))?
-        }
+        // Its errors name the folder or the file already.
+        (Some(dir), _) => frf::measure_session(dir, a.segment_len, a.overlap)?,
         (None, Some(path)) => {
             let base = Scenario::load(path)
                 .with_context(|| format!("loading scenario {}", path.display()))?;

@@ -52,6 +52,23 @@ pub enum FrfError {
     /// The simulation could not be built.
     #[error("simulation: {0}")]
     Sim(#[from] SimError),
+    /// A recorded session measured without a chirp in its scenario.
+    #[error("{}: the recorded scenario has no [chirp]: record a session that runs one", dir.display())]
+    RecordingWithoutChirp {
+        /// The session folder.
+        dir: std::path::PathBuf,
+    },
+    /// The measurement of a recorded session failed (the reason names no folder: this does).
+    #[error("{}: {reason}", dir.display())]
+    InSession {
+        /// The session folder.
+        dir: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// A recorded session could not be read.
+    #[error(transparent)]
+    Session(#[from] crate::record::SessionError),
     /// The spectra could not be computed (too few samples for a segment, …).
     #[error("spectrum: {0}")]
     Spectrum(#[from] SpectrumError),
@@ -185,6 +202,36 @@ pub fn run(
     let chirp = scenario.file.chirp.clone().ok_or(FrfError::NoChirp)?;
     let records = Simulation::new(scenario)?.run_collect();
     measure(scenario, &chirp, &records, segment_len, overlap)
+}
+
+/// Measure a recorded session (a `dtras sim|rig --record` or app recording folder) that ran
+/// a chirp: the chirp is its scenario's `[chirp]`, the angle its records' (on the rig: the
+/// encoders).
+/// `segment_len` and `overlap` as in [`run`].
+pub fn measure_session(
+    dir: &std::path::Path,
+    segment_len: Option<usize>,
+    overlap: f64,
+) -> Result<FrfResult, FrfError> {
+    let session = crate::record::Session::open(dir)?;
+    let chirp = session
+        .scenario
+        .file
+        .chirp
+        .clone()
+        .ok_or_else(|| FrfError::RecordingWithoutChirp { dir: dir.into() })?;
+    let data = session.read_data()?;
+    measure(
+        &session.scenario,
+        &chirp,
+        &data.records,
+        segment_len,
+        overlap,
+    )
+    .map_err(|e| FrfError::InSession {
+        dir: dir.into(),
+        reason: e.to_string(),
+    })
 }
 
 /// The measurement from a run's records (simulated or recorded with the same chirp).

@@ -241,11 +241,6 @@ impl CostFunction for Problem<'_> {
 
 /// The scenario's value of each of `paths` (gains: positive numbers).
 pub fn current_gains(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentError> {
-    current(base, paths)
-}
-
-/// Read the scenario's current value of each path (they must be numbers).
-fn current(base: &Scenario, paths: &[String]) -> Result<Vec<f64>, ExperimentError> {
     let text = base.to_toml_string();
     let v: toml::Value = toml::from_str(&text)
         .map_err(|e| ExperimentError::Spec(format!("the scenario does not serialise: {e}")))?;
@@ -352,7 +347,7 @@ pub fn evaluate(
     }
     let mut base = base.clone();
     base.file.controller.kind = spec.controller;
-    let initial = current(&base, &paths)?;
+    let initial = current_gains(&base, &paths)?;
     let plan = fresh_plan(&base, spec)?;
     let range = shard.range(plan.runs.len());
     let reference = run_cost(&base)?;
@@ -437,7 +432,7 @@ pub fn tune_with_progress(
     }
     let mut base = base.clone();
     base.file.controller.kind = spec.controller;
-    let initial = current(&base, &paths)?;
+    let initial = current_gains(&base, &paths)?;
     let mc = |draws: usize, seed: u64| draw_plan(&base, spec, draws, seed);
     let draws = mc(spec.draws, spec.seed)?.runs;
     let fresh = fresh_plan(&base, spec)?.runs;
@@ -626,7 +621,7 @@ mod tests {
         ] {
             let mut sc = b.clone();
             sc.file.controller.kind = kind;
-            let g = current(&sc, &gain_paths(kind)).expect("every path is a positive number");
+            let g = current_gains(&sc, &gain_paths(kind)).expect("every path is a positive number");
             assert!(!g.is_empty(), "{kind:?}");
         }
         assert!(gain_paths(ControllerKind::OpenLoop).is_empty());

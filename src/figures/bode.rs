@@ -58,7 +58,7 @@ fn points(
 /// The measured phase unwrapped along frequency and the model's unwrapped beside it, each
 /// continuous, the model shifted by whole turns to start within ±180° of the measurement (so
 /// both lines sit on the same branch, as a Bode plot shows them).
-fn unwrapped(rows: &[FrfRow]) -> (Vec<f64>, Vec<f64>) {
+pub fn unwrapped(rows: &[FrfRow]) -> (Vec<f64>, Vec<f64>) {
     let unwrap = |v: Vec<f64>| {
         let mut out: Vec<f64> = Vec::with_capacity(v.len());
         let mut offset = 0.0f64;

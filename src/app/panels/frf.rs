@@ -95,26 +95,6 @@ impl std::fmt::Debug for FrfPanel {
     }
 }
 
-/// Measure a recorded session that ran a chirp (worker thread).
-fn measure_recording(dir: &Path) -> Result<FrfResult, String> {
-    let session = crate::record::session::Session::open(dir).map_err(|e| e.to_string())?;
-    let chirp = session.scenario.file.chirp.clone().ok_or_else(|| {
-        format!(
-            "{}: the recorded scenario has no [chirp]: record a session that runs one",
-            dir.display()
-        )
-    })?;
-    let data = session.read_data().map_err(|e| e.to_string())?;
-    frf::measure(
-        &session.scenario,
-        &chirp,
-        &data.records,
-        None,
-        frf::DEFAULT_OVERLAP,
-    )
-    .map_err(|e| format!("{}: {e}", dir.display()))
-}
-
 impl FrfPanel {
     /// The last measurement (what the tab shows).
     pub fn result(&self) -> Option<&FrfResult> {
@@ -168,7 +148,9 @@ impl FrfPanel {
     /// Start measuring the recorded session `dir`.
     pub fn start_recording(&mut self, dir: PathBuf) {
         let d = dir.clone();
-        self.spawn(Source::Recording(dir), move || measure_recording(&d));
+        self.spawn(Source::Recording(dir), move || {
+            frf::measure_session(&d, None, frf::DEFAULT_OVERLAP).map_err(|e| e.to_string())
+        });
     }
 
     fn spawn(
@@ -347,15 +329,18 @@ impl FrfPanel {
             }
             (hi, lo)
         };
-        let fig = bode::figure("frf", r);
-        // The figure's phase is unwrapped onto one branch: plot what the figure plots.
-        let panel_points = |panel: usize, series: usize| -> Vec<[f64; 2]> {
-            fig.panels
-                .get(panel)
-                .and_then(|p| p.series.get(series))
-                .map(|s| s.points.clone())
-                .unwrap_or_default()
+        // The phases unwrapped onto one branch, as the Bode figure draws them.
+        let (phase, model_phase) = bode::unwrapped(&r.rows);
+        let all = |y: &dyn Fn(usize) -> f64| -> Vec<[f64; 2]> {
+            (0..r.rows.len())
+                .map(|i| [lg(r.rows[i].freq_hz), y(i)])
+                .collect()
         };
+        let (phase_hi, phase_lo) = split(&|i| phase[i]);
+        let (lo_f, hi_f) = (
+            r.rows.first().map_or(0.0, |row| lg(row.freq_hz)),
+            r.rows.last().map_or(1.0, |row| lg(row.freq_hz)),
+        );
         let (mag_hi, mag_lo) = split(&|i| r.rows[i].mag_db);
         let measured_color = egui::Color32::from_rgb(90, 170, 250);
         let poor_color = egui::Color32::from_gray(130);
@@ -411,7 +396,7 @@ impl FrfPanel {
             ui,
             "frf_mag",
             "|H| [dB]".to_string(),
-            panel_points(0, 0),
+            all(&|i| r.rows[i].model_mag_db),
             mag_hi,
             mag_lo,
             150.0,
@@ -420,9 +405,9 @@ impl FrfPanel {
             ui,
             "frf_phase",
             "phase [deg]".into(),
-            panel_points(1, 0),
-            panel_points(1, 1),
-            panel_points(1, 2),
+            all(&|i| model_phase[i]),
+            phase_hi,
+            phase_lo,
             130.0,
         );
         Plot::new("frf_coherence")
@@ -436,14 +421,20 @@ impl FrfPanel {
             .include_y(1.0)
             .show(ui, |pl| {
                 pl.line(
-                    Line::new("γ²", PlotPoints::from(panel_points(2, 0)))
+                    Line::new("γ²", PlotPoints::from(all(&|i| r.rows[i].coherence)))
                         .color(measured_color)
                         .width(1.2),
                 );
                 pl.line(
-                    Line::new("threshold", PlotPoints::from(panel_points(2, 1)))
-                        .color(poor_color)
-                        .style(LineStyle::dashed_loose()),
+                    Line::new(
+                        "threshold",
+                        PlotPoints::from(vec![
+                            [lo_f, COHERENCE_THRESHOLD],
+                            [hi_f, COHERENCE_THRESHOLD],
+                        ]),
+                    )
+                    .color(poor_color)
+                    .style(LineStyle::dashed_loose()),
                 );
             });
         ui.add_space(4.0);

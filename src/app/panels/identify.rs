@@ -163,12 +163,7 @@ fn run_fit(
     start: &ParamSet,
     spec: &DynamicFitSpec,
 ) -> Result<DynamicFit, String> {
-    let threads =
-        std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = super::background_pool()?;
     pool.install(|| identify::fit(recs, start, spec))
         .map_err(|e| format!("fit failed: {}", one_line(&e.to_string())))
 }

@@ -21,6 +21,17 @@ pub mod tune;
 
 use super::panel::Panel;
 
+/// The thread pool a tab's background job (tuning, Monte-Carlo draws, a fit) runs on: all
+/// cores but one, which stays with the live loop and the GUI.
+pub fn background_pool() -> Result<rayon::ThreadPool, String> {
+    let threads =
+        std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())
+}
+
 /// Every side-bar panel, in tab order.
 pub fn all() -> Vec<Box<dyn Panel>> {
     vec![

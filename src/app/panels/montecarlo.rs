@@ -83,13 +83,7 @@ fn run_batch(
 ) -> Result<Batch, String> {
     let plan = montecarlo::plan(base, spec).map_err(|e| e.to_string())?;
     let scenarios = sweep::variants(base, &plan);
-    // One core stays with the live loop and the GUI.
-    let threads =
-        std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = super::background_pool()?;
     // As `sweep::run_all`, but a cancelled batch skips the runs it has not started.
     let rows: Vec<sweep::SweepRow> = pool.install(|| {
         use rayon::prelude::*;

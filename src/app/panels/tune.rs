@@ -128,13 +128,7 @@ fn run_job(
     let progress = |p: &TuneProgress| {
         let _ = tx.send(Msg::Progress(p.clone()));
     };
-    // One core stays with the live loop and the GUI.
-    let threads =
-        std::thread::available_parallelism().map_or(1, |n| n.get().saturating_sub(1).max(1));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = super::background_pool()?;
     let result = pool
         .install(|| tune::tune_with_progress(&base, &spec, &progress, cancel))
         .map_err(|e| e.to_string())?;
