@@ -2200,3 +2200,156 @@ fn the_consistency_tab_judges_an_opened_recording_and_its_re_estimation() {
     );
     assert_shows_report(&h, &kf);
 }
+
+/// `frf_pitch.toml` without its own `[chirp]` (so only the live one runs), in `dir`.
+fn frf_scenario_without_chirp(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(common::asset("scenarios/frf_pitch.toml")).expect("read");
+    let body = &text[..text.find("[chirp]").expect("the scenario has a [chirp]")];
+    let params = common::asset("params/default.toml");
+    let body = body.replace(
+        "params = \"../params/default.toml\"",
+        &format!("params = \"{}\"", params.display()),
+    );
+    let path = dir.join("frf_live.toml");
+    std::fs::write(&path, body).expect("write");
+    path
+}
+
+/// Set the Frequency tab to a 20 s sweep of 0.1–5 Hz at 0.02° (the scenario's band).
+fn short_sweep(h: &mut Harness<'static, DtrasApp>) {
+    type_into(h, "frf duration", "20");
+    type_into(h, "frf end frequency", "5");
+    type_into(h, "frf amplitude", "0.02");
+}
+
+/// "Run live" on the simulated rig: the chirp is added to the running loop on its own clock,
+/// captured from the telemetry, and measured — exactly as the off-line run of the same
+/// scenario with that chirp at that time measures (the live loop is the same deterministic
+/// simulation).
+#[test]
+fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offline_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(Some(frf_scenario_without_chirp(dir.path())));
+    h.run_steps(2);
+    advance(&mut h, 1.0);
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    short_sweep(&mut h);
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    let live = h
+        .state()
+        .session()
+        .live_chirp
+        .clone()
+        .expect("a live chirp started");
+    assert!(live.running(), "{:?}", live.state);
+    assert_eq!(live.chirp.duration_s, 20.0);
+    assert_eq!(live.chirp.f1_hz, 5.0);
+    assert!(
+        live.chirp.start_s >= 1.0,
+        "it starts after the newest record, at t = {} s",
+        live.chirp.start_s
+    );
+    // Halfway: the progress bar shows the share swept.
+    advance(&mut h, 0.5 + 10.0);
+    assert!(
+        h.query_by_label_contains("chirp 4").is_some()
+            || h.query_by_label_contains("chirp 5").is_some(),
+        "the progress bar shows about half"
+    );
+    advance(&mut h, 11.0);
+    wait_for_label(&mut h, "bins with γ²", "the live measurement");
+    assert!(h.query_by_label_contains("live, on the running simulation").is_some());
+    let expected = dtras::experiments::frf::run(
+        &dtras::experiments::frf::with_chirp(&live.scenario, live.chirp.clone()).expect("valid"),
+        None,
+        dtras::experiments::frf::DEFAULT_OVERLAP,
+    )
+    .expect("measures");
+    let shown = format!(
+        "{} of {} bins with γ² > 0.9; worst |measured − model| there: {:.2} dB, {:.1}°",
+        expected.coherent,
+        expected.rows.len(),
+        expected.worst_mag_db,
+        expected.worst_phase_deg
+    );
+    assert!(h.query_by_label(&shown).is_some(), "the tab shows `{shown}`");
+    assert!(expected.coherent >= 5, "{} coherent bins", expected.coherent);
+    let c = h.state().session().live_chirp.as_ref().expect("kept");
+    assert!(c.heap_bytes() <= 2 * 8 * (20 * 200 + 1), "{} bytes", c.heap_bytes());
+}
+
+/// Abort and the E-stop end a live chirp: the capture says why, and the reference the loop
+/// runs is the trajectory alone again.
+#[test]
+fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness(Some(frf_scenario_without_chirp(dir.path())));
+    h.run_steps(2);
+    advance(&mut h, 1.0);
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    short_sweep(&mut h);
+    // A large amplitude, so the chirp shows in the reference beyond doubt.
+    type_into(&mut h, "frf amplitude", "2");
+    let level = 35f64.to_radians();
+    let swinging = |h: &Harness<'static, DtrasApp>, from: f64| {
+        h.state()
+            .session()
+            .history
+            .records()
+            .iter()
+            .filter(|r| r.t_s >= from)
+            .any(|r| (r.reference.theta_rad - level).abs() > 1e-9)
+    };
+
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    advance(&mut h, 2.0);
+    assert!(swinging(&h, 0.0), "the chirp is in the reference");
+    h.get_by_label("Abort").click();
+    h.run_steps(2);
+    advance(&mut h, 0.2);
+    let t_abort = h.state().session().history.end_s();
+    advance(&mut h, 1.0);
+    assert!(!swinging(&h, t_abort), "aborted: the reference is the trajectory again");
+    let state = &h.state().session().live_chirp.as_ref().expect("kept").state;
+    assert_eq!(
+        *state,
+        dtras::app::chirp_capture::LiveState::Aborted("aborted".into())
+    );
+    assert!(h.query_by_label_contains("chirp aborted").is_some());
+
+    // Again, then the E-stop (Esc).
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    advance(&mut h, 2.0);
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    advance(&mut h, 0.5);
+    let state = h
+        .state()
+        .session()
+        .live_chirp
+        .as_ref()
+        .expect("kept")
+        .state
+        .clone();
+    match state {
+        dtras::app::chirp_capture::LiveState::Aborted(why) => {
+            assert!(why.contains("motors stopped"), "{why}")
+        }
+        other => panic!("the E-stop left the chirp {other:?}"),
+    }
+    // Arming again does not bring the chirp back.
+    h.state_mut()
+        .session_mut()
+        .send(dtras::app::loop_handle::LoopCommand::Sim(
+            dtras::sim::SimCommand::Arm,
+        ));
+    advance(&mut h, 0.2);
+    let t_armed = h.state().session().history.end_s();
+    advance(&mut h, 1.0);
+    assert!(!swinging(&h, t_armed), "no chirp after arming again");
+}

@@ -1213,3 +1213,76 @@ fn a_trajectory_sent_to_the_rig_loop_is_its_reference_from_the_next_tick() {
         other => panic!("the loop's scenario has {other:?}"),
     }
 }
+
+/// The Frequency tab's "Run live" on the rig: a live chirp is refused while disarmed; armed,
+/// it reaches the motors on the loop's own clock, never past the duty ceiling; an E-stop
+/// ends it (and it does not come back).
+#[test]
+fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_stop_ends_it() {
+    use dtras::stage::Valid;
+    use dtras::trajectory::{Axis, Chirp, Injection};
+    let sc = open_loop(60.0, 40.0);
+    let ceiling = sc.file.controller.duty_ceiling_pct;
+    let hz = HwLoopConfig::default().rate_hz;
+    let chirp = |start_s: f64| {
+        let c = Chirp {
+            axis: Axis::Pitch,
+            inject: Injection::Output,
+            motor: None,
+            f0_hz: 1.0,
+            f1_hz: 5.0,
+            amplitude_deg: None,
+            amplitude_pct: Some(20.0),
+            duration_s: 2.0,
+            start_s,
+        };
+        Box::new(Valid::<Chirp>::new(c, hz).expect("a valid chirp"))
+    };
+    let mut b = Bench::new(&sc, FaultInjection::default());
+    b.lp.hello();
+    for _ in 0..20 {
+        b.tick();
+    }
+    b.lp.handle(HwCommand::SetLiveChirp(Some(chirp(b.t + 0.1))), b.t)
+        .expect("handled");
+    assert!(b.lp.live_chirp().is_none(), "disarmed: no chirp");
+    let why = b.lp.setting_error.clone().unwrap_or_default();
+    assert!(why.contains("only armed"), "refusal: {why}");
+    for _ in 0..100 {
+        assert_eq!(b.tick().duties.to_array(), [0.0; 4], "disarmed, nothing moves");
+    }
+
+    b.connect_and_arm();
+    let start = b.t + 0.1;
+    b.lp.handle(HwCommand::SetLiveChirp(Some(chirp(start))), b.t)
+        .expect("handled");
+    assert!(b.lp.live_chirp().is_some(), "armed: the chirp runs");
+    let (mut before, mut swept, mut at_ceiling, mut lowest) = (0, 0, 0, f64::INFINITY);
+    let mut stopped_at = None;
+    while b.t < start + 1.0 {
+        let r = b.tick();
+        let down = r.duties.to_array()[0];
+        assert!(down <= ceiling + 1e-9, "down duty {down} % past the ceiling {ceiling} %");
+        if r.t_s < start {
+            assert_eq!(down, 60.0, "no chirp before its start (t = {})", r.t_s);
+            before += 1;
+        } else {
+            // 60 % + 20 % sin(…): clamped at the ceiling on the top half of each cycle.
+            swept += 1;
+            at_ceiling += usize::from(down == ceiling);
+            lowest = lowest.min(down);
+        }
+        if r.t_s >= start + 0.5 && stopped_at.is_none() {
+            b.lp.handle(HwCommand::EmergencyStop, b.t).expect("E-stop");
+            stopped_at = Some(b.t);
+            break;
+        }
+    }
+    assert!(before > 0 && swept > 100, "{before} ticks before, {swept} swept");
+    assert!(at_ceiling > 10, "the chirp reached the ceiling ({at_ceiling} ticks)");
+    assert!(lowest < 45.0, "the chirp lowered the duty to {lowest} %");
+    assert!(b.lp.live_chirp().is_none(), "the E-stop ended the chirp");
+    for _ in 0..50 {
+        assert_eq!(b.tick().duties.to_array(), [0.0; 4], "stopped");
+    }
+}

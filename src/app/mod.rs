@@ -21,6 +21,7 @@
 //!
 //! Must not: do physics or block on the loop.
 
+pub mod chirp_capture;
 pub mod fields;
 mod file_actions;
 pub mod file_dialog;

@@ -214,12 +214,20 @@ pub fn measure_session(
     overlap: f64,
 ) -> Result<FrfResult, FrfError> {
     let session = crate::record::Session::open(dir)?;
-    let chirp = session
-        .scenario
-        .file
-        .chirp
-        .clone()
-        .ok_or_else(|| FrfError::RecordingWithoutChirp { dir: dir.into() })?;
+    // The scenario's chirp (on the rig timed from arming: moved onto the records' clock),
+    // else the last live chirp the session ran (the Frequency tab's "Run live": already on
+    // the records' clock, as `measure` reads it).
+    let chirp = match &session.scenario.file.chirp {
+        Some(c) if session.meta.source == crate::record::Source::Hardware => {
+            on_record_clock(c, &session.events).map_err(|reason| FrfError::InSession {
+                dir: dir.into(),
+                reason,
+            })?
+        }
+        Some(c) => c.clone(),
+        None => last_live_chirp(&session.events)
+            .ok_or_else(|| FrfError::RecordingWithoutChirp { dir: dir.into() })?,
+    };
     let data = session.read_data()?;
     measure(
         &session.scenario,
@@ -234,6 +242,74 @@ pub fn measure_session(
     })
 }
 
+/// The last live chirp a session started and ran to its end: a `live_chirp` event with the
+/// chirp, not followed before its end by an abort (a `live_chirp` event without one) or by
+/// whatever stopped the motors (E-stop, disarm).
+fn last_live_chirp(events: &[crate::record::Event]) -> Option<Chirp> {
+    let mut last: Option<Chirp> = None;
+    for e in events {
+        let started = match e.kind.as_str() {
+            "live_chirp" => e
+                .detail
+                .get("chirp")
+                .and_then(|c| serde_json::from_value::<Chirp>(c.clone()).ok()),
+            k if stops_motors(k) => None,
+            _ => continue,
+        };
+        match started {
+            Some(c) => last = Some(c),
+            None if last.as_ref().is_some_and(|c| e.t_s < c.end_s()) => last = None,
+            None => {}
+        }
+    }
+    last
+}
+
+/// Whether an event kind stops the motors (and so ends whatever the loop was sweeping).
+fn stops_motors(kind: &str) -> bool {
+    matches!(kind, "emergency_stop" | "disarm" | "stop" | "motors_stopped" | "port_lost")
+}
+
+/// A rig session's scenario chirp on the records' clock. On the rig the reference (and the
+/// scenario's chirp with it) runs from arming, while records carry the loop's time: the sweep
+/// ran from `start_s` after the `arm` event that stayed armed to its end. Err: why no such
+/// arm is in the recording.
+pub fn on_record_clock(chirp: &Chirp, events: &[crate::record::Event]) -> Result<Chirp, String> {
+    let mut armed_at: Option<f64> = None;
+    let mut ran = None;
+    for e in events {
+        if e.kind == "arm" {
+            armed_at = Some(e.t_s);
+        } else if stops_motors(&e.kind) {
+            if let Some(t_a) = armed_at.take() {
+                if e.t_s >= t_a + chirp.end_s() {
+                    ran = Some(t_a);
+                }
+            }
+        }
+    }
+    // Still armed when the recording ended: the records say whether the sweep is in them.
+    let t_a = ran.or(armed_at).ok_or_else(|| {
+        "the recording holds no arm that stayed armed through the chirp (on the rig the \
+         scenario's chirp runs from arming: start the recording before arming, or use the \
+         Frequency tab's Run live)"
+            .to_string()
+    })?;
+    Ok(Chirp {
+        start_s: t_a + chirp.start_s,
+        ..chirp.clone()
+    })
+}
+
+/// The axis angle a chirp is measured on: the record's true angle (simulation) or its
+/// encoder angle (rig) [rad].
+pub fn measured_angle(chirp: &Chirp, r: &LoopRecord) -> f64 {
+    match chirp.axis {
+        Axis::Pitch => r.truth.theta_rad,
+        Axis::Yaw => r.truth.psi_rad,
+    }
+}
+
 /// The measurement from a run's records (simulated or recorded with the same chirp).
 pub fn measure(
     scenario: &Scenario,
@@ -242,22 +318,11 @@ pub fn measure(
     segment_len: Option<usize>,
     overlap: f64,
 ) -> Result<FrfResult, FrfError> {
-    let fs_hz = scenario.file.rates.control_hz;
-    let angle = |r: &LoopRecord| match chirp.axis {
-        Axis::Pitch => r.truth.theta_rad,
-        Axis::Yaw => r.truth.psi_rad,
-    };
     let (x, y): (Vec<f64>, Vec<f64>) = records
         .iter()
         .filter(|r| chirp.active(r.t_s))
-        .map(|r| (chirp.eval(r.t_s).0, angle(r)))
+        .map(|r| (chirp.eval(r.t_s).0, measured_angle(chirp, r)))
         .unzip();
-    let welch = WelchOptions {
-        segment_len: segment_len.unwrap_or_else(|| default_segment_len(x.len())),
-        overlap,
-        ..WelchOptions::default()
-    };
-    let measured = spectrum::h1(&x, &y, fs_hz, &welch)?;
     // The operating point: the last tick before the sweep (the first if it starts at once).
     let before = records
         .iter()
@@ -267,10 +332,33 @@ pub fn measure(
     let Some(op_rec) = before else {
         return Err(SpectrumError::TooShort {
             len: 0,
-            segment_len: welch.segment_len,
+            segment_len: segment_len.unwrap_or(0),
         }
         .into());
     };
+    measure_series(scenario, chirp, op_rec, &x, &y, segment_len, overlap)
+}
+
+/// The measurement from the sweep's samples alone: `x` the chirp and `y` the angle
+/// ([`measured_angle`]) at each control tick of the sweep, `op_rec` the record of the
+/// operating point (the last tick before the sweep). What a live capture keeps instead of
+/// every record.
+pub fn measure_series(
+    scenario: &Scenario,
+    chirp: &Chirp,
+    op_rec: &LoopRecord,
+    x: &[f64],
+    y: &[f64],
+    segment_len: Option<usize>,
+    overlap: f64,
+) -> Result<FrfResult, FrfError> {
+    let fs_hz = scenario.file.rates.control_hz;
+    let welch = WelchOptions {
+        segment_len: segment_len.unwrap_or_else(|| default_segment_len(x.len())),
+        overlap,
+        ..WelchOptions::default()
+    };
+    let measured = spectrum::h1(x, y, fs_hz, &welch)?;
     let op = OperatingPoint {
         state: op_rec.truth,
         duties: op_rec.duties,
@@ -410,4 +498,81 @@ pub fn write_csv(w: &mut impl Write, rows: &[FrfRow]) -> std::io::Result<()> {
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::Event;
+    use serde_json::json;
+
+    fn chirp(start_s: f64) -> Chirp {
+        Chirp {
+            axis: Axis::Pitch,
+            inject: Injection::Reference,
+            motor: None,
+            f0_hz: 0.5,
+            f1_hz: 5.0,
+            amplitude_deg: Some(1.0),
+            amplitude_pct: None,
+            duration_s: 10.0,
+            start_s,
+        }
+    }
+
+    fn ev(t_s: f64, kind: &str, detail: serde_json::Value) -> Event {
+        Event {
+            t_s,
+            row: 0,
+            kind: kind.into(),
+            detail,
+        }
+    }
+
+    #[test]
+    fn a_rig_chirp_runs_from_the_arm_that_stayed_armed_through_it() {
+        let c = chirp(2.0);
+        // Armed at 3 s but stopped at 8 s (before 3 + 12); armed again at 20 s until 40 s.
+        let events = vec![
+            ev(3.0, "arm", json!({})),
+            ev(8.0, "emergency_stop", json!({"duties_zeroed": true})),
+            ev(20.0, "arm", json!({})),
+            ev(40.0, "disarm", json!({"duties_zeroed": true})),
+        ];
+        assert_eq!(on_record_clock(&c, &events).expect("found").start_s, 22.0);
+        // Still armed when the recording ends: that arm.
+        assert_eq!(
+            on_record_clock(&c, &events[..3]).expect("found").start_s,
+            22.0
+        );
+        // Armed before the recording began: no way to know when the sweep ran.
+        let err = on_record_clock(&c, &[]).expect_err("no arm");
+        assert!(err.contains("start the recording before arming"), "{err}");
+    }
+
+    #[test]
+    fn a_live_chirp_counts_unless_it_was_aborted_before_its_end() {
+        let c = chirp(5.0);
+        let started = ev(4.5, "live_chirp", json!({ "chirp": c }));
+        let none = || json!({ "chirp": null });
+        assert_eq!(last_live_chirp(&[started.clone()]), Some(c.clone()));
+        // Aborted mid-sweep, by its button or the E-stop: none.
+        for abort in [
+            ev(9.0, "live_chirp", none()),
+            ev(9.0, "emergency_stop", json!({})),
+        ] {
+            assert_eq!(last_live_chirp(&[started.clone(), abort]), None);
+        }
+        // A disarm after the sweep's end (15 s) does not undo it.
+        assert_eq!(
+            last_live_chirp(&[started.clone(), ev(16.0, "disarm", json!({}))]),
+            Some(c.clone())
+        );
+        // The last sweep that ran wins.
+        let later = chirp(30.0);
+        assert_eq!(
+            last_live_chirp(&[started, ev(29.0, "live_chirp", json!({ "chirp": later }))]),
+            Some(later)
+        );
+    }
 }

@@ -7,7 +7,7 @@
 use super::Event;
 use crate::scenario::Scenario;
 use crate::sim::SimCommand;
-use crate::trajectory::Axis;
+use crate::trajectory::{Axis, Chirp};
 use serde::Serialize;
 use serde_json::{json, Value};
 
@@ -163,6 +163,11 @@ pub fn before_sim_command(cmd: &SimCommand, sc: &Scenario) -> PendingEvent {
             json!({"duties_zeroed": true}),
         ),
         SimCommand::Arm => ("arm", Section::None, json!({})),
+        SimCommand::SetLiveChirp(c) => (
+            "live_chirp",
+            Section::None,
+            live_chirp_detail(c.as_deref().map(crate::stage::Valid::get)),
+        ),
     };
     PendingEvent {
         kind,
@@ -170,6 +175,13 @@ pub fn before_sim_command(cmd: &SimCommand, sc: &Scenario) -> PendingEvent {
         section,
         detail,
     }
+}
+
+/// The detail of a `live_chirp` event: the chirp started (its settings, `start_s` on the
+/// records' clock) or `{"chirp": null}` when one is aborted; the simulation and the rig log it
+/// alike.
+pub fn live_chirp_detail(c: Option<&Chirp>) -> Value {
+    json!({ "chirp": c.map_or(Value::Null, |c| serde_json::to_value(c).unwrap_or(Value::Null)) })
 }
 
 impl PendingEvent {

@@ -314,17 +314,8 @@ impl ScenarioFile {
             d.validate().map_err(|e| e.within("disturbance"))?;
         }
         if let Some(c) = &self.chirp {
-            c.validate().map_err(|e| e.within("chirp"))?;
-            let nyquist_hz = 0.5 * r.control_hz;
-            if c.f1_hz >= nyquist_hz {
-                return Err(SettingError::new(
-                    "chirp.f1_hz",
-                    format!(
-                        "must be below the control rate's Nyquist frequency ({nyquist_hz} Hz), got {} Hz",
-                        c.f1_hz
-                    ),
-                ));
-            }
+            c.validate_for_rate(r.control_hz)
+                .map_err(|e| e.within("chirp"))?;
         }
         self.sensors
             .imu

@@ -28,7 +28,7 @@ use crate::propulsion::MotorDuties;
 use crate::scenario::Scenario;
 use crate::sensors::ImuSample;
 use crate::stage::{LoopStage, PlantReadout, Valid};
-use crate::trajectory::{Axis, Trajectory};
+use crate::trajectory::{Axis, Chirp, Trajectory};
 
 /// Errors building a simulation.
 #[derive(Debug, thiserror::Error)]
@@ -90,6 +90,9 @@ pub enum SimCommand {
         /// The new trajectory.
         trajectory: Box<Valid<Trajectory>>,
     },
+    /// Start a live chirp (its `start_s` on the simulation clock; refused while the motors
+    /// are stopped), or abort one (`None`). See [`crate::stage`].
+    SetLiveChirp(Option<Box<Valid<Chirp>>>),
 }
 
 /// How long a pre-roll holds the beam before letting it go [s].
@@ -173,6 +176,10 @@ impl Simulation {
     pub fn armed(&self) -> bool {
         self.armed
     }
+    /// The live chirp, while one runs (timed on the simulation clock).
+    pub fn live_chirp(&self) -> Option<&Chirp> {
+        self.stage.live_chirp()
+    }
     /// The running controller's kind.
     pub fn controller_kind(&self) -> ControllerKind {
         self.stage.controller_kind()
@@ -208,11 +215,20 @@ impl Simulation {
             SimCommand::EmergencyStop => {
                 self.armed = false;
                 self.plant.set_duties(&MotorDuties::zero());
+                // An E-stop ends a live chirp: it does not resume on arming again.
+                self.stage.set_live_chirp(None);
             }
             SimCommand::Arm => self.armed = true,
             SimCommand::SetTrajectory { axis, trajectory } => {
                 self.stage.set_trajectory(axis, *trajectory);
             }
+            SimCommand::SetLiveChirp(Some(_)) if !self.armed => {
+                return Err(SimError::InvalidCommand {
+                    field: "chirp".into(),
+                    reason: "the motors are stopped (E-stop): arm before a chirp".into(),
+                });
+            }
+            SimCommand::SetLiveChirp(c) => self.stage.set_live_chirp(c.map(|c| *c)),
         }
         Ok(())
     }

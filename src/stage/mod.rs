@@ -11,7 +11,11 @@
 //! A scenario's chirp (`[chirp]`, issue 14 item 2) enters here, so the simulation and the
 //! rig run it alike: added to the reference, or to one motor's duty after the controller and
 //! clamped again to the duty ceiling; the runner's supervisor (arming, E-stop) gates it as it
-//! gates every command.
+//! gates every command. A *live* chirp (the Frequency tab's "Run live", [`LoopStage::
+//! set_live_chirp`]) enters the same way but is timed on the loop's own clock (the
+//! measurement's `t_s`, the records' time), not on the reference clock: on the rig the
+//! reference runs from arming, and whoever measures the sweep reads it against the records. It
+//! is not part of the scenario (a transient excitation, like a push) and ends by itself.
 //!
 //! The stage owns the running scenario: every live setting it accepts is written into it, so
 //! what it publishes ([`LoopStage::scenario`]) is what runs. Must not: touch a plant or a
@@ -30,7 +34,7 @@ use crate::propulsion::{MotorDuties, PerMotor};
 use crate::scenario::Scenario;
 use crate::sensors::{EncoderReading, ImuSample};
 use crate::sim::SimError;
-use crate::trajectory::{Axis, Injection, Reference, Trajectory};
+use crate::trajectory::{Axis, Chirp, Injection, Reference, Trajectory};
 
 /// What one pass of the stage produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,12 +88,33 @@ impl PlantReadout {
     }
 }
 
+/// Add a reference chirp's value and rate at `t_s` to its axis of `r` (an output chirp adds
+/// nothing here).
+fn add_reference_chirp(r: &mut Reference, c: &Chirp, t_s: f64) {
+    if c.inject != Injection::Reference {
+        return;
+    }
+    let (v, rate) = c.eval(t_s);
+    match c.axis {
+        Axis::Pitch => {
+            r.theta_rad += v;
+            r.theta_rate_rad_s += rate;
+        }
+        Axis::Yaw => {
+            r.psi_rad += v;
+            r.psi_rate_rad_s += rate;
+        }
+    }
+}
+
 /// The shared loop stage (see the module doc).
 pub struct LoopStage {
     scenario: Scenario,
     model: Model,
     estimator: Box<dyn Estimator>,
     controller: Box<dyn Controller>,
+    /// The live chirp, timed on the loop clock (module doc).
+    live_chirp: Option<Chirp>,
     /// Bumped on every accepted setting (whoever shows the scenario copies it on a change).
     revision: u64,
 }
@@ -107,6 +132,7 @@ impl LoopStage {
             model,
             estimator,
             controller,
+            live_chirp: None,
             revision: 0,
         })
     }
@@ -142,21 +168,21 @@ impl LoopStage {
     pub fn reference_at(&self, t_s: f64) -> Reference {
         let mut r = self.trajectory_at(t_s);
         if let Some(c) = &self.scenario.file.chirp {
-            if c.inject == Injection::Reference {
-                let (v, rate) = c.eval(t_s);
-                match c.axis {
-                    Axis::Pitch => {
-                        r.theta_rad += v;
-                        r.theta_rate_rad_s += rate;
-                    }
-                    Axis::Yaw => {
-                        r.psi_rad += v;
-                        r.psi_rate_rad_s += rate;
-                    }
-                }
-            }
+            add_reference_chirp(&mut r, c, t_s);
         }
         r
+    }
+
+    /// The live chirp, while it has not ended (timed on the loop clock).
+    pub fn live_chirp(&self) -> Option<&Chirp> {
+        self.live_chirp.as_ref()
+    }
+
+    /// Start (Some) or abort (None) a live chirp, timed on the loop clock: its `start_s` is a
+    /// measurement time `t_s`. The runner decides whether it may run (armed); the duty
+    /// ceiling bounds it as it bounds every command.
+    pub fn set_live_chirp(&mut self, c: Option<Valid<Chirp>>) {
+        self.live_chirp = c.map(Valid::into_inner);
     }
 
     /// The trajectories alone at `t_s` (no chirp).
@@ -175,10 +201,7 @@ impl LoopStage {
     /// The controller's duties with the scenario's output chirp added to its motor at `t_s`,
     /// clamped again to [0, ceiling] (the allocator's clamp, SPEC §6), so the chirp never
     /// lifts a duty past the ceiling. Zero-throttle output (a controller fault) stays zero.
-    fn with_output_chirp(&self, command: MotorDuties, t_s: f64) -> MotorDuties {
-        let Some(c) = &self.scenario.file.chirp else {
-            return command;
-        };
+    fn with_output_chirp(&self, command: MotorDuties, c: &Chirp, t_s: f64) -> MotorDuties {
         if c.inject != Injection::Output || !c.active(t_s) || command == MotorDuties::zero() {
             return command;
         }
@@ -240,10 +263,27 @@ impl LoopStage {
         reference: Reference,
         dt_s: f64,
     ) -> StageOutput {
+        let mut reference = reference;
+        // The live chirp on the loop clock; gone once it has ended (module doc).
+        if self
+            .live_chirp
+            .as_ref()
+            .is_some_and(|c| meas.t_s >= c.end_s())
+        {
+            self.live_chirp = None;
+        }
+        if let Some(c) = &self.live_chirp {
+            add_reference_chirp(&mut reference, c, meas.t_s);
+        }
         let seen = meas.seen_by(self.estimator.kind(), truth);
         let estimate = self.estimator.step(dt_s, &seen, applied);
-        let command = self.controller.update(t_ref_s, &reference, &estimate, dt_s);
-        let command = self.with_output_chirp(command, t_ref_s);
+        let mut command = self.controller.update(t_ref_s, &reference, &estimate, dt_s);
+        if let Some(c) = &self.scenario.file.chirp {
+            command = self.with_output_chirp(command, c, t_ref_s);
+        }
+        if let Some(c) = &self.live_chirp {
+            command = self.with_output_chirp(command, c, meas.t_s);
+        }
         StageOutput {
             estimate,
             reference,

@@ -49,6 +49,15 @@ impl Valid<Trajectory> {
     }
 }
 
+impl Valid<crate::trajectory::Chirp> {
+    /// Check a chirp for a loop at `control_hz` (error: `chirp.<field>` and why).
+    pub fn new(c: crate::trajectory::Chirp, control_hz: f64) -> Result<Self, SettingError> {
+        c.validate_for_rate(control_hz)
+            .map_err(|e| e.within("chirp"))?;
+        Ok(Self(c))
+    }
+}
+
 impl Valid<crate::sensors::RigCalibration> {
     /// Check a rig calibration (error: `calibration.<field>` and why).
     pub fn new(c: crate::sensors::RigCalibration) -> Result<Self, SettingError> {

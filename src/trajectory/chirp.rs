@@ -211,6 +211,23 @@ impl Chirp {
         }
     }
 
+    /// [`Self::validate`], and the sweep's end below the Nyquist frequency of a loop running
+    /// at `control_hz` (the chirp is sampled at the control rate).
+    pub fn validate_for_rate(&self, control_hz: f64) -> Result<(), SettingError> {
+        self.validate()?;
+        let nyquist_hz = 0.5 * control_hz;
+        if self.f1_hz >= nyquist_hz {
+            return Err(SettingError::new(
+                "f1_hz",
+                format!(
+                    "must be below the control rate's Nyquist frequency ({nyquist_hz} Hz), got {} Hz",
+                    self.f1_hz
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The amplitude in loop units: [rad] for a reference chirp, [% duty] for an output one.
     pub fn amplitude(&self) -> f64 {
         match self.inject {

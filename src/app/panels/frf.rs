@@ -1,8 +1,9 @@
 //! Frequency-response tab (issue 14 item 2, the panel): a logarithmic chirp (axis, injection
-//! point, band, amplitude, duration editable) measured on the simulated rig with the
-//! session's scenario and its live edits, or a recorded session that ran a chirp (on the rig
-//! the stage injects it armed and inside the duty ceiling; an E-stop aborts it) — both by
-//! `experiments::frf`, as `dtras frf` measures. Shows the Bode plot (measured points by
+//! point, band, amplitude, duration editable) measured off-line on the simulated rig with the
+//! session's scenario and its live edits, on the *live* loop ("Run live": the running
+//! simulation, or the connected rig while armed; inside the duty ceiling; Abort, the E-stop
+//! or a disarm stops it; `app::chirp_capture`), or from a recorded session that ran a chirp —
+//! all by `experiments::frf`, as `dtras frf` measures. Shows the Bode plot (measured points by
 //! coherence, the linearised model as a line), the coherence, the margins of both loops, the
 //! plant's poles and zeros and the closed-loop poles; saves the CSV and the Bode figure.
 //!
@@ -35,6 +36,8 @@ enum Pick {
 enum Source {
     Simulated,
     Recording(PathBuf),
+    /// The live loop: the rig (true) or the running simulation.
+    Live(bool),
 }
 
 /// The Frequency-response tab's state.
@@ -63,6 +66,8 @@ pub struct FrfPanel {
     files: FilePicker<Pick>,
     /// The scenario whose `[chirp]` the settings were taken from (once per scenario).
     seeded_for: Option<String>,
+    /// Whether the session's completed live sweep was taken for measuring.
+    live_taken: bool,
 }
 
 impl Default for FrfPanel {
@@ -82,6 +87,7 @@ impl Default for FrfPanel {
             error: None,
             files: FilePicker::default(),
             seeded_for: None,
+            live_taken: true,
         }
     }
 }
@@ -299,6 +305,8 @@ impl FrfPanel {
         let from = match source {
             Source::Simulated => "simulated rig".to_string(),
             Source::Recording(d) => format!("recording {}", d.display()),
+            Source::Live(true) => "live, on the rig".to_string(),
+            Source::Live(false) => "live, on the running simulation".to_string(),
         };
         ui.label(egui::RichText::new(format!("{what} ({from})")).strong());
         let verdict = format!(
@@ -544,7 +552,9 @@ impl Panel for FrfPanel {
     fn ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         self.poll();
         self.seed_from(&session.scenario);
-        let running = self.job.is_some();
+        self.take_live(session);
+        let live = session.live_chirp.as_ref().is_some_and(|c| c.running());
+        let running = self.job.is_some() || live;
         ui.label(
             egui::RichText::new(
                 "A logarithmic chirp, measured by Welch's H1 with its coherence, beside the \
@@ -563,11 +573,44 @@ impl Panel for FrfPanel {
                 let sc = session.scenario.clone();
                 self.start_simulated(&sc);
             }
+            #[cfg(feature = "hardware")]
+            let on_rig = session.hardware.is_some();
+            #[cfg(not(feature = "hardware"))]
+            let on_rig = false;
+            if ui
+                .add_enabled(!running, egui::Button::new("Run live"))
+                .on_hover_text(if on_rig {
+                    "adds the chirp to the connected rig's loop (armed only; inside the duty \
+                     ceiling; Abort, Esc or a disarm stops it), then measures it"
+                } else {
+                    "adds the chirp to the running simulation now, then measures it"
+                })
+                .clicked()
+            {
+                self.start_live(session);
+            }
             if running {
                 ui.spinner();
                 ui.ctx().request_repaint();
             }
         });
+        if let Some(c) = session.live_chirp.as_ref().filter(|c| c.running()) {
+            let p = c.progress();
+            let f = c.chirp.frequency_hz(c.chirp.start_s + p * c.chirp.duration_s);
+            let text = if p == 0.0 {
+                "chirp: waiting for the sweep".to_string()
+            } else {
+                format!("chirp {:.0} % ({f:.2} Hz)", 100.0 * p)
+            };
+            let mut abort = false;
+            ui.horizontal(|ui| {
+                ui.add(egui::ProgressBar::new(p as f32).text(text).desired_width(260.0));
+                abort = ui.button("Abort").clicked();
+            });
+            if abort {
+                session.abort_live_chirp();
+            }
+        }
         if self.recording.is_empty() {
             if let Some(last) = &session.last_recording {
                 self.recording = last.dir.display().to_string();
@@ -642,6 +685,40 @@ impl Panel for FrfPanel {
 }
 
 impl FrfPanel {
+    /// Start the settings' chirp on the live loop (see [`Session::start_live_chirp`]); a
+    /// refusal is the tab's error line.
+    pub fn start_live(&mut self, session: &mut Session) {
+        match session.start_live_chirp(self.chirp()) {
+            Ok(()) => {
+                self.error = None;
+                self.live_taken = false;
+            }
+            Err(e) => self.error = Some(format!("chirp: {e}")),
+        }
+    }
+
+    /// Measure the session's live sweep once it is complete (once per sweep); an aborted
+    /// one is the tab's error line.
+    fn take_live(&mut self, session: &Session) {
+        use crate::app::chirp_capture::LiveState;
+        if self.live_taken || self.job.is_some() {
+            return;
+        }
+        let Some(c) = &session.live_chirp else { return };
+        match &c.state {
+            LiveState::Complete => {
+                self.live_taken = true;
+                let c = c.clone();
+                self.spawn(Source::Live(c.on_rig), move || c.measure());
+            }
+            LiveState::Aborted(why) => {
+                self.live_taken = true;
+                self.error = Some(format!("chirp aborted: {why}"));
+            }
+            LiveState::Waiting | LiveState::Sweeping => {}
+        }
+    }
+
     /// Write the last measurement as CSV (`csv`) or as the Bode figure (PNG, or SVG by the
     /// extension) to `path`; the status line to show.
     pub fn save(&self, csv: bool, path: &Path) -> anyhow::Result<String> {

@@ -94,6 +94,8 @@ pub struct Session {
     pub rerun: RerunChoice,
     /// Every completed reference step with its metrics and gains (the Steps tab).
     pub steps: super::step_capture::StepCapture,
+    /// The chirp running on the live loop, or the last one (the Frequency tab's "Run live").
+    pub live_chirp: Option<super::chirp_capture::LiveChirp>,
     /// An opened recording: while set, the plots and the 3D view show it.
     pub replay: Option<Replay>,
     replay_loading: Option<(PathBuf, Receiver<Result<Replay, String>>)>,
@@ -213,6 +215,7 @@ impl Session {
             scenario_error: None,
             recent: RecentFiles::default(),
             steps: Default::default(),
+            live_chirp: None,
             saved_file,
             saved_params,
             #[cfg(feature = "hardware")]
@@ -274,6 +277,82 @@ impl Session {
             self.handle.drain_telemetry(|t| history.push(t));
         }
         self.steps.update(&self.history, &self.scenario.file);
+        if let Some(c) = &mut self.live_chirp {
+            let was_running = c.running();
+            c.update(&self.history);
+            if was_running && !c.running() {
+                if let super::chirp_capture::LiveState::Aborted(why) = &c.state {
+                    let why = format!("chirp aborted: {why}");
+                    // The loop may still be sweeping (a lost record, a restart): stop it.
+                    self.send_live_chirp(None);
+                    self.error(why);
+                } else {
+                    self.info("chirp complete: measuring");
+                }
+            }
+        }
+    }
+
+    /// Lead between starting a live chirp and its sweep [s]: the command reaches the loop
+    /// well before, and the operating point is the tick just before the sweep.
+    pub const LIVE_CHIRP_LEAD_S: f64 = 0.5;
+
+    /// Run `chirp` (its `start_s` ignored) on the live loop, LIVE_CHIRP_LEAD_S from the
+    /// newest record: on the simulated rig, or on the connected rig while it is armed; inside
+    /// the duty ceiling; aborted by [`Session::abort_live_chirp`], an E-stop or a disarm.
+    /// Err: why it was not started (nothing was sent).
+    pub fn start_live_chirp(&mut self, chirp: crate::trajectory::Chirp) -> Result<(), String> {
+        if self.live_chirp.as_ref().is_some_and(|c| c.running()) {
+            return Err("a chirp is already running: abort it first".into());
+        }
+        if self.replay.is_some() {
+            return Err("a recording is open: close the replay to run a chirp live".into());
+        }
+        #[cfg(feature = "hardware")]
+        let on_rig = match &self.hardware {
+            Some(hw) if !hw.armed() => {
+                return Err("a chirp on the rig runs only armed: arm it first".into())
+            }
+            Some(_) => true,
+            None => false,
+        };
+        #[cfg(not(feature = "hardware"))]
+        let on_rig = false;
+        let mut chirp = chirp;
+        chirp.start_s = self.history.end_s() + Self::LIVE_CHIRP_LEAD_S;
+        let control_hz = self.scenario.file.rates.control_hz;
+        let valid = Valid::<crate::trajectory::Chirp>::new(chirp.clone(), control_hz)
+            .map_err(|e| e.to_string())?;
+        self.live_chirp = Some(super::chirp_capture::LiveChirp::new(
+            chirp,
+            self.scenario.clone(),
+            &self.history,
+            on_rig,
+        ));
+        self.send_live_chirp(Some(valid));
+        self.info("chirp started");
+        Ok(())
+    }
+
+    /// Abort the live chirp, if one runs (the loop drops it at its next tick).
+    pub fn abort_live_chirp(&mut self) {
+        if let Some(c) = &mut self.live_chirp {
+            if c.running() {
+                c.abort("aborted");
+                self.send_live_chirp(None);
+                self.info("chirp aborted");
+            }
+        }
+    }
+
+    /// Send a live chirp (or its abort) to the loop that runs: the rig's while connected.
+    fn send_live_chirp(&self, c: Option<Valid<crate::trajectory::Chirp>>) {
+        #[cfg(feature = "hardware")]
+        if let Some(hw) = &self.hardware {
+            hw.send(crate::hardware::HwCommand::SetLiveChirp(c.map(Box::new)));
+            return;
+        }
+        self.send(LoopCommand::Sim(SimCommand::SetLiveChirp(c.map(Box::new))));
     }
 
     /// Copy the scenario the running loop published (the rig's while it is connected).

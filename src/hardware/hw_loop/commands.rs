@@ -10,7 +10,7 @@ use crate::hardware::supervisor::ArmError;
 use crate::hardware::transport::Transport;
 use crate::link::{self, Message};
 use crate::model::RigState;
-use crate::record::{events::change_detail, Begin, RecordSink, SessionMeta, Source};
+use crate::record::{events::{change_detail, live_chirp_detail}, Begin, RecordSink, SessionMeta, Source};
 use crate::sim::SimError;
 use crate::stage::Valid;
 use serde_json::json;
@@ -118,6 +118,25 @@ impl<T: Transport> HardwareLoop<T> {
                     json!({"axis": name, "trajectory": format!("{:?}", trajectory.get())}),
                 );
                 self.stage.set_trajectory(axis, *trajectory);
+            }
+            HwCommand::SetLiveChirp(Some(_)) if !self.sup.armed() => {
+                let why = "a chirp runs only armed: arm the rig first".to_string();
+                self.log(
+                    now_s,
+                    "setting_refused",
+                    json!({"command": "live_chirp", "reason": why}),
+                );
+                self.setting_error = Some(format!("chirp: {why}"));
+            }
+            HwCommand::SetLiveChirp(c) => {
+                let c = c.map(|c| *c);
+                self.log(
+                    now_s,
+                    "live_chirp",
+                    live_chirp_detail(c.as_ref().map(Valid::get)),
+                );
+                self.setting_error = None;
+                self.stage.set_live_chirp(c);
             }
             HwCommand::SetLiveApply(on) => {
                 self.log(now_s, "set_live_apply", json!({ "on": on }));

@@ -99,6 +99,9 @@ pub enum HwCommand {
         /// Its new reference.
         trajectory: Box<Valid<crate::trajectory::Trajectory>>,
     },
+    /// Start a live chirp (its `start_s` on the loop clock, the records' `t_s`) — refused
+    /// unless armed — or abort one (`None`). Disarming, an E-stop or a fault ends it.
+    SetLiveChirp(Option<Box<Valid<crate::trajectory::Chirp>>>),
     /// Allow gain changes while armed.
     SetLiveApply(bool),
     /// Record from the next tick on into the sink's writer (see the module doc).
@@ -240,6 +243,10 @@ impl<T: Transport> HardwareLoop<T> {
     pub fn scenario(&self) -> &Scenario {
         self.stage.scenario()
     }
+    /// The live chirp, while one runs (timed on this loop's clock).
+    pub fn live_chirp(&self) -> Option<&crate::trajectory::Chirp> {
+        self.stage.live_chirp()
+    }
     /// Changes whenever an accepted setting changed [`HardwareLoop::scenario`].
     pub fn scenario_revision(&self) -> u64 {
         self.stage.revision()
@@ -283,6 +290,11 @@ impl<T: Transport> HardwareLoop<T> {
             encoders: enc,
             truth: None,
         };
+        // A live chirp runs only armed: whatever stopped the motors ended it.
+        if !self.sup.armed() && self.stage.live_chirp().is_some() {
+            self.stage.set_live_chirp(None);
+            self.log(now_s, "live_chirp", crate::record::events::live_chirp_detail(None));
+        }
         // Trajectories run from the moment of arming; disarmed, the reference rests at t = 0.
         let t_ref = match self.armed_at_s {
             Some(t0) if self.sup.armed() => now_s - t0,
