@@ -2319,7 +2319,10 @@ fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
         *state,
         dtras::app::chirp_capture::LiveState::Aborted("aborted".into())
     );
-    assert!(h.query_by_label_contains("chirp aborted").is_some());
+    assert!(
+        h.query_all_by_label_contains("chirp aborted").count() >= 1,
+        "the tab and the status bar say so"
+    );
 
     // Again, then the E-stop (Esc).
     h.get_by_label("Run live").click();

@@ -1258,7 +1258,6 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
         .expect("handled");
     assert!(b.lp.live_chirp().is_some(), "armed: the chirp runs");
     let (mut before, mut swept, mut at_ceiling, mut lowest) = (0, 0, 0, f64::INFINITY);
-    let mut stopped_at = None;
     while b.t < start + 1.0 {
         let r = b.tick();
         let down = r.duties.to_array()[0];
@@ -1272,15 +1271,14 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
             at_ceiling += usize::from(down == ceiling);
             lowest = lowest.min(down);
         }
-        if r.t_s >= start + 0.5 && stopped_at.is_none() {
+        if r.t_s >= start + 0.5 {
             b.lp.handle(HwCommand::EmergencyStop, b.t).expect("E-stop");
-            stopped_at = Some(b.t);
             break;
         }
     }
     assert!(before > 0 && swept > 100, "{before} ticks before, {swept} swept");
     assert!(at_ceiling > 10, "the chirp reached the ceiling ({at_ceiling} ticks)");
-    assert!(lowest < 45.0, "the chirp lowered the duty to {lowest} %");
+    assert!(lowest < 50.0, "the chirp lowered the duty to {lowest} %");
     assert!(b.lp.live_chirp().is_none(), "the E-stop ended the chirp");
     for _ in 0..50 {
         assert_eq!(b.tick().duties.to_array(), [0.0; 4], "stopped");

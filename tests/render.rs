@@ -705,6 +705,30 @@ fn cursors_zoomed_plots_the_file_dialog_and_the_unsaved_question_match_snapshots
     results.unwrap();
 }
 
+/// The Frequency tab while a chirp runs on the live loop ("Run live", 60 s sweep, 5 s in):
+/// the progress bar with the share swept and the instantaneous frequency, Abort beside it,
+/// the settings greyed out.
+#[test]
+fn the_frequency_tab_during_a_live_chirp_matches_its_snapshot() {
+    let mut h = app_harness(0.5, |_| {});
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    h.state_mut().session_mut().run_for(5.5);
+    h.remove_cursor();
+    h.run_steps(3);
+    assert!(
+        h.query_by_label("Abort").is_some(),
+        "Abort shows while the chirp runs"
+    );
+    let image = h.render().expect("headless render");
+    let side = h.state().regions().side;
+    let mut results = SnapshotResults::new();
+    results.add(try_image_snapshot(&crop(&image, side), "app/frequency_live"));
+    results.unwrap();
+}
+
 /// The Frequency tab after a measurement of the default scenario's pitch loop (0.5° reference
 /// chirp, 0.1–10 Hz over 20 s): summary, Bode magnitude and phase with the model, coherence,
 /// margins.

@@ -589,8 +589,11 @@ impl Panel for FrfPanel {
             {
                 self.start_live(session);
             }
-            if running {
+            // A live sweep has its progress bar below; a job its spinner.
+            if self.job.is_some() {
                 ui.spinner();
+            }
+            if running {
                 ui.ctx().request_repaint();
             }
         });
