@@ -2260,7 +2260,9 @@ fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offl
     );
     advance(&mut h, 11.0);
     wait_for_label(&mut h, "bins with γ²", "the live measurement");
-    assert!(h.query_by_label_contains("live, on the running simulation").is_some());
+    assert!(h
+        .query_by_label_contains("live, on the running simulation")
+        .is_some());
     let expected = dtras::experiments::frf::run(
         &dtras::experiments::frf::with_chirp(&live.scenario, live.chirp.clone()).expect("valid"),
         None,
@@ -2274,10 +2276,21 @@ fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offl
         expected.worst_mag_db,
         expected.worst_phase_deg
     );
-    assert!(h.query_by_label(&shown).is_some(), "the tab shows `{shown}`");
-    assert!(expected.coherent >= 5, "{} coherent bins", expected.coherent);
+    assert!(
+        h.query_by_label(&shown).is_some(),
+        "the tab shows `{shown}`"
+    );
+    assert!(
+        expected.coherent >= 5,
+        "{} coherent bins",
+        expected.coherent
+    );
     let c = h.state().session().live_chirp.as_ref().expect("kept");
-    assert!(c.heap_bytes() <= 2 * 8 * (20 * 200 + 1), "{} bytes", c.heap_bytes());
+    assert!(
+        c.heap_bytes() <= 2 * 8 * (20 * 200 + 1),
+        "{} bytes",
+        c.heap_bytes()
+    );
 }
 
 /// Abort and the E-stop end a live chirp: the capture says why, and the reference the loop
@@ -2313,7 +2326,10 @@ fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
     advance(&mut h, 0.2);
     let t_abort = h.state().session().history.end_s();
     advance(&mut h, 1.0);
-    assert!(!swinging(&h, t_abort), "aborted: the reference is the trajectory again");
+    assert!(
+        !swinging(&h, t_abort),
+        "aborted: the reference is the trajectory again"
+    );
     let state = &h.state().session().live_chirp.as_ref().expect("kept").state;
     assert_eq!(
         *state,

@@ -1249,7 +1249,11 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
     let why = b.lp.setting_error.clone().unwrap_or_default();
     assert!(why.contains("only armed"), "refusal: {why}");
     for _ in 0..100 {
-        assert_eq!(b.tick().duties.to_array(), [0.0; 4], "disarmed, nothing moves");
+        assert_eq!(
+            b.tick().duties.to_array(),
+            [0.0; 4],
+            "disarmed, nothing moves"
+        );
     }
 
     b.connect_and_arm();
@@ -1261,7 +1265,10 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
     while b.t < start + 1.0 {
         let r = b.tick();
         let down = r.duties.to_array()[0];
-        assert!(down <= ceiling + 1e-9, "down duty {down} % past the ceiling {ceiling} %");
+        assert!(
+            down <= ceiling + 1e-9,
+            "down duty {down} % past the ceiling {ceiling} %"
+        );
         if r.t_s < start {
             assert_eq!(down, 60.0, "no chirp before its start (t = {})", r.t_s);
             before += 1;
@@ -1276,8 +1283,14 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
             break;
         }
     }
-    assert!(before > 0 && swept > 100, "{before} ticks before, {swept} swept");
-    assert!(at_ceiling > 10, "the chirp reached the ceiling ({at_ceiling} ticks)");
+    assert!(
+        before > 0 && swept > 100,
+        "{before} ticks before, {swept} swept"
+    );
+    assert!(
+        at_ceiling > 10,
+        "the chirp reached the ceiling ({at_ceiling} ticks)"
+    );
     assert!(lowest < 50.0, "the chirp lowered the duty to {lowest} %");
     assert!(b.lp.live_chirp().is_none(), "the E-stop ended the chirp");
     for _ in 0..50 {

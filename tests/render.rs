@@ -725,7 +725,10 @@ fn the_frequency_tab_during_a_live_chirp_matches_its_snapshot() {
     let image = h.render().expect("headless render");
     let side = h.state().regions().side;
     let mut results = SnapshotResults::new();
-    results.add(try_image_snapshot(&crop(&image, side), "app/frequency_live"));
+    results.add(try_image_snapshot(
+        &crop(&image, side),
+        "app/frequency_live",
+    ));
     results.unwrap();
 }
 

@@ -21,7 +21,9 @@ fn missing() -> Option<String> {
         .output()
         .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
     if !root {
-        return Some("the single-node Slurm test skipped: it needs root (it starts daemons)".into());
+        return Some(
+            "the single-node Slurm test skipped: it needs root (it starts daemons)".into(),
+        );
     }
     let absent: Vec<&str> = ["slurmctld", "slurmd", "munged", "sbatch", "munge"]
         .into_iter()
@@ -52,10 +54,7 @@ fn a_four_task_slurm_array_merges_to_the_unsharded_monte_carlo_csv() {
     let out = Command::new("bash")
         .arg(common::root().join("deploy/slurm/single-node.sh"))
         .env("DTRAS_BIN", env!("CARGO_BIN_EXE_dtras"))
-        .env(
-            "DTRAS_SCENARIO",
-            common::asset("scenarios/step_cfsf.toml"),
-        )
+        .env("DTRAS_SCENARIO", common::asset("scenarios/step_cfsf.toml"))
         .env("DTRAS_DRAWS", "8")
         .env("DTRAS_SHARDS", "4")
         .env("WORK", work.path())

@@ -267,7 +267,10 @@ fn last_live_chirp(events: &[crate::record::Event]) -> Option<Chirp> {
 
 /// Whether an event kind stops the motors (and so ends whatever the loop was sweeping).
 fn stops_motors(kind: &str) -> bool {
-    matches!(kind, "emergency_stop" | "disarm" | "stop" | "motors_stopped" | "port_lost")
+    matches!(
+        kind,
+        "emergency_stop" | "disarm" | "stop" | "motors_stopped" | "port_lost"
+    )
 }
 
 /// A rig session's scenario chirp on the records' clock. On the rig the reference (and the

@@ -599,7 +599,9 @@ impl Panel for FrfPanel {
         });
         if let Some(c) = session.live_chirp.as_ref().filter(|c| c.running()) {
             let p = c.progress();
-            let f = c.chirp.frequency_hz(c.chirp.start_s + p * c.chirp.duration_s);
+            let f = c
+                .chirp
+                .frequency_hz(c.chirp.start_s + p * c.chirp.duration_s);
             let text = if p == 0.0 {
                 "chirp: waiting for the sweep".to_string()
             } else {
@@ -607,7 +609,11 @@ impl Panel for FrfPanel {
             };
             let mut abort = false;
             ui.horizontal(|ui| {
-                ui.add(egui::ProgressBar::new(p as f32).text(text).desired_width(260.0));
+                ui.add(
+                    egui::ProgressBar::new(p as f32)
+                        .text(text)
+                        .desired_width(260.0),
+                );
                 abort = ui.button("Abort").clicked();
             });
             if abort {

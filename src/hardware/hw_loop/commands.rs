@@ -10,7 +10,10 @@ use crate::hardware::supervisor::ArmError;
 use crate::hardware::transport::Transport;
 use crate::link::{self, Message};
 use crate::model::RigState;
-use crate::record::{events::{change_detail, live_chirp_detail}, Begin, RecordSink, SessionMeta, Source};
+use crate::record::{
+    events::{change_detail, live_chirp_detail},
+    Begin, RecordSink, SessionMeta, Source,
+};
 use crate::sim::SimError;
 use crate::stage::Valid;
 use serde_json::json;

@@ -293,7 +293,11 @@ impl<T: Transport> HardwareLoop<T> {
         // A live chirp runs only armed: whatever stopped the motors ended it.
         if !self.sup.armed() && self.stage.live_chirp().is_some() {
             self.stage.set_live_chirp(None);
-            self.log(now_s, "live_chirp", crate::record::events::live_chirp_detail(None));
+            self.log(
+                now_s,
+                "live_chirp",
+                crate::record::events::live_chirp_detail(None),
+            );
         }
         // Trajectories run from the moment of arming; disarmed, the reference rests at t = 0.
         let t_ref = match self.armed_at_s {
