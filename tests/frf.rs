@@ -65,6 +65,36 @@ fn measured_pitch_response_matches_the_linearisation_within_1_db_and_5_deg_where
     );
 }
 
+/// The yaw loop too (frf_yaw.toml: ψ about 60°, where the left motor works inside one segment
+/// of its thrust table), with the pitch loop coupled in the linearisation.
+#[test]
+fn measured_yaw_response_matches_the_linearisation_within_1_db_and_5_deg_where_coherent() {
+    let sc =
+        Scenario::load(&common::asset("scenarios/frf_yaw.toml")).expect("frf_yaw.toml loads");
+    let r = frf::run(&sc, None, DEFAULT_OVERLAP).expect("frf runs");
+    assert_eq!(r.chirp.axis, dtras::trajectory::Axis::Yaw);
+    assert_matches_model(&r, "yaw reference chirp");
+}
+
+/// PID at the pitch operating point: the default gains leave the beam 20° short of 35°,
+/// outside the integrator's band, so the integrator is frozen there and the linearised loop is
+/// the PD one (it said so in a note; with the integrator in, the model missed by 1.7 dB and
+/// 12° below 1 Hz).
+#[test]
+fn the_pid_loop_matches_its_linearisation_with_the_integrator_frozen_outside_its_band() {
+    let mut sc = frf_pitch();
+    sc.file.controller.kind = dtras::control::ControllerKind::Pid;
+    let r = frf::run(&sc, None, DEFAULT_OVERLAP).expect("frf runs");
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("down integrator frozen") && n.contains("outside its band")),
+        "{:?}",
+        r.notes
+    );
+    assert_matches_model(&r, "pid reference chirp");
+}
+
 #[test]
 fn output_chirp_response_matches_the_linearisation_too() {
     let base = frf_pitch();

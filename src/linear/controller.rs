@@ -252,7 +252,7 @@ pub fn linearise(
             b.notes.push("open loop: no feedback".into());
         }
         ControllerKind::Lqr => lqr(section, model, op, dt_s, &duties, &above_idle, &mut b)?,
-        ControllerKind::Pid => pid(&section.pid, dt_s, &above_idle, &mut b),
+        ControllerKind::Pid => pid(&section.pid, op, &idle, dt_s, &above_idle, &mut b),
         ControllerKind::Cfsf => cfsf(section, model, op, dt_s, &mut b),
         ControllerKind::Fuzzy => fuzzy(section, model, op, &mut b),
     }
@@ -315,8 +315,20 @@ fn lqr(
     Ok(())
 }
 
-fn pid(g: &crate::control::PidGains, dt: f64, above_idle: &dyn Fn(usize) -> bool, b: &mut Builder) {
+/// The PID pair (eq. 4.16/4.17). With anti-windup the integrator is frozen where the
+/// operating point holds it still — |e| outside `integral_band_deg` (integral separation) or
+/// the integral at ±`integral_limit_pct` (read back from the duty: I = d − idle − K_P σe −
+/// K_D σė) — and then the loop is a PD one there.
+fn pid(
+    g: &crate::control::PidGains,
+    op: &OperatingPoint,
+    idle: &[f64; MOTORS],
+    dt: f64,
+    above_idle: &dyn Fn(usize) -> bool,
+    b: &mut Builder,
+) {
     let sets: [&PidMotorGains; 4] = [&g.pitch_down, &g.pitch_up, &g.yaw, &g.yaw];
+    let duties = op.duties.to_array();
     for (i, (sign, axis)) in MOTOR_SIGN_AXIS.iter().enumerate() {
         if !above_idle(i) {
             b.notes.push(format!(
@@ -328,6 +340,43 @@ fn pid(g: &crate::control::PidGains, dt: f64, above_idle: &dyn Fn(usize) -> bool
         let m = sets[i];
         let e = e_row(*axis);
         let v = v_row(*axis);
+        let (e_deg, v_dps) = if *axis == 0 {
+            (
+                (op.reference.theta_rad - op.state.theta_rad).to_degrees(),
+                (op.state.theta_rate_rad_s - op.reference.theta_rate_rad_s).to_degrees(),
+            )
+        } else {
+            (
+                (op.reference.psi_rad - op.state.psi_rad).to_degrees(),
+                (op.state.psi_rate_rad_s - op.reference.psi_rate_rad_s).to_degrees(),
+            )
+        };
+        let pd = sign * (m.k_p_pct_per_deg * e_deg - m.k_d_pct_per_dps * v_dps);
+        let integral = duties[i] - idle[i] - pd;
+        let outside_band = e_deg.abs() > m.integral_band_deg;
+        let at_limit = integral.abs() >= m.integral_limit_pct - 1e-6;
+        if g.anti_windup && (outside_band || at_limit) {
+            b.notes.push(format!(
+                "pid: {} integrator frozen at the operating point ({})",
+                crate::propulsion::MOTOR_NAMES[i],
+                if outside_band {
+                    format!(
+                        "|e| {:.2}° outside its band {}°",
+                        e_deg.abs(),
+                        m.integral_band_deg
+                    )
+                } else {
+                    format!("at its limit {} %", m.integral_limit_pct)
+                }
+            ));
+            // duty = K_P σe + K_D σė + I, I constant.
+            let row = lin(&[
+                (m.k_p_pct_per_deg * sign, e),
+                (-m.k_d_pct_per_dps * sign, v),
+            ]);
+            b.output(i, row, &[]);
+            continue;
+        }
         let s = b.state(1.0, lin(&[(m.k_i_pct_per_deg_s * sign * dt, e)]));
         // duty = K_P σe + K_D σė + I_{k+1}, ė = −v (eq. 4.16/4.17).
         let row = lin(&[
