@@ -2372,3 +2372,96 @@ fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
     advance(&mut h, 1.0);
     assert!(!swinging(&h, t_armed), "no chirp after arming again");
 }
+
+/// "Run live" on the (emulated) rig: refused while disarmed (one line in the tab, nothing
+/// sent), armed it runs, and the E-stop aborts it — the capture says why and the hardware loop
+/// has dropped it.
+#[cfg(feature = "hardware")]
+#[test]
+fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
+    use dtras::app::chirp_capture::LiveState;
+    let dir = tempfile::tempdir().expect("tempdir");
+    // The beam starts at its rest angle, so the loop may arm at once.
+    let (path, _) = common::rig_scenario_file(dir.path(), "rig_live", common::CFSF_PITCH_STEP);
+    let mut h = harness(Some(path));
+    h.run_steps(2);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    assert!(
+        frames_until(&mut h, 5.0, |h| h.query_by_label("rig disarmed").is_some()),
+        "connected, disarmed"
+    );
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    type_into(&mut h, "frf duration", "5");
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    assert!(
+        h.query_by_label_contains("runs only armed").is_some(),
+        "the tab says why"
+    );
+    assert!(h.state().session().live_chirp.is_none(), "nothing started");
+
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
+        .click();
+    h.run_steps(2);
+    h.get_by_label("Arm").click();
+    assert!(
+        frames_until(&mut h, 5.0, |h| h.query_by_label("rig ARMED").is_some()),
+        "armed: {:?}",
+        h.state().source_status()
+    );
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    let sweeping = |h: &Harness<'static, DtrasApp>| {
+        h.state()
+            .session()
+            .live_chirp
+            .as_ref()
+            .is_some_and(|c| c.state == LiveState::Sweeping && c.progress() > 0.05)
+    };
+    assert!(
+        frames_until(&mut h, 5.0, sweeping),
+        "the sweep runs on the rig: {:?}, {:?}",
+        h.state()
+            .session()
+            .live_chirp
+            .as_ref()
+            .map(|c| (&c.state, c.progress())),
+        h.state().session().status
+    );
+    assert!(
+        h.state()
+            .session()
+            .live_chirp
+            .as_ref()
+            .expect("started")
+            .on_rig
+    );
+    h.key_press(egui::Key::Escape);
+    assert!(
+        frames_until(&mut h, 3.0, |h| h
+            .state()
+            .session()
+            .live_chirp
+            .as_ref()
+            .is_some_and(
+                |c| matches!(&c.state, LiveState::Aborted(why) if why.contains("motors stopped"))
+            )),
+        "the E-stop aborted the chirp: {:?}",
+        h.state().session().live_chirp.as_ref().map(|c| &c.state)
+    );
+    assert!(h.query_all_by_label_contains("chirp aborted").count() >= 1);
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Disconnect").click();
+    h.run_steps(2);
+}

@@ -69,8 +69,7 @@ fn measured_pitch_response_matches_the_linearisation_within_1_db_and_5_deg_where
 /// of its thrust table), with the pitch loop coupled in the linearisation.
 #[test]
 fn measured_yaw_response_matches_the_linearisation_within_1_db_and_5_deg_where_coherent() {
-    let sc =
-        Scenario::load(&common::asset("scenarios/frf_yaw.toml")).expect("frf_yaw.toml loads");
+    let sc = Scenario::load(&common::asset("scenarios/frf_yaw.toml")).expect("frf_yaw.toml loads");
     let r = frf::run(&sc, None, DEFAULT_OVERLAP).expect("frf runs");
     assert_eq!(r.chirp.axis, dtras::trajectory::Axis::Yaw);
     assert_matches_model(&r, "yaw reference chirp");

@@ -6,8 +6,10 @@
 //! tick (a 60 s sweep at 200 Hz: 190 kB), however long the history keeps records.
 //!
 //! The sweep is aborted when the motors stop (E-stop, disarm, a fault: a record not armed),
-//! the run restarts, or records were lost (a gap in the ticks): a measurement with a hole is
-//! no measurement.
+//! the run restarts, or records were lost (a gap of more than [`MAX_GAP_TICKS`] control
+//! periods): a measurement with a hole is no measurement. A late tick of the rig's real-time
+//! loop (this VM oversleeps by a few ms now and then) is not a hole: each sample is taken at
+//! its record's own time, chirp and angle alike, as `frf::measure` takes a recording's.
 //!
 //! Must not: send commands (the session does), or compute the response (`experiments::frf`).
 
@@ -16,6 +18,10 @@ use crate::experiments::frf::{self, FrfResult};
 use crate::scenario::Scenario;
 use crate::sim::LoopRecord;
 use crate::trajectory::Chirp;
+
+/// Largest gap between two records of a sweep, in control periods, before it counts as lost
+/// records (a late real-time tick is one or two).
+pub const MAX_GAP_TICKS: f64 = 10.0;
 
 /// Where a live sweep stands.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,7 +129,7 @@ impl LiveChirp {
                 ));
             }
             if let Some(t) = self.last_t_s {
-                if r.t_s - t > 1.5 * tick_s {
+                if r.t_s - t > MAX_GAP_TICKS * tick_s {
                     return self.abort(format!(
                         "ticks were lost between t = {t:.3} s and {:.3} s",
                         r.t_s
@@ -161,5 +167,94 @@ impl LiveChirp {
     /// Bytes held by the captured samples (bounded by the sweep's length).
     pub fn heap_bytes(&self) -> usize {
         (self.x.capacity() + self.y.capacity()) * std::mem::size_of::<f64>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::loop_handle::Telemetry;
+    use crate::trajectory::{Axis, Injection};
+    use std::path::Path;
+
+    fn scenario() -> Scenario {
+        Scenario::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/frf_pitch.toml"),
+        )
+        .expect("loads")
+    }
+
+    fn chirp() -> Chirp {
+        Chirp {
+            axis: Axis::Pitch,
+            inject: Injection::Reference,
+            motor: None,
+            f0_hz: 0.5,
+            f1_hz: 5.0,
+            amplitude_deg: Some(1.0),
+            amplitude_pct: None,
+            duration_s: 1.0,
+            start_s: 0.5,
+        }
+    }
+
+    fn push(h: &mut History, t_s: f64, armed: bool) {
+        let mut record = LoopRecord {
+            t_s,
+            armed,
+            ..LoopRecord::default()
+        };
+        record.truth.theta_rad = 0.1 * t_s;
+        h.push(Telemetry { run_id: 0, record });
+    }
+
+    /// Feed records at 200 Hz from 0 to `until`, skipping the ticks in `skip`.
+    fn feed(c: &mut LiveChirp, h: &mut History, until: f64, skip: std::ops::Range<usize>) {
+        let n = (until * 200.0) as usize;
+        for k in 0..n {
+            if !skip.contains(&k) {
+                push(h, k as f64 / 200.0, true);
+            }
+            if k % 7 == 0 {
+                c.update(h);
+            }
+        }
+        c.update(h);
+    }
+
+    #[test]
+    fn a_late_tick_is_kept_and_a_hole_or_a_stop_aborts() {
+        // Complete, with one tick missing (a late real-time tick): every sample taken.
+        let mut h = History::default();
+        let mut c = LiveChirp::new(chirp(), scenario(), &h, false);
+        feed(&mut c, &mut h, 2.0, 150..151);
+        assert_eq!(c.state, LiveState::Complete);
+        assert_eq!(c.x.len(), 199, "200 ticks of the sweep less the late one");
+        assert_eq!(
+            c.op.map(|r| r.t_s),
+            Some(0.495),
+            "the tick before the sweep"
+        );
+        assert_eq!(c.progress(), 1.0);
+        // A hole of more than MAX_GAP_TICKS: lost records.
+        let mut h = History::default();
+        let mut c = LiveChirp::new(chirp(), scenario(), &h, false);
+        feed(&mut c, &mut h, 2.0, 120..140);
+        match &c.state {
+            LiveState::Aborted(why) => assert!(why.contains("ticks were lost"), "{why}"),
+            other => panic!("{other:?}"),
+        }
+        // The motors stop mid-sweep.
+        let mut h = History::default();
+        let mut c = LiveChirp::new(chirp(), scenario(), &h, false);
+        feed(&mut c, &mut h, 0.8, 0..0);
+        assert_eq!(c.state, LiveState::Sweeping);
+        push(&mut h, 0.8, false);
+        c.update(&h);
+        match &c.state {
+            LiveState::Aborted(why) => assert!(why.contains("motors stopped"), "{why}"),
+            other => panic!("{other:?}"),
+        }
+        assert!(c.measure().is_err(), "an aborted sweep is not measured");
     }
 }
