@@ -37,7 +37,7 @@ fn bench_frf(c: &mut Criterion) {
         ..WelchOptions::default()
     };
     c.bench_function("frf_h1_coherence_60s_chirp_1khz", |b| {
-        b.iter(|| black_box(spectrum::h1(black_box(&x), black_box(&y), 1000.0, &welch)))
+        b.iter(|| black_box(spectrum::h1(black_box(&x), black_box(&y), 1000.0, &welch)));
     });
     c.bench_function("frf_measure_60s_chirp_1khz_with_model", |b| {
         b.iter(|| {
@@ -45,7 +45,7 @@ fn bench_frf(c: &mut Criterion) {
                 frf::measure(&sc, &chirp, black_box(&records), None, DEFAULT_OVERLAP)
                     .expect("measure"),
             )
-        })
+        });
     });
 }
 

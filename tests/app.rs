@@ -2357,7 +2357,7 @@ fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
         .clone();
     match state {
         dtras::app::chirp_capture::LiveState::Aborted(why) => {
-            assert!(why.contains("motors stopped"), "{why}")
+            assert!(why.contains("motors stopped"), "{why}");
         }
         other => panic!("the E-stop left the chirp {other:?}"),
     }

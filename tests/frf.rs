@@ -357,7 +357,7 @@ fn a_recorded_chirp_session_measures_like_the_simulation_and_the_bode_figure_is_
     let doc = roxmltree::Document::parse(&svg).expect("the SVG parses");
     let text: String = doc
         .descendants()
-        .filter(|n| n.is_text())
+        .filter(roxmltree::Node::is_text)
         .filter_map(|n| n.text())
         .collect::<Vec<_>>()
         .join(" ");

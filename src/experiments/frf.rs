@@ -558,7 +558,10 @@ mod tests {
         let c = chirp(5.0);
         let started = ev(4.5, "live_chirp", json!({ "chirp": c }));
         let none = || json!({ "chirp": null });
-        assert_eq!(last_live_chirp(&[started.clone()]), Some(c.clone()));
+        assert_eq!(
+            last_live_chirp(std::slice::from_ref(&started)),
+            Some(c.clone())
+        );
         // Aborted mid-sweep, by its button or the E-stop: none.
         for abort in [
             ev(9.0, "live_chirp", none()),

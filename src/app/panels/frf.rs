@@ -553,7 +553,10 @@ impl Panel for FrfPanel {
         self.poll();
         self.seed_from(&session.scenario);
         self.take_live(session);
-        let live = session.live_chirp.as_ref().is_some_and(|c| c.running());
+        let live = session
+            .live_chirp
+            .as_ref()
+            .is_some_and(crate::app::chirp_capture::LiveChirp::running);
         let running = self.job.is_some() || live;
         ui.label(
             egui::RichText::new(

@@ -302,7 +302,11 @@ impl Session {
     /// the duty ceiling; aborted by [`Session::abort_live_chirp`], an E-stop or a disarm.
     /// Err: why it was not started (nothing was sent).
     pub fn start_live_chirp(&mut self, chirp: crate::trajectory::Chirp) -> Result<(), String> {
-        if self.live_chirp.as_ref().is_some_and(|c| c.running()) {
+        if self
+            .live_chirp
+            .as_ref()
+            .is_some_and(super::chirp_capture::LiveChirp::running)
+        {
             return Err("a chirp is already running: abort it first".into());
         }
         if self.replay.is_some() {

@@ -44,8 +44,8 @@ pub fn view_csv(t: &[f64], lines: &[ViewLine<'_>], t0: f64, t1: f64) -> (String,
     out.push('\n');
     let a = t.partition_point(|x| *x < t0);
     let b = t.partition_point(|x| *x <= t1);
-    for i in a..b {
-        let _ = write!(out, "{}", t[i]);
+    for (i, ti) in t.iter().enumerate().take(b).skip(a) {
+        let _ = write!(out, "{ti}");
         for l in lines {
             out.push(',');
             if let Some(v) = l.values.get(i).filter(|v| v.is_finite()) {

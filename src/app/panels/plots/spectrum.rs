@@ -77,6 +77,9 @@ pub fn spectrum_of(t: &[f64], v: &[f32], segment_len: usize) -> Result<SpectrumL
     })
 }
 
+/// What a spectrum was computed from: slot, segment length, run, first index, range.
+type CacheKey = (usize, usize, u64, u64, usize, usize);
+
 /// The spectrum window's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpectrumView {
@@ -86,11 +89,8 @@ pub struct SpectrumView {
     pub slot: usize,
     /// Samples per Welch segment.
     pub segment_len: usize,
-    /// The last result and what it was computed from (slot, segment, run, first index, range).
-    cache: Option<(
-        (usize, usize, u64, u64, usize, usize),
-        Result<SpectrumLine, String>,
-    )>,
+    /// The last result and what it was computed from.
+    cache: Option<(CacheKey, Result<SpectrumLine, String>)>,
 }
 
 impl Default for SpectrumView {
