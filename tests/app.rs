@@ -1729,28 +1729,7 @@ fn the_frequency_tab_measures_the_chirp_and_shows_the_bode_plot_and_margins() {
     let sc = h.state().session().scenario.clone();
     let mut chirp = sc.file.chirp.clone().expect("the scenario has a chirp");
     chirp.duration_s = 20.0;
-    let expected = dtras::experiments::frf::run(
-        &dtras::experiments::frf::with_chirp(&sc, chirp).expect("valid"),
-        None,
-        dtras::experiments::frf::DEFAULT_OVERLAP,
-    )
-    .expect("measures");
-    let shown = format!(
-        "{} of {} bins with γ² > 0.9; worst |measured − model| there: {:.2} dB, {:.1}°",
-        expected.coherent,
-        expected.rows.len(),
-        expected.worst_mag_db,
-        expected.worst_phase_deg
-    );
-    assert!(
-        h.query_by_label(&shown).is_some(),
-        "the tab shows `{shown}`"
-    );
-    assert!(
-        expected.coherent >= 5,
-        "{} coherent bins",
-        expected.coherent
-    );
+    assert_tab_shows_the_offline_run(&h, &sc, chirp);
     assert!(
         h.query_by_label_contains("pitch (down motor)").is_some(),
         "pitch loop margins"
@@ -1760,6 +1739,32 @@ fn the_frequency_tab_measures_the_chirp_and_shows_the_bode_plot_and_margins() {
         "yaw loop margins"
     );
     assert!(h.query_by_label("Save figure…").is_some());
+}
+
+/// The Frequency tab shows exactly the verdict of the off-line run of `sc` with `chirp`
+/// (`experiments::frf::run`), which has at least 5 coherent bins.
+fn assert_tab_shows_the_offline_run(
+    h: &Harness<'static, DtrasApp>,
+    sc: &dtras::scenario::Scenario,
+    chirp: dtras::trajectory::Chirp,
+) {
+    use dtras::experiments::frf;
+    let expected = frf::run(
+        &frf::with_chirp(sc, chirp).expect("valid"),
+        None,
+        frf::DEFAULT_OVERLAP,
+    )
+    .expect("measures");
+    let shown = dtras::app::panels::frf::summary(&expected);
+    assert!(
+        h.query_by_label(&shown).is_some(),
+        "the tab shows `{shown}`"
+    );
+    assert!(
+        expected.coherent >= 5,
+        "{} coherent bins",
+        expected.coherent
+    );
 }
 
 /// Type a session folder into the Identify tab and add it.
@@ -2263,28 +2268,7 @@ fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offl
     assert!(h
         .query_by_label_contains("live, on the running simulation")
         .is_some());
-    let expected = dtras::experiments::frf::run(
-        &dtras::experiments::frf::with_chirp(&live.scenario, live.chirp.clone()).expect("valid"),
-        None,
-        dtras::experiments::frf::DEFAULT_OVERLAP,
-    )
-    .expect("measures");
-    let shown = format!(
-        "{} of {} bins with γ² > 0.9; worst |measured − model| there: {:.2} dB, {:.1}°",
-        expected.coherent,
-        expected.rows.len(),
-        expected.worst_mag_db,
-        expected.worst_phase_deg
-    );
-    assert!(
-        h.query_by_label(&shown).is_some(),
-        "the tab shows `{shown}`"
-    );
-    assert!(
-        expected.coherent >= 5,
-        "{} coherent bins",
-        expected.coherent
-    );
+    assert_tab_shows_the_offline_run(&h, &live.scenario, live.chirp.clone());
     let c = h.state().session().live_chirp.as_ref().expect("kept");
     assert!(
         c.heap_bytes() <= 2 * 8 * (20 * 200 + 1),

@@ -309,14 +309,7 @@ impl FrfPanel {
             Source::Live(false) => "live, on the running simulation".to_string(),
         };
         ui.label(egui::RichText::new(format!("{what} ({from})")).strong());
-        let verdict = format!(
-            "{} of {} bins with γ² > {COHERENCE_THRESHOLD}; worst |measured − model| there: {:.2} dB, {:.1}°",
-            r.coherent,
-            r.rows.len(),
-            r.worst_mag_db,
-            r.worst_phase_deg
-        );
-        ui.label(verdict);
+        ui.label(summary(r));
         for n in &r.notes {
             ui.label(egui::RichText::new(n).small().weak());
         }
@@ -484,6 +477,18 @@ impl FrfPanel {
                 roots_ui(ui, "closed-loop poles", &r.closed_loop_poles);
             });
     }
+}
+
+/// The tab's one-line verdict on a measurement: coherent bins and the worst deviation from
+/// the model there.
+pub fn summary(r: &FrfResult) -> String {
+    format!(
+        "{} of {} bins with γ² > {COHERENCE_THRESHOLD}; worst |measured − model| there: {:.2} dB, {:.1}°",
+        r.coherent,
+        r.rows.len(),
+        r.worst_mag_db,
+        r.worst_phase_deg
+    )
 }
 
 /// Grid marks of a log₁₀ frequency axis: decades strong, 2× and 5× between them light (a
