@@ -139,15 +139,23 @@ impl RuleTable {
 
     /// Table 4.3 (pitch), parsed from the `assets/data` copy compiled into the program.
     pub fn thesis_pitch() -> Self {
-        // The embedded CSV is parsed by a unit test, so this cannot fail at run time.
-        Self::from_csv(PITCH_RULES_CSV, Path::new(PITCH_RULES_FILE))
-            .expect("assets/data/table_4_3 parses (unit-tested)")
+        // Parsed once per process: every scenario's default controller section holds one, and
+        // a Monte-Carlo batch builds thousands of scenarios. The embedded CSV is parsed by a
+        // unit test, so this cannot fail at run time.
+        static TABLE: std::sync::OnceLock<RuleTable> = std::sync::OnceLock::new();
+        *TABLE.get_or_init(|| {
+            Self::from_csv(PITCH_RULES_CSV, Path::new(PITCH_RULES_FILE))
+                .expect("assets/data/table_4_3 parses (unit-tested)")
+        })
     }
 
     /// Table 4.4 (yaw), parsed from the `assets/data` copy compiled into the program.
     pub fn thesis_yaw() -> Self {
-        Self::from_csv(YAW_RULES_CSV, Path::new(YAW_RULES_FILE))
-            .expect("assets/data/table_4_4 parses (unit-tested)")
+        static TABLE: std::sync::OnceLock<RuleTable> = std::sync::OnceLock::new();
+        *TABLE.get_or_init(|| {
+            Self::from_csv(YAW_RULES_CSV, Path::new(YAW_RULES_FILE))
+                .expect("assets/data/table_4_4 parses (unit-tested)")
+        })
     }
 
     /// Output set name of a cell.
