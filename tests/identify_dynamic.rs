@@ -81,6 +81,28 @@ kind = "ekf"
     )
 }
 
+/// Fit `spec` to the recordings, print the report and its time, and require every parameter
+/// identifiable.
+fn fit_all_identifiable(
+    recs: &[identify::Recording],
+    start: &ParamSet,
+    spec: &DynamicFitSpec,
+) -> identify::DynamicFit {
+    let t0 = std::time::Instant::now();
+    let fit = identify::fit(recs, start, spec).expect("fit");
+    eprintln!(
+        "{}fit took {:?}",
+        identify::outcome::report(&fit),
+        t0.elapsed()
+    );
+    assert!(
+        fit.not_identifiable.is_empty(),
+        "{:?}",
+        fit.not_identifiable
+    );
+    fit
+}
+
 /// Check each fitted value against the truth: within 2σ, closer than the start, σ below
 /// `max_rel` of the value.
 fn assert_recovered(fit: &identify::DynamicFit, truth: &[(&str, f64)], max_rel: f64) {
@@ -135,18 +157,7 @@ fn pitch_friction_motor_lag_inertia_and_esc_offset_are_recovered_within_two_sigm
         ],
         ..DynamicFitSpec::default()
     };
-    let t0 = std::time::Instant::now();
-    let fit = identify::fit(std::slice::from_ref(&rec), &start, &spec).expect("fit");
-    eprintln!(
-        "{}fit took {:?}",
-        identify::outcome::report(&fit),
-        t0.elapsed()
-    );
-    assert!(
-        fit.not_identifiable.is_empty(),
-        "{:?}",
-        fit.not_identifiable
-    );
+    let fit = fit_all_identifiable(std::slice::from_ref(&rec), &start, &spec);
     assert_recovered(
         &fit,
         &[
@@ -183,18 +194,7 @@ fn yaw_friction_inertia_and_cable_spring_are_recovered_from_two_sessions() {
         fit: vec!["k_y".into(), "inertia_scale_psi".into(), "k_c_psi".into()],
         ..DynamicFitSpec::default()
     };
-    let t0 = std::time::Instant::now();
-    let fit = identify::fit(&recs, &start, &spec).expect("fit");
-    eprintln!(
-        "{}fit took {:?}",
-        identify::outcome::report(&fit),
-        t0.elapsed()
-    );
-    assert!(
-        fit.not_identifiable.is_empty(),
-        "{:?}",
-        fit.not_identifiable
-    );
+    let fit = fit_all_identifiable(&recs, &start, &spec);
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     assert_recovered(
         &fit,

@@ -268,21 +268,24 @@ fn dtras_replay_prints_consistency_writes_its_csv_and_fits_r() {
     std::fs::write(&sc_path, scenario_text(4.0)).expect("write scenario");
     let log = dir.path().join("run.csv");
     std::fs::write(&log, recording_csv(&scenario(4.0))).expect("write log");
-    let bin = env!("CARGO_BIN_EXE_dtras");
     let path = |p: &Path| p.to_str().expect("utf8").to_string();
+    // `dtras replay LOG --estimator ekf --scenario S` with `extra` flags.
+    let replay = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+            .args([
+                "replay",
+                &path(&log),
+                "--estimator",
+                "ekf",
+                "--scenario",
+                &path(&sc_path),
+            ])
+            .args(extra)
+            .output()
+            .expect("runs")
+    };
     let cons = dir.path().join("cons.csv");
-    let out = std::process::Command::new(bin)
-        .args([
-            "replay",
-            &path(&log),
-            "--estimator",
-            "ekf",
-            "--scenario",
-            &path(&sc_path),
-        ])
-        .args(["--consistency", "--consistency-out", &path(&cons)])
-        .output()
-        .expect("runs");
+    let out = replay(&["--consistency", "--consistency-out", &path(&cons)]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("Q/R too tight (NIS too high)"), "{err}");
@@ -298,24 +301,13 @@ fn dtras_replay_prints_consistency_writes_its_csv_and_fits_r() {
     );
 
     let fitted = dir.path().join("fitted.toml");
-    let out = std::process::Command::new(bin)
-        .args([
-            "replay",
-            &path(&log),
-            "--estimator",
-            "ekf",
-            "--scenario",
-            &path(&sc_path),
-        ])
-        .args([
-            "--fit-qr",
-            "--max-iters",
-            "150",
-            "--fit-out",
-            &path(&fitted),
-        ])
-        .output()
-        .expect("runs");
+    let out = replay(&[
+        "--fit-qr",
+        "--max-iters",
+        "150",
+        "--fit-out",
+        &path(&fitted),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("| R dθ/dt | (°/s)² |"), "{err}");

@@ -292,7 +292,10 @@ impl FrfPanel {
                             .speed(0.5),
                     )
                 })
-                .on_hover_text("the loop settles at the operating point before the sweep");
+                .on_hover_text(
+                    "off-line: when the sweep starts on the scenario's clock (the loop settles \
+                     at the operating point before it); Run live starts 0.5 s from now",
+                );
                 ui.end_row();
             });
     }
