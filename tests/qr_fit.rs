@@ -268,10 +268,11 @@ fn dtras_replay_prints_consistency_writes_its_csv_and_fits_r() {
     std::fs::write(&sc_path, scenario_text(4.0)).expect("write scenario");
     let log = dir.path().join("run.csv");
     std::fs::write(&log, recording_csv(&scenario(4.0))).expect("write log");
+    let bin = env!("CARGO_BIN_EXE_dtras");
     let path = |p: &Path| p.to_str().expect("utf8").to_string();
     // `dtras replay LOG --estimator ekf --scenario S` with `extra` flags.
     let replay = |extra: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_dtras"))
+        std::process::Command::new(bin)
             .args([
                 "replay",
                 &path(&log),
