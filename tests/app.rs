@@ -2403,8 +2403,6 @@ fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
     );
     h.get_by_label("Frequency").click();
     h.run_steps(2);
-    h.get_by_label("Run live").click();
-    h.run_steps(2);
     let sweeping = |h: &Harness<'static, DtrasApp>| {
         h.state()
             .session()
@@ -2412,8 +2410,35 @@ fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
             .as_ref()
             .is_some_and(|c| c.state == LiveState::Sweeping && c.progress() > 0.05)
     };
+    let settled = |h: &Harness<'static, DtrasApp>| {
+        sweeping(h)
+            || h.state()
+                .session()
+                .live_chirp
+                .as_ref()
+                .is_some_and(|c| matches!(c.state, LiveState::Aborted(_)))
+    };
+    // This VM's real-time loop sometimes oversleeps by 20-120 ms: a sweep with such a hole is
+    // rightly aborted ("ticks were lost"), and then it is tried again, at most 3 times.
+    for attempt in 1..=3 {
+        h.get_by_label("Run live").click();
+        h.run_steps(2);
+        assert!(frames_until(&mut h, 5.0, settled), "the sweep starts");
+        let state = h
+            .state()
+            .session()
+            .live_chirp
+            .as_ref()
+            .map(|c| c.state.clone());
+        match state {
+            Some(LiveState::Aborted(why)) if why.contains("ticks were lost") && attempt < 3 => {
+                eprintln!("attempt {attempt}: {why}");
+            }
+            _ => break,
+        }
+    }
     assert!(
-        frames_until(&mut h, 5.0, sweeping),
+        sweeping(&h),
         "the sweep runs on the rig: {:?}, {:?}",
         h.state()
             .session()
