@@ -2220,11 +2220,18 @@ fn frf_scenario_without_chirp(dir: &Path) -> PathBuf {
     path
 }
 
-/// Set the Frequency tab to a 20 s sweep of 0.1–5 Hz at 0.02° (the scenario's band).
-fn short_sweep(h: &mut Harness<'static, DtrasApp>) {
-    type_into(h, "frf duration", "20");
-    type_into(h, "frf end frequency", "5");
-    type_into(h, "frf amplitude", "0.02");
+/// The app on `frf_pitch.toml` without its chirp, 1 s into the live run, on the Frequency
+/// tab set to a 20 s sweep of 0.1–5 Hz at 0.02° (the scenario's band).
+fn frequency_tab_on_the_live_simulation(dir: &Path) -> Harness<'static, DtrasApp> {
+    let mut h = harness(Some(frf_scenario_without_chirp(dir)));
+    h.run_steps(2);
+    advance(&mut h, 1.0);
+    h.get_by_label("Frequency").click();
+    h.run_steps(2);
+    type_into(&mut h, "frf duration", "20");
+    type_into(&mut h, "frf end frequency", "5");
+    type_into(&mut h, "frf amplitude", "0.02");
+    h
 }
 
 /// "Run live" on the simulated rig: the chirp is added to the running loop on its own clock,
@@ -2234,12 +2241,7 @@ fn short_sweep(h: &mut Harness<'static, DtrasApp>) {
 #[test]
 fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offline_run() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut h = harness(Some(frf_scenario_without_chirp(dir.path())));
-    h.run_steps(2);
-    advance(&mut h, 1.0);
-    h.get_by_label("Frequency").click();
-    h.run_steps(2);
-    short_sweep(&mut h);
+    let mut h = frequency_tab_on_the_live_simulation(dir.path());
     h.get_by_label("Run live").click();
     h.run_steps(2);
     let live = h
@@ -2282,12 +2284,7 @@ fn the_frequency_tab_runs_a_chirp_on_the_live_loop_and_measures_it_like_the_offl
 #[test]
 fn a_live_chirp_is_aborted_by_its_button_and_by_the_emergency_stop() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut h = harness(Some(frf_scenario_without_chirp(dir.path())));
-    h.run_steps(2);
-    advance(&mut h, 1.0);
-    h.get_by_label("Frequency").click();
-    h.run_steps(2);
-    short_sweep(&mut h);
+    let mut h = frequency_tab_on_the_live_simulation(dir.path());
     // A large amplitude, so the chirp shows in the reference beyond doubt.
     type_into(&mut h, "frf amplitude", "2");
     let level = 35f64.to_radians();
