@@ -2471,3 +2471,62 @@ fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
     h.get_by_label("Disconnect").click();
     h.run_steps(2);
 }
+
+/// A session recorded while a live chirp ran carries the chirp as a `live_chirp` event (its
+/// scenario has none), and measuring the recording gives the live measurement, up to the
+/// telemetry file's rounding.
+#[test]
+fn a_recording_of_a_live_chirp_measures_from_its_event_like_the_live_sweep() {
+    use dtras::experiments::frf;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = dir.path().join("session");
+    let mut h = frequency_tab_on_the_live_simulation(dir.path());
+    h.state_mut()
+        .session_mut()
+        .start_recording(&sd)
+        .expect("recording starts");
+    h.get_by_label("Run live").click();
+    h.run_steps(2);
+    advance(&mut h, 21.0);
+    wait_for_label(&mut h, "bins with γ²", "the live measurement");
+    let live = h.state().session().live_chirp.clone().expect("kept");
+    let report = h
+        .state_mut()
+        .session_mut()
+        .finish_recording(std::time::Duration::from_secs(10))
+        .expect("the recording finished");
+    assert_eq!(report.error, None);
+    let rec = dtras::record::Session::open(&sd).expect("a session");
+    assert!(
+        rec.scenario.file.chirp.is_none(),
+        "the chirp is not in the scenario"
+    );
+    assert!(
+        rec.events.iter().any(|e| e.kind == "live_chirp"),
+        "{:?}",
+        rec.events
+    );
+    let from_file = frf::measure_session(&sd, None, frf::DEFAULT_OVERLAP).expect("measures");
+    let from_live = live.measure().expect("measures");
+    assert_eq!(
+        from_file.chirp, live.chirp,
+        "the event's chirp, on the records' clock"
+    );
+    assert_eq!(from_file.rows.len(), from_live.rows.len());
+    assert!(from_live.coherent >= 5);
+    for (a, b) in from_file.rows.iter().zip(&from_live.rows) {
+        assert_eq!(a.freq_hz, b.freq_hz);
+        if b.coherence > frf::COHERENCE_THRESHOLD {
+            assert!(
+                (a.mag_db - b.mag_db).abs() < 0.05
+                    && frf::wrap_deg(a.phase_deg - b.phase_deg).abs() < 0.5,
+                "at {} Hz: file {:.3} dB {:.2}°, live {:.3} dB {:.2}°",
+                a.freq_hz,
+                a.mag_db,
+                a.phase_deg,
+                b.mag_db,
+                b.phase_deg
+            );
+        }
+    }
+}
