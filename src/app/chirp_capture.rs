@@ -6,7 +6,8 @@
 //! tick (a 60 s sweep at 200 Hz: 190 kB), however long the history keeps records.
 //!
 //! The sweep is aborted when the motors stop (E-stop, disarm, a fault: a record not armed),
-//! the run restarts, or records were lost (a gap of more than [`MAX_GAP_TICKS`] control
+//! the run restarts, the loop's controller, estimator, trajectory or parameters change (the
+//! model it is measured against is the one at the start), or records were lost (a gap of more than [`MAX_GAP_TICKS`] control
 //! periods): a measurement with a hole is no measurement. A late tick of the rig's real-time
 //! loop (this VM oversleeps by a few ms now and then) is not a hole: each sample is taken at
 //! its record's own time, chirp and angle alike, as `frf::measure` takes a recording's.
@@ -92,6 +93,28 @@ impl LiveChirp {
     pub fn abort(&mut self, why: impl Into<String>) {
         if self.running() {
             self.state = LiveState::Aborted(why.into());
+        }
+    }
+
+    /// Abort if the loop now runs other settings than at the start (`now`: the scenario the
+    /// loop publishes): controller, estimator, trajectories or parameters.
+    pub fn check_settings(&mut self, now: &Scenario) {
+        let (a, b) = (&self.scenario.file, &now.file);
+        let changed = if a.controller != b.controller {
+            Some("controller")
+        } else if a.estimator != b.estimator {
+            Some("estimator")
+        } else if a.trajectory != b.trajectory {
+            Some("trajectory")
+        } else if self.scenario.params != now.params {
+            Some("parameter")
+        } else {
+            None
+        };
+        if let Some(what) = changed {
+            self.abort(format!(
+                "the {what} settings changed during the sweep (the model is the start's)"
+            ));
         }
     }
 
@@ -256,5 +279,25 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(c.measure().is_err(), "an aborted sweep is not measured");
+    }
+
+    #[test]
+    fn a_settings_change_during_the_sweep_aborts_it() {
+        let sc = scenario();
+        let h = History::default();
+        let mut c = LiveChirp::new(chirp(), sc.clone(), &h, false);
+        let mut now = sc.clone();
+        now.file.sensors.imu.noise_scale = 2.0;
+        c.check_settings(&now);
+        assert!(
+            c.running(),
+            "the noise is not a setting of the loop's model"
+        );
+        now.file.controller.lqr.pitch.angle_deg *= 2.0;
+        c.check_settings(&now);
+        match &c.state {
+            LiveState::Aborted(why) => assert!(why.contains("controller settings"), "{why}"),
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -279,6 +279,7 @@ impl Session {
         self.steps.update(&self.history, &self.scenario.file);
         if let Some(c) = &mut self.live_chirp {
             let was_running = c.running();
+            c.check_settings(&self.scenario);
             c.update(&self.history);
             if was_running && !c.running() {
                 if let super::chirp_capture::LiveState::Aborted(why) = &c.state {
