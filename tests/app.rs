@@ -494,12 +494,7 @@ fn unplugging_the_emulated_rig_shows_the_fault_and_the_app_keeps_running() {
     let mut h = harness(None);
     h.run_steps(2);
     advance(&mut h, 0.2);
-    h.get_by_label("Source").click();
-    h.run_steps(2);
-    h.get_by_label("Hardware").click();
-    h.run_steps(2);
-    h.get_by_label("Connect").click();
-    h.run_steps(2);
+    connect_emulated_rig(&mut h);
     assert!(h.state().session().hardware.is_some(), "connected");
     assert!(
         frames_until(&mut h, 5.0, state_disarmed),
@@ -1099,6 +1094,32 @@ impl eframe::Storage for MemoryStorage {
     fn flush(&mut self) {}
 }
 
+/// Source tab → Hardware → Connect (the emulated rig, the default port).
+#[cfg(feature = "hardware")]
+fn connect_emulated_rig(h: &mut Harness<'static, DtrasApp>) {
+    h.get_by_label("Source").click();
+    h.run_steps(2);
+    h.get_by_label("Hardware").click();
+    h.run_steps(2);
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+}
+
+/// With the Source tab open on a still rig: acknowledge the risk, Arm, and wait (5 s at most)
+/// for the status bar to show the rig armed.
+#[cfg(feature = "hardware")]
+fn arm_the_rig_in_the_source_tab(h: &mut Harness<'static, DtrasApp>) {
+    h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
+        .click();
+    h.run_steps(2);
+    h.get_by_label("Arm").click();
+    assert!(
+        frames_until(h, 5.0, |h| h.query_by_label("rig ARMED").is_some()),
+        "the status bar shows the rig armed: {:?}",
+        h.state().source_status()
+    );
+}
+
 /// Issue 16: connected to the emulated rig, the status bar follows the rig — its time, its
 /// link, and its arm state: disarmed, ARMED, then after Esc the E-stop fault (not "armed",
 /// which is what the simulation behind it would say). The plots name the encoder lines.
@@ -1108,12 +1129,7 @@ fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
     let mut h = harness(None);
     h.run_steps(2);
     advance(&mut h, 0.2);
-    h.get_by_label("Source").click();
-    h.run_steps(2);
-    h.get_by_label("Hardware").click();
-    h.run_steps(2);
-    h.get_by_label("Connect").click();
-    h.run_steps(2);
+    connect_emulated_rig(&mut h);
     assert!(h.state().session().hardware.is_some(), "connected");
     assert!(
         frames_until(&mut h, 5.0, |h| h.query_by_label("rig disarmed").is_some()),
@@ -1141,15 +1157,7 @@ fn the_status_bar_follows_the_emulated_rig_through_arm_and_emergency_stop() {
     };
     assert!(frames_until(&mut h, 20.0, still), "the beam comes to rest");
     // No "Arm" in the top bar while the rig is connected: the Source tab's, with the risk.
-    h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
-        .click();
-    h.run_steps(2);
-    h.get_by_label("Arm").click();
-    assert!(
-        frames_until(&mut h, 3.0, |h| h.query_by_label("rig ARMED").is_some()),
-        "the status bar shows the rig armed: {:?}",
-        h.state().source_status()
-    );
+    arm_the_rig_in_the_source_tab(&mut h);
     h.key_press(egui::Key::Escape);
     assert!(
         frames_until(&mut h, 3.0, |h| h
@@ -2366,12 +2374,7 @@ fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
     let (path, _) = common::rig_scenario_file(dir.path(), "rig_live", common::CFSF_PITCH_STEP);
     let mut h = harness(Some(path));
     h.run_steps(2);
-    h.get_by_label("Source").click();
-    h.run_steps(2);
-    h.get_by_label("Hardware").click();
-    h.run_steps(2);
-    h.get_by_label("Connect").click();
-    h.run_steps(2);
+    connect_emulated_rig(&mut h);
     assert!(
         frames_until(&mut h, 5.0, |h| h.query_by_label("rig disarmed").is_some()),
         "connected, disarmed"
@@ -2389,15 +2392,7 @@ fn run_live_on_the_rig_is_refused_disarmed_and_the_e_stop_aborts_it() {
 
     h.get_by_label("Source").click();
     h.run_steps(2);
-    h.get_by_label(dtras::hardware::supervisor::ARM_RISK_STATEMENT)
-        .click();
-    h.run_steps(2);
-    h.get_by_label("Arm").click();
-    assert!(
-        frames_until(&mut h, 5.0, |h| h.query_by_label("rig ARMED").is_some()),
-        "armed: {:?}",
-        h.state().source_status()
-    );
+    arm_the_rig_in_the_source_tab(&mut h);
     h.get_by_label("Frequency").click();
     h.run_steps(2);
     let sweeping = |h: &Harness<'static, DtrasApp>| {

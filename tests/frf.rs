@@ -400,3 +400,61 @@ fn a_recorded_chirp_session_measures_like_the_simulation_and_the_bode_figure_is_
     assert!(err.contains("no [chirp]"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// A live chirp on the simulation (the Frequency tab's Run live): refused while the motors are
+/// stopped, applied on the simulation clock once armed (the reference moves from its start,
+/// not before), ended by the E-stop for good, and gone by itself after its sweep.
+#[test]
+fn a_live_chirp_on_the_simulation_is_refused_stopped_runs_on_its_clock_and_ends() {
+    use dtras::stage::Valid;
+    let sc = frf_pitch();
+    let hz = sc.file.rates.control_hz;
+    let live = |start_s: f64| {
+        let mut c = sc.file.chirp.clone().expect("scenario chirp");
+        c.amplitude_deg = Some(1.0);
+        c.duration_s = 2.0;
+        c.start_s = start_s;
+        Some(Box::new(Valid::<Chirp>::new(c, hz).expect("valid")))
+    };
+    // Without the scenario's own chirp, so only the live one moves the reference.
+    let mut sc_plain = sc.clone();
+    sc_plain.file.chirp = None;
+    let mut sim = Simulation::new(&sc_plain).expect("sim");
+    let level = 35f64.to_radians();
+    sim.apply(SimCommand::EmergencyStop).expect("e-stop");
+    let err = sim
+        .apply(SimCommand::SetLiveChirp(live(0.5)))
+        .expect_err("refused while stopped");
+    assert!(err.to_string().contains("arm before a chirp"), "{err}");
+    assert!(sim.live_chirp().is_none());
+    sim.apply(SimCommand::Arm).expect("arm");
+    sim.apply(SimCommand::SetLiveChirp(live(0.5)))
+        .expect("runs");
+    let mut moved = false;
+    while sim.time_s() < 1.0 {
+        let r = sim.step();
+        let off = (r.reference.theta_rad - level).abs() > 1e-12;
+        assert!(
+            r.t_s >= 0.5 || !off,
+            "nothing before its start (t = {})",
+            r.t_s
+        );
+        moved |= off;
+    }
+    assert!(moved, "the reference swept");
+    sim.apply(SimCommand::EmergencyStop).expect("e-stop");
+    assert!(sim.live_chirp().is_none(), "the E-stop ended it");
+    sim.apply(SimCommand::Arm).expect("arm");
+    assert!(
+        (sim.step().reference.theta_rad - level).abs() < 1e-12,
+        "it does not resume on arming"
+    );
+    // Another runs to its end and is dropped there.
+    let t = sim.time_s();
+    sim.apply(SimCommand::SetLiveChirp(live(t + 0.1)))
+        .expect("runs");
+    while sim.time_s() < t + 2.2 {
+        sim.step();
+    }
+    assert!(sim.live_chirp().is_none(), "gone after its sweep");
+}

@@ -1292,6 +1292,8 @@ fn a_live_chirp_on_the_rig_runs_only_armed_inside_the_duty_ceiling_and_the_e_sto
         "the chirp reached the ceiling ({at_ceiling} ticks)"
     );
     assert!(lowest < 50.0, "the chirp lowered the duty to {lowest} %");
+    // Ended in the next tick, before the stage steps (the one place the loop drops it).
+    assert_eq!(b.tick().duties.to_array(), [0.0; 4], "stopped");
     assert!(b.lp.live_chirp().is_none(), "the E-stop ended the chirp");
     for _ in 0..50 {
         assert_eq!(b.tick().duties.to_array(), [0.0; 4], "stopped");

@@ -335,7 +335,7 @@ pub fn measure(
     let Some(op_rec) = before else {
         return Err(SpectrumError::TooShort {
             len: 0,
-            segment_len: segment_len.unwrap_or(0),
+            segment_len: segment_len.unwrap_or_else(|| default_segment_len(0)),
         }
         .into());
     };

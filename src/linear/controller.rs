@@ -62,6 +62,23 @@ fn axis_idx(axis: usize) -> (usize, usize, usize, usize) {
 }
 
 /// e = r − y [deg] as a row.
+/// The thesis controllers' error e = r − y [deg] and velocity v = ẏ − ṙ [deg/s] of `axis`
+/// (0 pitch, 1 yaw) at the operating point (as `control::signals` computes them each tick).
+fn op_error(op: &OperatingPoint, axis: usize) -> (f64, f64) {
+    let (x, r) = (&op.state, &op.reference);
+    if axis == 0 {
+        (
+            (r.theta_rad - x.theta_rad) * DEG,
+            (x.theta_rate_rad_s - r.theta_rate_rad_s) * DEG,
+        )
+    } else {
+        (
+            (r.psi_rad - x.psi_rad) * DEG,
+            (x.psi_rate_rad_s - r.psi_rate_rad_s) * DEG,
+        )
+    }
+}
+
 fn e_row(axis: usize) -> Row {
     let (y, _, r, _) = axis_idx(axis);
     let mut row = [0.0; CONTROLLER_INPUTS];
@@ -340,17 +357,7 @@ fn pid(
         let m = sets[i];
         let e = e_row(*axis);
         let v = v_row(*axis);
-        let (e_deg, v_dps) = if *axis == 0 {
-            (
-                (op.reference.theta_rad - op.state.theta_rad).to_degrees(),
-                (op.state.theta_rate_rad_s - op.reference.theta_rate_rad_s).to_degrees(),
-            )
-        } else {
-            (
-                (op.reference.psi_rad - op.state.psi_rad).to_degrees(),
-                (op.state.psi_rate_rad_s - op.reference.psi_rate_rad_s).to_degrees(),
-            )
-        };
+        let (e_deg, v_dps) = op_error(op, *axis);
         let pd = sign * (m.k_p_pct_per_deg * e_deg - m.k_d_pct_per_dps * v_dps);
         let integral = duties[i] - idle[i] - pd;
         let outside_band = e_deg.abs() > m.integral_band_deg;
@@ -464,17 +471,7 @@ fn fuzzy(section: &ControllerSection, model: &Model, op: &OperatingPoint, b: &mu
         } else {
             (&f.yaw, &f.yaw_rules)
         };
-        let (e0, v0) = if axis == 0 {
-            (
-                (r.theta_rad - x.theta_rad) * DEG,
-                (x.theta_rate_rad_s - r.theta_rate_rad_s) * DEG,
-            )
-        } else {
-            (
-                (r.psi_rad - x.psi_rad) * DEG,
-                (x.psi_rate_rad_s - r.psi_rate_rad_s) * DEG,
-            )
-        };
+        let (e0, v0) = op_error(op, axis);
         let ein = e0 * cfg.e_scale_per_deg;
         let din = (v0 - cfg.rate_demand_per_s * e0) * cfg.edot_scale_per_dps;
         let h = FUZZY_STEP;

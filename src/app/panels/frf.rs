@@ -292,10 +292,11 @@ impl FrfPanel {
                             .speed(0.5),
                     )
                 })
-                .on_hover_text(
+                .on_hover_text(format!(
                     "off-line: when the sweep starts on the scenario's clock (the loop settles \
-                     at the operating point before it); Run live starts 0.5 s from now",
-                );
+                     at the operating point before it); Run live starts {} s from now",
+                    Session::LIVE_CHIRP_LEAD_S
+                ));
                 ui.end_row();
             });
     }

@@ -112,8 +112,6 @@ impl<T: Transport> HardwareLoop<T> {
     }
 
     pub(super) fn stop_motors(&mut self) {
-        // Whatever stops the motors ends a live chirp (it does not resume on arming).
-        self.stage.set_live_chirp(None);
         self.last_duties = MotorDuties::zero();
         self.send(&Message::SetDuties { duties: [0; 4] });
         self.send(&Message::Disarm);

@@ -290,7 +290,9 @@ impl<T: Transport> HardwareLoop<T> {
             encoders: enc,
             truth: None,
         };
-        // A live chirp runs only armed: whatever stopped the motors ended it.
+        // A live chirp runs only armed: whatever stopped the motors (a command, the telemetry
+        // timeout, a fault the rig reported) ended it, here before the stage steps, in one
+        // place; it does not resume on arming.
         if !self.sup.armed() && self.stage.live_chirp().is_some() {
             self.stage.set_live_chirp(None);
             self.log(
