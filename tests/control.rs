@@ -322,9 +322,14 @@ fn cfsf_reactive_acts_only_opposite_the_active_motor_and_rest_leaves_gravity_com
             }
         }
     }
-    // Zero error, zero rates, zero acceleration: only Γ(θ) on pitch, idle on yaw.
+    // Zero error, zero rates, zero acceleration: only Γ(θ) on pitch; on yaw the cable's
+    // balance (the default), or both motors idle with the compensation off (thesis eq. 4.9).
     let gc = control::GravityComp::new(cfg.cfsf.gravity, &model);
     let idle = control::allocator::Allocator::new(&model.propulsion).idle_pct();
+    let mut off = cfg.cfsf.clone();
+    off.yaw_cable = control::YawCableComp::Off;
+    let c_off = CfsfController::new(off, &model, cfg.duty_ceiling_pct);
+    let curves = &model.propulsion.curves;
     for deg in [-30.0f64, 0.0, 15.0, 40.0] {
         let th = deg.to_radians();
         let r = Reference {
@@ -343,6 +348,13 @@ fn cfsf_reactive_acts_only_opposite_the_active_motor_and_rest_leaves_gravity_com
         let (d, _, _) = c.raw_duties(&r, &e).expect("finite");
         let gd = gc.pitch_duties(th);
         assert_eq!((d.down, d.up), (gd.down_pct, gd.up_pct));
+        // ψ = 0.3 rad: the left motor pulls against the cable, the right one idles.
+        let u_psi = curves.left.steady_thrust_n(d.left) - curves.right.steady_thrust_n(d.right);
+        let net = model.l_t * th.cos() * u_psi - model.k_c_psi * 0.3;
+        assert!(net.abs() < 1e-12, "{deg}°: yaw residual {net} N·m");
+        assert!(d.left > idle.left, "{deg}°: left {}", d.left);
+        assert_eq!(d.right, idle.right);
+        let (d, _, _) = c_off.raw_duties(&r, &e).expect("finite");
         assert_eq!((d.left, d.right), (idle.left, idle.right));
     }
 }

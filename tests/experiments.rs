@@ -229,13 +229,14 @@ fn table_5_1_fuzzy_rows_are_within_twice_the_thesis_on_every_metric() {
 }
 
 /// SPEC §11 (Table 5.2): with R the only measurement noise, the filter's R matched to it and
-/// 16 seeds per level, the post-transient ISE rises with R for these seven rows. Yaw CFSF
-/// misses the target for the reason docs/table_5_2.md gives.
+/// 16 seeds per level, the post-transient ISE rises with R for every controller and axis.
+/// Yaw CFSF rises only with its yaw cable compensation (docs/table_5_2.md).
 #[test]
-fn table_5_2_ise_rises_with_r_where_the_noise_dominates() {
+fn table_5_2_ise_rises_with_r_for_every_controller_and_axis() {
     let dir = thesis_tables::shipped_scenarios();
     let rising = [
         (Axis::Pitch, ControllerKind::Cfsf),
+        (Axis::Yaw, ControllerKind::Cfsf),
         (Axis::Pitch, ControllerKind::Pid),
         (Axis::Pitch, ControllerKind::Fuzzy),
         (Axis::Pitch, ControllerKind::Lqr),

@@ -21,7 +21,21 @@ use crate::propulsion::{MotorDuties, PerMotor};
 use crate::trajectory::Reference;
 use serde::{Deserialize, Serialize};
 
-/// CFSF settings: three gain sets, the gravity compensation source and the reactive form.
+/// Whether the yaw motors balance the yaw cable (the yaw analogue of Γ(θ)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum YawCableComp {
+    /// The model's static balance at the reference, U_ψ = k_cψ ψ_r / (l_t cos θ̂), as the LQR
+    /// trim ([`Model::yaw_cable_thrust_n`]): without it the cable leaves a steady offset that
+    /// only the proportional gain works against.
+    #[default]
+    Model,
+    /// Thesis eq. 4.9/4.10: both yaw motors start from their dead-zone edges.
+    Off,
+}
+
+/// CFSF settings: three gain sets, the gravity and yaw-cable compensation and the reactive
+/// form.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CfsfGains {
@@ -33,6 +47,8 @@ pub struct CfsfGains {
     pub yaw: CfsfMotorGains,
     /// Γ(θ) source (model refit or thesis eq. 3.34/3.35).
     pub gravity: GravityCompSource,
+    /// Yaw cable compensation (not in the thesis; docs/control.md).
+    pub yaw_cable: YawCableComp,
     /// Use eq. 4.7/4.12 as printed ((+e K_P + ẏ) on the up/right reactive term) instead of
     /// the mirror image of eq. 4.5.
     pub printed_reactive: bool,
@@ -55,12 +71,13 @@ impl Default for CfsfGains {
                 k_r_pct_per_dps2: 0.001,
             },
             yaw: CfsfMotorGains {
-                k_p_per_s: 1.8,
-                k_v_per_s: 18.0,
+                k_p_per_s: 2.0,
+                k_v_per_s: 14.0,
                 k_a_pct_per_dps2: 0.04,
                 k_r_pct_per_dps2: 0.02,
             },
             gravity: GravityCompSource::Model,
+            yaw_cable: YawCableComp::Model,
             printed_reactive: false,
         }
     }
@@ -134,13 +151,32 @@ impl CfsfController {
         let p = allocator::cfsf_pair(&s.pitch, &g.pitch_down, &g.pitch_up, g.printed_reactive);
         let y = allocator::cfsf_pair(&s.yaw, &g.yaw, &g.yaw, g.printed_reactive);
         let gc = self.gravity.pitch_duties(e.state.theta_rad);
+        let yc = self.yaw_cable_duties(r, e);
         let d = PerMotor {
-            down: gc.down_pct + p.positive(),      // eq. 4.3
-            up: gc.up_pct + p.negative(),          // eq. 4.8
-            left: self.idle.left + y.positive(),   // eq. 4.9
-            right: self.idle.right + y.negative(), // eq. 4.10
+            down: gc.down_pct + p.positive(), // eq. 4.3
+            up: gc.up_pct + p.negative(),     // eq. 4.8
+            left: yc.left + y.positive(),     // eq. 4.9
+            right: yc.right + y.negative(),   // eq. 4.10
         };
         Some((d, p, y))
+    }
+}
+
+impl CfsfController {
+    /// Duties the yaw pair starts from: the dead-zone edges (thesis), or with the yaw cable's
+    /// balance at the reference on the motor that pulls against it.
+    fn yaw_cable_duties(&self, r: &Reference, e: &Estimate) -> MotorDuties {
+        match self.gains.yaw_cable {
+            YawCableComp::Off => self.idle,
+            YawCableComp::Model => {
+                let m = self.gravity.model();
+                let u = m.yaw_cable_thrust_n(e.state.theta_rad, r.psi_rad);
+                if !u.is_finite() {
+                    return self.idle;
+                }
+                self.gravity.allocator().net_thrust_to_duties(0.0, u)
+            }
+        }
     }
 }
 

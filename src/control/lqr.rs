@@ -348,8 +348,7 @@ impl Controller for LqrController {
                 dt_s,
                 self.cfg.pitch.integral_limit_n,
             );
-        let cos_th = x.theta_rad.cos().max(0.1);
-        let u_psi = m.k_c_psi * r.psi_rad / (m.l_t * cos_th)
+        let u_psi = m.yaw_cable_thrust_n(x.theta_rad, r.psi_rad)
             + axis_law(
                 &d.yaw,
                 x.psi_rad - r.psi_rad,

@@ -20,7 +20,7 @@ use crate::trajectory::Reference;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub use cfsf::{CfsfController, CfsfGains};
+pub use cfsf::{CfsfController, CfsfGains, YawCableComp};
 pub use fuzzy::{FuzzyConfig, FuzzyController};
 pub use gravity_comp::{GravityComp, GravityCompSource};
 pub use lqr::{LqrConfig, LqrController};

@@ -18,7 +18,8 @@
 //!   e = v = 0 (sgn 0 = 0): ½ and ¼, which is also their average over the four sign
 //!   combinations. The simulator switches them every half cycle, so this is a
 //!   describing-function reading, not a local derivative; expect a rough match only. Γ(θ)
-//!   enters by its slope; ÿ is the truth oracle's backward difference (ẏ_k − ẏ_{k−1})/T.
+//!   and the yaw cable trim (as LQR's) enter by their slopes; ÿ is the truth oracle's
+//!   backward difference (ẏ_k − ẏ_{k−1})/T.
 //! - **Fuzzy**: the local slope of the control surface at the operating point, by central
 //!   differences of ±[`FUZZY_STEP`] universe units (the surface is piecewise smooth, with no
 //!   closed-form derivative); Γ by its slope.
@@ -37,7 +38,7 @@ use crate::control::fuzzy::{infer_pair, RuleTable};
 use crate::control::gravity_comp::{thesis_down_pct, thesis_up_pct, GravityCompSource};
 use crate::control::lqr::LqrDesign;
 use crate::control::pid::PidMotorGains;
-use crate::control::{ControllerKind, ControllerSection};
+use crate::control::{ControllerKind, ControllerSection, YawCableComp};
 use crate::model::Model;
 use nalgebra::DMatrix;
 
@@ -197,6 +198,19 @@ fn hover_slope(m: &Model, theta: f64) -> f64 {
     (m.grav_cos_nm * s + m.grav_sin_nm * c + m.k_c_theta) / m.l_m
 }
 
+/// The yaw cable trim U_ψ = k_cψ ψ_r / (l_t max(cos θ̂, 0.1)) ([`Model::yaw_cable_thrust_n`],
+/// used by LQR and CFSF) differentiated over v [N per SI unit].
+fn yaw_cable_row(m: &Model, op: &OperatingPoint) -> Row {
+    let mut row = [0.0; CONTROLLER_INPUTS];
+    let cos_hat = op.state.theta_rad.cos();
+    row[6] = m.k_c_psi / (m.l_t * cos_hat.max(0.1));
+    if cos_hat > 0.1 {
+        let s = op.state.theta_rad.sin();
+        row[0] = m.k_c_psi * op.reference.psi_rad * s / (m.l_t * cos_hat * cos_hat);
+    }
+    row
+}
+
 /// 1 / T'(d) of a motor [% per N] (0 where the curve is flat).
 fn inverse_slope(m: &Model, motor: usize, duty: f64) -> f64 {
     let c = super::plant::motor_curve(m, motor);
@@ -304,13 +318,7 @@ fn lqr(
         if axis == 0 {
             u[r] += hover_slope(model, th);
         } else {
-            let cos_hat = op.state.theta_rad.cos();
-            let c = cos_hat.max(0.1);
-            u[r] += model.k_c_psi / (model.l_t * c);
-            if cos_hat > 0.1 {
-                let s = op.state.theta_rad.sin();
-                u[0] += model.k_c_psi * op.reference.psi_rad * s / (model.l_t * cos_hat * cos_hat);
-            }
+            u = lin(&[(1.0, u), (1.0, yaw_cable_row(model, op))]);
         }
         // The allocator: the motor that carries the thrust turns δU into duty.
         let (pos, neg) = (2 * axis, 2 * axis + 1);
@@ -424,6 +432,21 @@ fn cfsf_coefficients(
 fn cfsf(section: &ControllerSection, model: &Model, op: &OperatingPoint, dt: f64, b: &mut Builder) {
     let g = &section.cfsf;
     let (gd, gu) = gravity_slopes(g.gravity, model, op.state.theta_rad);
+    // The yaw cable trim enters through the inverse curve of the motor that carries it (the
+    // left one for U_ψ ≥ 0, as the allocator splits it): [left, right] duty per N.
+    let cable_row = yaw_cable_row(model, op);
+    let cable = match g.yaw_cable {
+        YawCableComp::Off => [0.0, 0.0],
+        YawCableComp::Model => {
+            let u = model.yaw_cable_thrust_n(op.state.theta_rad, op.reference.psi_rad);
+            let inv = &Allocator::new(&model.propulsion).inverse;
+            if u >= 0.0 {
+                [inverse_slope(model, 2, inv.left.duty_pct(u)), 0.0]
+            } else {
+                [0.0, -inverse_slope(model, 3, inv.right.duty_pct(-u))]
+            }
+        }
+    };
     for axis in 0..2 {
         let (_, yd, _, _) = axis_idx(axis);
         // ÿ = (ẏ_k − ẏ_{k−1}) / T: a state holding the last rate.
@@ -444,6 +467,8 @@ fn cfsf(section: &ControllerSection, model: &Model, op: &OperatingPoint, dt: f64
             let mut row = lin(&[(c[0], e), (c[1], v), (c[2], a_row)]);
             if axis == 0 {
                 row[0] += grav;
+            } else if let Some(k) = cable.get(motor - 2) {
+                row = lin(&[(1.0, row), (*k, cable_row)]);
             }
             b.output(motor, row, &[(q, c[2] * a_state)]);
         }
@@ -527,6 +552,60 @@ mod tests {
     use super::*;
     use crate::model::RigState;
     use crate::trajectory::Reference;
+
+    #[test]
+    fn cfsf_yaw_cable_trim_enters_the_linearisation_by_its_slope() {
+        // The trim is the only difference between yaw_cable = model and off, so the two
+        // linearisations must differ by its derivative, taken here from the controller.
+        use crate::control::{CfsfController, YawCableComp};
+        use crate::estimation::Estimate;
+        let model = Model::from_params(&crate::control::test_params(), false);
+        let on = ControllerSection {
+            kind: ControllerKind::Cfsf,
+            ..ControllerSection::default()
+        };
+        let mut off = on.clone();
+        off.cfsf.yaw_cable = YawCableComp::Off;
+        let ceiling = on.duty_ceiling_pct;
+        let c_on = CfsfController::new(on.cfsf.clone(), &model, ceiling);
+        let c_off = CfsfController::new(off.cfsf.clone(), &model, ceiling);
+        let x0 = RigState {
+            theta_rad: 0.2,
+            psi_rad: 0.4,
+            ..RigState::default()
+        };
+        let r0 = Reference {
+            theta_rad: 0.2,
+            psi_rad: 0.4,
+            ..Reference::default()
+        };
+        let left = |c: &CfsfController, r: &Reference, x: RigState| {
+            let e = Estimate {
+                state: x,
+                ..Estimate::default()
+            };
+            c.raw_duties(r, &e).expect("finite").0.left
+        };
+        let trim = |r: &Reference, x: RigState| left(&c_on, r, x) - left(&c_off, r, x);
+        let h = 1e-6;
+        let by_ref = (trim(&Reference { psi_rad: 0.4 + h, ..r0 }, x0) - trim(&r0, x0)) / h;
+        let by_theta = (trim(&r0, RigState { theta_rad: 0.2 + h, ..x0 }) - trim(&r0, x0)) / h;
+        assert!(by_ref > 0.0 && by_theta > 0.0, "{by_ref} {by_theta}");
+        let op = |c: &CfsfController| OperatingPoint {
+            state: x0,
+            duties: c.raw_duties(&r0, &Estimate { state: x0, ..Estimate::default() })
+                .expect("finite")
+                .0,
+            reference: r0,
+        };
+        let l_on = linearise(&on, &model, &op(&c_on), 0.005).expect("linear");
+        let l_off = linearise(&off, &model, &op(&c_off), 0.005).expect("linear");
+        for (col, want) in [(6, by_ref), (0, by_theta)] {
+            let got = l_on.D[(2, col)] - l_off.D[(2, col)];
+            assert!((got - want).abs() < 1e-4 * want.abs(), "column {col}: {got} vs {want}");
+            assert_eq!(l_on.D[(3, col)], l_off.D[(3, col)], "right motor, column {col}");
+        }
+    }
 
     #[test]
     fn pid_linearisation_reproduces_the_controller_on_a_small_step() {

@@ -440,6 +440,13 @@ impl Model {
     pub fn hover_thrust_n(&self, theta: f64) -> f64 {
         -(self.gravity_moment_nm(theta) + self.cable_pitch_nm(theta)) / self.l_m
     }
+
+    /// Net yaw thrust U_ψ [N] that balances the yaw cable at ψ with the beam at θ: the static
+    /// balance l_t cos θ U_ψ − k_cψ ψ = 0 (SPEC §2), with cos θ floored at 0.1 so that a
+    /// beam near vertical, where the yaw motors have no authority, asks for a bounded thrust.
+    pub fn yaw_cable_thrust_n(&self, theta: f64, psi: f64) -> f64 {
+        self.k_c_psi * psi / (self.l_t * theta.cos().max(0.1))
+    }
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use crate::control::lqr::LqrAxisWeights;
 use crate::control::pid::PidMotorGains;
 use crate::control::{
     CfsfGains, ControllerKind, ControllerSection, FuzzyConfig, GravityCompSource, LqrConfig,
-    OpenLoopConfig, PidGains,
+    OpenLoopConfig, PidGains, YawCableComp,
 };
 use crate::estimation::{
     AccelFilterConfig, AccelSource, EstimatorKind, EstimatorSection, FusionConfig, FusionMethod,
@@ -131,6 +131,11 @@ choice!(GravityCompSource {
     Off => "off",
 });
 
+choice!(YawCableComp {
+    Model => "model",
+    Off => "off",
+});
+
 fields!(CfsfGains {
     pitch_down => meta(
         "pitch down motor",
@@ -146,6 +151,12 @@ fields!(CfsfGains {
          (thesis eq. 4.9–4.14).",
     ),
     gravity => GRAVITY,
+    yaw_cable => meta(
+        "yaw cable compensation",
+        "Duty that balances the yaw cable at the reference, k_cψ ψ_r / (l_t cos θ), on the yaw \
+         motor that pulls against it (the LQR's trim; not in the thesis). off: both yaw motors \
+         start from their dead-zone edges, thesis eq. 4.9/4.10 (docs/control.md).",
+    ),
     printed_reactive => meta(
         "reactive term as printed",
         "Use thesis eq. 4.7/4.12 as printed ((+e K_P + dy/dt) in the up/right reactive term) \
