@@ -1788,6 +1788,42 @@ fn add_identify_session(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
     h.run_steps(1);
 }
 
+/// The Identify tab's Cancel: a running fit shows its progress, stops when cancelled, says so,
+/// and leaves Fit ready again with no result.
+#[test]
+fn the_identify_tab_shows_a_fits_progress_and_cancels_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sd = common::pitch_sine_session(dir.path());
+    let mut h = harness(None);
+    h.run_steps(2);
+    h.get_by_label("Identify").click();
+    h.run_steps(2);
+    add_identify_session(&mut h, &sd);
+    assert!(
+        frames_until(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
+        "the session is listed"
+    );
+    h.get_by_label("Fit").click();
+    h.run_steps(1);
+    assert!(
+        frames_until(&mut h, 30.0, |h| h
+            .query_by_label_contains("evaluations · best Σr²")
+            .is_some()),
+        "the fit reports its progress"
+    );
+    h.get_by_label("Cancel").click();
+    h.run_steps(1);
+    assert!(
+        frames_until(&mut h, 30.0, |h| h
+            .query_by_label(dtras::experiments::identify::CANCELLED)
+            .is_some()),
+        "the fit says it was cancelled"
+    );
+    assert!(h.query_by_label("Use in session").is_none(), "no result");
+    assert!(h.query_by_label("Cancel").is_none());
+    assert!(h.query_by_label("Fit").is_some(), "Fit is offered again");
+}
+
 /// The Identify tab: a recorded session is added by its folder, two parameters are fitted on a
 /// worker thread, the table shows exactly the values `identify::fit` gives for the same input,
 /// and "Use in session" puts the fitted set (provenance naming the session) into the running

@@ -247,6 +247,65 @@ fn a_yaw_parameter_is_not_identifiable_from_a_pitch_session_and_says_so() {
     assert!(e.to_string().starts_with("nothing to fit"), "{e}");
 }
 
+/// The app's progress and Cancel: reports count every evaluation and never raise the best
+/// Σr²; watching changes nothing in the result; a cancel stops the fit within the
+/// evaluations already under way and says so.
+#[test]
+fn a_watched_fit_reports_progress_gives_the_same_fit_and_stops_when_cancelled() {
+    use dtras::experiments::identify::{FitProgress, IdentifyError};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Mutex;
+    let tmp = tempfile::tempdir().expect("tmp");
+    let start = common::default_params();
+    let mut truth = start.clone();
+    truth.k_p.value *= 1.3;
+    let sc = scenario_with(tmp.path(), &truth, &PITCH_SINE.replace("3.0", "2.0"));
+    let rec = fit_input::recording(&record(&sc, &tmp.path().join("s"))).expect("reads");
+    let recs = std::slice::from_ref(&rec);
+    let spec = DynamicFitSpec {
+        fit: vec!["k_p".into(), "tau_m".into()],
+        ..DynamicFitSpec::default()
+    };
+    let plain = identify::fit(recs, &start, &spec).expect("fit");
+    let seen: Mutex<Vec<FitProgress>> = Mutex::new(Vec::new());
+    let record_it = |p: &FitProgress| seen.lock().expect("lock").push(p.clone());
+    let never = AtomicBool::new(false);
+    let watched =
+        identify::fit_with_progress(recs, &start, &spec, &record_it, &never).expect("fit");
+    assert_eq!(watched, plain, "watching must not change the fit");
+    let mut seen = seen.into_inner().expect("lock");
+    assert!(seen.len() >= plain.evaluations, "{} reports", seen.len());
+    // Jacobian columns report from parallel threads: order by count, then check.
+    seen.sort_by_key(|p| p.evaluations);
+    for (k, p) in seen.iter().enumerate() {
+        assert_eq!(p.evaluations, k + 1, "every evaluation is counted once");
+        assert!(p.best_ssr.is_finite() && p.best_ssr >= 0.0, "{p:?}");
+        assert!(p.parameters >= 1 && p.parameters <= 2, "{p:?}");
+    }
+    let best_last = seen.iter().map(|p| p.best_ssr).fold(f64::INFINITY, f64::min);
+    assert!(best_last < seen[0].best_ssr, "the fit improved on its start");
+
+    // Cancelled in the first identifiability check (evaluation 3 of its 4) and inside
+    // Nelder–Mead (evaluation 30), where argmin would panic on an error from the cost.
+    for at in [3, 30] {
+        let cancel = AtomicBool::new(false);
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        let stop = |p: &FitProgress| {
+            count.fetch_max(p.evaluations, Ordering::Relaxed);
+            if p.evaluations >= at {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let e = identify::fit_with_progress(recs, &start, &spec, &stop, &cancel)
+            .expect_err("cancelled");
+        assert!(matches!(e, IdentifyError::Cancelled), "at {at}: {e}");
+        assert_eq!(e.to_string(), identify::CANCELLED);
+        // At most the evaluations already running in parallel (one per Jacobian column) end.
+        let n = count.load(Ordering::Relaxed);
+        assert!((at..at + 2 * spec.fit.len()).contains(&n), "at {at}: {n} evaluations ran");
+    }
+}
+
 #[test]
 fn the_written_file_records_the_sessions_and_sigmas_and_the_same_input_gives_the_same_fit() {
     let tmp = tempfile::tempdir().expect("tmp");

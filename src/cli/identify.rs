@@ -82,7 +82,20 @@ fn run_dynamic(a: IdentifyArgs) -> anyhow::Result<()> {
         start_name: start.display().to_string(),
         ..DynamicFitSpec::default()
     };
-    let fit = identify::fit(&recs, &base, &spec).context("dynamic identification failed")?;
+    // A spinner on stderr (hidden when it is not a terminal): a fit of several sessions runs
+    // for minutes.
+    let bar = indicatif::ProgressBar::new_spinner();
+    let progress = |p: &identify::FitProgress| {
+        bar.set_message(format!(
+            "fitting {} parameter(s): {} evaluations, best Σr² {:.4e} counts²",
+            p.parameters, p.evaluations, p.best_ssr
+        ));
+        bar.tick();
+    };
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let fit = identify::fit_with_progress(&recs, &base, &spec, &progress, &never);
+    bar.finish_and_clear();
+    let fit = fit.context("dynamic identification failed")?;
     print!("{}", identify::outcome::report(&fit));
     if let Some(path) = &a.overlay {
         super::write_atomic(path, |w| Ok(overlay::write_overlay_csv(w, &fit.overlay)?))?;

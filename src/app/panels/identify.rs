@@ -3,7 +3,9 @@
 //! picked in the folder dialog, or the app's last recording / opened replay), ticks the
 //! parameters to fit (the library's default set for the axes the sessions move, plus the cable
 //! springs, rest angle and ESC offsets of those axes, and any other fittable name), and presses
-//! Fit. The fit starts from the session's parameter set and runs on a worker thread; the result
+//! Fit. The fit starts from the session's parameter set and runs on a worker thread, showing
+//! its evaluations and best Σ r² as it goes, with a Cancel that stops it before the next
+//! evaluation; the result
 //! is a table of start → fitted ± σ, the parameters these sessions cannot identify with the
 //! reason, the residual RMS per session and axis before and after, the library's warnings, and
 //! per session and axis the recorded angle over the simulated one with the start and with the
@@ -20,14 +22,16 @@ use crate::app::panel::Panel;
 use crate::app::session::Session;
 use crate::experiments::identify::fit_param::{default_names, esc_name, known_names};
 use crate::experiments::identify::{
-    self, DynamicFit, DynamicFitSpec, Recording, RecordingSource, EXCITED_COUNTS,
+    self, DynamicFit, DynamicFitSpec, FitProgress, Recording, RecordingSource, EXCITED_COUNTS,
 };
 use crate::model::ParamSet;
 use crate::record::fit_input;
 use egui::{Color32, RichText};
 use egui_plot::{Line, LineStyle, Plot};
 use std::path::{Component, Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// Most points drawn per overlay line (a long session is thinned; the fit used every row).
@@ -70,6 +74,9 @@ struct Job {
     rx: Receiver<Result<Finished, String>>,
     started: Instant,
     what: String,
+    cancel: Arc<AtomicBool>,
+    /// The newest report (one slot: the fit evaluates faster than the GUI draws).
+    progress: Arc<Mutex<Option<FitProgress>>>,
 }
 
 /// The Identify tab's state.
@@ -162,10 +169,20 @@ fn run_fit(
     recs: &[Recording],
     start: &ParamSet,
     spec: &DynamicFitSpec,
+    cancel: &AtomicBool,
+    slot: &Mutex<Option<FitProgress>>,
 ) -> Result<DynamicFit, String> {
     let pool = super::background_pool()?;
-    pool.install(|| identify::fit(recs, start, spec))
-        .map_err(|e| format!("fit failed: {}", one_line(&e.to_string())))
+    let progress = |p: &FitProgress| {
+        if let Ok(mut s) = slot.lock() {
+            *s = Some(p.clone());
+        }
+    };
+    pool.install(|| identify::fit_with_progress(recs, start, spec, &progress, cancel))
+        .map_err(|e| match e {
+            identify::IdentifyError::Cancelled => identify::CANCELLED.to_string(),
+            e => format!("fit failed: {}", one_line(&e.to_string())),
+        })
 }
 
 impl IdentifyPanel {
@@ -316,10 +333,13 @@ impl IdentifyPanel {
             recs.len()
         );
         let (tx, rx) = mpsc::channel();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let progress = Arc::new(Mutex::new(None));
+        let (c, slot) = (cancel.clone(), progress.clone());
         let spawned = std::thread::Builder::new()
             .name("identify-fit".into())
             .spawn(move || {
-                let r = run_fit(&recs, &start, &spec).map(|fit| Finished {
+                let r = run_fit(&recs, &start, &spec, &c, &slot).map(|fit| Finished {
                     report: identify::outcome::report(&fit),
                     fit,
                     start,
@@ -333,6 +353,8 @@ impl IdentifyPanel {
                     rx,
                     started: Instant::now(),
                     what,
+                    cancel,
+                    progress,
                 });
                 self.error = None;
             }
@@ -742,11 +764,23 @@ impl Panel for IdentifyPanel {
             }
             if let Some(job) = &self.job {
                 ui.spinner();
-                ui.label(format!(
-                    "{}… {:.0} s (the fit reports no progress and cannot be cancelled)",
-                    job.what,
-                    job.started.elapsed().as_secs_f64()
-                ));
+                if ui
+                    .button("Cancel")
+                    .on_hover_text("stops the fit before its next evaluation")
+                    .clicked()
+                {
+                    job.cancel.store(true, Ordering::Relaxed);
+                }
+                let p = job.progress.lock().ok().and_then(|p| p.clone());
+                let t = job.started.elapsed().as_secs_f64();
+                ui.label(match p {
+                    _ if job.cancel.load(Ordering::Relaxed) => format!("cancelling… {t:.0} s"),
+                    Some(p) => format!(
+                        "{}… {t:.0} s · {} evaluations · best Σr² {:.4e} counts² · {} parameter(s)",
+                        job.what, p.evaluations, p.best_ssr, p.parameters
+                    ),
+                    None => format!("{}… {t:.0} s", job.what),
+                });
                 ui.ctx().request_repaint();
             }
         });

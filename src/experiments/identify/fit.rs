@@ -14,7 +14,7 @@ use super::covariance::{uncertainty, unidentifiable};
 use super::fit_param::{default_names, FitParam};
 use super::matrix::Matrix;
 use super::outcome::{self, DynamicFit, FittedValue, Overlay};
-use super::problem::{ssr, Problem};
+use super::problem::{ssr, FitProgress, Problem, Watch};
 use super::recording::Recording;
 use super::IdentifyError;
 use crate::model::params::ResidualSummary;
@@ -22,7 +22,7 @@ use crate::model::ParamSet;
 use argmin::core::{Executor, State};
 use argmin::solver::gaussnewton::GaussNewton;
 use argmin::solver::neldermead::NelderMead;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// An axis whose recorded angle spans fewer encoder counts than this is not excited by the
@@ -71,6 +71,20 @@ pub fn fit(
     base: &ParamSet,
     spec: &DynamicFitSpec,
 ) -> Result<DynamicFit, IdentifyError> {
+    fit_with_progress(recs, base, spec, &|_| {}, &AtomicBool::new(false))
+}
+
+/// [`fit`], calling `progress` after every residual evaluation and stopping with
+/// [`IdentifyError::Cancelled`] once `cancel` is set (checked before each evaluation). The
+/// callbacks change nothing else: the same input gives the same fit bit for bit.
+pub fn fit_with_progress(
+    recs: &[Recording],
+    base: &ParamSet,
+    spec: &DynamicFitSpec,
+    progress: &(dyn Fn(&FitProgress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<DynamicFit, IdentifyError> {
+    let watch = Watch::new(progress, cancel);
     if recs.is_empty() {
         return Err(IdentifyError::Nothing("no session given".into()));
     }
@@ -130,6 +144,7 @@ pub fn fit(
             fit: active.clone(),
             axes: &axes,
             evaluations: Arc::new(AtomicUsize::new(0)),
+            watch: &watch,
         };
         if !checked_start {
             checked_start = true;
@@ -328,7 +343,16 @@ fn optimise(
         let res = Executor::new(problem.fresh(), solver)
             .configure(|s| s.max_iters(spec.max_nm_iters))
             .run()
-            .map_err(|e| IdentifyError::Optimiser(format!("Nelder–Mead: {e}")))?;
+            .map_err(|e| {
+                if problem.watch.cancelled() {
+                    IdentifyError::Cancelled
+                } else {
+                    IdentifyError::Optimiser(format!("Nelder–Mead: {e}"))
+                }
+            })?;
+        if problem.watch.cancelled() {
+            return Err(IdentifyError::Cancelled);
+        }
         nm_iters += res.state().get_iter();
         evaluations += res
             .problem
@@ -372,6 +396,7 @@ fn optimise(
                 _ => Ok((x_nm, [nm_iters, it], evaluations)),
             }
         }
+        Err(_) if problem.watch.cancelled() => Err(IdentifyError::Cancelled),
         Err(_) => Ok((x_nm, [nm_iters, 0], evaluations)),
     }
 }

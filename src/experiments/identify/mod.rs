@@ -34,7 +34,8 @@ pub mod overlay;
 mod problem;
 pub mod recording;
 
-pub use fit::{fit, DynamicFitSpec, EXCITED_COUNTS};
+pub use fit::{fit, fit_with_progress, DynamicFitSpec, EXCITED_COUNTS};
+pub use problem::FitProgress;
 pub use outcome::{DynamicFit, FittedValue, Overlay};
 pub use recording::{LiveEvent, Recording, RecordingSource};
 
@@ -84,4 +85,10 @@ pub enum IdentifyError {
     /// The optimiser failed to start.
     #[error("optimiser: {0}")]
     Optimiser(String),
+    /// The fit's cancel flag was set (the app's Cancel).
+    #[error("{CANCELLED}")]
+    Cancelled,
 }
+
+/// The message of a fit stopped by its cancel flag.
+pub const CANCELLED: &str = "fit cancelled";

@@ -5,7 +5,7 @@
 //! the covariance is by central differences (each column two simulations of every session,
 //! columns in parallel, results in column order: deterministic).
 //!
-//! Must not: print, or keep state beyond an evaluation counter.
+//! Must not: print, or keep state beyond its evaluation counters and the [`Watch`]'s best cost.
 
 use super::fit_param::FitParam;
 use super::matrix::Matrix;
@@ -15,8 +15,67 @@ use super::IdentifyError;
 use crate::model::ParamSet;
 use argmin::core::{CostFunction, Jacobian, Operator};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
+
+/// What a running fit reports after each residual evaluation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitProgress {
+    /// Residual evaluations so far, over every phase (each simulates every session).
+    pub evaluations: usize,
+    /// Smallest Σ r² seen so far [counts²].
+    pub best_ssr: f64,
+    /// Number of parameters being fitted now (it falls when one is left out).
+    pub parameters: usize,
+}
+
+/// A running fit's observer: its progress callback, its cancel flag and the totals it reports.
+pub struct Watch<'a> {
+    progress: &'a (dyn Fn(&FitProgress) + Sync),
+    cancel: &'a AtomicBool,
+    total: AtomicUsize,
+    /// Bits of the best Σ r² (an f64; +∞ before the first evaluation).
+    best: AtomicU64,
+}
+
+impl<'a> Watch<'a> {
+    /// Watch with `progress` called after every evaluation and `cancel` checked before each.
+    pub fn new(progress: &'a (dyn Fn(&FitProgress) + Sync), cancel: &'a AtomicBool) -> Self {
+        Self {
+            progress,
+            cancel,
+            total: AtomicUsize::new(0),
+            best: AtomicU64::new(f64::INFINITY.to_bits()),
+        }
+    }
+
+    /// Whether the cancel flag is set.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    fn report(&self, ssr: f64, parameters: usize) {
+        let evaluations = self.total.fetch_add(1, Ordering::Relaxed) + 1;
+        let mut best = f64::from_bits(self.best.load(Ordering::Relaxed));
+        // Columns of the Jacobian evaluate in parallel: keep the minimum however they race.
+        while ssr < best {
+            match self.best.compare_exchange_weak(
+                best.to_bits(),
+                ssr.to_bits(),
+                Ordering::Relaxed,
+                Ordering::Relaxed,
+            ) {
+                Ok(_) => best = ssr,
+                Err(now) => best = f64::from_bits(now),
+            }
+        }
+        (self.progress)(&FitProgress {
+            evaluations,
+            best_ssr: best,
+            parameters,
+        });
+    }
+}
 
 /// Central-difference step in optimiser coordinates (0.01 % of a positive parameter).
 pub const FD_STEP: f64 = 1e-4;
@@ -33,6 +92,8 @@ pub struct Problem<'a> {
     pub axes: &'a [[bool; 2]],
     /// Residual evaluations so far (each simulates every recording).
     pub evaluations: Arc<AtomicUsize>,
+    /// Progress and cancel of the fit this problem belongs to.
+    pub watch: &'a Watch<'a>,
 }
 
 impl Problem<'_> {
@@ -44,6 +105,7 @@ impl Problem<'_> {
             fit: self.fit.clone(),
             axes: self.axes,
             evaluations: Arc::new(AtomicUsize::new(0)),
+            watch: self.watch,
         }
     }
 
@@ -63,16 +125,41 @@ impl Problem<'_> {
 
     /// Every recording's simulated angles at `x` (an invalid set is an error naming the field).
     pub fn responses(&self, x: &[f64]) -> Result<Vec<Vec<[f64; 2]>>, IdentifyError> {
+        if self.watch.cancelled() {
+            return Err(IdentifyError::Cancelled);
+        }
         let set = self.params_at(x);
         set.validate().map_err(IdentifyError::Setting)?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        self.recs.par_iter().map(|r| simulate(r, &set)).collect()
+        let sims: Vec<Vec<[f64; 2]>> = self
+            .recs
+            .par_iter()
+            .map(|r| simulate(r, &set))
+            .collect::<Result<_, _>>()?;
+        self.watch.report(self.ssr_of(&sims), self.fit.len());
+        Ok(sims)
     }
 
     /// The residual vector at `x` [counts].
     pub fn residuals(&self, x: &[f64]) -> Result<Vec<f64>, IdentifyError> {
         let sims = self.responses(x)?;
         Ok(self.stack(&sims))
+    }
+
+    /// Σ r² of [`Problem::stack`]'s vector, without building it.
+    fn ssr_of(&self, sims: &[Vec<[f64; 2]>]) -> f64 {
+        let mut sum = 0.0;
+        for ((rec, sim), axes) in self.recs.iter().zip(sims).zip(self.axes) {
+            for (a, used) in axes.iter().enumerate() {
+                if *used {
+                    let q = rec.count_rad[a];
+                    for (s, m) in sim.iter().zip(&rec.measured_rad).skip(1) {
+                        sum += ((s[a] - m[a]) / q).powi(2);
+                    }
+                }
+            }
+        }
+        sum
     }
 
     /// Stack simulated − recorded of the included axes, rows 1.., in counts.
@@ -143,9 +230,15 @@ impl CostFunction for Problem<'_> {
     type Output = f64;
 
     /// Σ r² at x; a candidate that cannot be simulated (invalid, diverged) costs +∞, so
-    /// Nelder–Mead moves away from it.
+    /// Nelder–Mead moves away from it. Once cancelled every cost is f64::MAX with no
+    /// simulation, so the search ends at once (argmin's Nelder–Mead panics on an error from
+    /// its first costs), and `fit::optimise` reports the cancel.
     fn cost(&self, x: &Self::Param) -> Result<f64, argmin::core::Error> {
-        Ok(self.residuals(x).map_or(f64::INFINITY, |r| ssr(&r)))
+        match self.residuals(x) {
+            Ok(r) => Ok(ssr(&r)),
+            Err(IdentifyError::Cancelled) => Ok(f64::MAX),
+            Err(_) => Ok(f64::INFINITY),
+        }
     }
 }
 
