@@ -1788,12 +1788,12 @@ fn add_identify_session(h: &mut Harness<'static, DtrasApp>, dir: &Path) {
     h.run_steps(1);
 }
 
-/// The Identify tab's Cancel: a running fit shows its progress, stops when cancelled, says so,
-/// and leaves Fit ready again with no result.
-#[test]
-fn the_identify_tab_shows_a_fits_progress_and_cancels_it() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let sd = common::pitch_sine_session(dir.path());
+/// The app on its Identify tab with the synthetic pitch-sine session (written under `dir`)
+/// added and listed; returns the harness and the session folder.
+fn identify_tab_with_a_pitch_session(
+    dir: &std::path::Path,
+) -> (Harness<'static, DtrasApp>, std::path::PathBuf) {
+    let sd = common::pitch_sine_session(dir);
     let mut h = harness(None);
     h.run_steps(2);
     h.get_by_label("Identify").click();
@@ -1803,6 +1803,15 @@ fn the_identify_tab_shows_a_fits_progress_and_cancels_it() {
         frames_until(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
         "the session is listed"
     );
+    (h, sd)
+}
+
+/// The Identify tab's Cancel: a running fit shows its progress, stops when cancelled, says so,
+/// and leaves Fit ready again with no result.
+#[test]
+fn the_identify_tab_shows_a_fits_progress_and_cancels_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mut h, _) = identify_tab_with_a_pitch_session(dir.path());
     h.get_by_label("Fit").click();
     h.run_steps(1);
     assert!(
@@ -1833,17 +1842,8 @@ fn the_identify_tab_fits_a_recorded_session_and_uses_the_fit_in_the_session() {
     use dtras::app::panels::identify::{start_name, value_text};
     use dtras::experiments::identify::{self, DynamicFitSpec};
     let dir = tempfile::tempdir().expect("tempdir");
-    let sd = common::pitch_sine_session(dir.path());
-    let mut h = harness(None);
-    h.run_steps(2);
-    h.get_by_label("Identify").click();
-    h.run_steps(2);
-    add_identify_session(&mut h, &sd);
     // Read on a worker thread; then the pitch defaults are offered, ticked.
-    assert!(
-        frames_until(&mut h, 20.0, |h| h.query_by_label("k_p").is_some()),
-        "the session is listed"
-    );
+    let (mut h, sd) = identify_tab_with_a_pitch_session(dir.path());
     assert!(h.query_by_label_contains("pitch_sine").is_some());
     assert!(h.query_by_label("tau_m").is_some());
     // Fit two of them: k_p and tau_m.

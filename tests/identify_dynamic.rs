@@ -257,10 +257,7 @@ fn a_watched_fit_reports_progress_gives_the_same_fit_and_stops_when_cancelled() 
     use std::sync::Mutex;
     let tmp = tempfile::tempdir().expect("tmp");
     let start = common::default_params();
-    let mut truth = start.clone();
-    truth.k_p.value *= 1.3;
-    let sc = scenario_with(tmp.path(), &truth, &PITCH_SINE.replace("3.0", "2.0"));
-    let rec = fit_input::recording(&record(&sc, &tmp.path().join("s"))).expect("reads");
+    let rec = fit_input::recording(&common::pitch_sine_session(tmp.path())).expect("reads");
     let recs = std::slice::from_ref(&rec);
     let spec = DynamicFitSpec {
         fit: vec!["k_p".into(), "tau_m".into()],
