@@ -169,12 +169,20 @@ impl CfsfController {
         match self.gains.yaw_cable {
             YawCableComp::Off => self.idle,
             YawCableComp::Model => {
-                let m = self.gravity.model();
-                let u = m.yaw_cable_thrust_n(e.state.theta_rad, r.psi_rad);
-                if !u.is_finite() {
-                    return self.idle;
+                let u = self
+                    .gravity
+                    .model()
+                    .yaw_cable_thrust_n(e.state.theta_rad, r.psi_rad);
+                // As `Allocator::net_thrust_to_duties` splits U_ψ, without its pitch half (the
+                // pitch pair starts from Γ(θ)).
+                let inv = &self.gravity.allocator().inverse;
+                let mut d = self.idle;
+                if u > 0.0 {
+                    d.left = inv.left.duty_pct(u);
+                } else if u < 0.0 {
+                    d.right = inv.right.duty_pct(-u);
                 }
-                self.gravity.allocator().net_thrust_to_duties(0.0, u)
+                d
             }
         }
     }
