@@ -247,9 +247,9 @@ fn a_yaw_parameter_is_not_identifiable_from_a_pitch_session_and_says_so() {
     assert!(e.to_string().starts_with("nothing to fit"), "{e}");
 }
 
-/// The app's progress and Cancel: reports count every evaluation and never raise the best
-/// Σr²; watching changes nothing in the result; a cancel stops the fit within the
-/// evaluations already under way and says so.
+/// The app's progress and Cancel: reports count every evaluation once and the best Σr² falls
+/// below the start's; watching changes nothing in the result; a cancel stops the fit within
+/// the evaluations already under way and says so.
 #[test]
 fn a_watched_fit_reports_progress_gives_the_same_fit_and_stops_when_cancelled() {
     use dtras::experiments::identify::{FitProgress, IdentifyError};
@@ -279,8 +279,14 @@ fn a_watched_fit_reports_progress_gives_the_same_fit_and_stops_when_cancelled() 
         assert!(p.best_ssr.is_finite() && p.best_ssr >= 0.0, "{p:?}");
         assert!(p.parameters >= 1 && p.parameters <= 2, "{p:?}");
     }
-    let best_last = seen.iter().map(|p| p.best_ssr).fold(f64::INFINITY, f64::min);
-    assert!(best_last < seen[0].best_ssr, "the fit improved on its start");
+    let best_last = seen
+        .iter()
+        .map(|p| p.best_ssr)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        best_last < seen[0].best_ssr,
+        "the fit improved on its start"
+    );
 
     // Cancelled in the first identifiability check (evaluation 3 of its 4) and inside
     // Nelder–Mead (evaluation 30), where argmin would panic on an error from the cost.
@@ -299,7 +305,10 @@ fn a_watched_fit_reports_progress_gives_the_same_fit_and_stops_when_cancelled() 
         assert_eq!(e.to_string(), identify::CANCELLED);
         // At most the evaluations already running in parallel (one per Jacobian column) end.
         let n = count.load(Ordering::Relaxed);
-        assert!((at..at + 2 * spec.fit.len()).contains(&n), "at {at}: {n} evaluations ran");
+        assert!(
+            (at..at + 2 * spec.fit.len()).contains(&n),
+            "at {at}: {n} evaluations ran"
+        );
     }
 }
 

@@ -579,31 +579,47 @@ mod tests {
             psi_rad: 0.4,
             ..Reference::default()
         };
-        let left = |c: &CfsfController, r: &Reference, x: RigState| {
+        let duties = |c: &CfsfController, r: &Reference, x: RigState| {
             let e = Estimate {
                 state: x,
                 ..Estimate::default()
             };
-            c.raw_duties(r, &e).expect("finite").0.left
+            c.raw_duties(r, &e).expect("finite").0
         };
+        let left = |c: &CfsfController, r: &Reference, x: RigState| duties(c, r, x).left;
         let trim = |r: &Reference, x: RigState| left(&c_on, r, x) - left(&c_off, r, x);
         let h = 1e-6;
-        let by_ref = (trim(&Reference { psi_rad: 0.4 + h, ..r0 }, x0) - trim(&r0, x0)) / h;
-        let by_theta = (trim(&r0, RigState { theta_rad: 0.2 + h, ..x0 }) - trim(&r0, x0)) / h;
+        let (r_up, x_up) = (
+            Reference {
+                psi_rad: 0.4 + h,
+                ..r0
+            },
+            RigState {
+                theta_rad: 0.2 + h,
+                ..x0
+            },
+        );
+        let by_ref = (trim(&r_up, x0) - trim(&r0, x0)) / h;
+        let by_theta = (trim(&r0, x_up) - trim(&r0, x0)) / h;
         assert!(by_ref > 0.0 && by_theta > 0.0, "{by_ref} {by_theta}");
         let op = |c: &CfsfController| OperatingPoint {
             state: x0,
-            duties: c.raw_duties(&r0, &Estimate { state: x0, ..Estimate::default() })
-                .expect("finite")
-                .0,
+            duties: duties(c, &r0, x0),
             reference: r0,
         };
         let l_on = linearise(&on, &model, &op(&c_on), 0.005).expect("linear");
         let l_off = linearise(&off, &model, &op(&c_off), 0.005).expect("linear");
         for (col, want) in [(6, by_ref), (0, by_theta)] {
             let got = l_on.D[(2, col)] - l_off.D[(2, col)];
-            assert!((got - want).abs() < 1e-4 * want.abs(), "column {col}: {got} vs {want}");
-            assert_eq!(l_on.D[(3, col)], l_off.D[(3, col)], "right motor, column {col}");
+            assert!(
+                (got - want).abs() < 1e-4 * want.abs(),
+                "column {col}: {got} vs {want}"
+            );
+            assert_eq!(
+                l_on.D[(3, col)],
+                l_off.D[(3, col)],
+                "right motor, column {col}"
+            );
         }
     }
 

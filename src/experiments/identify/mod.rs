@@ -35,8 +35,8 @@ mod problem;
 pub mod recording;
 
 pub use fit::{fit, fit_with_progress, DynamicFitSpec, EXCITED_COUNTS};
-pub use problem::FitProgress;
 pub use outcome::{DynamicFit, FittedValue, Overlay};
+pub use problem::FitProgress;
 pub use recording::{LiveEvent, Recording, RecordingSource};
 
 use crate::error::SettingError;
