@@ -7,8 +7,8 @@
 //!
 //! The sweep is aborted when the motors stop (E-stop, disarm, a fault: a record not armed),
 //! the run restarts, the loop's controller, estimator, trajectory or parameters change (the
-//! model it is measured against is the one at the start), or records were lost (a gap of more than [`MAX_GAP_TICKS`] control
-//! periods): a measurement with a hole is no measurement. A late tick of the rig's real-time
+//! model it is measured against is the one at the start), or records were lost (a gap of more
+//! than [`MAX_GAP_TICKS`] control periods): a measurement with a hole is no measurement. A late tick of the rig's real-time
 //! loop (this VM oversleeps by a few ms now and then) is not a hole: each sample is taken at
 //! its record's own time, chirp and angle alike, as `frf::measure` takes a recording's.
 //!

@@ -229,13 +229,20 @@ impl Allocator {
     pub fn net_thrust_to_duties(&self, u_theta_n: f64, u_psi_n: f64) -> MotorDuties {
         let inv = &self.inverse;
         let (down, up) = split(u_theta_n, &inv.down, &inv.up);
-        let (left, right) = split(u_psi_n, &inv.left, &inv.right);
+        let (left, right) = self.yaw_pair_duties(u_psi_n);
         PerMotor {
             down,
             up,
             left,
             right,
         }
+    }
+}
+
+impl Allocator {
+    /// The yaw half of [`Allocator::net_thrust_to_duties`]: (left, right) duties for U_ψ [N].
+    pub fn yaw_pair_duties(&self, u_psi_n: f64) -> (f64, f64) {
+        split(u_psi_n, &self.inverse.left, &self.inverse.right)
     }
 }
 

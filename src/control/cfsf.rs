@@ -173,16 +173,16 @@ impl CfsfController {
                     .gravity
                     .model()
                     .yaw_cable_thrust_n(e.state.theta_rad, r.psi_rad);
-                // As `Allocator::net_thrust_to_duties` splits U_ψ, without its pitch half (the
-                // pitch pair starts from Γ(θ)).
-                let inv = &self.gravity.allocator().inverse;
-                let mut d = self.idle;
-                if u > 0.0 {
-                    d.left = inv.left.duty_pct(u);
-                } else if u < 0.0 {
-                    d.right = inv.right.duty_pct(-u);
+                if !u.is_finite() {
+                    return self.idle;
                 }
-                d
+                // Only the yaw half of the split: the pitch pair starts from Γ(θ).
+                let (left, right) = self.gravity.allocator().yaw_pair_duties(u);
+                PerMotor {
+                    left,
+                    right,
+                    ..self.idle
+                }
             }
         }
     }

@@ -146,40 +146,31 @@ impl Problem<'_> {
         Ok(self.stack(&sims))
     }
 
-    /// Σ r² of [`Problem::stack`]'s vector, without building it.
+    /// Σ r² of [`Problem::stack`]'s vector, in its order (so equal to `ssr(&stack)`).
     fn ssr_of(&self, sims: &[Vec<[f64; 2]>]) -> f64 {
-        let mut sum = 0.0;
-        for ((rec, sim), axes) in self.recs.iter().zip(sims).zip(self.axes) {
-            for (a, used) in axes.iter().enumerate() {
-                if *used {
-                    let q = rec.count_rad[a];
-                    for (s, m) in sim.iter().zip(&rec.measured_rad).skip(1) {
-                        sum += ((s[a] - m[a]) / q).powi(2);
-                    }
-                }
-            }
-        }
-        sum
+        self.residual_iter(sims).map(|v| v * v).sum()
     }
 
     /// Stack simulated − recorded of the included axes, rows 1.., in counts.
     pub fn stack(&self, sims: &[Vec<[f64; 2]>]) -> Vec<f64> {
-        let mut r = Vec::new();
-        for ((rec, sim), axes) in self.recs.iter().zip(sims).zip(self.axes) {
-            for (a, used) in axes.iter().enumerate() {
-                if !*used {
-                    continue;
-                }
-                let q = rec.count_rad[a];
-                r.extend(
+        self.residual_iter(sims).collect()
+    }
+
+    /// The elements of [`Problem::stack`], in its order, without building it.
+    fn residual_iter<'s>(&'s self, sims: &'s [Vec<[f64; 2]>]) -> impl Iterator<Item = f64> + 's {
+        self.recs
+            .iter()
+            .zip(sims)
+            .zip(self.axes)
+            .flat_map(|((rec, sim), axes)| {
+                (0..2).filter(|a| axes[*a]).flat_map(move |a| {
+                    let q = rec.count_rad[a];
                     sim.iter()
                         .zip(&rec.measured_rad)
                         .skip(1)
-                        .map(|(s, m)| (s[a] - m[a]) / q),
-                );
-            }
-        }
-        r
+                        .map(move |(s, m)| (s[a] - m[a]) / q)
+                })
+            })
     }
 
     /// Row ranges of the residual vector per session and included axis (each one series of
