@@ -771,19 +771,26 @@ impl Panel for IdentifyPanel {
                 {
                     job.cancel.store(true, Ordering::Relaxed);
                 }
-                let p = job.progress.lock().ok().and_then(|p| p.clone());
                 let t = job.started.elapsed().as_secs_f64();
-                ui.label(match p {
-                    _ if job.cancel.load(Ordering::Relaxed) => format!("cancelling… {t:.0} s"),
-                    Some(p) => format!(
-                        "{}… {t:.0} s · {} evaluations · best Σr² {:.4e} counts² · {} parameter(s)",
-                        job.what, p.evaluations, p.best_ssr, p.parameters
-                    ),
-                    None => format!("{}… {t:.0} s", job.what),
+                ui.label(if job.cancel.load(Ordering::Relaxed) {
+                    format!("cancelling… {t:.0} s")
+                } else {
+                    format!("{}… {t:.0} s", job.what)
                 });
                 ui.ctx().request_repaint();
             }
         });
+        // On its own line: the side panel is too narrow for it beside the button.
+        if let Some(p) = self
+            .job
+            .as_ref()
+            .and_then(|j| j.progress.lock().ok().and_then(|p| p.clone()))
+        {
+            ui.label(format!(
+                "{} evaluations · best Σr² {:.3e} counts² · {} parameter(s) fitted",
+                p.evaluations, p.best_ssr, p.parameters
+            ));
+        }
         if let Some(e) = &self.error {
             ui.colored_label(ERROR_COLOR, e);
         }
