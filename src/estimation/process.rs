@@ -44,6 +44,9 @@ pub struct ProcessModel {
     last_cmd: MotorCommand,
     last_input: ProcessInput,
     motor_rad_s: PerMotor<f64>,
+    /// The motor lag's decay e^(−dt/τ_m) and the step it is for (the control period: the
+    /// same every tick, so `exp` runs once).
+    decay: (f64, f64),
 }
 
 impl ProcessModel {
@@ -61,6 +64,7 @@ impl ProcessModel {
             last_cmd: MotorCommand::default(),
             last_input: ProcessInput::default(),
             motor_rad_s: PerMotor::splat(0.0),
+            decay: (f64::NAN, 1.0),
         }
     }
 
@@ -88,7 +92,10 @@ impl ProcessModel {
             return steady;
         }
         let cmd = self.last_cmd;
-        let decay = (-dt_s * self.model.inv_tau_m).exp();
+        if self.decay.0 != dt_s {
+            self.decay = (dt_s, (-dt_s * self.model.inv_tau_m).exp());
+        }
+        let decay = self.decay.1;
         let w0 = self.motor_rad_s;
         let w1 = w0.zip_with(cmd.w_ss_rad_s, |w, ss| ss + (w - ss) * decay);
         let (t0, t1) = (cmd.thrusts_n(&w0), cmd.thrusts_n(&w1));

@@ -67,7 +67,12 @@ impl<const N: usize> StateAndCovariance<N> {
 
     /// True when x̂ and P are finite.
     pub fn is_finite(&self) -> bool {
-        self.x.iter().all(|v| v.is_finite()) && self.p.iter().all(|v| v.is_finite())
+        // Branch-free over the contiguous storage (20–42 numbers, every tick).
+        let mut finite = true;
+        for v in self.x.as_slice().iter().chain(self.p.as_slice()) {
+            finite &= v.is_finite();
+        }
+        finite
     }
 }
 
@@ -92,6 +97,26 @@ mod tests {
         assert_eq!(v[PSI], 0.3);
         assert_eq!(v[PSI_RATE], -0.4);
         assert_eq!(state_from_vector(&v), x);
+    }
+
+    #[test]
+    fn a_non_finite_number_anywhere_in_the_estimate_is_seen() {
+        let ok = StateAndCovariance::new(&RigState::default(), [1e-4; 4]);
+        assert!(ok.is_finite());
+        for i in 0..4 {
+            let mut bad = ok;
+            bad.x[i] = f64::NAN;
+            assert!(!bad.is_finite(), "x[{i}]");
+        }
+        for i in 0..16 {
+            let mut bad = ok;
+            bad.p[i] = if i % 2 == 0 {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            };
+            assert!(!bad.is_finite(), "P[{i}]");
+        }
     }
 
     #[test]

@@ -57,26 +57,55 @@ pub struct MotorCurve {
     pub k_thrust_n_s2: f64,
 }
 
-fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
-    // Flat outside the table; linear inside (tables are short: a linear scan is fine and it is
-    // only called per control tick).
+/// Where x falls in a table's abscissae: what [`interp`] needs to evaluate any ordinate
+/// column at x (found once, used for several columns over the same abscissae).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Segment {
+    /// The table is empty.
+    Empty,
+    /// At or before the first point (the curve is flat there).
+    First,
+    /// At or past the last point (flat).
+    Last,
+    /// Inside segment `i − 1 … i`, at fraction `f` of it.
+    Inside(usize, f64),
+}
+
+/// The [`Segment`] of x in `xs` (strictly increasing).
+#[inline]
+fn locate(xs: &[f64], x: f64) -> Segment {
+    // Tables are short: a linear scan is fine and it is only called per control tick.
     let n = xs.len();
     if n == 0 {
-        return 0.0;
+        return Segment::Empty;
     }
     if x <= xs[0] {
-        return ys[0];
+        return Segment::First;
     }
     if x >= xs[n - 1] {
-        return ys[n - 1];
+        return Segment::Last;
     }
     for i in 1..n {
         if x <= xs[i] {
-            let f = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
-            return ys[i - 1] + f * (ys[i] - ys[i - 1]);
+            return Segment::Inside(i, (x - xs[i - 1]) / (xs[i] - xs[i - 1]));
         }
     }
-    ys[n - 1]
+    Segment::Last
+}
+
+/// The ordinates `ys` at a located x (linear inside the table, flat outside).
+#[inline]
+fn at(seg: Segment, ys: &[f64]) -> f64 {
+    match seg {
+        Segment::Empty => 0.0,
+        Segment::First => ys[0],
+        Segment::Last => ys[ys.len() - 1],
+        Segment::Inside(i, f) => ys[i - 1] + f * (ys[i] - ys[i - 1]),
+    }
+}
+
+fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    at(locate(xs, x), ys)
 }
 
 /// Slope of [`interp`] at x: that of the segment `interp` uses there (x = xs[i] belongs to
@@ -192,18 +221,34 @@ impl MotorCurve {
     /// tick so the steady thrust matches the table exactly while the motor lag shapes the
     /// transient, with no table search inside the integrator. Falls back to the fitted k_T.
     pub fn local_k_thrust(&self, duty_pct: f64) -> f64 {
-        let w = self.steady_speed_rad_s(duty_pct);
+        self.target(duty_pct).1
+    }
+
+    /// The ESC target at a duty: (steady speed [rad/s], local thrust coefficient
+    /// [N/(rad/s)²]), exactly [`MotorCurve::steady_speed_rad_s`] and
+    /// [`MotorCurve::local_k_thrust`] with the table searched once (the control tick's lookup).
+    pub fn target(&self, duty_pct: f64) -> (f64, f64) {
+        if !duty_pct.is_finite() {
+            return (0.0, self.k_below_table());
+        }
+        let seg = locate(&self.duty_pct, duty_pct);
+        let w = rpm_to_rad_s(at(seg, &self.speed_rpm));
         if w > 1.0 {
-            self.steady_thrust_n(duty_pct) / (w * w)
+            (w, at(seg, &self.thrust_n).max(0.0) / (w * w))
         } else {
-            // Below the first measured point the table has no thrust: T = k_T ω².
-            let w1 = rpm_to_rad_s(self.speed_rpm.get(1).copied().unwrap_or(0.0));
-            let t1 = self.thrust_n.get(1).copied().unwrap_or(0.0);
-            if w1 > 1.0 {
-                t1 / (w1 * w1)
-            } else {
-                self.k_thrust_n_s2
-            }
+            (w, self.k_below_table())
+        }
+    }
+
+    /// The thrust coefficient below the first measured point, where the table has no thrust.
+    fn k_below_table(&self) -> f64 {
+        // T = k_T ω² with k from the first point that has a thrust.
+        let w1 = rpm_to_rad_s(self.speed_rpm.get(1).copied().unwrap_or(0.0));
+        let t1 = self.thrust_n.get(1).copied().unwrap_or(0.0);
+        if w1 > 1.0 {
+            t1 / (w1 * w1)
+        } else {
+            self.k_thrust_n_s2
         }
     }
 
@@ -225,6 +270,37 @@ mod tests {
             current_a: vec![0.0, 3.0, 10.0],
             thrust_n: vec![0.0, 1.2, 3.0],
             k_thrust_n_s2: 1.4e-6,
+        }
+    }
+
+    #[test]
+    fn the_tick_lookup_gives_the_steady_speed_and_thrust_coefficient_bit_for_bit() {
+        let c = curve();
+        let w1 = rpm_to_rad_s(9000.0);
+        for d in [
+            f64::NAN,
+            -5.0,
+            40.0,
+            51.0,
+            51.5,
+            55.0,
+            60.0,
+            64.2,
+            70.0,
+            85.0,
+        ] {
+            let (w, k) = c.target(d);
+            assert_eq!(
+                w.to_bits(),
+                c.steady_speed_rad_s(d).to_bits(),
+                "speed at {d}"
+            );
+            let want = if w > 1.0 {
+                c.steady_thrust_n(d) / (w * w)
+            } else {
+                1.2 / (w1 * w1)
+            };
+            assert_eq!(k.to_bits(), want.to_bits(), "k at {d}");
         }
     }
 

@@ -117,14 +117,16 @@ impl Propulsion {
     /// The ESC targets for a duty command: steady speeds [rad/s] and local thrust coefficients
     /// (one table lookup per control tick, never inside the integrator).
     pub fn command(&self, duties: &MotorDuties) -> MotorCommand {
+        let c = &self.curves;
+        let target = PerMotor {
+            down: c.down.target(duties.down),
+            up: c.up.target(duties.up),
+            left: c.left.target(duties.left),
+            right: c.right.target(duties.right),
+        };
         MotorCommand {
-            w_ss_rad_s: self.steady_speeds_rad_s(duties),
-            k_thrust: PerMotor {
-                down: self.curves.down.local_k_thrust(duties.down),
-                up: self.curves.up.local_k_thrust(duties.up),
-                left: self.curves.left.local_k_thrust(duties.left),
-                right: self.curves.right.local_k_thrust(duties.right),
-            },
+            w_ss_rad_s: target.map(|t| t.0),
+            k_thrust: target.map(|t| t.1),
         }
     }
 }

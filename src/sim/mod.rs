@@ -98,6 +98,15 @@ pub enum SimCommand {
 /// How long a pre-roll holds the beam before letting it go [s].
 pub const PRE_ROLL_HOLD_S: f64 = 1.0;
 
+/// What the first half of a control tick leaves for its record and for the plant.
+struct Tick {
+    out: crate::stage::StageOutput,
+    truth: RigState,
+    enc: crate::sensors::EncoderReading,
+    imu: Option<ImuSample>,
+    duties: MotorDuties,
+}
+
 /// The running simulation: the plant and sensors around the shared [`LoopStage`].
 pub struct Simulation {
     stage: LoopStage,
@@ -142,7 +151,8 @@ impl Simulation {
             if k == held {
                 self.plant.release_pre_roll();
             }
-            self.tick(None);
+            let tick = self.control(None);
+            self.advance(&tick);
         }
         self.plant.end_pre_roll();
     }
@@ -236,14 +246,16 @@ impl Simulation {
     /// Run one control tick: sense, estimate, control, record, then integrate to the next tick.
     pub fn step(&mut self) -> LoopRecord {
         let t = self.control_ticks as f64 / self.control_hz;
-        let rec = self.tick(Some(t));
+        let tick = self.control(Some(t));
+        let rec = self.record(t, &tick);
+        self.advance(&tick);
         self.control_ticks += 1;
         rec
     }
 
-    /// One control tick at time `t`, or (`None`) a pre-roll tick toward the t = 0 reference at
-    /// rest.
-    fn tick(&mut self, at: Option<f64>) -> LoopRecord {
+    /// The first half of a control tick at time `t`, or (`None`) of a pre-roll tick toward
+    /// the t = 0 reference at rest: sense, run the stage, command the motors.
+    fn control(&mut self, at: Option<f64>) -> Tick {
         let t = at.unwrap_or(0.0);
         let dt_c = 1.0 / self.control_hz;
         self.plant.apply_hold();
@@ -272,28 +284,43 @@ impl Simulation {
             MotorDuties::zero()
         };
         self.plant.set_duties(&duties);
+        Tick {
+            out,
+            truth,
+            enc,
+            imu,
+            duties,
+        }
+    }
+
+    /// The record of a tick, read from the plant after its duties were set (a pre-roll tick
+    /// has none: nothing of it is kept, so its motor and acceleration read-outs are not made).
+    fn record(&self, t: f64, tick: &Tick) -> LoopRecord {
         let w = self.plant.motor_rad_s();
         let readout = PlantReadout {
-            truth,
+            truth: tick.truth,
             truth_accel_rad_s2: self.plant.accel_rad_s2(),
             // A tick without a fresh sample records the last one (flagged not fresh).
-            imu: imu.unwrap_or(self.last_imu),
-            imu_fresh: imu.is_some(),
-            encoders: enc,
-            duties,
+            imu: tick.imu.unwrap_or(self.last_imu),
+            imu_fresh: tick.imu.is_some(),
+            encoders: tick.enc,
+            duties: tick.duties,
             thrust_n: self.plant.thrusts_n(),
             motor_rpm: w.map(crate::units::rad_s_to_rpm),
             current_a: self.plant.currents_a(),
             armed: self.armed,
         };
-        let rec = LoopStage::record(t, &out, &readout);
-        if let Some(s) = imu {
+        LoopStage::record(t, &tick.out, &readout)
+    }
+
+    /// The second half of a tick: integrate the plant to the next control tick.
+    fn advance(&mut self, tick: &Tick) {
+        if let Some(s) = tick.imu {
             self.last_imu = s;
         }
         for _ in 0..self.steps_per_tick {
             self.plant.step();
         }
-        rec
     }
 
     /// Run to the scenario's end, handing every record to `sink`.

@@ -274,9 +274,11 @@ impl PlantSim {
             .rk4_step(&self.state, &self.motor_cmd, &tq, 1.0 / self.plant_hz);
         self.steps += 1;
         self.apply_hold();
-        // IMU sample when its clock crosses an integer between the two plant steps.
-        let before = ((self.steps - 1) as f64 * self.imu_hz / self.plant_hz).floor();
-        let after = (self.steps as f64 * self.imu_hz / self.plant_hz).floor();
+        // IMU sample when its clock crosses an integer between the two plant steps. The
+        // clock is ≥ 0, so truncation is its floor (`floor` is a libm call on the baseline
+        // x86-64 target, a conversion is one instruction).
+        let before = ((self.steps - 1) as f64 * self.imu_hz / self.plant_hz) as u64;
+        let after = (self.steps as f64 * self.imu_hz / self.plant_hz) as u64;
         if after > before {
             let acc = self.accel_rad_s2();
             let s = self.imu.sample(

@@ -284,7 +284,7 @@ impl FrfPanel {
                             .speed(1.0),
                     )
                 });
-                ui.label("start [s]");
+                ui.label("off-line start [s]");
                 ui.name_inputs("frf start", |ui| {
                     ui.add(
                         egui::DragValue::new(&mut self.start_s)
