@@ -30,9 +30,17 @@ fn fuzzy_pair(c: &mut Criterion) {
 fn closed_loop(c: &mut Criterion) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/step_cfsf.toml");
     let sc = Scenario::load(&p).expect("step_cfsf.toml loads");
-    // 10 s of simulated time per iteration: real-time factor = 10 s / time per iteration.
+    // The scenario as shipped: its 6 s pre-roll (SPEC §11) and 10 s recorded, 16 s of
+    // simulated time per iteration.
     c.bench_function("closed_loop_cfsf_10s", |b| {
         b.iter(|| black_box(sim::run_scenario(&sc).expect("runs").len()));
+    });
+    // The loop itself over the target's 10 s: no pre-roll (the run starts at rest), so
+    // real-time factor = 10 s / time per iteration.
+    let mut from_rest = sc.clone();
+    from_rest.file.initial.settle_s = 0.0;
+    c.bench_function("closed_loop_cfsf_10s_from_rest", |b| {
+        b.iter(|| black_box(sim::run_scenario(&from_rest).expect("runs").len()));
     });
 }
 
