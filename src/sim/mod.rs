@@ -152,7 +152,7 @@ impl Simulation {
                 self.plant.release_pre_roll();
             }
             let tick = self.control(None);
-            self.advance(&tick);
+            self.advance(tick.imu);
         }
         self.plant.end_pre_roll();
     }
@@ -248,7 +248,7 @@ impl Simulation {
         let t = self.control_ticks as f64 / self.control_hz;
         let tick = self.control(Some(t));
         let rec = self.record(t, &tick);
-        self.advance(&tick);
+        self.advance(tick.imu);
         self.control_ticks += 1;
         rec
     }
@@ -313,9 +313,10 @@ impl Simulation {
         LoopStage::record(t, &tick.out, &readout)
     }
 
-    /// The second half of a tick: integrate the plant to the next control tick.
-    fn advance(&mut self, tick: &Tick) {
-        if let Some(s) = tick.imu {
+    /// The second half of a tick: keep its IMU sample (if one came) as the last one, and
+    /// integrate the plant to the next control tick.
+    fn advance(&mut self, imu: Option<ImuSample>) {
+        if let Some(s) = imu {
             self.last_imu = s;
         }
         for _ in 0..self.steps_per_tick {

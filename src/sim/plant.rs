@@ -292,3 +292,40 @@ impl PlantSim {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The IMU samples at its own rate on the plant clock: exactly ⌊t f_imu⌋ samples by t,
+    /// whether or not the plant rate is a multiple of it.
+    #[test]
+    fn the_imu_samples_at_its_rate_on_the_plant_clock() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenarios/step_cfsf.toml");
+        for (plant_hz, imu_hz) in [(1000.0, 110.0), (1000.0, 333.0), (700.0, 100.0)] {
+            let mut sc = Scenario::load(&path).expect("step_cfsf.toml loads");
+            sc.file.rates.plant_hz = plant_hz;
+            sc.file.rates.imu_hz = imu_hz;
+            let mut p = PlantSim::new(&sc);
+            let steps = 3 * plant_hz as u64;
+            let mut samples = 0u64;
+            let mut first = None;
+            for k in 1..=steps {
+                p.step();
+                if p.take_imu().is_some() {
+                    samples += 1;
+                    first.get_or_insert(k);
+                }
+            }
+            assert_eq!(
+                samples,
+                3 * imu_hz as u64,
+                "{plant_hz} Hz plant, {imu_hz} Hz IMU"
+            );
+            // The first sample falls on the first plant step at or past 1/f_imu.
+            let want = (plant_hz / imu_hz).ceil() as u64;
+            assert_eq!(first, Some(want), "{plant_hz} Hz plant, {imu_hz} Hz IMU");
+        }
+    }
+}
